@@ -1,0 +1,67 @@
+"""Figures in the spirit of the paper's Fig. 4 (gamma_i) and Fig. 5 (broadcast instants)."""
+from __future__ import annotations
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+
+from ..simulation import Run  # noqa: E402
+
+_LABELS = {"self_triggered": "self-triggered", "periodic": "periodic", "continuous": "continuous"}
+
+
+def _protocol(run: Run) -> str:
+    c = run.scenario.coordination
+    name = _LABELS[c.protocol]
+    return f"{name} ({c.trigger.law})" if c.protocol == "self_triggered" else name
+
+
+def figure_gamma(run: Run, reference: Run | None = None, zoom: tuple[float, float] | None = None):
+    """Fig. 4: gamma_i(t) under the run's protocol beside the continuous one (dashed), and,
+    over the consensus phase (default: the last third of the run), each gamma_i minus the
+    team average, where Remark 2's difference between the protocols shows."""
+    t_end = run.scenario.duration
+    zoom = zoom or (t_end * 2 / 3, t_end)
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4), gridspec_kw={"width_ratios": [3, 2]})
+    for r, style in ((run, "-"), (reference, "--")):
+        if r is None:
+            continue
+        t, gamma = r.series["t"], r.series["gamma"]
+        keep = (t >= zoom[0]) & (t <= zoom[1])
+        for i in range(r.n):
+            axes[0].plot(t, gamma[i], style, color=f"C{i % 10}", lw=1.4,
+                         label=f"$\\gamma_{{{i + 1}}}$ {_protocol(r)}")
+            axes[1].plot(t[keep], gamma[i, keep] - gamma[:, keep].mean(axis=0), style,
+                         color=f"C{i % 10}", lw=1.4)
+    axes[0].set_xlim(0.0, t_end)
+    axes[1].set_xlim(*zoom)
+    for ax in axes:
+        ax.set_xlabel("absolute mission time t (s)")
+        ax.grid(alpha=0.3)
+    axes[0].set_ylabel(r"local mission time $\gamma_i$")
+    axes[0].set_title("local mission times")
+    axes[1].set_ylabel(r"$\gamma_i - \bar\gamma$")
+    axes[1].set_title(f"consensus phase, {zoom[0]:g}-{zoom[1]:g} s")
+    if run.n <= 6:
+        axes[0].legend(fontsize=8, ncol=2)
+    fig.tight_layout()
+    return fig
+
+
+def figure_broadcasts(run: Run):
+    """Fig. 5: the broadcast instants of every UAV, with their counts."""
+    fig, ax = plt.subplots(figsize=(9, min(14.0, 1.0 + 0.6 * run.n)))
+    for i, events in enumerate(run.broadcasts):
+        if events is None:
+            continue
+        ax.vlines(events[:, 0], i + 0.65, i + 1.35, color=f"C{i % 10}", lw=1.2)
+        ax.text(run.scenario.duration * 1.005, i + 1, f"{len(events)}", va="center", fontsize=9)
+    ax.set_yticks(range(1, run.n + 1), [f"UAV {i}" for i in range(1, run.n + 1)])
+    ax.set_xlim(0.0, run.scenario.duration)
+    ax.set_ylim(0.4, run.n + 0.6)
+    ax.set_xlabel("absolute mission time t (s)")
+    ax.set_title(f"broadcast instants, {_protocol(run)}")
+    ax.grid(axis="x", alpha=0.3)
+    fig.tight_layout()
+    return fig

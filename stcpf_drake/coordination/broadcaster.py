@@ -1,0 +1,218 @@
+"""Broadcasters: what UAV i tells its neighbours, and when (eq. 5).
+
+Each holds the packet (gamma_i(t_k), t_k, k) of `packet.py` in discrete state.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from pydrake.systems.framework import (EventStatus, LeafSystem, UnrestrictedUpdateEvent,
+                                       WitnessFunctionDirection)
+
+from .clock import start_witness
+from .consensus import mu_at, mu_integral
+from .packet import COUNT, PACKET_SIZE, T_K
+
+
+class SampleAndHold(LeafSystem):
+    """Holds the last packet of UAV i and the error e_i = gamma-hat_i - gamma_i.
+
+    e_i is integrated as de_i/dt = -mu_i from e_i(t_k) = 0 (eq. 13) rather than
+    formed as the difference of two large numbers, so it keeps full relative
+    precision however large gamma grows. Subclasses decide when to broadcast.
+
+    Inputs `gamma`, `mu_affine`; outputs `packet` and `error`. A per-step log
+    of `packet` records every broadcast: each one starts a Simulator step.
+    """
+
+    def __init__(self, uav: int):
+        super().__init__()
+        self._uav = uav
+        self._gamma = self.DeclareVectorInputPort("gamma", 1)
+        self._mu = self.DeclareVectorInputPort("mu_affine", 2)
+        error = self.DeclareContinuousState(1)
+        self._packet = self.DeclareDiscreteState(PACKET_SIZE)
+        self.DeclareStateOutputPort("packet", self._packet)
+        self.DeclareStateOutputPort("error", error)
+
+    def _count(self, context) -> float:
+        return context.get_discrete_state(self._packet).GetAtIndex(COUNT)
+
+    def _broadcast(self, context, state, t_k=None, gamma_k=None):
+        """Sends the packet (gamma_k, t_k, k + 1).
+
+        t_k defaults to now. An earlier t_k (the instant the trigger condition
+        was met, inside the Simulator's isolation window) dates the packet
+        there; gamma_k defaults to gamma_i at t_k, and e_i is set to its value
+        now for that packet, -integral of mu_i from t_k.
+        """
+        t = context.get_time()
+        t_k = t if t_k is None else t_k
+        mu = self._mu.Eval(context)
+        if gamma_k is None:
+            gamma_k = self._gamma.Eval(context)[0] - (t - t_k) - mu_integral(mu, t_k, t)
+        state.get_mutable_discrete_state(self._packet).SetFromVector(
+            [gamma_k, t_k, self._count(context) + 1.0])
+        state.get_mutable_continuous_state().get_mutable_vector().SetAtIndex(
+            0, -mu_integral(mu, t_k, t))
+
+    def DoCalcTimeDerivatives(self, context, derivatives):
+        rate = 0.0
+        if self._count(context):
+            rate = -mu_at(self._mu.Eval(context), context.get_time())
+        derivatives.get_mutable_vector().SetAtIndex(0, rate)
+
+
+class SelfTriggeredBroadcaster(SampleAndHold):
+    """Broadcasts at t_start, then whenever |e_i| reaches the threshold, eq. (5).
+
+    The trigger is a witness w = threshold(t, t_k) - |e_i|, taken as
+    max(w, t_k + dwell - t) when a dwell is in force, so that no two
+    broadcasts are closer than the dwell. The Simulator isolates the crossing
+    to within its window (0.01 * accuracy seconds) and fires late; the packet
+    is dated at the root of w's tangent there, which is second-order accurate.
+
+    Self-triggered means UAV i can foresee its next broadcast from its own
+    state: between packets mu_i is affine in t, so e_i is quadratic. The
+    output `next_trigger` is the first time within `horizon` seconds at which
+    w crosses zero if mu_i stays as it is (inf if none); a run loop can use it
+    to end a Simulator step right at the crossing. The witness still decides.
+
+    Chattering guard: if UAV i sends more than max_rate * window packets
+    within `window` seconds, the run stops with a message naming the UAV, the
+    time and the rate (action "stop"), or from then on a dwell of
+    `chatter_dwell` is imposed and its start recorded (action "dwell").
+    """
+
+    def __init__(self, uav: int, t_start: float, threshold, *, dwell: float = 0.0,
+                 max_rate: float = 100.0, window: float = 0.5, action: str = "stop",
+                 chatter_dwell: float = 0.01, horizon: float = 1.0):
+        super().__init__(uav)
+        self._t_start = float(t_start)
+        self._horizon = horizon
+        self._threshold = threshold
+        self._burst = max(1, math.ceil(max_rate * window))
+        self._max_rate, self._window = max_rate, window
+        self._action, self._chatter_dwell = action, chatter_dwell
+        # [dwell in force (s), time a chattering dwell was imposed (NaN: never)]
+        self._guard = self.DeclareDiscreteState(np.array([dwell, np.nan]))
+        # The times of the last burst + 1 broadcasts, broadcast k at (k - 1) mod size.
+        self._recent = self.DeclareDiscreteState(np.full(self._burst + 1, -np.inf))
+        self.DeclareStateOutputPort("guard", self._guard)
+        self.DeclareVectorOutputPort("next_trigger", 1, self._calc_next_trigger)
+        self.DeclareInitializationUnrestrictedUpdateEvent(self._initialize)
+        self._start = start_witness(self, self._t_start, self._on_start)
+        self._trigger = self.MakeWitnessFunction(
+            "eq. (5) trigger", WitnessFunctionDirection.kPositiveThenNonPositive,
+            self._witness, UnrestrictedUpdateEvent(self._on_trigger))
+
+    def _initialize(self, context, state):
+        if context.get_time() >= self._t_start:
+            self._broadcast(context, state)
+
+    def _on_start(self, context, event, state):
+        # gamma_i is still 0 here: the clock starts in this same event.
+        self._broadcast(context, state, t_k=self._t_start, gamma_k=0.0)
+
+    def _dwell(self, context) -> float:
+        return context.get_discrete_state(self._guard).GetAtIndex(0)
+
+    def _witness(self, context):
+        t = context.get_time()
+        t_k = context.get_discrete_state(self._packet).GetAtIndex(T_K)
+        w = self._threshold(t, t_k) - abs(context.get_continuous_state_vector().GetAtIndex(0))
+        dwell = self._dwell(context)
+        return max(w, t_k + dwell - t) if dwell > 0.0 else w
+
+    def _crossing_time(self, context) -> float:
+        """Where w crossed zero: the root of its tangent at the current time."""
+        t = context.get_time()
+        t_k = context.get_discrete_state(self._packet).GetAtIndex(T_K)
+        e = context.get_continuous_state_vector().GetAtIndex(0)
+        w = self._threshold(t, t_k) - abs(e)
+        dwell = self._dwell(context)
+        if dwell > 0.0 and t_k + dwell - t >= w:
+            return t_k + dwell
+        slope = self._threshold.rate(t, t_k) + math.copysign(1.0, e) * mu_at(
+            self._mu.Eval(context), t)
+        return min(t, max(t_k, t - w / slope)) if slope < 0.0 else t
+
+    def _calc_next_trigger(self, context, output):
+        t = context.get_time()
+        if not self._count(context):
+            output.SetAtIndex(0, self._t_start)
+            return
+        t_k = context.get_discrete_state(self._packet).GetAtIndex(T_K)
+        e_now = context.get_continuous_state_vector().GetAtIndex(0)
+        a, b = self._mu.Eval(context)
+        dwell = self._dwell(context)
+
+        def witness(s):  # w(s) along the quadratic e_i(s) = e_i(t) - integral of mu_i
+            e = e_now - (s - t) * (a + 0.5 * b * (s + t))
+            w = self._threshold(s, t_k) - np.abs(e)
+            return np.maximum(w, t_k + dwell - s) if dwell > 0.0 else w
+
+        lo, hi = t, t + self._horizon
+        for _ in range(4):  # 200 ** 4 refinement: far below any isolation window
+            s = np.linspace(lo, hi, 201)
+            crossed = np.flatnonzero(witness(s[1:]) <= 0.0)
+            if len(crossed) == 0:
+                output.SetAtIndex(0, np.inf)
+                return
+            lo, hi = s[crossed[0]], s[crossed[0] + 1]
+        output.SetAtIndex(0, hi)
+
+    def _on_trigger(self, context, event, state):
+        t = self._crossing_time(context)
+        previous = context.get_discrete_state(self._packet).GetAtIndex(T_K)
+        self._broadcast(context, state, t_k=t)
+        count = int(self._count(context)) + 1
+        recent = state.get_mutable_discrete_state(self._recent)
+        size = self._burst + 1
+        recent.SetAtIndex((count - 1) % size, t)
+        span = t - recent.GetAtIndex(count % size)   # back to the broadcast `burst` before
+        if span >= self._window:
+            return EventStatus.Succeeded()
+        guard = state.get_mutable_discrete_state(self._guard)
+        if self._action == "dwell":
+            if math.isnan(guard.GetAtIndex(1)):
+                guard.SetAtIndex(0, max(guard.GetAtIndex(0), self._chatter_dwell))
+                guard.SetAtIndex(1, t)
+            return EventStatus.Succeeded()
+        rate = self._burst / span if span > 0 else math.inf
+        return EventStatus.ReachedTermination(
+            self,
+            f"UAV {self._uav} is chattering: {self._burst + 1} broadcasts within {span:.3g} s "
+            f"up to t = {t:.6f} s ({rate:.0f} per second, above "
+            f"coordination.chattering.max_rate = {self._max_rate:g}); the threshold there "
+            f"is {self._threshold(t, previous):.3g}. Set coordination.chattering.action: "
+            "dwell to go on under a minimum inter-event time, or choose a Zeno-free law "
+            "(restarting_clock).")
+
+    def DoGetWitnessFunctions(self, context):
+        return [self._trigger] if self._count(context) else [self._start]
+
+
+class PeriodicBroadcaster(SampleAndHold):
+    """Broadcasts every `period` seconds from t_start on (the 10 Hz baseline)."""
+
+    def __init__(self, uav: int, t_start: float, period: float):
+        super().__init__(uav)
+        self.DeclarePeriodicUnrestrictedUpdateEvent(
+            period, float(t_start), lambda context, state: self._broadcast(context, state))
+
+
+class ContinuousBroadcaster(LeafSystem):
+    """Continuous communication, eq. (3): the packet (gamma_i(t), t, 1) is
+    fresh at every instant, so gamma-hat_i = gamma_i and eq. (4) becomes eq. (3)."""
+
+    def __init__(self, uav: int):
+        super().__init__()
+        self._gamma = self.DeclareVectorInputPort("gamma", 1)
+        self.DeclareVectorOutputPort(
+            "packet", PACKET_SIZE, self._calc_packet,
+            prerequisites_of_calc={self.time_ticket(), self._gamma.ticket()})
+
+    def _calc_packet(self, context, output):
+        output.SetFromVector([self._gamma.Eval(context)[0], context.get_time(), 1.0])

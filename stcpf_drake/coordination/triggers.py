@@ -1,0 +1,85 @@
+"""Triggering thresholds for the sample-and-hold broadcaster, eq. (5) and eq. (14).
+
+A law maps the absolute time t and the time t_k of the last broadcast to the
+threshold that |e_i| must reach before UAV i broadcasts again (`__call__`)
+and to its time derivative (`rate`). Every law works on floats and on numpy
+arrays alike, so the broadcaster's witness and the analysis of a logged run
+share one definition.
+"""
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+
+
+def _exp(x):
+    return math.exp(x) if isinstance(x, float) else np.exp(x)
+
+
+@dataclasses.dataclass(frozen=True)
+class AbsoluteTimeThreshold:
+    """Eq. (5) as printed: alpha / sqrt(l_ii) * exp(-beta t / 2), t absolute."""
+
+    alpha: float
+    beta: float
+    l_ii: float
+    name = "as_printed"
+
+    def __call__(self, t, t_k):
+        return self.alpha / math.sqrt(self.l_ii) * _exp(-0.5 * self.beta * t)
+
+    def rate(self, t, t_k):
+        return -0.5 * self.beta * self(t, t_k)
+
+
+@dataclasses.dataclass(frozen=True)
+class RestartingClockThreshold:
+    """Eq. (5) with the clock of eq. (14): alpha / sqrt(l_ii) * exp(-beta (t - t_k) / 2)."""
+
+    alpha: float
+    beta: float
+    l_ii: float
+    name = "restarting_clock"
+
+    def __call__(self, t, t_k):
+        return self.alpha / math.sqrt(self.l_ii) * _exp(-0.5 * self.beta * (t - t_k))
+
+    def rate(self, t, t_k):
+        return -0.5 * self.beta * self(t, t_k)
+
+
+@dataclasses.dataclass(frozen=True)
+class SeybothThreshold:
+    """Seyboth et al. 2013 (ref. [18]): c0 + c1 * exp(-decay t), t absolute
+    (the scenario calls the decay `rate`)."""
+
+    c0: float
+    c1: float
+    decay: float
+    name = "seyboth"
+
+    def __call__(self, t, t_k):
+        return self.c0 + self.c1 * _exp(-self.decay * t)
+
+    def rate(self, t, t_k):
+        return -self.decay * self.c1 * _exp(-self.decay * t)
+
+
+def zeno_bound(*, k: float, alpha: float, beta: float, l_ii: float, n: int,
+               sup_v: float) -> float:
+    """tau_inf of eq. (14): the positive root of
+    tau = alpha / (mu_sup sqrt(l_ii)) exp(-beta tau / 2),
+    with mu_sup = sqrt(2 k M / n) + k alpha sqrt(l_ii) and M = sup V (eq. 12).
+    """
+    mu_sup = math.sqrt(2.0 * k * sup_v / n) + k * alpha * math.sqrt(l_ii)
+    a = alpha / (mu_sup * math.sqrt(l_ii))
+    lo, hi = 0.0, a          # f(tau) = tau - a exp(-beta tau / 2) is increasing
+    for _ in range(200):     # f(0) = -a < 0 <= f(a)
+        mid = 0.5 * (lo + hi)
+        if mid - a * math.exp(-0.5 * beta * mid) < 0.0:
+            lo = mid
+        else:
+            hi = mid
+    return 0.5 * (lo + hi)

@@ -1,0 +1,43 @@
+"""GraphViz export of the diagrams a user meets (`stcpf-drake diagrams`)."""
+from __future__ import annotations
+
+import re
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+from .builder import build_diagram
+from .scenario import load_scenario
+
+
+def diagram_sources() -> dict[str, str]:
+    """name -> GraphViz source, with Drake's pointer-based ids made stable."""
+    coordination = build_diagram(load_scenario("paper_simulation"))
+    uav = coordination.GetSubsystemByName("uav2")
+    sources = {
+        "paper_simulation": coordination.GetGraphvizString(max_depth=1),
+        "paper_simulation_uav2": uav.GetGraphvizString(),
+    }
+    return {name: stable_ids(text) for name, text in sources.items()}
+
+
+def stable_ids(dot: str) -> str:
+    """Replaces Drake's pointer-valued node ids by their order of appearance."""
+    ids = {}
+    return re.sub(r"\b\d{9,}\b", lambda m: ids.setdefault(m.group(0), f"{len(ids)}"), dot)
+
+
+def export_diagrams(out: Path) -> int:
+    out.mkdir(parents=True, exist_ok=True)
+    dot = shutil.which("dot")
+    for name, text in diagram_sources().items():
+        (out / f"{name}.dot").write_text(text)
+        if dot:
+            subprocess.run([dot, "-Tsvg", str(out / f"{name}.dot"), "-o", str(out / f"{name}.svg")],
+                           check=True)
+        print(f"wrote {out / name}.dot" + (" and .svg" if dot else ""))
+    if not dot:
+        print("GraphViz `dot` was not found, so no .svg was rendered. Install it (Debian: "
+              "`apt-get install graphviz`) and run `stcpf-drake diagrams` again.", file=sys.stderr)
+    return 0

@@ -1,0 +1,102 @@
+"""The communication graph of the team (Section II-A).
+
+An undirected graph given by an edge list over 1-based UAV ids; it yields the
+Laplacian L = D - A, its diagonal l_ii and the algebraic connectivity rho2(L)
+of Lemma 1.
+"""
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+
+
+@dataclasses.dataclass(frozen=True)
+class CommunicationGraph:
+    """Undirected, unweighted graph on UAVs 1..n (ids are 1-based)."""
+
+    n: int
+    edges: tuple[tuple[int, int], ...]
+
+    @classmethod
+    def from_edges(cls, n: int, edges) -> "CommunicationGraph":
+        """Checks the edge list and normalises it to sorted pairs (i < j).
+
+        Raises ValueError for self edges, ids outside 1..n, repeated edges and
+        graphs that are not connected (consensus needs rho2(L) > 0).
+        """
+        if n < 1:
+            raise ValueError(f"a team needs at least one UAV, got n = {n}")
+        seen = set()
+        for index, edge in enumerate(edges):
+            if len(edge) != 2:
+                raise ValueError(f"team.edges[{index}] = {list(edge)}: an edge is a pair [i, j]")
+            i, j = (int(v) for v in edge)
+            if i != edge[0] or j != edge[1]:
+                raise ValueError(f"team.edges[{index}] = {list(edge)}: UAV ids are integers")
+            for v in (i, j):
+                if not 1 <= v <= n:
+                    raise ValueError(
+                        f"team.edges[{index}] = {[i, j]}: UAV {v} does not exist; "
+                        f"ids run from 1 to {n} (one per entry of team.start_times)")
+            if i == j:
+                raise ValueError(f"team.edges[{index}] = {[i, j]}: a self edge is not allowed")
+            pair = (min(i, j), max(i, j))
+            if pair in seen:
+                raise ValueError(
+                    f"team.edges[{index}] = {[i, j]}: edge {list(pair)} is given twice; "
+                    "the graph is undirected, so [i, j] and [j, i] are the same edge")
+            seen.add(pair)
+        graph = cls(n=n, edges=tuple(sorted(seen)))
+        components = graph.components()
+        if len(components) > 1:
+            raise ValueError(
+                "team.edges: the communication graph is not connected; its components are "
+                + ", ".join(str(sorted(c)) for c in components)
+                + ". Add edges so that every UAV can reach every other one.")
+        return graph
+
+    @property
+    def adjacency(self) -> np.ndarray:
+        a = np.zeros((self.n, self.n))
+        for i, j in self.edges:
+            a[i - 1, j - 1] = a[j - 1, i - 1] = 1.0
+        return a
+
+    @property
+    def laplacian(self) -> np.ndarray:
+        """L = D - A; every row sums to zero."""
+        a = self.adjacency
+        return np.diag(a.sum(axis=1)) - a
+
+    @property
+    def degrees(self) -> np.ndarray:
+        """l_ii, the number of neighbours of each UAV."""
+        return self.adjacency.sum(axis=1)
+
+    @property
+    def rho2(self) -> float:
+        """The smallest positive eigenvalue of L (Lemma 1)."""
+        if self.n == 1:
+            return 0.0
+        return float(np.linalg.eigvalsh(self.laplacian)[1])
+
+    def neighbours(self, uav: int) -> tuple[int, ...]:
+        """Neighbours of a UAV, 1-based ids in increasing order."""
+        return tuple(sorted({j for i, j in self.edges if i == uav}
+                            | {i for i, j in self.edges if j == uav}))
+
+    def components(self) -> list[set[int]]:
+        left = set(range(1, self.n + 1))
+        found = []
+        while left:
+            stack = [left.pop()]
+            component = set(stack)
+            while stack:
+                for v in self.neighbours(stack.pop()):
+                    if v in left:
+                        left.remove(v)
+                        component.add(v)
+                        stack.append(v)
+            found.append(component)
+        return found

@@ -1,0 +1,239 @@
+"""Scenario files: dataclasses loaded with Drake's `yaml_load_typed`.
+
+A scenario holds everything a run needs; `load_scenario` reads one (a bundled
+name or a path), `validate` checks it before any Drake system is built, with
+messages that name the key, the value and what is allowed. Misspelt keys are
+rejected by `yaml_load_typed` itself.
+"""
+
+import dataclasses
+import math
+from importlib import resources
+from pathlib import Path
+
+from pydrake.common.yaml import yaml_dump_typed, yaml_load_typed
+from pydrake.systems.analysis import GetIntegrationSchemes, SimulatorConfig
+
+from .graph import CommunicationGraph
+
+PROTOCOLS = ("continuous", "periodic", "self_triggered")
+LAWS = ("as_printed", "restarting_clock", "seyboth")
+CHATTERING_ACTIONS = ("stop", "dwell")
+MAX_TEAM_SIZE = 1000
+
+
+class ScenarioError(ValueError):
+    """A scenario that cannot run; the message names the key and what is allowed."""
+
+
+@dataclasses.dataclass
+class TeamConfig:
+    """The UAVs (one start time each; ids are 1-based) and their graph."""
+
+    start_times: list[float] = dataclasses.field(default_factory=lambda: [2.0, 4.0, 7.0])
+    edges: list[list[int]] = dataclasses.field(default_factory=lambda: [[1, 2], [2, 3]])
+
+
+@dataclasses.dataclass
+class TriggerConfig:
+    """The threshold of eq. (5).
+
+    law: as_printed (alpha, beta; absolute t), restarting_clock (alpha, beta;
+    t - t_k, the clock of eq. 14) or seyboth (c0 + c1 exp(-rate t)).
+    dwell: a minimum time between two broadcasts of one UAV, s (0 for none).
+    """
+
+    law: str = "restarting_clock"
+    alpha: float = 0.5
+    beta: float = 2.0
+    c0: float = 0.0
+    c1: float = 0.5
+    rate: float = 0.5
+    dwell: float = 0.0
+
+
+@dataclasses.dataclass
+class ChatteringConfig:
+    """What to do when one UAV broadcasts faster than max_rate (per second,
+    counted over `window` seconds): stop the run, or impose `dwell` from then on."""
+
+    max_rate: float = 100.0
+    window: float = 0.5
+    action: str = "stop"
+    dwell: float = 0.01
+
+
+@dataclasses.dataclass
+class CoordinationConfig:
+    """The consensus protocol: continuous (eq. 3, gain k = k_c), periodic
+    (broadcast every `period` s) or self_triggered (eqs. 4-5, `trigger`)."""
+
+    protocol: str = "self_triggered"
+    k: float = 0.5
+    period: float = 0.1
+    trigger: TriggerConfig = dataclasses.field(default_factory=TriggerConfig)
+    chattering: ChatteringConfig = dataclasses.field(default_factory=ChatteringConfig)
+
+
+@dataclasses.dataclass
+class OutputConfig:
+    """log_period: sampling of the time series, s (0: every Simulator step,
+    which includes the instant before and after every event).
+    compare_continuous: also run the continuous protocol for Fig. 4."""
+
+    log_period: float = 0.0
+    compare_continuous: bool = True
+    figures: bool = True
+
+
+def _default_simulator_config() -> SimulatorConfig:
+    # Witness isolation is 0.01 * accuracy seconds wide: 1e-8 s here.
+    return SimulatorConfig(accuracy=1e-6, max_step_size=0.1)
+
+
+@dataclasses.dataclass
+class Scenario:
+    """One run. The defaults are the simulation of Section IV."""
+
+    description: str = ""
+    duration: float = 30.0
+    team: TeamConfig = dataclasses.field(default_factory=TeamConfig)
+    coordination: CoordinationConfig = dataclasses.field(default_factory=CoordinationConfig)
+    simulator: SimulatorConfig = dataclasses.field(default_factory=_default_simulator_config)
+    output: OutputConfig = dataclasses.field(default_factory=OutputConfig)
+
+    @property
+    def n(self) -> int:
+        return len(self.team.start_times)
+
+    def graph(self) -> CommunicationGraph:
+        try:
+            return CommunicationGraph.from_edges(self.n, self.team.edges)
+        except ValueError as error:
+            raise ScenarioError(str(error)) from None
+
+    def to_yaml(self) -> str:
+        return yaml_dump_typed(self)
+
+
+def bundled_scenarios() -> list[str]:
+    """Names of the scenarios shipped with the package."""
+    folder = resources.files("stcpf_drake") / "scenarios"
+    return sorted(p.name[:-5] for p in folder.iterdir() if p.name.endswith(".yaml"))
+
+
+def scenario_path(name_or_path: str | Path) -> Path:
+    """A bundled scenario's file, or the given path if it exists."""
+    path = Path(name_or_path)
+    if path.is_file():
+        return path
+    bundled = resources.files("stcpf_drake") / "scenarios" / f"{name_or_path}.yaml"
+    if bundled.is_file():
+        return Path(str(bundled))
+    raise ScenarioError(
+        f"no scenario file {str(name_or_path)!r} and no bundled scenario of that name; "
+        f"bundled: {', '.join(bundled_scenarios())}")
+
+
+def _overlay_yaml(dotted: str, value: str) -> str:
+    """`a.b.c`, `v` -> `a: {b: {c: v}}` for an override on the command line."""
+    text = value
+    for key in reversed(dotted.split(".")):
+        if not key.isidentifier():
+            raise ScenarioError(f"override {dotted}={value}: {key!r} is not a key name")
+        text = f"{{{key}: {text}}}"
+    return text[1:-1]
+
+
+def load_scenario(name_or_path: "str | Path | None" = "paper_simulation", *,
+                  overrides: dict[str, str] | None = None,
+                  data: str | None = None) -> Scenario:
+    """Loads and validates a scenario.
+
+    name_or_path: a bundled name (see `bundled_scenarios()`) or a YAML file.
+    overrides: dotted keys to YAML values, e.g. {"coordination.k": "0.8"}.
+    data: YAML text read on top of the file (or of the defaults if
+      name_or_path is None).
+    """
+    scenario = Scenario()
+    sources = []
+    if name_or_path is not None:
+        path = scenario_path(name_or_path)
+        sources.append((str(path), dict(filename=str(path))))
+    if data is not None:
+        sources.append(("the given YAML text", dict(data=data)))
+    for key, value in (overrides or {}).items():
+        sources.append((f"override {key}={value}", dict(data=_overlay_yaml(key, value))))
+    for where, source in sources:
+        try:
+            scenario = yaml_load_typed(schema=Scenario, defaults=scenario, **source)
+        except (RuntimeError, ValueError, TypeError) as error:
+            raise ScenarioError(f"{where}: {error}") from None
+    validate(scenario)
+    return scenario
+
+
+def _check(condition: bool, key: str, value, allowed: str):
+    if not condition:
+        raise ScenarioError(f"{key} = {value!r}: {allowed}")
+
+
+def _positive(key: str, value):
+    _check(isinstance(value, (int, float)) and math.isfinite(value) and value > 0,
+           key, value, "must be a finite number > 0")
+
+
+def _non_negative(key: str, value):
+    _check(isinstance(value, (int, float)) and math.isfinite(value) and value >= 0,
+           key, value, "must be a finite number >= 0")
+
+
+def validate(scenario: Scenario) -> Scenario:
+    """Checks a scenario; raises ScenarioError naming the first bad key."""
+    _positive("duration", scenario.duration)
+    starts = scenario.team.start_times
+    _check(2 <= len(starts) <= MAX_TEAM_SIZE, "team.start_times", f"{len(starts)} entries",
+           f"give one start time per UAV, 2 to {MAX_TEAM_SIZE} UAVs")
+    for i, t in enumerate(starts):
+        _non_negative(f"team.start_times[{i}]", t)
+        _check(t < scenario.duration, f"team.start_times[{i}]", t,
+               f"UAV {i + 1} would start after the run ends (duration {scenario.duration})")
+    scenario.graph()
+
+    c = scenario.coordination
+    _check(c.protocol in PROTOCOLS, "coordination.protocol", c.protocol,
+           f"allowed: {', '.join(PROTOCOLS)}")
+    _positive("coordination.k", c.k)
+    if c.protocol == "periodic":
+        _positive("coordination.period", c.period)
+    if c.protocol == "self_triggered":
+        tr = c.trigger
+        _check(tr.law in LAWS, "coordination.trigger.law", tr.law, f"allowed: {', '.join(LAWS)}")
+        if tr.law == "seyboth":
+            _non_negative("coordination.trigger.c0", tr.c0)
+            _non_negative("coordination.trigger.c1", tr.c1)
+            _check(tr.c0 + tr.c1 > 0, "coordination.trigger.c0 + c1", tr.c0 + tr.c1,
+                   "must be > 0, or the threshold is zero from the start")
+            _positive("coordination.trigger.rate", tr.rate)
+        else:
+            _positive("coordination.trigger.alpha", tr.alpha)
+            _positive("coordination.trigger.beta", tr.beta)
+        _non_negative("coordination.trigger.dwell", tr.dwell)
+        ch = c.chattering
+        _positive("coordination.chattering.max_rate", ch.max_rate)
+        _positive("coordination.chattering.window", ch.window)
+        _check(ch.max_rate * ch.window >= 1, "coordination.chattering.max_rate * window",
+               ch.max_rate * ch.window, "must be >= 1 broadcast")
+        _check(ch.action in CHATTERING_ACTIONS, "coordination.chattering.action", ch.action,
+               f"allowed: {', '.join(CHATTERING_ACTIONS)}")
+        _positive("coordination.chattering.dwell", ch.dwell)
+
+    sim = scenario.simulator
+    _check(sim.integration_scheme in GetIntegrationSchemes(), "simulator.integration_scheme",
+           sim.integration_scheme, f"allowed: {', '.join(GetIntegrationSchemes())}")
+    _positive("simulator.accuracy", sim.accuracy)
+    _positive("simulator.max_step_size", sim.max_step_size)
+    _check(sim.start_time == 0, "simulator.start_time", sim.start_time,
+           "the mission begins at t = 0 (gamma_i(0) = 0); shift team.start_times instead")
+    _non_negative("output.log_period", scenario.output.log_period)
+    return scenario

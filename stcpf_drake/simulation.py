@@ -1,0 +1,197 @@
+"""Runs a scenario's Diagram in Drake's Simulator and collects what happened.
+
+`simulate(scenario)` builds the Diagram, advances it to `duration` and
+returns a `Run`: the broadcasts of every UAV, the logged time series, the
+final state, the Simulator's statistics and how the run ended.
+
+Step hints: a self-triggered broadcaster foresees its next trigger from its
+own state (output `next_trigger`). The run loop ends Simulator steps half an
+isolation window before and after the earliest foreseen trigger, so Drake's
+witness isolation starts from a bracket one window wide instead of bisecting
+a whole step many times over. The witness functions still decide every
+event; `hints=False` runs plain `AdvanceTo(duration)` and gives the same
+events (tests hold the two together).
+"""
+from __future__ import annotations
+
+import dataclasses
+import math
+import time
+from typing import Callable
+
+import numpy as np
+from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
+from pydrake.systems.framework import Diagram
+
+from .builder import build_diagram, make_threshold, telemetry_fields
+from .coordination.consensus import mu_at
+from .coordination.packet import COUNT, GAMMA_K, T_K, estimate
+from .scenario import Scenario, validate
+
+
+@dataclasses.dataclass
+class Run:
+    """What one simulation produced. UAV i is index i - 1 in every list."""
+
+    scenario: Scenario
+    status: str                      # "completed" or "stopped"
+    message: str                     # why it stopped ("" if completed)
+    t_end: float                     # simulated time reached, s
+    wall_time: float                 # s, AdvanceTo only
+    broadcasts: list[np.ndarray]     # per UAV: (k, 2) array of (t_k, gamma(t_k)); None if continuous
+    final_gamma: np.ndarray          # gamma_i at t_end
+    series: dict[str, np.ndarray]    # "t" (T,), and (N, T) arrays, see `collect_series`
+    dwell_imposed: list[float | None]  # time a chattering dwell began, per UAV
+    statistics: dict[str, int]
+
+    @property
+    def n(self) -> int:
+        return self.scenario.n
+
+
+def isolation_window(scenario: Scenario) -> float:
+    """The witness isolation window of Drake's Simulator for this scenario, s."""
+    sim = scenario.simulator
+    if sim.use_error_control:
+        return 0.01 * sim.accuracy
+    return 0.01 * sim.accuracy * sim.max_step_size
+
+
+def _uav(diagram: Diagram, i: int):
+    return diagram.GetSubsystemByName(f"uav{i}")
+
+
+def collect_series(scenario: Scenario, diagram: Diagram, context) -> dict[str, np.ndarray]:
+    """The logged signals of every UAV on the log's sample times.
+
+    gamma, mu, gamma_hat (the UAV's own broadcast estimate), error (e_i),
+    threshold (of eq. 5; NaN where the protocol has none), started.
+    """
+    fields = telemetry_fields(scenario)
+    offsets = dict(zip(fields, np.cumsum([0] + list(fields.values()))))
+    out = {key: [] for key in ("gamma", "mu", "gamma_hat", "error", "threshold", "started")}
+    t = None
+    graph = scenario.graph()
+    for i in range(1, scenario.n + 1):
+        log = _uav(diagram, i).GetSubsystemByName("log").FindLog(context)
+        t, data = log.sample_times(), log.data()
+
+        def field(name, k=0):
+            return data[offsets[name] + k]
+        gamma_k, t_k, count = (field("packet", j) for j in (GAMMA_K, T_K, COUNT))
+        out["gamma"].append(field("gamma"))
+        out["mu"].append(mu_at((field("mu_affine", 0), field("mu_affine", 1)), t))
+        out["gamma_hat"].append(estimate(gamma_k, t_k, count, t))
+        out["started"].append(field("started"))
+        if "error" in fields:
+            out["error"].append(field("error"))
+        else:
+            out["error"].append(np.zeros_like(t))
+        if scenario.coordination.protocol == "self_triggered":
+            law = make_threshold(scenario, float(len(graph.neighbours(i))))
+            out["threshold"].append(np.where(count > 0, law(t, t_k), np.nan))
+        else:
+            out["threshold"].append(np.full_like(t, np.nan))
+    series = {key: np.array(value) for key, value in out.items()}
+    series["t"] = np.asarray(t)
+    return series
+
+
+def broadcasts_from_log(packets: np.ndarray, final_packet: np.ndarray) -> np.ndarray:
+    """The (t_k, gamma(t_k)) of every broadcast, from a per-step packet log
+    (3, T) and the packet in the final state (a broadcast in the run's last
+    event is in the state but not yet in the log)."""
+    packets = np.column_stack([packets, final_packet])
+    counts = packets[COUNT]
+    first = np.flatnonzero(np.diff(np.concatenate([[0.0], counts])) != 0)
+    found = counts[first]
+    if not np.array_equal(found, np.arange(1, len(found) + 1)):
+        raise RuntimeError(f"broadcast log skips a packet: counts {found.tolist()}")
+    return np.column_stack([packets[T_K, first], packets[GAMMA_K, first]])
+
+
+def simulate(scenario: Scenario, *, hints: bool = True,
+             progress: Callable[[float, float], None] | None = None) -> Run:
+    """Runs a scenario. `progress(t, duration)` is called as the run advances."""
+    validate(scenario)
+    diagram = build_diagram(scenario)
+    simulator = Simulator(diagram)
+    ApplySimulatorConfig(scenario.simulator, simulator)
+    context = simulator.get_mutable_context()
+    context.SetAccuracy(scenario.simulator.accuracy)   # witnesses need it (not set by the config)
+    duration = scenario.duration
+    lead = 0.5 * isolation_window(scenario)
+    foresight = []
+    if hints:
+        for i in range(1, scenario.n + 1):
+            broadcaster = _uav(diagram, i).GetSubsystemByName("broadcaster")
+            if broadcaster.HasOutputPort("next_trigger"):
+                foresight.append((broadcaster.GetOutputPort("next_trigger"),
+                                  broadcaster.GetMyContextFromRoot(context)))
+
+    def advance(t_target):
+        status = simulator.AdvanceTo(min(t_target, duration))
+        if progress is not None:
+            progress(context.get_time(), duration)
+        return status
+
+    wall = time.perf_counter()
+    simulator.Initialize()
+    status = None
+    while context.get_time() < duration:
+        t = context.get_time()
+        if not foresight:
+            status = advance(t + max(duration / 100.0, 1.0) if progress else duration)
+        else:
+            hint = min(port.Eval(sub)[0] for port, sub in foresight)
+            if math.isinf(hint):
+                status = advance(t + 1.0)
+            else:
+                hint = max(hint, t + lead)
+                if hint - lead > t:
+                    status = advance(hint - lead)
+                if status is None or status.succeeded():
+                    status = advance(hint + lead)
+        if not status.succeeded():
+            break
+    wall = time.perf_counter() - wall
+
+    stopped = status is not None and not status.succeeded()
+    broadcasts, dwell, final_gamma = [], [], []
+    for i in range(1, scenario.n + 1):
+        uav = _uav(diagram, i)
+        clock = uav.GetSubsystemByName("mission_clock")
+        final_gamma.append(clock.GetOutputPort("gamma").Eval(clock.GetMyContextFromRoot(context))[0])
+        broadcaster = uav.GetSubsystemByName("broadcaster")
+        sub = broadcaster.GetMyContextFromRoot(context)
+        if uav.HasSubsystemNamed("broadcast_log"):
+            packets = uav.GetSubsystemByName("broadcast_log").FindLog(context).data()
+            broadcasts.append(broadcasts_from_log(
+                packets, broadcaster.GetOutputPort("packet").Eval(sub)))
+        else:
+            broadcasts.append(None)
+        imposed = None
+        if broadcaster.HasOutputPort("guard"):
+            value = broadcaster.GetOutputPort("guard").Eval(sub)[1]
+            imposed = None if math.isnan(value) else float(value)
+        dwell.append(imposed)
+    integrator = simulator.get_integrator()
+    return Run(
+        scenario=scenario,
+        status="stopped" if stopped else "completed",
+        message=status.message() if stopped else "",
+        t_end=context.get_time(),
+        wall_time=wall,
+        broadcasts=broadcasts,
+        final_gamma=np.array(final_gamma),
+        series=collect_series(scenario, diagram, context),
+        dwell_imposed=dwell,
+        statistics={
+            "simulator_steps": simulator.get_num_steps_taken(),
+            "integrator_steps": integrator.get_num_steps_taken(),
+            "derivative_evaluations": integrator.get_num_derivative_evaluations(),
+            "unrestricted_updates": simulator.get_num_unrestricted_updates(),
+        })
+
+
+__all__ = ["Run", "broadcasts_from_log", "collect_series", "isolation_window", "simulate"]

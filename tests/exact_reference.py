@@ -1,0 +1,108 @@
+"""An exact event-driven solution of the self-triggered consensus, eqs. (2), (4), (5).
+
+Written from the paper's equations alone, sharing no code with the package:
+between two events every mu_i is affine in t (gamma-hat_j grows at rate 1),
+so gamma_i and e_i are quadratic in t, and each trigger instant is the first
+root of threshold(t) - |e_i(t)|, bracketed on a fine grid and then bisected
+to round-off.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+
+def laplacian(n, edges):
+    lap = np.zeros((n, n))
+    for i, j in edges:
+        lap[i - 1, j - 1] -= 1.0
+        lap[j - 1, i - 1] -= 1.0
+        lap[i - 1, i - 1] += 1.0
+        lap[j - 1, j - 1] += 1.0
+    return lap
+
+
+def threshold_function(law, alpha=0.5, beta=2.0, c0=0.0, c1=0.5, rate=0.5):
+    """thr(t, t_k, l_ii) for the laws named in SPEC.md."""
+    if law == "restarting_clock":
+        return lambda t, tk, lii: alpha / np.sqrt(lii) * np.exp(-beta * (t - tk) / 2)
+    if law == "as_printed":
+        return lambda t, tk, lii: alpha / np.sqrt(lii) * np.exp(-beta * t / 2)
+    if law == "seyboth":
+        return lambda t, tk, lii: c0 + c1 * np.exp(-rate * t)
+    raise ValueError(law)
+
+
+def solve(start_times, edges, k, duration, thr, grid=1e-3, dwell=0.0):
+    """Returns (events, gamma_final): events[i] is the list of (t, gamma) of UAV i+1."""
+    n = len(start_times)
+    lap = laplacian(n, edges)
+    deg = np.diag(lap).copy()
+    gamma = np.zeros(n)
+    err = np.zeros(n)              # e_i = gamma-hat_i - gamma_i
+    g_k = np.zeros(n)              # packet: gamma at last broadcast
+    t_k = np.zeros(n)              # packet: time of last broadcast
+    sent = np.zeros(n, dtype=bool)
+    started = np.zeros(n, dtype=bool)
+    events = [[] for _ in range(n)]
+    t = 0.0
+
+    def broadcast(i, now):
+        g_k[i], t_k[i], sent[i], err[i] = gamma[i], now, True, 0.0
+        events[i].append((now, gamma[i]))
+
+    for i in range(n):
+        if start_times[i] <= 0.0:
+            started[i] = True
+            broadcast(i, 0.0)
+    while t < duration:
+        # mu(t + tau) = m + b tau on this interval
+        hat0 = np.where(sent, g_k + (t - t_k), 0.0)
+        m = -k * lap @ hat0
+        b = -k * lap @ sent.astype(float)
+        pending = [start_times[i] for i in range(n) if not started[i]]
+        horizon = min([duration] + pending) - t
+        best_tau, best = horizon, None
+        for i in range(n):
+            if not started[i]:
+                continue
+            taus = np.arange(0.0, horizon + grid, grid)
+            taus[-1] = min(taus[-1], horizon)
+            e = err[i] - m[i] * taus - 0.5 * b[i] * taus ** 2
+            g = thr(t + taus, t_k[i], deg[i]) - np.abs(e)
+            g = np.maximum(g, t_k[i] + dwell - (t + taus))
+            hits = np.nonzero((g[1:] <= 0) & (g[:-1] > 0))[0]
+            if len(hits) == 0:
+                continue
+            lo, hi = taus[hits[0]], taus[hits[0] + 1]
+
+            def gap(tau):
+                e_tau = err[i] - m[i] * tau - 0.5 * b[i] * tau ** 2
+                return max(thr(t + tau, t_k[i], deg[i]) - abs(e_tau),
+                           t_k[i] + dwell - (t + tau))
+            for _ in range(200):
+                mid = 0.5 * (lo + hi)
+                if gap(mid) > 0:
+                    lo = mid
+                else:
+                    hi = mid
+                if hi - lo < 1e-15 * max(1.0, t):
+                    break
+            if hi < best_tau:
+                best_tau, best = hi, i
+        tau = best_tau
+        gamma += started * (tau + m * tau + 0.5 * b * tau ** 2)
+        err -= started * (m * tau + 0.5 * b * tau ** 2)
+        t += tau
+        if best is not None:
+            broadcast(best, t)
+        for i in range(n):
+            if not started[i] and start_times[i] <= t + 1e-15:
+                started[i] = True
+                broadcast(i, t)
+    return events, gamma
+
+
+if __name__ == "__main__":
+    ev, g = solve([2.0, 4.0, 7.0], [(1, 2), (2, 3)], 0.5, 30.0,
+                  threshold_function("restarting_clock"))
+    print([len(e) for e in ev], np.round(g, 4))

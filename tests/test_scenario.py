@@ -1,0 +1,68 @@
+import pytest
+
+from stcpf_drake.scenario import ScenarioError, bundled_scenarios, load_scenario
+
+BASE = "paper_simulation"
+
+
+def test_bundled_scenarios_load():
+    names = bundled_scenarios()
+    assert {"paper_simulation", "as_printed", "seyboth", "periodic", "continuous"} <= set(names)
+    for name in names:
+        load_scenario(name)
+
+
+def test_paper_simulation_values():
+    s = load_scenario(BASE)
+    assert s.team.start_times == [2.0, 4.0, 7.0]
+    assert s.team.edges == [[1, 2], [2, 3]]
+    assert (s.coordination.k, s.coordination.trigger.alpha, s.coordination.trigger.beta) == \
+        (0.5, 0.5, 2.0)
+
+
+def test_override_and_path(tmp_path):
+    s = load_scenario(BASE, overrides={"coordination.trigger.law": "seyboth",
+                                       "team.start_times": "[0.0, 1.0, 2.0]"})
+    assert s.coordination.trigger.law == "seyboth" and s.team.start_times == [0.0, 1.0, 2.0]
+    path = tmp_path / "mine.yaml"
+    path.write_text(s.to_yaml())
+    assert load_scenario(path).to_yaml() == s.to_yaml()
+
+
+@pytest.mark.parametrize("yaml, key", [
+    ("team: {edges: [[1, 2]]}", "not connected"),
+    ("team: {edges: [[1, 2], [2, 1], [2, 3]]}", "given twice"),
+    ("team: {edges: [[1, 1], [1, 2], [2, 3]]}", "self edge"),
+    ("team: {edges: [[1, 2], [2, 5]]}", "UAV 5 does not exist"),
+    ("team: {start_times: [2.0, 4.0]}", "UAV 3 does not exist"),
+    ("team: {start_times: [2.0, -1.0, 7.0]}", r"team.start_times\[1\]"),
+    ("team: {start_times: [2.0]}", "team.start_times"),
+    ("team: {start_times: [2.0, 4.0, 40.0]}", "after the run ends"),
+    ("coordination: {k: 0.0}", "coordination.k"),
+    ("coordination: {k: -1.0}", "coordination.k"),
+    ("coordination: {k: .nan}", "coordination.k"),
+    ("coordination: {trigger: {alpha: 0.0}}", "coordination.trigger.alpha"),
+    ("coordination: {trigger: {beta: -2.0}}", "coordination.trigger.beta"),
+    ("coordination: {trigger: {law: seyboth, rate: 0.0}}", "coordination.trigger.rate"),
+    ("coordination: {trigger: {law: seyboth, c0: 0.0, c1: 0.0}}", "c0 \\+ c1"),
+    ("coordination: {protocol: gossip}", "coordination.protocol.*allowed"),
+    ("coordination: {trigger: {law: magic}}", "coordination.trigger.law.*allowed"),
+    ("coordination: {protocol: periodic, period: 0.0}", "coordination.period"),
+    ("coordination: {chattering: {action: ignore}}", "coordination.chattering.action"),
+    ("coordination: {trigger: {alpah: 0.5}}", "alpah"),
+    ("duraton: 30.0", "duraton"),
+    ("duration: 0.0", "duration"),
+    ("duration: -5.0", "duration"),
+    ("duration: .inf", "duration"),
+    ("duration: fast", "fast"),
+    ("simulator: {accuracy: 0.0}", "simulator.accuracy"),
+    ("simulator: {integration_scheme: magic}", "simulator.integration_scheme"),
+])
+def test_bad_input_names_the_key(yaml, key):
+    with pytest.raises(ScenarioError, match=key):
+        load_scenario(BASE, data=yaml)
+
+
+def test_unknown_scenario_lists_the_bundled_ones():
+    with pytest.raises(ScenarioError, match="paper_simulation"):
+        load_scenario("no_such_scenario")
