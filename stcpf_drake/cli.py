@@ -87,7 +87,9 @@ def main(argv: list[str] | None = None) -> int:
         description="Self-triggered cooperative path following as a Drake hybrid diagram.")
     commands = parser.add_subparsers(dest="command", required=True)
     run = commands.add_parser("run", help="run a scenario and save its results")
-    run.add_argument("scenario", help="a bundled scenario name (see `scenarios`) or a YAML file")
+    run.add_argument("scenario", nargs="?", default="paper_simulation",
+                     help="a bundled scenario name (see `scenarios`) or a YAML file "
+                          "(default: paper_simulation)")
     run.add_argument("--out", help="results folder (default: results/<scenario>)")
     run.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                      help="override a scenario key, e.g. --set coordination.k=0.8")

@@ -23,9 +23,22 @@ def diagram_sources() -> dict[str, str]:
 
 
 def stable_ids(dot: str) -> str:
-    """Replaces Drake's pointer-valued node ids by their order of appearance."""
+    """Renumbers Drake's system ids (`_26`, `cluster26...`, `s9`), which count every system
+    made in the process, in their order of appearance, and sorts each run of edges (Drake
+    orders them by id)."""
     ids = {}
-    return re.sub(r"\b\d{9,}\b", lambda m: ids.setdefault(m.group(0), f"{len(ids)}"), dot)
+
+    def renumber(match):
+        return match.group(1) + ids.setdefault(match.group(2), str(len(ids)))
+    lines = re.sub(r"(?<![A-Za-z0-9])(_|s|clusters|cluster)(\d+)", renumber, dot).split("\n")
+    out, edges = [], []
+    for line in lines + [""]:
+        if " -> " in line:
+            edges.append(line)
+            continue
+        out += sorted(edges) + [line]
+        edges = []
+    return "\n".join(out[:-1])
 
 
 def export_diagrams(out: Path) -> int:

@@ -1,0 +1,182 @@
+"""The coordination layer against an exact solution and the paper's invariants."""
+import numpy as np
+import pytest
+from scipy.linalg import expm
+
+from exact_reference import laplacian, solve, threshold_function
+from stcpf_drake import load_scenario, simulate
+from stcpf_drake.analysis import lyapunov, tau_inf
+from stcpf_drake.simulation import isolation_window
+
+PAPER_COUNTS = (18, 18, 12)
+SPEC_FINAL_GAMMA = (24.6954, 24.7078, 24.6950)    # SPEC.md, exact event-driven solution
+
+
+@pytest.fixture(scope="module")
+def paper_run():
+    return simulate(load_scenario("paper_simulation"))
+
+
+def reference_of(scenario):
+    tr = scenario.coordination.trigger
+    thr = threshold_function(tr.law, alpha=tr.alpha, beta=tr.beta, c0=tr.c0, c1=tr.c1,
+                             rate=tr.rate)
+    return solve(scenario.team.start_times, scenario.team.edges, scenario.coordination.k,
+                 scenario.duration, thr, dwell=tr.dwell)
+
+
+def assert_events_match(run, reference_events, tol=1e-6):
+    for i, (got, want) in enumerate(zip(run.broadcasts, reference_events), start=1):
+        want = np.array(want)
+        assert len(got) == len(want), f"UAV {i}: {len(got)} broadcasts, exact {len(want)}"
+        np.testing.assert_allclose(got[:, 0], want[:, 0], atol=tol, rtol=0,
+                                   err_msg=f"UAV {i} broadcast times")
+        np.testing.assert_allclose(got[:, 1], want[:, 1], atol=tol, rtol=0,
+                                   err_msg=f"UAV {i} broadcast gammas")
+
+
+def test_paper_simulation_reproduces_section_iv(paper_run):
+    counts = [len(b) for b in paper_run.broadcasts]
+    assert all(abs(c - p) <= 2 for c, p in zip(counts, PAPER_COUNTS)), counts
+    np.testing.assert_allclose(paper_run.final_gamma, SPEC_FINAL_GAMMA, atol=1e-4)
+    assert paper_run.status == "completed" and paper_run.t_end == 30.0
+
+
+def test_paper_events_match_exact_solution(paper_run):
+    events, gamma = reference_of(paper_run.scenario)
+    assert_events_match(paper_run, events)
+    np.testing.assert_allclose(paper_run.final_gamma, gamma, atol=1e-6)
+
+
+def random_connected_edges(rng, n):
+    order = rng.permutation(n) + 1
+    edges = {tuple(sorted((int(order[i]), int(order[rng.integers(0, i)])))) for i in range(1, n)}
+    for _ in range(rng.integers(0, n)):
+        i, j = rng.choice(n, 2, replace=False) + 1
+        edges.add((int(min(i, j)), int(max(i, j))))
+    return [list(e) for e in sorted(edges)]
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_random_cases_match_exact_solution(seed):
+    rng = np.random.default_rng(seed)
+    n = int(rng.integers(3, 7))
+    law = ["restarting_clock", "restarting_clock", "seyboth"][seed % 3]
+    starts = np.round(np.sort(rng.uniform(0.0, 6.0, n)), 3).tolist()
+    yaml = (f"duration: 15.0\nteam: {{start_times: {starts}, "
+            f"edges: {random_connected_edges(rng, n)}}}\n"
+            f"coordination: {{k: {rng.uniform(0.2, 1.5):.3f}, trigger: {{law: {law}, "
+            f"alpha: {rng.uniform(0.2, 1.0):.3f}, beta: {rng.uniform(0.5, 3.0):.3f}, "
+            f"c0: {rng.uniform(0.005, 0.05):.3f}, c1: {rng.uniform(0.1, 0.8):.3f}, "
+            f"rate: {rng.uniform(0.1, 1.0):.3f}}}}}\n")
+    scenario = load_scenario(None, data=yaml)
+    run = simulate(scenario)
+    events, gamma = reference_of(scenario)
+    assert_events_match(run, events)
+    np.testing.assert_allclose(run.final_gamma, gamma, atol=1e-6)
+
+
+def test_step_hints_do_not_change_events(paper_run):
+    plain = simulate(paper_run.scenario, hints=False)
+    assert_events_match(plain, [b.tolist() for b in paper_run.broadcasts])
+
+
+def test_error_stays_below_threshold(paper_run):
+    """|e_i| <= threshold on every logged sample, up to what the isolation window allows
+    (|mu_i| times the window)."""
+    s = paper_run.series
+    allowance = np.abs(s["mu"]) * isolation_window(paper_run.scenario) + 1e-12
+    live = ~np.isnan(s["threshold"])
+    assert live.sum() > 300
+    assert np.all(np.abs(s["error"][live]) <= s["threshold"][live] + allowance[live])
+    # and the error really reaches the threshold before each broadcast
+    assert np.max(np.abs(s["error"][live]) / s["threshold"][live]) > 0.999
+
+
+def test_error_is_the_estimate_minus_gamma(paper_run):
+    s = paper_run.series
+    live = ~np.isnan(s["threshold"])
+    np.testing.assert_allclose(s["error"][live], (s["gamma_hat"] - s["gamma"])[live], atol=1e-12)
+
+
+def test_average_mission_time_grows_at_rate_one(paper_run):
+    """Eq. (7): once all UAVs have started, d gamma-bar / dt = 1."""
+    s = paper_run.series
+    after = s["t"] > 7.0
+    t, mean = s["t"][after], s["gamma"][:, after].mean(axis=0)
+    drift = (mean - t) - (mean[0] - t[0])      # gamma-bar(t) - t stays constant
+    assert np.abs(drift).max() < 1e-9
+    np.testing.assert_allclose(s["mu"][:, after].sum(axis=0), 0.0, atol=1e-12)
+
+
+def test_restarting_clock_intervals_respect_zeno_bound(paper_run):
+    """Eq. (14): every inter-event time once all have started is >= tau_inf."""
+    bounds = tau_inf(paper_run)
+    for i, (events, bound) in enumerate(zip(paper_run.broadcasts, bounds), start=1):
+        times = events[:, 0]
+        gaps = np.diff(times[times >= 7.0])
+        assert bound > 0 and gaps.min() >= bound, (i, gaps.min(), bound)
+
+
+def test_continuous_protocol_matches_matrix_exponential():
+    scenario = load_scenario("continuous")
+    run = simulate(scenario)
+    n, k = scenario.n, scenario.coordination.k
+    lap = laplacian(n, scenario.team.edges)
+    starts = np.array(scenario.team.start_times)
+    t_log, gamma_log = run.series["t"], run.series["gamma"]
+    # gamma' = D_S (1 - k L gamma) between start times: an affine ODE, solved exactly.
+    knots = np.unique(np.concatenate([[0.0], starts, [scenario.duration]]))
+    z = np.concatenate([np.zeros(n), [1.0]])
+    for a, b in zip(knots[:-1], knots[1:]):
+        d = np.diag((starts <= a).astype(float))
+        m = np.zeros((n + 1, n + 1))
+        m[:n, :n], m[:n, n] = -k * d @ lap, np.diag(d)
+        inside = (t_log >= a) & (t_log <= b)
+        exact = np.array([(expm(m * (t - a)) @ z)[:n] for t in t_log[inside]]).T
+        np.testing.assert_allclose(gamma_log[:, inside], exact, atol=2e-6)
+        z = expm(m * (b - a)) @ z
+    np.testing.assert_allclose(run.final_gamma, z[:n], atol=2e-6)
+
+
+def test_periodic_broadcasts_on_the_period():
+    run = simulate(load_scenario("periodic"))
+    for start, events in zip(run.scenario.team.start_times, run.broadcasts):
+        expected = start + 0.1 * np.arange(len(events))
+        np.testing.assert_allclose(events[:, 0], expected, atol=1e-9)
+        assert len(events) == pytest.approx((30.0 - start) / 0.1, abs=1)
+
+
+def test_as_printed_law_stops_on_chattering_with_a_clear_message():
+    run = simulate(load_scenario("as_printed"))
+    assert run.status == "stopped"
+    assert "UAV" in run.message and "t =" in run.message and "per second" in run.message
+    assert run.t_end < 30.0
+    # the guard fired because the threshold had collapsed: broadcasts within 1 ms of each other
+    gaps = np.diff(run.broadcasts[0][:, 0])
+    assert gaps[-50:].mean() < 0.01
+
+
+def test_as_printed_with_dwell_goes_on_and_records_it():
+    scenario = load_scenario("as_printed_dwell", overrides={"duration": "10.0"})
+    run = simulate(scenario)
+    assert run.status == "completed" and run.t_end == 10.0
+    dwell = scenario.coordination.chattering.dwell
+    for events, since in zip(run.broadcasts, run.dwell_imposed):
+        if since is None:
+            continue
+        later = events[events[:, 0] > since, 0]
+        assert np.diff(later).min() >= dwell - 1e-9
+    assert any(since is not None for since in run.dwell_imposed)
+
+
+def test_lyapunov_decreases_to_the_neighbourhood_of_remark_2(paper_run):
+    s = paper_run.series
+    v = lyapunov(s["gamma"])
+    assert v[s["t"] > 20].max() < 0.01 * v.max()
+
+
+def test_a_fresh_run_is_the_same_run(paper_run):
+    again = simulate(paper_run.scenario)
+    for a, b in zip(paper_run.broadcasts, again.broadcasts):
+        np.testing.assert_array_equal(a, b)

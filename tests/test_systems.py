@@ -1,0 +1,97 @@
+"""The Drake systems one at a time."""
+import math
+
+import numpy as np
+import pytest
+from pydrake.systems.analysis import Simulator
+from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.primitives import ConstantVectorSource, VectorLogSink
+
+from stcpf_drake import build_diagram, load_scenario
+from stcpf_drake.coordination import (IdealNetwork, MissionClock, RestartingClockThreshold,
+                                      SelfTriggeredBroadcaster)
+from stcpf_drake.graph import CommunicationGraph
+from stcpf_drake.simulation import broadcasts_from_log
+
+
+def clock_and_broadcaster(mu, threshold, gamma0=0.0, t_start=0.0):
+    builder = DiagramBuilder()
+    source = builder.AddSystem(ConstantVectorSource([mu, 0.0]))
+    clock = builder.AddSystem(MissionClock(t_start))
+    broadcaster = builder.AddSystem(SelfTriggeredBroadcaster(1, t_start, threshold))
+    log = builder.AddSystem(VectorLogSink(3, 0.0))
+    builder.Connect(source.get_output_port(), clock.GetInputPort("mu_affine"))
+    builder.Connect(source.get_output_port(), broadcaster.GetInputPort("mu_affine"))
+    builder.Connect(clock.GetOutputPort("gamma"), broadcaster.GetInputPort("gamma"))
+    builder.Connect(broadcaster.GetOutputPort("packet"), log.get_input_port())
+    diagram = builder.Build()
+    simulator = Simulator(diagram)
+    context = simulator.get_mutable_context()
+    context.SetAccuracy(1e-6)
+    clock.GetMyMutableContextFromRoot(context).SetContinuousState([gamma0])
+    return simulator, clock, broadcaster, log
+
+
+def test_trigger_times_match_the_analytic_crossing():
+    """Constant mu: e = -mu tau after each broadcast, so every interval solves
+    |mu| tau = a exp(-beta tau / 2)."""
+    mu, a, beta = -0.2, 0.5, 2.0
+    threshold = RestartingClockThreshold(alpha=a, beta=beta, l_ii=1.0)
+    simulator, clock, broadcaster, log = clock_and_broadcaster(mu, threshold)
+    simulator.AdvanceTo(10.0)
+    context = simulator.get_context()
+    events = broadcasts_from_log(log.FindLog(context).data(), broadcaster.GetOutputPort(
+        "packet").Eval(broadcaster.GetMyContextFromRoot(context)))
+    lo, hi = 0.0, 10.0
+    for _ in range(200):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if abs(mu) * mid < a * math.exp(-beta * mid / 2) else (lo, mid)
+    tau = 0.5 * (lo + hi)
+    np.testing.assert_allclose(np.diff(events[:, 0]), tau, atol=1e-9)
+    np.testing.assert_allclose(events[:, 1], (1 + mu) * events[:, 0], atol=1e-9)
+
+
+def test_error_keeps_its_precision_when_gamma_is_large():
+    """gamma = 1e9: gamma-hat - gamma would carry errors of ulp(1e9) ~ 1e-7;
+    the integrated e_i keeps full relative precision."""
+    mu = 3e-9
+    threshold = RestartingClockThreshold(alpha=1.0, beta=1e-3, l_ii=1.0)
+    simulator, clock, broadcaster, _ = clock_and_broadcaster(mu, threshold, gamma0=1e9)
+    simulator.AdvanceTo(2.5)
+    sub = broadcaster.GetMyContextFromRoot(simulator.get_context())
+    error = broadcaster.GetOutputPort("error").Eval(sub)[0]
+    assert error == pytest.approx(-mu * 2.5, rel=1e-12)
+
+
+def test_clock_waits_for_its_start_and_starts_exactly():
+    simulator, clock, broadcaster, log = clock_and_broadcaster(
+        0.25, RestartingClockThreshold(alpha=10.0, beta=0.1, l_ii=1.0), t_start=1.3)
+    simulator.AdvanceTo(1.0)
+    sub = clock.GetMyContextFromRoot(simulator.get_context())
+    assert clock.GetOutputPort("gamma").Eval(sub)[0] == 0.0
+    simulator.AdvanceTo(3.0)
+    assert clock.GetOutputPort("gamma").Eval(sub)[0] == pytest.approx(1.25 * 1.7, abs=1e-12)
+    packet = broadcaster.GetOutputPort("packet").Eval(broadcaster.GetMyContextFromRoot(
+        simulator.get_context()))
+    np.testing.assert_allclose(packet, [0.0, 1.3, 1.0])
+
+
+def test_ideal_network_delivers_the_neighbours_packets():
+    graph = CommunicationGraph.from_edges(3, [[1, 2], [2, 3]])
+    network = IdealNetwork(graph)
+    context = network.CreateDefaultContext()
+    for j in range(1, 4):
+        network.GetInputPort(f"uav{j}_packet").FixValue(context, [10.0 * j, j, 1.0])
+    np.testing.assert_array_equal(network.GetOutputPort("uav2_inbox").Eval(context),
+                                  [10.0, 1.0, 1.0, 30.0, 3.0, 1.0])
+    np.testing.assert_array_equal(network.GetOutputPort("uav3_inbox").Eval(context),
+                                  [20.0, 2.0, 1.0])
+
+
+def test_diagram_reads_like_the_paper():
+    diagram = build_diagram(load_scenario("paper_simulation"))
+    names = {s.get_name() for s in diagram.GetSystems()}
+    assert {"uav1", "uav2", "uav3", "network"} <= names
+    uav = diagram.GetSubsystemByName("uav2")
+    assert {s.get_name() for s in uav.GetSystems()} >= {
+        "mission_clock", "broadcaster", "consensus", "telemetry", "log", "broadcast_log"}
