@@ -10,9 +10,9 @@ from __future__ import annotations
 from pydrake.systems.framework import Diagram, DiagramBuilder
 from pydrake.systems.primitives import Multiplexer, VectorLogSink
 
-from .coordination import (AbsoluteTimeThreshold, ConsensusLaw, ContinuousBroadcaster,
-                           MissionClock, PeriodicBroadcaster, RestartingClockThreshold,
-                           SelfTriggeredBroadcaster, SeybothThreshold, IdealNetwork)
+from .coordination import (ConsensusLaw, ContinuousBroadcaster, ExponentialThreshold,
+                           IdealNetwork, MissionClock, PeriodicBroadcaster,
+                           SelfTriggeredBroadcaster, SeybothThreshold)
 from .coordination.packet import PACKET_SIZE
 from .graph import CommunicationGraph
 from .scenario import Scenario, validate
@@ -31,11 +31,9 @@ def telemetry_fields(scenario: Scenario) -> dict[str, int]:
 def make_threshold(scenario: Scenario, l_ii: float):
     """The threshold law of eq. (5) selected by coordination.trigger."""
     tr = scenario.coordination.trigger
-    if tr.law == "as_printed":
-        return AbsoluteTimeThreshold(tr.alpha, tr.beta, l_ii)
-    if tr.law == "restarting_clock":
-        return RestartingClockThreshold(tr.alpha, tr.beta, l_ii)
-    return SeybothThreshold(tr.c0, tr.c1, tr.rate)
+    if tr.law == "seyboth":
+        return SeybothThreshold(tr.c0, tr.c1, tr.rate)
+    return ExponentialThreshold(tr.alpha, tr.beta, l_ii, restarting=tr.law == "restarting_clock")
 
 
 def make_broadcaster(scenario: Scenario, uav: int, l_ii: float):

@@ -8,7 +8,7 @@ from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource, VectorLogSink
 
 from stcpf_drake import build_diagram, load_scenario
-from stcpf_drake.coordination import (IdealNetwork, MissionClock, RestartingClockThreshold,
+from stcpf_drake.coordination import (IdealNetwork, MissionClock, ExponentialThreshold,
                                       SelfTriggeredBroadcaster)
 from stcpf_drake.graph import CommunicationGraph
 from stcpf_drake.simulation import broadcasts_from_log
@@ -36,7 +36,7 @@ def test_trigger_times_match_the_analytic_crossing():
     """Constant mu: e = -mu tau after each broadcast, so every interval solves
     |mu| tau = a exp(-beta tau / 2)."""
     mu, a, beta = -0.2, 0.5, 2.0
-    threshold = RestartingClockThreshold(alpha=a, beta=beta, l_ii=1.0)
+    threshold = ExponentialThreshold(alpha=a, beta=beta, l_ii=1.0, restarting=True)
     simulator, clock, broadcaster, log = clock_and_broadcaster(mu, threshold)
     simulator.AdvanceTo(10.0)
     context = simulator.get_context()
@@ -55,7 +55,7 @@ def test_error_keeps_its_precision_when_gamma_is_large():
     """gamma = 1e9: gamma-hat - gamma would carry errors of ulp(1e9) ~ 1e-7;
     the integrated e_i keeps full relative precision."""
     mu = 3e-9
-    threshold = RestartingClockThreshold(alpha=1.0, beta=1e-3, l_ii=1.0)
+    threshold = ExponentialThreshold(alpha=1.0, beta=1e-3, l_ii=1.0, restarting=True)
     simulator, clock, broadcaster, _ = clock_and_broadcaster(mu, threshold, gamma0=1e9)
     simulator.AdvanceTo(2.5)
     sub = broadcaster.GetMyContextFromRoot(simulator.get_context())
@@ -65,7 +65,8 @@ def test_error_keeps_its_precision_when_gamma_is_large():
 
 def test_clock_waits_for_its_start_and_starts_exactly():
     simulator, clock, broadcaster, log = clock_and_broadcaster(
-        0.25, RestartingClockThreshold(alpha=10.0, beta=0.1, l_ii=1.0), t_start=1.3)
+        0.25, ExponentialThreshold(alpha=10.0, beta=0.1, l_ii=1.0, restarting=True),
+        t_start=1.3)
     simulator.AdvanceTo(1.0)
     sub = clock.GetMyContextFromRoot(simulator.get_context())
     assert clock.GetOutputPort("gamma").Eval(sub)[0] == 0.0

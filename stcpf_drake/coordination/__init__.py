@@ -5,12 +5,11 @@ from .clock import MissionClock
 from .consensus import ConsensusLaw, mu_at, mu_integral
 from .packet import estimate
 from .network import IdealNetwork
-from .triggers import (AbsoluteTimeThreshold, RestartingClockThreshold, SeybothThreshold,
-                       zeno_bound)
+from .triggers import ExponentialThreshold, SeybothThreshold, zeno_bound
 
 __all__ = [
-    "AbsoluteTimeThreshold", "ConsensusLaw", "ContinuousBroadcaster", "MissionClock",
-    "PeriodicBroadcaster", "RestartingClockThreshold", "SampleAndHold",
+    "ConsensusLaw", "ContinuousBroadcaster", "ExponentialThreshold", "MissionClock",
+    "PeriodicBroadcaster", "SampleAndHold",
     "SelfTriggeredBroadcaster", "SeybothThreshold", "estimate", "IdealNetwork",
     "mu_at", "mu_integral",
     "zeno_bound",

@@ -19,32 +19,23 @@ def _exp(x):
 
 
 @dataclasses.dataclass(frozen=True)
-class AbsoluteTimeThreshold:
-    """Eq. (5) as printed: alpha / sqrt(l_ii) * exp(-beta t / 2), t absolute."""
+class ExponentialThreshold:
+    """Eq. (5): alpha / sqrt(l_ii) * exp(-beta s / 2), where the clock s is the
+    absolute time t as printed (`restarting=False`, law "as_printed"), or
+    t - t_k, restarted at every broadcast as in eq. (14) (law "restarting_clock")."""
 
     alpha: float
     beta: float
     l_ii: float
-    name = "as_printed"
+    restarting: bool
+
+    @property
+    def name(self) -> str:
+        return "restarting_clock" if self.restarting else "as_printed"
 
     def __call__(self, t, t_k):
-        return self.alpha / math.sqrt(self.l_ii) * _exp(-0.5 * self.beta * t)
-
-    def rate(self, t, t_k):
-        return -0.5 * self.beta * self(t, t_k)
-
-
-@dataclasses.dataclass(frozen=True)
-class RestartingClockThreshold:
-    """Eq. (5) with the clock of eq. (14): alpha / sqrt(l_ii) * exp(-beta (t - t_k) / 2)."""
-
-    alpha: float
-    beta: float
-    l_ii: float
-    name = "restarting_clock"
-
-    def __call__(self, t, t_k):
-        return self.alpha / math.sqrt(self.l_ii) * _exp(-0.5 * self.beta * (t - t_k))
+        s = t - t_k if self.restarting else t
+        return self.alpha / math.sqrt(self.l_ii) * _exp(-0.5 * self.beta * s)
 
     def rate(self, t, t_k):
         return -0.5 * self.beta * self(t, t_k)
