@@ -1,31 +1,44 @@
 """Builds the Drake Diagram of a scenario.
 
 Top level: one sub-diagram per UAV (`uav1`, `uav2`, ...) and the `network`
-between them. Inside `uav{i}`: `mission_clock` (eq. 2), `broadcaster`
-(eq. 5, or periodic, or continuous), `consensus` (eq. 4) and the `telemetry`
-multiplexer feeding the `log`.
+between them; with `transport`, also the MultibodyPlant `plant` and its
+`scene_graph`, the `cables`, the `drag` of the `wind`, and their sums.
+Inside `uav{i}`: `mission_clock` (eq. 2), `broadcaster` (eq. 5, or periodic,
+or continuous), `consensus` (eq. 4), the `telemetry` multiplexer feeding the
+`log`, the per-step `broadcast_log` of packets; with transport, the
+`desired_path` (eq. 1), the `path_follower` (outer loop), the
+`velocity_tracker` (inner loop) and the `rotors` (Drake's Propeller).
 """
 from __future__ import annotations
 
+from pydrake.multibody.plant import ExternallyAppliedSpatialForceMultiplexer, Propeller
 from pydrake.systems.framework import Diagram, DiagramBuilder
-from pydrake.systems.primitives import Multiplexer, VectorLogSink
+from pydrake.systems.primitives import Adder, Multiplexer, TrajectorySource, VectorLogSink
 
-from .coordination import (ConsensusLaw, ContinuousBroadcaster, ExponentialThreshold,
-                           IdealNetwork, MissionClock, PeriodicBroadcaster,
-                           SelfTriggeredBroadcaster, SeybothThreshold)
+from .control import PathFollower, VelocityTracker
+from .coordination import (ConsensusLaw, ContinuousBroadcaster, ControlTickBroadcaster,
+                           ExponentialThreshold, IdealNetwork, MissionClock,
+                           PeriodicBroadcaster, SelfTriggeredBroadcaster, SeybothThreshold)
 from .coordination.packet import PACKET_SIZE
 from .graph import CommunicationGraph
+from .mission import DesiredPath
+from .physics import (AerodynamicDrag, TensionOnlyCables, TransportPlant, add_transport_plant,
+                      cable_damping, cable_stiffness, mission_path, wind_trajectory)
 from .scenario import Scenario, validate
 
-# What the per-UAV log holds, in order; "error" is absent under continuous communication.
+# What the per-UAV log holds, in order, and which system gives it.
 TELEMETRY = {"gamma": 1, "mu_affine": 2, "started": 1, "packet": PACKET_SIZE, "error": 1}
+TRANSPORT_TELEMETRY = {"position": 3, "velocity_command": 3, "rotor_thrusts": 4}
 
 
 def telemetry_fields(scenario: Scenario) -> dict[str, int]:
     """The signals in each UAV's log and their sizes, in order."""
+    fields = dict(TELEMETRY)
     if scenario.coordination.protocol == "continuous":
-        return {k: v for k, v in TELEMETRY.items() if k != "error"}
-    return dict(TELEMETRY)
+        del fields["error"]
+    if scenario.transport is not None:
+        fields.update(TRANSPORT_TELEMETRY)
+    return fields
 
 
 def make_threshold(scenario: Scenario, l_ii: float):
@@ -43,16 +56,21 @@ def make_broadcaster(scenario: Scenario, uav: int, l_ii: float):
         return ContinuousBroadcaster(uav)
     if c.protocol == "periodic":
         return PeriodicBroadcaster(uav, t_start, c.period)
+    if c.trigger.check == "control_tick":
+        return ControlTickBroadcaster(uav, t_start, make_threshold(scenario, l_ii), c.trigger.tick)
     ch = c.chattering
     return SelfTriggeredBroadcaster(
         uav, t_start, make_threshold(scenario, l_ii), dwell=c.trigger.dwell,
         max_rate=ch.max_rate, window=ch.window, action=ch.action, chatter_dwell=ch.dwell)
 
 
-def make_uav_coordination(scenario: Scenario, graph: CommunicationGraph, uav: int) -> Diagram:
-    """The coordination sub-diagram `uav{i}`: clock, broadcaster, consensus, log.
+def make_uav(scenario: Scenario, graph: CommunicationGraph, uav: int,
+             physics: TransportPlant | None = None) -> Diagram:
+    """The sub-diagram `uav{i}`: coordination (clock, broadcaster, consensus) and, with
+    physics, the path following and the rotors of UAV i.
 
-    Input `inbox` (neighbours' packets); outputs `packet`, `gamma`, `mu_affine`.
+    Inputs `inbox` (neighbours' packets) and, with physics, `uav_state` and
+    `body_poses`; outputs `packet`, `gamma`, `mu_affine` and, with physics, `rotor_forces`.
     """
     builder = DiagramBuilder()
     neighbours = graph.neighbours(uav)
@@ -72,13 +90,45 @@ def make_uav_coordination(scenario: Scenario, graph: CommunicationGraph, uav: in
     builder.ExportOutput(broadcaster.GetOutputPort("packet"), "packet")
     builder.ExportOutput(clock.GetOutputPort("gamma"), "gamma")
     builder.ExportOutput(consensus.GetOutputPort("mu_affine"), "mu_affine")
+    sources = {"gamma": clock.GetOutputPort("gamma"), "started": clock.GetOutputPort("started"),
+               "mu_affine": consensus.GetOutputPort("mu_affine"),
+               "packet": broadcaster.GetOutputPort("packet")}
+    if broadcaster.HasOutputPort("error"):
+        sources["error"] = broadcaster.GetOutputPort("error")
+
+    if physics is not None:
+        transport, control = scenario.transport, scenario.transport.control
+        desired = builder.AddNamedSystem("desired_path", DesiredPath(
+            mission_path(transport), transport.formation[uav - 1]))
+        follower = builder.AddNamedSystem("path_follower", PathFollower(
+            period=control.period, position_gain=control.position_gain,
+            max_speed=control.max_speed))
+        tracker = builder.AddNamedSystem("velocity_tracker", VelocityTracker(
+            physics.model, period=control.inner_period, velocity_gain=control.velocity_gain,
+            integral_gain=control.velocity_integral_gain, max_tilt_deg=control.max_tilt_deg,
+            attitude_frequency=control.attitude_frequency,
+            attitude_damping=control.attitude_damping))
+        rotors = builder.AddNamedSystem("rotors", Propeller(physics.rotors(uav - 1)))
+        builder.Connect(clock.GetOutputPort("gamma"), desired.GetInputPort("gamma"))
+        builder.Connect(desired.GetOutputPort("position"),
+                        follower.GetInputPort("desired_position"))
+        builder.Connect(desired.GetOutputPort("tangent"), follower.GetInputPort("tangent"))
+        builder.Connect(clock.GetOutputPort("gamma_rate"), follower.GetInputPort("gamma_rate"))
+        builder.Connect(follower.GetOutputPort("velocity_command"),
+                        tracker.GetInputPort("velocity_command"))
+        builder.Connect(tracker.GetOutputPort("rotor_thrusts"), rotors.get_command_input_port())
+        state = builder.ExportInput(follower.GetInputPort("uav_state"), "uav_state")
+        builder.ConnectInput(state, tracker.GetInputPort("uav_state"))
+        builder.ExportInput(rotors.get_body_poses_input_port(), "body_poses")
+        builder.ExportOutput(rotors.get_spatial_forces_output_port(), "rotor_forces")
+        sources.update({"position": desired.GetOutputPort("position"),
+                        "velocity_command": follower.GetOutputPort("velocity_command"),
+                        "rotor_thrusts": tracker.GetOutputPort("rotor_thrusts")})
 
     fields = telemetry_fields(scenario)
     telemetry = builder.AddNamedSystem("telemetry", Multiplexer(list(fields.values())))
-    sources = {"gamma": clock, "started": clock, "mu_affine": consensus,
-               "packet": broadcaster, "error": broadcaster}
     for port, name in enumerate(fields):
-        builder.Connect(sources[name].GetOutputPort(name), telemetry.get_input_port(port))
+        builder.Connect(sources[name], telemetry.get_input_port(port))
     log = builder.AddNamedSystem(
         "log", VectorLogSink(sum(fields.values()), scenario.output.log_period))
     builder.Connect(telemetry.get_output_port(), log.get_input_port())
@@ -86,24 +136,72 @@ def make_uav_coordination(scenario: Scenario, graph: CommunicationGraph, uav: in
         # Every broadcast starts a Simulator step, so a per-step log sees them all.
         packets = builder.AddNamedSystem("broadcast_log", VectorLogSink(PACKET_SIZE, 0.0))
         builder.Connect(broadcaster.GetOutputPort("packet"), packets.get_input_port())
-
     diagram = builder.Build()
     diagram.set_name(f"uav{uav}")
     return diagram
 
 
+def _add_physics(builder: DiagramBuilder, scenario: Scenario) -> TransportPlant:
+    """The plant, the cables, the wind and its drag, and the loggers of the physics."""
+    physics = add_transport_plant(builder, scenario)
+    plant, transport = physics.plant, scenario.transport
+    nq, nv = plant.num_positions(), plant.num_velocities()
+    cables = builder.AddNamedSystem("cables", TensionOnlyCables(
+        physics.cables, nq=nq, nv=nv, length=transport.cable.length,
+        stiffness=cable_stiffness(transport.cable), damping=cable_damping(transport),
+        period=transport.plant.time_step))
+    wind = builder.AddNamedSystem("wind", TrajectorySource(
+        wind_trajectory(transport.wind, scenario.duration)))
+    drag = builder.AddNamedSystem("drag", AerodynamicDrag(
+        physics.uav_index + [physics.payload_index],
+        [transport.wind.uav_drag_area] * len(physics.uavs) + [transport.wind.payload_drag_area],
+        nq=nq, nv=nv))
+    disturbances = builder.AddNamedSystem("disturbances", Adder(2, nv))
+    builder.Connect(plant.get_state_output_port(), cables.GetInputPort("state"))
+    builder.Connect(plant.get_state_output_port(), drag.GetInputPort("state"))
+    builder.Connect(wind.get_output_port(), drag.GetInputPort("wind"))
+    builder.Connect(cables.GetOutputPort("generalized_forces"), disturbances.get_input_port(0))
+    builder.Connect(drag.GetOutputPort("generalized_forces"), disturbances.get_input_port(1))
+    builder.Connect(disturbances.get_output_port(),
+                    plant.get_applied_generalized_force_input_port())
+    period = scenario.output.log_period
+    for name, port in (("plant_log", plant.get_state_output_port()),
+                       ("tension_log", cables.GetOutputPort("tensions")),
+                       ("stretch_log", cables.GetOutputPort("stretch"))):
+        sink = builder.AddNamedSystem(name, VectorLogSink(port.size(), period))
+        builder.Connect(port, sink.get_input_port())
+    transitions = builder.AddNamedSystem("cable_event_log", VectorLogSink(
+        cables.GetOutputPort("taut").size(), 0.0))
+    builder.Connect(cables.GetOutputPort("taut"), transitions.get_input_port())
+    return physics
+
+
 def build_diagram(scenario: Scenario) -> Diagram:
-    """The coordination Diagram of a scenario: `uav1`..`uavN` and the `network`."""
+    """The Diagram of a scenario: `uav1`..`uavN`, the `network` and, with `transport`,
+    the physics."""
     validate(scenario)
     graph = scenario.graph()
     builder = DiagramBuilder()
+    physics = _add_physics(builder, scenario) if scenario.transport is not None else None
     network = builder.AddNamedSystem("network", IdealNetwork(graph))
+    forces = []
     for uav in range(1, graph.n + 1):
-        team_member = builder.AddSystem(make_uav_coordination(scenario, graph, uav))
-        builder.Connect(network.GetOutputPort(f"uav{uav}_inbox"),
-                        team_member.GetInputPort("inbox"))
-        builder.Connect(team_member.GetOutputPort("packet"),
-                        network.GetInputPort(f"uav{uav}_packet"))
+        member = builder.AddSystem(make_uav(scenario, graph, uav, physics))
+        builder.Connect(network.GetOutputPort(f"uav{uav}_inbox"), member.GetInputPort("inbox"))
+        builder.Connect(member.GetOutputPort("packet"), network.GetInputPort(f"uav{uav}_packet"))
+        if physics is not None:
+            plant = physics.plant
+            instance = plant.GetModelInstanceByName(f"uav{uav}")
+            builder.Connect(plant.get_state_output_port(instance),
+                            member.GetInputPort("uav_state"))
+            builder.Connect(plant.get_body_poses_output_port(), member.GetInputPort("body_poses"))
+            forces.append(member.GetOutputPort("rotor_forces"))
+    if physics is not None:
+        mux = builder.AddNamedSystem("rotor_forces",
+                                     ExternallyAppliedSpatialForceMultiplexer(len(forces)))
+        for k, port in enumerate(forces):
+            builder.Connect(port, mux.get_input_port(k))
+        builder.Connect(mux.get_output_port(), physics.plant.get_applied_spatial_force_input_port())
     diagram = builder.Build()
-    diagram.set_name("stcpf_coordination")
+    diagram.set_name("stcpf_transport" if physics is not None else "stcpf_coordination")
     return diagram

@@ -8,16 +8,20 @@ rejected by `yaml_load_typed` itself.
 
 import dataclasses
 import math
+import typing
 from importlib import resources
 from pathlib import Path
 
 from pydrake.common.yaml import yaml_dump_typed, yaml_load_typed
+from pydrake.multibody.plant import MultibodyPlantConfig
 from pydrake.systems.analysis import GetIntegrationSchemes, SimulatorConfig
 
 from .graph import CommunicationGraph
 
 PROTOCOLS = ("continuous", "periodic", "self_triggered")
 LAWS = ("as_printed", "restarting_clock", "seyboth")
+CHECKS = ("witness", "control_tick")
+RAMPS = ("printed", "raised_cosine")
 CHATTERING_ACTIONS = ("stop", "dwell")
 MAX_TEAM_SIZE = 1000
 
@@ -41,6 +45,8 @@ class TriggerConfig:
     law: as_printed (alpha, beta; absolute t), restarting_clock (alpha, beta;
     t - t_k, the clock of eq. 14) or seyboth (c0 + c1 exp(-rate t)).
     dwell: a minimum time between two broadcasts of one UAV, s (0 for none).
+    check: `witness` (continuous time, isolated by the Simulator) or
+    `control_tick` (evaluated every `tick` seconds, as the experiment ran it).
     """
 
     law: str = "restarting_clock"
@@ -50,6 +56,8 @@ class TriggerConfig:
     c1: float = 0.5
     rate: float = 0.5
     dwell: float = 0.0
+    check: str = "witness"
+    tick: float = 0.1
 
 
 @dataclasses.dataclass
@@ -86,6 +94,116 @@ class OutputConfig:
     figures: bool = True
 
 
+@dataclasses.dataclass
+class QuadrotorConfig:
+    """A DJI Matrice 210 class quadrotor (X configuration, four rotors).
+
+    Rotor thrust limit: thrust_to_weight * max_takeoff_mass * g / 4 per rotor.
+    yaw_moment_ratio: rotor drag torque per newton of thrust (m).
+    attachment: the cable's attachment point below the body origin (m).
+    """
+
+    mass: float = 4.6
+    wheelbase: float = 0.643
+    max_takeoff_mass: float = 6.14
+    thrust_to_weight: float = 1.6
+    yaw_moment_ratio: float = 0.016
+    attachment: float = 0.15
+
+
+@dataclasses.dataclass
+class PayloadConfig:
+    """A solid sphere on the ground at the start; `point_mass` ties every cable to its
+    centre, otherwise cable i is tied `attach_radius` from the top centre toward UAV i."""
+
+    mass: float = 1.7
+    radius: float = 0.15
+    point_mass: bool = False
+    attach_radius: float = 0.1
+
+
+@dataclasses.dataclass
+class CableConfig:
+    """A tension-only rope. The default is a 4 mm braided nylon (polyamide) rope:
+    E = 2 GPa effective, EA = 25 kN, so 1.8 kN/m over 14 m; damping as a fraction of
+    critical for the payload's share; it breaks at `breaking_strain`."""
+
+    length: float = 14.0
+    diameter: float = 0.004
+    youngs_modulus: float = 2.0e9
+    damping_ratio: float = 0.1
+    breaking_strain: float = 0.15
+
+
+@dataclasses.dataclass
+class PathConfig:
+    """The mission path of Section V starting at [0, 0, start_altitude]; `ramp` is the
+    printed cosine ramp or the exact raised cosine."""
+
+    start_altitude: float = 12.3
+    ramp: str = "printed"
+    radius: float = 30.0
+
+
+@dataclasses.dataclass
+class ControlConfig:
+    """Path following (Problem 1). The outer loop runs every `period` s:
+    v_cmd = dp_d/dgamma * dgamma/dt + position_gain * (p_d - p), at most max_speed.
+    The inner loop, every `inner_period` s, tracks v_cmd with a PI velocity loop over a
+    geometric SO(3) attitude controller (Lee et al. 2010) of natural frequency
+    `attitude_frequency` (rad/s) and damping ratio `attitude_damping`."""
+
+    period: float = 0.1
+    position_gain: float = 0.8
+    max_speed: float = 4.0
+    inner_period: float = 0.005
+    velocity_gain: float = 2.5
+    velocity_integral_gain: float = 0.6
+    max_tilt_deg: float = 30.0
+    attitude_frequency: float = 12.0
+    attitude_damping: float = 0.9
+
+
+@dataclasses.dataclass
+class WindConfig:
+    """A steady wind plus first-order (Dryden-like) gusts of standard deviation
+    `gust_intensity` and time constant `gust_time_constant`, seeded; the force on a body
+    is drag_area * |w - v| (w - v), with drag_area = rho Cd A / 2 (kg/m)."""
+
+    mean: list[float] = dataclasses.field(default_factory=lambda: [0.0, 0.0, 0.0])
+    gust_intensity: float = 0.0
+    gust_time_constant: float = 2.0
+    uav_drag_area: float = 0.15
+    payload_drag_area: float = 0.02
+    seed: int = 0
+
+
+def _default_plant_config() -> MultibodyPlantConfig:
+    return MultibodyPlantConfig(time_step=0.0, contact_model="point",
+                                penetration_allowance=0.005)
+
+
+@dataclasses.dataclass
+class TransportConfig:
+    """The tethered transport of Section V (issue: MultibodyPlant physics)."""
+
+    plant: MultibodyPlantConfig = dataclasses.field(default_factory=_default_plant_config)
+    quadrotor: QuadrotorConfig = dataclasses.field(default_factory=QuadrotorConfig)
+    payload: PayloadConfig = dataclasses.field(default_factory=PayloadConfig)
+    cable: CableConfig = dataclasses.field(default_factory=CableConfig)
+    # The equilateral triangle of side 12 m about the payload that Section V describes.
+    # (The printed r_1 = [0, 6 sqrt 3, 0], r_2,3 = [-+6, -3 sqrt 3, 0] are 12, 16.7 and
+    # 16.7 m apart; their y is 1.5 times that of the triangle the text describes.)
+    formation: list[list[float]] = dataclasses.field(default_factory=lambda: [
+        [0.0, 4.0 * math.sqrt(3.0), 0.0], [-6.0, -2.0 * math.sqrt(3.0), 0.0],
+        [6.0, -2.0 * math.sqrt(3.0), 0.0]])
+    path: PathConfig = dataclasses.field(default_factory=PathConfig)
+    control: ControlConfig = dataclasses.field(default_factory=ControlConfig)
+    wind: WindConfig = dataclasses.field(default_factory=WindConfig)
+    meshcat: bool = False
+    min_altitude: float = 0.3
+
+
 def _default_simulator_config() -> SimulatorConfig:
     # Witness isolation is 0.01 * accuracy seconds wide: 1e-8 s here.
     return SimulatorConfig(accuracy=1e-6, max_step_size=0.1)
@@ -101,6 +219,7 @@ class Scenario:
     coordination: CoordinationConfig = dataclasses.field(default_factory=CoordinationConfig)
     simulator: SimulatorConfig = dataclasses.field(default_factory=_default_simulator_config)
     output: OutputConfig = dataclasses.field(default_factory=OutputConfig)
+    transport: typing.Optional[TransportConfig] = None
 
     @property
     def n(self) -> int:

@@ -21,7 +21,7 @@ from typing import Callable
 
 import numpy as np
 from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
-from pydrake.systems.framework import Diagram
+from pydrake.systems.framework import Diagram, EventStatus
 
 from .builder import build_diagram, make_threshold, telemetry_fields
 from .coordination.consensus import mu_at
@@ -34,8 +34,8 @@ class Run:
     """What one simulation produced. UAV i is index i - 1 in every list."""
 
     scenario: Scenario
-    status: str                      # "completed" or "stopped"
-    message: str                     # why it stopped ("" if completed)
+    status: str                      # "completed", "stopped" (chattering) or "failed" (a fault)
+    message: str                     # why it ended early ("" if completed)
     t_end: float                     # simulated time reached, s
     wall_time: float                 # s, AdvanceTo only
     broadcasts: list[np.ndarray]     # per UAV: (k, 2) array of (t_k, gamma(t_k)); None if continuous
@@ -43,6 +43,7 @@ class Run:
     series: dict[str, np.ndarray]    # "t" (T,), and (N, T) arrays, see `collect_series`
     dwell_imposed: list[float | None]  # time a chattering dwell began, per UAV
     statistics: dict[str, int]
+    physics: dict[str, np.ndarray] | None = None   # see `collect_physics`; None without transport
 
     @property
     def n(self) -> int:
@@ -97,6 +98,83 @@ def collect_series(scenario: Scenario, diagram: Diagram, context) -> dict[str, n
     return series
 
 
+def collect_physics(scenario: Scenario, diagram: Diagram, context) -> dict[str, np.ndarray]:
+    """The logged physics: "t"; "uav_position" (N, 3, T) and "uav_velocity"; "payload_position"
+    (3, T) and "payload_quaternion" (4, T); "tension" and "stretch" (N, T); "desired_position",
+    "velocity_command" (N, 3, T) and "rotor_thrusts" (N, 4, T) on the UAV logs' times
+    "t_uav"; "cable_events": (k, 3) rows of (t, cable, taut) for every slack/taut switch."""
+    plant = diagram.GetSubsystemByName("plant")
+    log = diagram.GetSubsystemByName("plant_log").FindLog(context)
+    t, x = log.sample_times(), log.data()
+    nq = plant.num_positions()
+    out = {"t": t}
+    positions, velocities = [], []
+    for i in range(1, scenario.n + 1):
+        body = plant.GetBodyByName("body", plant.GetModelInstanceByName(f"uav{i}"))
+        q, v = body.floating_positions_start(), body.floating_velocities_start_in_v()
+        positions.append(x[q + 4:q + 7])
+        velocities.append(x[nq + v + 3:nq + v + 6])
+    out["uav_position"], out["uav_velocity"] = np.array(positions), np.array(velocities)
+    payload = plant.GetBodyByName("payload")
+    q = payload.floating_positions_start()
+    out["payload_position"], out["payload_quaternion"] = x[q + 4:q + 7], x[q:q + 4]
+    for name in ("tension", "stretch"):
+        out[name] = diagram.GetSubsystemByName(f"{name}_log").FindLog(context).data()
+    fields = telemetry_fields(scenario)
+    offsets = dict(zip(fields, np.cumsum([0] + list(fields.values()))))
+    uav_logs = [_uav(diagram, i).GetSubsystemByName("log").FindLog(context)
+                for i in range(1, scenario.n + 1)]
+    out["t_uav"] = uav_logs[0].sample_times()
+    for name in ("position", "velocity_command", "rotor_thrusts"):
+        key = "desired_position" if name == "position" else name
+        out[key] = np.array([u.data()[offsets[name]:offsets[name] + fields[name]]
+                             for u in uav_logs])
+    modes = diagram.GetSubsystemByName("cable_event_log").FindLog(context)
+    taut, times = modes.data(), modes.sample_times()
+    events = [(times[k], i + 1, taut[i, k]) for k in range(1, taut.shape[1])
+              for i in range(taut.shape[0]) if taut[i, k] != taut[i, k - 1]]
+    out["cable_events"] = np.array(events, dtype=float).reshape(-1, 3)
+    return out
+
+
+def fault_monitor(scenario: Scenario, diagram: Diagram, faults: list[str]):
+    """A Simulator monitor that ends the run, naming what, who and when, if a UAV flies
+    below transport.min_altitude, a cable stretches past its breaking strain, or the
+    plant's state stops being finite. `faults` receives the message."""
+    transport = scenario.transport
+    plant = diagram.GetSubsystemByName("plant")
+    cables = diagram.GetSubsystemByName("cables")
+    heights = []
+    for i in range(1, scenario.n + 1):
+        body = plant.GetBodyByName("body", plant.GetModelInstanceByName(f"uav{i}"))
+        heights.append(body.floating_positions_start() + 6)
+    breaking = transport.cable.breaking_strain * transport.cable.length
+
+    def monitor(root_context):
+        t = root_context.get_time()
+        x = plant.get_state_output_port().Eval(plant.GetMyContextFromRoot(root_context))
+        what = None
+        if not np.all(np.isfinite(x)):
+            what = f"the plant state is not finite at t = {t:.3f} s"
+        else:
+            for i, k in enumerate(heights, start=1):
+                if x[k] < transport.min_altitude:
+                    what = (f"UAV {i} is at z = {x[k]:.3f} m, below transport.min_altitude = "
+                            f"{transport.min_altitude} m, at t = {t:.3f} s")
+                    break
+            stretch = cables.GetOutputPort("stretch").Eval(cables.GetMyContextFromRoot(root_context))
+            for i, s in enumerate(stretch, start=1):
+                if what is None and s > breaking:
+                    what = (f"cable {i} is stretched {s:.3f} m, past its breaking strain "
+                            f"({transport.cable.breaking_strain:g} of {transport.cable.length} m), "
+                            f"at t = {t:.3f} s")
+        if what is None:
+            return EventStatus.Succeeded()
+        faults.append(what)
+        return EventStatus.ReachedTermination(diagram, what)
+    return monitor
+
+
 def broadcasts_from_log(packets: np.ndarray, final_packet: np.ndarray) -> np.ndarray:
     """The (t_k, gamma(t_k)) of every broadcast, from a per-step packet log
     (3, T) and the packet in the final state (a broadcast in the run's last
@@ -120,6 +198,9 @@ def simulate(scenario: Scenario, *, hints: bool = True,
     context = simulator.get_mutable_context()
     context.SetAccuracy(scenario.simulator.accuracy)   # witnesses need it (not set by the config)
     duration = scenario.duration
+    faults = []
+    if scenario.transport is not None:
+        simulator.set_monitor(fault_monitor(scenario, diagram, faults))
     lead = 0.5 * isolation_window(scenario)
     foresight = []
     if hints:
@@ -178,7 +259,7 @@ def simulate(scenario: Scenario, *, hints: bool = True,
     integrator = simulator.get_integrator()
     return Run(
         scenario=scenario,
-        status="stopped" if stopped else "completed",
+        status=("failed" if faults else "stopped") if stopped else "completed",
         message=status.message() if stopped else "",
         t_end=context.get_time(),
         wall_time=wall,
@@ -186,6 +267,7 @@ def simulate(scenario: Scenario, *, hints: bool = True,
         final_gamma=np.array(final_gamma),
         series=collect_series(scenario, diagram, context),
         dwell_imposed=dwell,
+        physics=collect_physics(scenario, diagram, context) if scenario.transport else None,
         statistics={
             "simulator_steps": simulator.get_num_steps_taken(),
             "integrator_steps": integrator.get_num_steps_taken(),
@@ -194,4 +276,5 @@ def simulate(scenario: Scenario, *, hints: bool = True,
         })
 
 
-__all__ = ["Run", "broadcasts_from_log", "collect_series", "isolation_window", "simulate"]
+__all__ = ["Run", "broadcasts_from_log", "collect_physics", "collect_series", "fault_monitor",
+           "isolation_window", "simulate"]

@@ -10,8 +10,12 @@ from stcpf_drake.diagrams import diagram_sources, stable_ids
 DIAGRAMS = Path(__file__).resolve().parent.parent / "diagrams"
 
 
-@pytest.mark.parametrize("name, text", sorted(diagram_sources().items()))
-def test_committed_diagrams_are_current(name, text):
+SOURCES = diagram_sources()
+
+
+@pytest.mark.parametrize("name", sorted(SOURCES))
+def test_committed_diagrams_are_current(name):
+    text = SOURCES[name]
     committed = DIAGRAMS / f"{name}.dot"
     assert committed.exists(), f"{committed} is missing: run `stcpf-drake diagrams`"
     assert committed.read_text() == text, \

@@ -1,6 +1,6 @@
 """Coordination layer (Sections II-III): mission clocks, broadcasters, consensus, network."""
-from .broadcaster import (ContinuousBroadcaster, PeriodicBroadcaster, SampleAndHold,
-                          SelfTriggeredBroadcaster)
+from .broadcaster import (ContinuousBroadcaster, ControlTickBroadcaster, PeriodicBroadcaster,
+                          SampleAndHold, SelfTriggeredBroadcaster)
 from .clock import MissionClock
 from .consensus import ConsensusLaw, mu_at, mu_integral
 from .packet import estimate
@@ -8,7 +8,8 @@ from .network import IdealNetwork
 from .triggers import ExponentialThreshold, SeybothThreshold, zeno_bound
 
 __all__ = [
-    "ConsensusLaw", "ContinuousBroadcaster", "ExponentialThreshold", "MissionClock",
+    "ConsensusLaw", "ContinuousBroadcaster", "ControlTickBroadcaster", "ExponentialThreshold",
+    "MissionClock",
     "PeriodicBroadcaster", "SampleAndHold",
     "SelfTriggeredBroadcaster", "SeybothThreshold", "estimate", "IdealNetwork",
     "mu_at", "mu_integral",

@@ -10,7 +10,7 @@ import numpy as np
 from pydrake.systems.framework import (EventStatus, LeafSystem, UnrestrictedUpdateEvent,
                                        WitnessFunctionDirection)
 
-from .clock import start_witness
+from .clock import declare_start_event
 from .consensus import mu_at, mu_integral
 from .packet import COUNT, PACKET_SIZE, T_K
 
@@ -39,19 +39,18 @@ class SampleAndHold(LeafSystem):
     def _count(self, context) -> float:
         return context.get_discrete_state(self._packet).GetAtIndex(COUNT)
 
-    def _broadcast(self, context, state, t_k=None, gamma_k=None):
-        """Sends the packet (gamma_k, t_k, k + 1).
+    def _broadcast(self, context, state, t_k=None):
+        """Sends the packet (gamma_i(t_k), t_k, k + 1).
 
         t_k defaults to now. An earlier t_k (the instant the trigger condition
         was met, inside the Simulator's isolation window) dates the packet
-        there; gamma_k defaults to gamma_i at t_k, and e_i is set to its value
-        now for that packet, -integral of mu_i from t_k.
+        there, with gamma_i(t_k) found back from now, and e_i is set to its
+        value now for that packet, -integral of mu_i from t_k.
         """
         t = context.get_time()
         t_k = t if t_k is None else t_k
         mu = self._mu.Eval(context)
-        if gamma_k is None:
-            gamma_k = self._gamma.Eval(context)[0] - (t - t_k) - mu_integral(mu, t_k, t)
+        gamma_k = self._gamma.Eval(context)[0] - (t - t_k) - mu_integral(mu, t_k, t)
         state.get_mutable_discrete_state(self._packet).SetFromVector(
             [gamma_k, t_k, self._count(context) + 1.0])
         state.get_mutable_continuous_state().get_mutable_vector().SetAtIndex(
@@ -65,7 +64,8 @@ class SampleAndHold(LeafSystem):
 
 
 class SelfTriggeredBroadcaster(SampleAndHold):
-    """Broadcasts at t_start, then whenever |e_i| reaches the threshold, eq. (5).
+    """Broadcasts at t_start (a timed event), then whenever |e_i| reaches the
+    threshold, eq. (5).
 
     The trigger is a witness w = threshold(t, t_k) - |e_i|, taken as
     max(w, t_k + dwell - t) when a dwell is in force, so that no two
@@ -101,19 +101,10 @@ class SelfTriggeredBroadcaster(SampleAndHold):
         self._recent = self.DeclareDiscreteState(np.full(self._burst + 1, -np.inf))
         self.DeclareStateOutputPort("guard", self._guard)
         self.DeclareVectorOutputPort("next_trigger", 1, self._calc_next_trigger)
-        self.DeclareInitializationUnrestrictedUpdateEvent(self._initialize)
-        self._start = start_witness(self, self._t_start, self._on_start)
+        declare_start_event(self, self._t_start, self._broadcast)
         self._trigger = self.MakeWitnessFunction(
             "eq. (5) trigger", WitnessFunctionDirection.kPositiveThenNonPositive,
             self._witness, UnrestrictedUpdateEvent(self._on_trigger))
-
-    def _initialize(self, context, state):
-        if context.get_time() >= self._t_start:
-            self._broadcast(context, state)
-
-    def _on_start(self, context, event, state):
-        # gamma_i is still 0 here: the clock starts in this same event.
-        self._broadcast(context, state, t_k=self._t_start, gamma_k=0.0)
 
     def _dwell(self, context) -> float:
         return context.get_discrete_state(self._guard).GetAtIndex(0)
@@ -140,8 +131,8 @@ class SelfTriggeredBroadcaster(SampleAndHold):
 
     def _calc_next_trigger(self, context, output):
         t = context.get_time()
-        if not self._count(context):
-            output.SetAtIndex(0, self._t_start)
+        if not self._count(context):        # the first broadcast is a timed event
+            output.SetAtIndex(0, np.inf)
             return
         t_k = context.get_discrete_state(self._packet).GetAtIndex(T_K)
         e_now = context.get_continuous_state_vector().GetAtIndex(0)
@@ -191,7 +182,7 @@ class SelfTriggeredBroadcaster(SampleAndHold):
             "(restarting_clock).")
 
     def DoGetWitnessFunctions(self, context):
-        return [self._trigger] if self._count(context) else [self._start]
+        return [self._trigger] if self._count(context) else []
 
 
 class PeriodicBroadcaster(SampleAndHold):
@@ -216,3 +207,24 @@ class ContinuousBroadcaster(LeafSystem):
 
     def _calc_packet(self, context, output):
         output.SetFromVector([self._gamma.Eval(context)[0], context.get_time(), 1.0])
+
+
+class ControlTickBroadcaster(SampleAndHold):
+    """Eq. (5) checked on the control program's tick, as the experiment ran it: every
+    `tick` seconds UAV i broadcasts if it has started and sent nothing yet, or if |e_i|
+    has reached threshold(t, t_k)."""
+
+    def __init__(self, uav: int, t_start: float, threshold, tick: float):
+        super().__init__(uav)
+        self._t_start, self._threshold = float(t_start), threshold
+        self.DeclarePeriodicUnrestrictedUpdateEvent(tick, 0.0, self._check)
+
+    def _check(self, context, state):
+        t = context.get_time()
+        if not self._count(context):
+            if t >= self._t_start - 1e-9:
+                self._broadcast(context, state)
+            return
+        t_k = context.get_discrete_state(self._packet).GetAtIndex(T_K)
+        if abs(context.get_continuous_state_vector().GetAtIndex(0)) >= self._threshold(t, t_k):
+            self._broadcast(context, state)

@@ -1,0 +1,5 @@
+"""The mission of Section V: the path p_mission(gamma) and the formation offsets r_i."""
+from .path import RAMPS, MissionPath, SpeedProfile
+from .reference import DesiredPath
+
+__all__ = ["RAMPS", "DesiredPath", "MissionPath", "SpeedProfile"]

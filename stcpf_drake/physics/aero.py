@@ -1,0 +1,50 @@
+"""Wind: a steady wind plus seeded gusts, and the drag it puts on each body."""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from pydrake.systems.framework import LeafSystem
+from pydrake.trajectories import PiecewisePolynomial
+
+from .cables import FloatingBodyIndex
+
+
+def wind_trajectory(config, duration: float, dt: float = 0.05) -> PiecewisePolynomial:
+    """w(t) = mean + g(t), each gust component a first-order Gauss-Markov process
+    (the Dryden model's low-order form) with standard deviation `gust_intensity` and
+    time constant `gust_time_constant`, sampled exactly every dt from `seed` and joined
+    linearly."""
+    rng = np.random.default_rng(config.seed)
+    steps = int(math.ceil(duration / dt)) + 1
+    times = dt * np.arange(steps)
+    gust = np.zeros((3, steps))
+    if config.gust_intensity > 0.0:
+        a = math.exp(-dt / config.gust_time_constant)
+        gust[:, 0] = config.gust_intensity * rng.standard_normal(3)
+        kicks = config.gust_intensity * math.sqrt(1 - a * a) * rng.standard_normal((3, steps))
+        for k in range(1, steps):
+            gust[:, k] = a * gust[:, k - 1] + kicks[:, k]
+    return PiecewisePolynomial.FirstOrderHold(times, np.asarray(config.mean)[:, None] + gust)
+
+
+class AerodynamicDrag(LeafSystem):
+    """F = drag_area * |w - v| (w - v) at each body's origin, from the wind `wind` and the
+    plant's `state`; output `generalized_forces`."""
+
+    def __init__(self, bodies: list[FloatingBodyIndex], drag_areas: list[float], *,
+                 nq: int, nv: int):
+        super().__init__()
+        self._bodies, self._areas, self._nq, self._nv = bodies, drag_areas, nq, nv
+        self._state = self.DeclareVectorInputPort("state", nq + nv)
+        self._wind = self.DeclareVectorInputPort("wind", 3)
+        self.DeclareVectorOutputPort("generalized_forces", nv, self._calc)
+
+    def _calc(self, context, output):
+        x, w = self._state.Eval(context), self._wind.Eval(context)
+        tau = np.zeros(self._nv)
+        for body, area in zip(self._bodies, self._areas):
+            start = self._nq + body.v + 3
+            relative = w - x[start:start + 3]
+            tau[body.v + 3:body.v + 6] = area * np.linalg.norm(relative) * relative
+        output.SetFromVector(tau)

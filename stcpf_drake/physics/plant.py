@@ -1,0 +1,128 @@
+"""The MultibodyPlant of the tethered transport: quadrotors, payload, ground."""
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+from pydrake.geometry import Box, Cylinder, HalfSpace, Sphere
+from pydrake.math import RigidTransform
+from pydrake.multibody.plant import (AddMultibodyPlant, CoulombFriction, MultibodyPlant,
+                                     PropellerInfo)
+from pydrake.multibody.tree import RigidBody, SpatialInertia, UnitInertia
+
+from ..mission.path import MissionPath
+from .cables import Cable, FloatingBodyIndex
+from .quadrotor import QuadrotorModel
+
+GROUND_FRICTION = CoulombFriction(0.8, 0.6)
+
+
+def mission_path(transport) -> MissionPath:
+    return MissionPath(start=(0.0, 0.0, transport.path.start_altitude),
+                       ramp=transport.path.ramp, radius=transport.path.radius)
+
+
+def payload_attachments(transport) -> list[np.ndarray]:
+    """Cable attachment points in the payload frame: the centre for a point mass, else
+    `attach_radius` from the top centre toward each UAV's formation offset."""
+    p = transport.payload
+    if p.point_mass:
+        return [np.zeros(3) for _ in transport.formation]
+    out = []
+    for r in transport.formation:
+        horizontal = np.array([r[0], r[1], 0.0])
+        norm = np.linalg.norm(horizontal)
+        direction = horizontal / norm if norm > 0 else np.zeros(3)
+        out.append(p.attach_radius * direction + np.array([0.0, 0.0, p.radius]))
+    return out
+
+
+def initial_positions(transport) -> tuple[list[np.ndarray], np.ndarray]:
+    """UAVs at p_i^d(0) = p_mission(0) + r_i; the payload at rest on the ground below."""
+    start = mission_path(transport).position(0.0)
+    uavs = [start + np.asarray(r, dtype=float) for r in transport.formation]
+    return uavs, np.array([0.0, 0.0, transport.payload.radius])
+
+
+@dataclasses.dataclass
+class TransportPlant:
+    plant: MultibodyPlant
+    scene_graph: object
+    model: QuadrotorModel
+    uavs: list[RigidBody]
+    payload: RigidBody
+    uav_index: list[FloatingBodyIndex]
+    payload_index: FloatingBodyIndex
+    cables: list[Cable]
+
+    def rotors(self, i: int) -> list[PropellerInfo]:
+        """The four Propeller rotors of UAV i (0-based), thrust along body +z."""
+        m = self.model
+        return [PropellerInfo(self.uavs[i].index(), RigidTransform(p), 1.0,
+                              s * m.yaw_moment_ratio)
+                for p, s in zip(m.rotor_positions, m.spin)]
+
+
+def _add_quadrotor_visuals(plant, body, model: QuadrotorModel, color):
+    plant.RegisterVisualGeometry(body, RigidTransform(), Box(0.30, 0.22, 0.18), "core", color)
+    for k, p in enumerate(model.rotor_positions):
+        plant.RegisterVisualGeometry(body, RigidTransform(p / 2.0),
+                                     Box(abs(p[0]) + 0.03, abs(p[1]) + 0.03, 0.03),
+                                     f"arm{k}", [0.2, 0.2, 0.2, 1.0])
+        plant.RegisterVisualGeometry(body, RigidTransform(p + [0, 0, 0.05]),
+                                     Cylinder(0.27, 0.01), f"rotor{k}", [0.6, 0.6, 0.6, 0.5])
+
+
+def add_transport_plant(builder, scenario) -> TransportPlant:
+    """Adds the MultibodyPlant (and SceneGraph) of scenario.transport to `builder`."""
+    transport = scenario.transport
+    plant, scene_graph = AddMultibodyPlant(transport.plant, builder)
+    model = QuadrotorModel.from_config(transport.quadrotor)
+    uav_start, payload_start = initial_positions(transport)
+    uavs = []
+    for i, start in enumerate(uav_start, start=1):
+        instance = plant.AddModelInstance(f"uav{i}")
+        inertia = SpatialInertia(model.mass, np.zeros(3),
+                                 UnitInertia(*(np.diag(model.inertia) / model.mass)))
+        body = plant.AddRigidBody("body", instance, inertia)
+        _add_quadrotor_visuals(plant, body, model, [0.1, 0.3, 0.8, 1.0])
+        plant.SetDefaultFloatingBaseBodyPose(body, RigidTransform(start))
+        uavs.append(body)
+    p = transport.payload
+    instance = plant.AddModelInstance("payload")
+    if p.point_mass:
+        inertia = SpatialInertia(p.mass, np.zeros(3), UnitInertia.SolidSphere(1e-3))
+    else:
+        inertia = SpatialInertia.SolidSphereWithMass(p.mass, p.radius)
+    payload = plant.AddRigidBody("payload", instance, inertia)
+    plant.RegisterVisualGeometry(payload, RigidTransform(), Sphere(p.radius), "payload",
+                                 [0.8, 0.3, 0.1, 1.0])
+    plant.RegisterCollisionGeometry(payload, RigidTransform(), Sphere(p.radius), "payload",
+                                    GROUND_FRICTION)
+    plant.RegisterCollisionGeometry(plant.world_body(), RigidTransform(), HalfSpace(),
+                                    "ground", GROUND_FRICTION)
+    plant.RegisterVisualGeometry(plant.world_body(), RigidTransform([0, -30, -0.05]),
+                                 Box(120, 120, 0.1), "ground", [0.55, 0.6, 0.5, 1.0])
+    plant.SetDefaultFloatingBaseBodyPose(payload, RigidTransform(payload_start))
+    plant.Finalize()
+
+    def index(body):
+        return FloatingBodyIndex(body.floating_positions_start(),
+                                 body.floating_velocities_start_in_v())
+    attach = np.array([0.0, 0.0, -model.attachment])
+    cables = [Cable(index(u), index(payload), attach, a)
+              for u, a in zip(uavs, payload_attachments(transport))]
+    return TransportPlant(plant, scene_graph, model, uavs, payload,
+                          [index(u) for u in uavs], index(payload), cables)
+
+
+def cable_stiffness(cable) -> float:
+    """k = E A / L for a rope of the given diameter."""
+    return cable.youngs_modulus * math.pi * cable.diameter ** 2 / 4.0 / cable.length
+
+
+def cable_damping(transport) -> float:
+    """c = 2 zeta sqrt(k m), m the payload's share per cable."""
+    share = transport.payload.mass / len(transport.formation)
+    return 2.0 * transport.cable.damping_ratio * math.sqrt(cable_stiffness(transport.cable) * share)
