@@ -25,6 +25,7 @@ from .mission import DesiredPath
 from .physics import (AerodynamicDrag, TensionOnlyCables, TransportPlant, add_transport_plant,
                       cable_damping, cable_stiffness, mission_path, wind_trajectory)
 from .scenario import Scenario, validate
+from .visualization import add_replay
 
 # What the per-UAV log holds, in order, and which system gives it.
 TELEMETRY = {"gamma": 1, "mu_affine": 2, "started": 1, "packet": PACKET_SIZE, "error": 1}
@@ -141,8 +142,9 @@ def make_uav(scenario: Scenario, graph: CommunicationGraph, uav: int,
     return diagram
 
 
-def _add_physics(builder: DiagramBuilder, scenario: Scenario) -> TransportPlant:
-    """The plant, the cables, the wind and its drag, and the loggers of the physics."""
+def _add_physics(builder: DiagramBuilder, scenario: Scenario, meshcat=None) -> TransportPlant:
+    """The plant, the cables, the wind and its drag, the loggers of the physics and, given a
+    Meshcat, its replay."""
     physics = add_transport_plant(builder, scenario)
     plant, transport = physics.plant, scenario.transport
     nq, nv = plant.num_positions(), plant.num_velocities()
@@ -173,16 +175,20 @@ def _add_physics(builder: DiagramBuilder, scenario: Scenario) -> TransportPlant:
     transitions = builder.AddNamedSystem("cable_event_log", VectorLogSink(
         cables.GetOutputPort("taut").size(), 0.0))
     builder.Connect(cables.GetOutputPort("taut"), transitions.get_input_port())
+    if meshcat is not None:
+        add_replay(builder, physics.scene_graph, cables, meshcat, len(physics.uavs))
     return physics
 
 
-def build_diagram(scenario: Scenario) -> Diagram:
+def build_diagram(scenario: Scenario, meshcat=None) -> Diagram:
     """The Diagram of a scenario: `uav1`..`uavN`, the `network` and, with `transport`,
-    the physics."""
+    the physics (and its Meshcat replay if a Meshcat is given)."""
     validate(scenario)
     graph = scenario.graph()
     builder = DiagramBuilder()
-    physics = _add_physics(builder, scenario) if scenario.transport is not None else None
+    physics = None
+    if scenario.transport is not None:
+        physics = _add_physics(builder, scenario, meshcat)
     network = builder.AddNamedSystem("network", IdealNetwork(graph))
     forces = []
     for uav in range(1, graph.n + 1):

@@ -63,6 +63,24 @@ def _run(args) -> int:
         print("broadcasts per UAV: " + " / ".join(str(b) for b in s["broadcasts"]))
     print("final gamma: " + ", ".join(f"{g:.4f}" for g in s["final_gamma"]))
     print(f"max disagreement over the last 10 %: {s['max_disagreement']:.3g}")
+    if "transport" in s:
+        tr = s["transport"]
+        lift = tr["lift_off_time_s"]
+        print(f"payload lift-off: {'never' if lift is None else f't = {lift:.1f} s'}; "
+              f"cable tension {tr['cable_tension_min_N']:.2f} to {tr['cable_tension_max_N']:.1f} N; "
+              f"{tr['cable_events']} slack/taut switches")
+        for key, label in (("path_following_error_m", "path-following"),
+                           ("formation_error_m", "formation-keeping")):
+            if key in tr:
+                print(f"{label} error after lift-off, max / RMS per UAV (m): " + ", ".join(
+                    f"{m:.2f} / {r:.2f}" for m, r in zip(tr[key]["max"], tr[key]["rms"])))
+        print("Table I: " + "; ".join(
+            f"UAV {row['uav']} {row['self_triggered']} of {row['continuous_10Hz']} "
+            f"({100 * row['reduction']:.1f} % fewer; paper {row['paper_broadcasts']})"
+            for row in tr["table_I"]))
+        if "broadcasts_by_check" in s:
+            print("broadcasts by trigger check: " + "; ".join(
+                f"{k}: {' / '.join(map(str, v))}" for k, v in s["broadcasts_by_check"].items()))
     print(f"results in {out}/")
     if s["status"] != "completed":
         print(f"stopped: {s['reason']}", file=sys.stderr)

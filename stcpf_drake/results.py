@@ -9,6 +9,15 @@ beside its place, then renamed):
 - timeseries.npz   t, gamma, gamma_hat, mu, error, threshold, started (N x T)
 - scenario.yaml    the scenario as loaded, ready to run again
 - fig4_gamma.png, fig5_broadcasts.png
+
+and for a transport scenario also
+
+- physics.npz      positions, velocities, desired positions, velocity commands, rotor
+                   thrusts, cable tensions and stretch, payload pose (see collect_physics)
+- cable_events.csv one row per slack/taut switch: time, cable, taut
+- table1.md        Table I: broadcasts per UAV against 10 Hz continuous broadcasting
+- fig7_path_derivative.png ... fig13_formation_error.png
+- replay.html      the Meshcat replay (with transport.meshcat: true)
 """
 from __future__ import annotations
 
@@ -24,6 +33,7 @@ import numpy as np
 from pydrake.common.yaml import yaml_load
 
 from .analysis.metrics import summary
+from .analysis.transport import transport_summary
 from .scenario import Scenario
 from .simulation import Run, simulate
 
@@ -33,6 +43,7 @@ class Outcome:
     run: Run
     reference: Run | None       # the continuous protocol on the same team, for Fig. 4
     summary: dict
+    replay_html: str | None = None
 
 
 def continuous_reference(scenario: Scenario) -> Scenario:
@@ -42,10 +53,24 @@ def continuous_reference(scenario: Scenario) -> Scenario:
     return reference
 
 
+def other_check(scenario: Scenario) -> Scenario:
+    """The coordination alone, its trigger checked the other way (witness <-> control
+    tick): the physics feeds nothing back into gamma, so this gives the other counts."""
+    other = copy.deepcopy(scenario)
+    other.transport = None
+    trigger = other.coordination.trigger
+    trigger.check = "control_tick" if trigger.check == "witness" else "witness"
+    return other
+
+
 def run_scenario(scenario: Scenario, out_dir: str | Path | None = None, *,
                  progress: Callable[[float, float], None] | None = None) -> Outcome:
     """Runs a scenario and, if out_dir is given, writes its results there."""
-    run = simulate(scenario, progress=progress)
+    meshcat = None
+    if scenario.transport is not None and scenario.transport.meshcat:
+        from .visualization import make_meshcat
+        meshcat = make_meshcat()
+    run = simulate(scenario, progress=progress, meshcat=meshcat)
     reference = None
     if scenario.output.compare_continuous and scenario.coordination.protocol != "continuous":
         reference = simulate(continuous_reference(scenario))
@@ -55,8 +80,15 @@ def run_scenario(scenario: Scenario, out_dir: str | Path | None = None, *,
             "final_gamma": [float(g) for g in reference.final_gamma],
             "max_disagreement": summary(reference)["max_disagreement"],
         }
+    if scenario.transport is not None:
+        result["transport"] = transport_summary(run)
+        if scenario.coordination.protocol == "self_triggered":
+            other = simulate(other_check(scenario))
+            result["broadcasts_by_check"] = {
+                scenario.coordination.trigger.check: result["broadcasts"],
+                other.scenario.coordination.trigger.check: [len(b) for b in other.broadcasts]}
     result["scenario"] = yaml_load(data=scenario.to_yaml())
-    outcome = Outcome(run, reference, result)
+    outcome = Outcome(run, reference, result, meshcat.StaticHtml() if meshcat else None)
     if out_dir is not None:
         write_results(out_dir, outcome)
     return outcome
@@ -79,6 +111,33 @@ def events_csv(run: Run) -> str:
     return "\n".join(lines) + "\n"
 
 
+def cable_events_csv(run: Run) -> str:
+    lines = ["time,cable,taut"]
+    lines += [f"{float(t)!r},{int(c)},{int(k)}" for t, c, k in run.physics["cable_events"]]
+    return "\n".join(lines) + "\n"
+
+
+def table_one_markdown(summary: dict) -> str:
+    lines = ["| UAV | mission duration (s) | 10 Hz continuous | self-triggered | reduction "
+             "| paper: duration (s) | paper: broadcasts |", "|---|---|---|---|---|---|---|"]
+    for row in summary["transport"]["table_I"]:
+        reduction = "" if row["reduction"] is None else f"{100 * row['reduction']:.1f} %"
+        lines.append(f"| {row['uav']} | {row['duration_s']:.1f} | {row['continuous_10Hz']} | "
+                     f"{row['self_triggered']} | {reduction} | {row['paper_duration_s']} | "
+                     f"{row['paper_broadcasts']} |")
+    return "\n".join(lines) + "\n"
+
+
+def _save_figures(out: Path, figures):
+    import matplotlib.pyplot as plt
+    for name, make in figures:
+        fig = make()
+        buffer = io.BytesIO()
+        fig.savefig(buffer, format="png", dpi=120)
+        plt.close(fig)
+        _atomic_write(out / name, buffer.getvalue())
+
+
 def write_results(out_dir: str | Path, outcome: Outcome) -> Path:
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
@@ -92,15 +151,26 @@ def write_results(out_dir: str | Path, outcome: Outcome) -> Path:
     np.savez_compressed(buffer, **arrays)
     _atomic_write(out / "timeseries.npz", buffer.getvalue())
     _atomic_write(out / "scenario.yaml", run.scenario.to_yaml().encode())
+    if run.physics is not None:
+        buffer = io.BytesIO()
+        np.savez_compressed(buffer, **run.physics)
+        _atomic_write(out / "physics.npz", buffer.getvalue())
+        _atomic_write(out / "cable_events.csv", cable_events_csv(run).encode())
+        _atomic_write(out / "table1.md", table_one_markdown(outcome.summary).encode())
+    if outcome.replay_html is not None:
+        _atomic_write(out / "replay.html", outcome.replay_html.encode())
     if run.scenario.output.figures:
-        from .analysis.plots import figure_broadcasts, figure_gamma
-        import matplotlib.pyplot as plt
-        for name, fig in (("fig4_gamma.png", figure_gamma(run, outcome.reference)),
-                          ("fig5_broadcasts.png", figure_broadcasts(run))):
-            buffer = io.BytesIO()
-            fig.savefig(buffer, format="png", dpi=120)
-            plt.close(fig)
-            _atomic_write(out / name, buffer.getvalue())
+        from .analysis import plots, transport_plots as tp
+        figures = [("fig4_gamma.png", lambda: plots.figure_gamma(run, outcome.reference)),
+                   ("fig5_broadcasts.png", lambda: plots.figure_broadcasts(run))]
+        if run.physics is not None:
+            figures = [("fig7_path_derivative.png", lambda: tp.figure_path_derivative(run)),
+                       ("fig8_path_3d.png", lambda: tp.figure_path_3d(run)),
+                       ("fig9_10_consensus.png", lambda: tp.figure_consensus(run)),
+                       ("fig11_mu.png", lambda: tp.figure_mu(run)),
+                       ("fig12_broadcasts.png", lambda: plots.figure_broadcasts(run)),
+                       ("fig13_formation_error.png", lambda: tp.figure_errors(run))]
+        _save_figures(out, figures)
     # Written last: a summary.json present means the rest is complete.
     _atomic_write(out / "summary.json", (json.dumps(outcome.summary, indent=2) + "\n").encode())
     return out

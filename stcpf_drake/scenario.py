@@ -355,4 +355,17 @@ def validate(scenario: Scenario) -> Scenario:
     _check(sim.start_time == 0, "simulator.start_time", sim.start_time,
            "the mission begins at t = 0 (gamma_i(0) = 0); shift team.start_times instead")
     _non_negative("output.log_period", scenario.output.log_period)
+    if c.protocol == "self_triggered":
+        _check(c.trigger.check in CHECKS, "coordination.trigger.check", c.trigger.check,
+               f"allowed: {', '.join(CHECKS)}")
+        if c.trigger.check == "control_tick":
+            _positive("coordination.trigger.tick", c.trigger.tick)
+    if scenario.transport is not None:
+        validate_transport(scenario)
     return scenario
+
+
+def validate_transport(scenario: Scenario):
+    """The checks of the `transport` section (physics of Section V)."""
+    from .physics.checks import check_transport
+    check_transport(scenario, _check, _positive, _non_negative)

@@ -189,10 +189,13 @@ def broadcasts_from_log(packets: np.ndarray, final_packet: np.ndarray) -> np.nda
 
 
 def simulate(scenario: Scenario, *, hints: bool = True,
-             progress: Callable[[float, float], None] | None = None) -> Run:
-    """Runs a scenario. `progress(t, duration)` is called as the run advances."""
+             progress: Callable[[float, float], None] | None = None, meshcat=None) -> Run:
+    """Runs a scenario. `progress(t, duration)` is called as the run advances; given a
+    Meshcat (and a transport scenario), the flight is recorded there for replay."""
     validate(scenario)
-    diagram = build_diagram(scenario)
+    diagram = build_diagram(scenario, meshcat)
+    visualizer = diagram.GetSubsystemByName("meshcat_visualizer") \
+        if diagram.HasSubsystemNamed("meshcat_visualizer") else None
     simulator = Simulator(diagram)
     ApplySimulatorConfig(scenario.simulator, simulator)
     context = simulator.get_mutable_context()
@@ -216,6 +219,8 @@ def simulate(scenario: Scenario, *, hints: bool = True,
             progress(context.get_time(), duration)
         return status
 
+    if visualizer is not None:
+        visualizer.StartRecording(set_transforms_while_recording=False)
     wall = time.perf_counter()
     simulator.Initialize()
     status = None
@@ -236,6 +241,9 @@ def simulate(scenario: Scenario, *, hints: bool = True,
         if not status.succeeded():
             break
     wall = time.perf_counter() - wall
+    if visualizer is not None:
+        visualizer.StopRecording()
+        visualizer.PublishRecording()
 
     stopped = status is not None and not status.succeeded()
     broadcasts, dwell, final_gamma = [], [], []

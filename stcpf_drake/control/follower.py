@@ -82,22 +82,22 @@ class VelocityTracker(LeafSystem):
         R = quaternion_to_rotation(x[0:4])
         omega = R.T @ x[7:10]                       # body rates
         error = x[10:13] - self._command.Eval(context)
-        integral = np.clip(context.get_discrete_state(self._integral).value()
-                           + error * self._dt, -10.0, 10.0)
+        integral = context.get_discrete_state(self._integral).value() + error * self._dt
+        integral = np.minimum(np.maximum(integral, -10.0), 10.0)
         a = -self._kv * error - self._ki * integral
         a[2] = max(a[2] + GRAVITY, 0.3 * GRAVITY)
         horizontal = math.hypot(a[0], a[1])
         if horizontal > self._tan_tilt * a[2]:
             a[:2] *= self._tan_tilt * a[2] / horizontal
         force = self._model.mass * a
-        b3 = force / np.linalg.norm(force)
-        b2 = cross(b3, [1.0, 0.0, 0.0])
-        b2 /= np.linalg.norm(b2)
-        R_d = np.column_stack([cross(b2, b3), b2, b3])
+        b3 = force / math.sqrt(force @ force)
+        b2 = np.array([0.0, b3[2], -b3[1]])          # b3 x [1, 0, 0]
+        b2 /= math.sqrt(b2 @ b2)
+        R_d = np.array([cross(b2, b3), b2, b3]).T
         e_R = 0.5 * vee(R_d.T @ R - R.T @ R_d)
         moment = self._J @ (-self._kR * e_R - self._kW * omega) \
             + cross(omega, self._J @ omega)
-        thrust = force @ R[:, 2]
-        rotors = np.clip(self._mixer @ np.concatenate([[thrust], moment]), 0.0, self._t_max)
+        wrench = np.array([force @ R[:, 2], moment[0], moment[1], moment[2]])
+        rotors = np.minimum(np.maximum(self._mixer @ wrench, 0.0), self._t_max)
         discrete_state.set_value(self._integral, integral)
         discrete_state.set_value(self._thrusts, rotors)

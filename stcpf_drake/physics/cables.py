@@ -47,8 +47,9 @@ class Cable:
     p_payload: np.ndarray    # attachment in the payload's frame
 
 
-# Per cable in the `kinematics` output: d, d', unit vector UAV->payload, both lever arms.
-KINEMATICS = 11
+# Per cable in the `kinematics` output: d, d', unit vector UAV->payload, both lever arms,
+# and the UAV's attachment point (world).
+KINEMATICS = 14
 
 
 class TensionOnlyCables(LeafSystem):
@@ -106,9 +107,10 @@ class TensionOnlyCables(LeafSystem):
             p_b, v_b, r_b = cable.payload.point(x, self._nq, cable.p_payload)
             delta = p_b - p_a
             d = math.sqrt(delta @ delta)
-            u = delta / d
-            out[KINEMATICS * i:KINEMATICS * (i + 1)] = np.concatenate(
-                [[d, u @ (v_b - v_a)], u, r_a, r_b])
+            row = out[KINEMATICS * i:KINEMATICS * (i + 1)]
+            row[2:5] = delta / d
+            row[0], row[1] = d, row[2:5] @ (v_b - v_a)
+            row[5:8], row[8:11], row[11:14] = r_a, r_b, p_a
         output.SetFromVector(out)
 
     def _tensions(self, context) -> np.ndarray:
@@ -122,9 +124,11 @@ class TensionOnlyCables(LeafSystem):
         d = self._kinematics.Eval(context)[0::KINEMATICS]
         taut = (d > self._L).astype(float)
         before = context.get_discrete_state(self._taut).value()
-        state.get_mutable_discrete_state(self._taut).SetFromVector(taut)
         changed = taut != before
-        if context.get_time() > 0.0 and changed.any():
+        if not changed.any():
+            return
+        state.get_mutable_discrete_state(self._taut).SetFromVector(taut)
+        if context.get_time() > 0.0:
             counts = state.get_mutable_discrete_state(self._transitions)
             counts.SetAtIndex(0, counts.GetAtIndex(0) + np.sum(changed & (taut == 0)))
             counts.SetAtIndex(1, counts.GetAtIndex(1) + np.sum(changed & (taut == 1)))

@@ -1,0 +1,89 @@
+"""Figures of merit of a transport run (Section V): lift-off, path following, formation
+keeping, cable tensions, mission completion and the broadcasts of Table I."""
+from __future__ import annotations
+
+import numpy as np
+
+from ..physics.plant import mission_path
+from ..simulation import Run
+
+PAPER_TABLE_I = {"durations_s": [110.3, 116.5, 122.6], "broadcasts": [41, 54, 62]}
+
+
+def lift_off_time(run: Run, height: float = 0.1) -> float | None:
+    """First time the payload is `height` m above its resting height."""
+    p = run.physics
+    rest = run.scenario.transport.payload.radius
+    above = np.flatnonzero(p["payload_position"][2] > rest + height)
+    return float(p["t"][above[0]]) if len(above) else None
+
+
+def finish_times(run: Run) -> list[float | None]:
+    """When each UAV's gamma_i reaches the end of the mission path."""
+    end = mission_path(run.scenario.transport).end()
+    t, gamma = run.series["t"], run.series["gamma"]
+    out = []
+    for g in gamma:
+        done = np.flatnonzero(g >= end)
+        out.append(float(t[done[0]]) if len(done) else None)
+    return out
+
+
+def path_following_error(run: Run) -> np.ndarray:
+    """|p_i(t) - p_i^d(gamma_i(t))|, (N, T) on the physics log's times."""
+    p = run.physics
+    return np.linalg.norm(p["uav_position"] - p["desired_position"], axis=1)
+
+
+def formation_error(run: Run) -> np.ndarray:
+    """Formation-keeping error: the distance of each UAV from its place in the formation
+    about the team's centroid, |(p_i - p_mean) - (r_i - r_mean)|, (N, T)."""
+    positions = run.physics["uav_position"]
+    r = np.asarray(run.scenario.transport.formation, dtype=float)
+    relative = positions - positions.mean(axis=0, keepdims=True)
+    return np.linalg.norm(relative - (r - r.mean(axis=0))[:, :, None], axis=1)
+
+
+def _stats(values: np.ndarray, keep: np.ndarray) -> dict:
+    v = values[:, keep]
+    return {"max": [float(x) for x in v.max(axis=1)],
+            "rms": [float(x) for x in np.sqrt((v ** 2).mean(axis=1))]}
+
+
+def table_one(run: Run, rate: float = 10.0) -> list[dict]:
+    """Table I: per UAV its mission duration (from its start to the end of the run, as the
+    paper counts it: all finished at 160 s), the broadcasts that continuous broadcasting
+    at `rate` Hz needs over it, the self-triggered broadcasts and the reduction."""
+    rows = []
+    for i, start in enumerate(run.scenario.team.start_times):
+        events = run.broadcasts[i]
+        sent = int(len(events)) if events is not None else None
+        continuous = int(np.floor((run.t_end - start) * rate)) + 1
+        rows.append({"uav": i + 1, "duration_s": run.t_end - start,
+                     "continuous_10Hz": continuous,
+                     "self_triggered": sent,
+                     "reduction": None if sent is None else 1.0 - sent / continuous,
+                     "paper_duration_s": PAPER_TABLE_I["durations_s"][i]
+                     if i < 3 else None,
+                     "paper_broadcasts": PAPER_TABLE_I["broadcasts"][i] if i < 3 else None})
+    return rows
+
+
+def transport_summary(run: Run) -> dict:
+    p = run.physics
+    lift = lift_off_time(run)
+    keep = p["t"] >= (lift if lift is not None else np.inf)
+    tension = p["tension"]
+    out = {
+        "lift_off_time_s": lift,
+        "finish_time_s": finish_times(run),
+        "payload_final_position": [float(v) for v in p["payload_position"][:, -1]],
+        "cable_tension_min_N": float(tension.min()),
+        "cable_tension_max_N": float(tension.max()),
+        "cable_events": int(len(p["cable_events"])),
+        "table_I": table_one(run),
+    }
+    if keep.any():
+        out["path_following_error_m"] = _stats(path_following_error(run), keep)
+        out["formation_error_m"] = _stats(formation_error(run), keep)
+    return out
