@@ -113,13 +113,15 @@ class QuadrotorConfig:
 
 @dataclasses.dataclass
 class PayloadConfig:
-    """A solid sphere on the ground at the start; `point_mass` ties every cable to its
-    centre, otherwise cable i is tied `attach_radius` from the top centre toward UAV i."""
+    """A solid sphere; `point_mass` ties every cable to its centre, otherwise cable i is
+    tied `attach_radius` from the top centre toward UAV i. `start`: `ground` (at rest on
+    the ground, as in Section V) or `hanging` (at rest on taut cables under the UAVs)."""
 
     mass: float = 1.7
     radius: float = 0.15
     point_mass: bool = False
     attach_radius: float = 0.1
+    start: str = "ground"
 
 
 @dataclasses.dataclass

@@ -5,10 +5,11 @@ import math
 
 import numpy as np
 
-from .plant import initial_positions, payload_attachments
+from .plant import initial_positions, mission_path, payload_attachments
 from .quadrotor import GRAVITY, QuadrotorModel
 
 CONTACT_MODELS = ("point", "hydroelastic", "hydroelastic_with_fallback")
+PAYLOAD_STARTS = ("ground", "hanging")
 
 
 def check_transport(scenario, check, positive, non_negative):
@@ -58,6 +59,8 @@ def check_transport(scenario, check, positive, non_negative):
           f"must lie on the payload (radius {p.radius} m)")
     check(len(t.wind.mean) == 3 and all(math.isfinite(v) for v in t.wind.mean),
           "transport.wind.mean", t.wind.mean, "a wind velocity is [x, y, z] in m/s")
+    check(p.start in PAYLOAD_STARTS, "transport.payload.start", p.start,
+          f"allowed: {', '.join(PAYLOAD_STARTS)}")
     check(t.plant.contact_model in CONTACT_MODELS, "transport.plant.contact_model",
           t.plant.contact_model, f"allowed: {', '.join(CONTACT_MODELS)}")
     model = QuadrotorModel.from_config(q)
@@ -67,19 +70,28 @@ def check_transport(scenario, check, positive, non_negative):
           f"the team cannot lift it: {n} UAVs of {q.mass} kg and the payload weigh "
           f"{team_weight:.0f} N, the rotors give at most {capacity:.0f} N "
           "(quadrotor.thrust_to_weight x max_takeoff_mass)")
-    uavs, payload = initial_positions(t)
     below = np.array([0.0, 0.0, -q.attachment])
+    start = np.asarray(mission_path(t).position(0.0))
+    uavs = [start + np.asarray(r, dtype=float) for r in t.formation]
+    resting = np.array([0.0, 0.0, p.radius])
     for i, (uav, attach) in enumerate(zip(uavs, payload_attachments(t))):
         a = uav + below
-        b = payload + attach
+        b = resting + attach
         horizontal = math.hypot(a[0] - b[0], a[1] - b[1])
         check(cable.length > horizontal, "transport.cable.length", cable.length,
               f"shorter than the {horizontal:.2f} m from UAV {i + 1}'s formation offset to its "
               "attachment on the payload: the payload could never leave the ground")
-        distance = float(np.linalg.norm(a - b))
-        highest = b[2] + math.sqrt(cable.length ** 2 - horizontal ** 2) + q.attachment
-        check(distance <= cable.length, "transport.path.start_altitude", t.path.start_altitude,
-              f"cable {i + 1} would start stretched ({distance:.2f} m > {cable.length} m); "
-              f"start at most {highest:.2f} m high")
         check(uav[2] > t.min_altitude, "transport.path.start_altitude", t.path.start_altitude,
               f"UAV {i + 1} would start below transport.min_altitude ({t.min_altitude} m)")
+        if p.start == "ground":
+            distance = float(np.linalg.norm(a - b))
+            highest = b[2] + math.sqrt(cable.length ** 2 - horizontal ** 2) + q.attachment
+            check(distance <= cable.length, "transport.path.start_altitude",
+                  t.path.start_altitude,
+                  f"cable {i + 1} would start stretched ({distance:.2f} m > {cable.length} m) "
+                  f"over the payload on the ground; start at most {highest:.2f} m high")
+    if p.start == "hanging":
+        z = initial_positions(t)[1][2]
+        check(z > p.radius, "transport.path.start_altitude", t.path.start_altitude,
+              f"too low for the payload to hang: it would be {z - p.radius:.2f} m into the "
+              "ground; use payload.start: ground or fly higher")

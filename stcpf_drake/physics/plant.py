@@ -13,7 +13,7 @@ from pydrake.multibody.tree import RigidBody, SpatialInertia, UnitInertia
 
 from ..mission.path import MissionPath
 from .cables import Cable, FloatingBodyIndex
-from .quadrotor import QuadrotorModel
+from .quadrotor import GRAVITY, QuadrotorModel
 
 GROUND_FRICTION = CoulombFriction(0.8, 0.6)
 
@@ -38,10 +38,35 @@ def payload_attachments(transport) -> list[np.ndarray]:
     return out
 
 
+def hanging_height(transport, uavs: list[np.ndarray]) -> float:
+    """The payload's height at rest on taut cables below the UAVs (static balance:
+    sum_i T_i h_i / d_i = m g, T_i = k (d_i - L)), found by bisection."""
+    k, L = cable_stiffness(transport.cable), transport.cable.length
+    weight = transport.payload.mass * GRAVITY
+    tops = [u + np.array([0.0, 0.0, -transport.quadrotor.attachment]) for u in uavs]
+    attach = payload_attachments(transport)
+
+    def net_lift(z):
+        lift = 0.0
+        for top, a in zip(tops, attach):
+            delta = top - (np.array([0.0, 0.0, z]) + a)
+            d = np.linalg.norm(delta)
+            lift += max(0.0, k * (d - L)) * delta[2] / d
+        return lift - weight
+    lo, hi = min(t[2] for t in tops) - 2 * L, min(t[2] for t in tops) - 1e-3
+    for _ in range(200):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if net_lift(mid) > 0 else (lo, mid)
+    return 0.5 * (lo + hi)
+
+
 def initial_positions(transport) -> tuple[list[np.ndarray], np.ndarray]:
-    """UAVs at p_i^d(0) = p_mission(0) + r_i; the payload at rest on the ground below."""
+    """UAVs at p_i^d(0) = p_mission(0) + r_i; the payload at rest on the ground below, or
+    hanging at rest under them."""
     start = mission_path(transport).position(0.0)
     uavs = [start + np.asarray(r, dtype=float) for r in transport.formation]
+    if transport.payload.start == "hanging":
+        return uavs, np.array([0.0, 0.0, hanging_height(transport, uavs)])
     return uavs, np.array([0.0, 0.0, transport.payload.radius])
 
 

@@ -1,0 +1,218 @@
+"""The tethered transport: physical balances, the mission reference, bad input, faults."""
+import copy
+import json
+
+import numpy as np
+import pytest
+
+from stcpf_drake import load_scenario, simulate
+from stcpf_drake.builder import build_diagram
+from stcpf_drake.cli import EXIT_STOPPED, main
+from stcpf_drake.mission import MissionPath
+from stcpf_drake.physics import (GRAVITY, cable_stiffness, payload_attachments,
+                                 quaternion_to_rotation)
+from stcpf_drake.scenario import ScenarioError
+
+SHORT = """
+duration: 8.0
+team: {start_times: [7.0, 7.5, 7.9], edges: [[1, 2], [2, 3]]}
+output: {log_period: 0.02, compare_continuous: false}
+transport:
+  plant: {time_step: 0.01}
+  control: {inner_period: 0.01}
+  wind: {mean: [0.0, 0.0, 0.0], gust_intensity: 0.0}
+"""
+HANGING = "transport: {payload: {start: hanging}, path: {start_altitude: 20.0}}"
+
+
+def short(extra=""):
+    scenario = load_scenario("paper_experiment", data=SHORT)
+    return load_scenario(None, data=scenario.to_yaml() + "\n" + extra) if extra else scenario
+
+
+@pytest.fixture(scope="module")
+def hover_on_ground():
+    return simulate(short())
+
+
+@pytest.fixture(scope="module")
+def hover_with_payload():
+    return simulate(short(HANGING))
+
+
+def settled(run, since=5.0):
+    return run.physics["t"] >= since
+
+
+def test_hover_alone_needs_thrust_equal_to_weight(hover_on_ground):
+    run = hover_on_ground
+    p, keep = run.physics, settled(hover_on_ground)
+    weight = run.scenario.transport.quadrotor.mass * GRAVITY
+    thrust = p["rotor_thrusts"].sum(axis=1)[:, keep]
+    np.testing.assert_allclose(thrust.mean(axis=1), weight, rtol=5e-3)
+    # it holds p_i^d(0)
+    error = np.linalg.norm(p["uav_position"] - p["desired_position"], axis=1)[:, keep]
+    assert error.max() < 0.05
+
+
+def test_payload_on_the_ground_and_uavs_below_the_cable_length_give_no_tension(hover_on_ground):
+    p = hover_on_ground.physics
+    assert np.all(p["stretch"] < 0.0)
+    assert np.all(p["tension"] == 0.0)
+    assert np.all(np.abs(p["payload_position"][2] - 0.15) < 0.01)
+
+
+def cable_directions(run):
+    """Unit vectors from each UAV's attachment to the payload's, (N, 3, T)."""
+    p, transport = run.physics, run.scenario.transport
+    attach = payload_attachments(transport)
+    tops = p["uav_position"] - np.array([0, 0, transport.quadrotor.attachment])[None, :, None]
+    out = []
+    for i in range(run.n):
+        ends = np.array([p["payload_position"][:, k]
+                         + quaternion_to_rotation(p["payload_quaternion"][:, k]) @ attach[i]
+                         for k in range(len(p["t"]))]).T
+        delta = ends - tops[i]
+        out.append(delta / np.linalg.norm(delta, axis=0))
+    return np.array(out)
+
+
+def test_lifted_payload_weight_is_carried_by_the_cables(hover_with_payload):
+    """Sum of the cable tensions' vertical parts = payload weight, and each UAV's thrust
+    balances its weight plus its own cable."""
+    run, keep = hover_with_payload, settled(hover_with_payload)
+    p, transport = run.physics, run.scenario.transport
+    u = cable_directions(run)
+    tension = p["tension"]
+    vertical = -(tension * u[:, 2, :])            # the pull of cable i on the payload, upward
+    assert np.all(tension[:, keep] > 0.0)
+    np.testing.assert_allclose(vertical[:, keep].sum(axis=0).mean(),
+                               transport.payload.mass * GRAVITY, rtol=1e-2)
+    weight = transport.quadrotor.mass * GRAVITY
+    needed = np.linalg.norm(np.array([0, 0, weight])[None, :, None] - tension[:, None, :] * u,
+                            axis=1)
+    thrust = p["rotor_thrusts"].sum(axis=1)
+    np.testing.assert_allclose(thrust[:, keep].mean(axis=1), needed[:, keep].mean(axis=1),
+                               rtol=1e-2)
+    extra = thrust[:, keep].mean(axis=1) - weight
+    assert np.all(extra > 0.8 * vertical[:, keep].mean(axis=1))
+
+
+def test_physics_feeds_nothing_back_into_the_mission_times():
+    scenario = short("team: {start_times: [1.0, 2.0, 3.0]}\n" + HANGING)
+    coupled = simulate(scenario)
+    alone = copy.deepcopy(scenario)
+    alone.transport = None
+    reference = simulate(alone)
+    for a, b in zip(coupled.broadcasts, reference.broadcasts):
+        assert len(a) == len(b)
+        np.testing.assert_allclose(a, b, atol=1e-6)
+
+
+def cables_at(scenario, uav_shift, uav_velocity=(0, 0, 0), taut=(0.0, 0.0, 0.0)):
+    diagram = build_diagram(scenario)
+    context = diagram.CreateDefaultContext()
+    plant = diagram.GetSubsystemByName("plant")
+    cables = diagram.GetSubsystemByName("cables")
+    plant_context = plant.GetMyMutableContextFromRoot(context)
+    body = plant.GetBodyByName("body", plant.GetModelInstanceByName("uav1"))
+    x = plant.GetPositionsAndVelocities(plant_context).copy()
+    q, v = body.floating_positions_start(), body.floating_velocities_start_in_v()
+    x[q + 4:q + 7] += uav_shift
+    x[plant.num_positions() + v + 3:plant.num_positions() + v + 6] = uav_velocity
+    plant.SetPositionsAndVelocities(plant_context, x)
+    cable_context = cables.GetMyMutableContextFromRoot(context)
+    cable_context.SetDiscreteState(0, np.array(taut))
+    out = {name: cables.GetOutputPort(name).Eval(cable_context)
+           for name in ("tensions", "stretch", "generalized_forces")}
+    return out, body, plant
+
+
+def test_a_slack_cable_transmits_no_force():
+    scenario = short()
+    out, _, _ = cables_at(scenario, [0, 0, 0], uav_velocity=(0, 0, 5.0))
+    assert np.all(out["stretch"] < 0)
+    assert np.all(out["tensions"] == 0) and np.all(out["generalized_forces"] == 0)
+
+
+def test_a_taut_cable_pulls_with_k_times_stretch_and_never_pushes():
+    scenario = short()
+    lift = 0.0
+    for _ in range(8):                             # raise UAV 1 until 1 cm of stretch
+        out, body, plant = cables_at(scenario, [0, 0, lift], taut=(1.0, 0.0, 0.0))
+        lift += (0.01 - out["stretch"][0]) / 0.8
+    k = cable_stiffness(scenario.transport.cable)
+    assert out["stretch"][0] == pytest.approx(0.01, abs=1e-6)
+    assert out["tensions"][0] == pytest.approx(k * out["stretch"][0], rel=1e-12)
+    tau = out["generalized_forces"]
+    v = body.floating_velocities_start_in_v()
+    payload = plant.GetBodyByName("payload").floating_velocities_start_in_v()
+    np.testing.assert_allclose(tau[v + 3:v + 6], -tau[payload + 3:payload + 6], atol=1e-9)
+    assert np.linalg.norm(tau[v + 3:v + 6]) == pytest.approx(out["tensions"][0], rel=1e-12)
+    assert tau[v + 5] < 0                          # it pulls the UAV down, toward the payload
+    # closing fast while stretched: the damper would push, the rope does not
+    out, _, _ = cables_at(scenario, [0, 0, lift], uav_velocity=(0, 0, -50.0), taut=(1, 0, 0))
+    assert out["tensions"][0] == 0.0
+
+
+def test_mission_reference_matches_the_printed_formulas():
+    path = MissionPath()
+    g = np.linspace(0.0, 120.0, 240001)
+    d = path.derivative(g)
+    v = np.hypot(d[0], d[1])
+
+    def printed(x, up, down):
+        return np.select([(x >= up) & (x < up + 5), (x >= up + 5) & (x < down),
+                          (x >= down) & (x < down + 5)],
+                         [1 - np.cos(2 * (x - up) / np.pi), 2.0,
+                          1 + np.cos(2 * (x - down) / np.pi)], 0.0)
+    np.testing.assert_allclose(v, printed(g, 15, 100), atol=1e-12)
+    np.testing.assert_allclose(d[2], printed(g, 5, 17), atol=1e-12)
+    heading = -np.concatenate([[0], np.cumsum(0.5 * (v[1:] + v[:-1]) * np.diff(g))]) / 30
+    moving = v > 0.1
+    np.testing.assert_allclose(d[0][moving] / v[moving], np.cos(heading[moving]), atol=1e-6)
+    np.testing.assert_allclose(d[1][moving] / v[moving], np.sin(heading[moving]), atol=1e-6)
+    p = path.position(g)
+    np.testing.assert_allclose(np.hypot(p[0], p[1] + 30.0)[g >= 20], 30.0, atol=1e-9)
+    climb = np.sum(0.5 * (d[2, 1:] + d[2, :-1]) * np.diff(g))
+    assert p[2, -1] - p[2, 0] == pytest.approx(climb, abs=1e-6)
+    integral = p[:, :1] + np.concatenate(
+        [np.zeros((3, 1)), np.cumsum(0.5 * (d[:, 1:] + d[:, :-1]) * np.diff(g), axis=1)], axis=1)
+    np.testing.assert_allclose(p, integral, atol=1e-6)
+    exact = MissionPath(ramp="raised_cosine")
+    assert exact.horizontal.speed(19.999999) == pytest.approx(2.0, abs=1e-9)
+    assert path.horizontal.speed(19.999999) == pytest.approx(1.9991, abs=1e-4)
+
+
+@pytest.mark.parametrize("yaml, key", [
+    ("transport: {cable: {length: 5.0}}", "transport.cable.length.*never leave"),
+    ("transport: {payload: {mass: 40.0}}", "transport.payload.mass.*cannot lift"),
+    ("transport: {formation: [[0.0, 0.0, 0.0]]}", "transport.formation"),
+    ("transport: {payload: {mass: 0.0}}", "transport.payload.mass"),
+    ("transport: {quadrotor: {mass: -4.6}}", "transport.quadrotor.mass"),
+    ("transport: {cable: {length: -14.0}}", "transport.cable.length"),
+    ("transport: {cable: {diameter: 0.0}}", "transport.cable.diameter"),
+    ("transport: {path: {start_altitude: 20.0}}", "start stretched"),
+    ("transport: {payload: {start: floating}}", "transport.payload.start"),
+    ("transport: {wind: {mean: [1.0, 2.0]}}", "transport.wind.mean"),
+    ("transport: {control: {inner_period: 0.5}}", "transport.control.inner_period"),
+    ("transport: {plant: {contact_model: magic}}", "transport.plant.contact_model"),
+    ("transport: {quadrotor: {max_takeoff_mass: 4.0}}", "max_takeoff_mass"),
+    ("transport: {cabel: {length: 14.0}}", "cabel"),
+])
+def test_bad_transport_input_names_the_key(yaml, key):
+    with pytest.raises(ScenarioError, match=key):
+        load_scenario("paper_experiment", data=yaml)
+
+
+def test_a_broken_cable_stops_the_run_and_keeps_its_results(tmp_path, capsys):
+    out = tmp_path / "broken"
+    path = tmp_path / "brittle.yaml"
+    path.write_text(short("transport: {payload: {start: hanging}, path: {start_altitude: 20.0}, "
+                          "cable: {breaking_strain: 1.0e-4}}").to_yaml())
+    assert main(["run", str(path), "--out", str(out), "--no-figures"]) == EXIT_STOPPED
+    assert "breaking strain" in capsys.readouterr().err
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["status"] == "failed" and "cable" in summary["reason"]
+    assert summary["sim_time_s"] < 1.0
+    assert (out / "physics.npz").exists()
