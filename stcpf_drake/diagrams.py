@@ -12,12 +12,16 @@ from .scenario import load_scenario
 
 
 def diagram_sources() -> dict[str, str]:
-    """name -> GraphViz source, with Drake's pointer-based ids made stable."""
+    """name -> GraphViz source, with Drake's system ids made stable: the coordination-only
+    diagram of paper_simulation, the transport diagram of paper_experiment (top level,
+    sub-diagrams collapsed) and one UAV of each, expanded."""
     coordination = build_diagram(load_scenario("paper_simulation"))
-    uav = coordination.GetSubsystemByName("uav2")
+    transport = build_diagram(load_scenario("paper_experiment"))
     sources = {
         "paper_simulation": coordination.GetGraphvizString(max_depth=1),
-        "paper_simulation_uav2": uav.GetGraphvizString(),
+        "paper_simulation_uav2": coordination.GetSubsystemByName("uav2").GetGraphvizString(),
+        "paper_experiment": transport.GetGraphvizString(max_depth=1),
+        "paper_experiment_uav1": transport.GetSubsystemByName("uav1").GetGraphvizString(),
     }
     return {name: stable_ids(text) for name, text in sources.items()}
 
