@@ -158,7 +158,7 @@ class ControlConfig:
     period: float = 0.1
     position_gain: float = 0.8
     max_speed: float = 4.0
-    inner_period: float = 0.005
+    inner_period: float = 0.01
     velocity_gain: float = 2.5
     velocity_integral_gain: float = 0.6
     max_tilt_deg: float = 30.0
@@ -181,8 +181,10 @@ class WindConfig:
 
 
 def _default_plant_config() -> MultibodyPlantConfig:
-    return MultibodyPlantConfig(time_step=0.0, contact_model="point",
-                                penetration_allowance=0.005)
+    # A discrete (SAP) plant at 10 ms: the stiff rope and the resting contact cost a
+    # continuous, error-controlled plant many small steps (benchmarks/bench_transport.py).
+    return MultibodyPlantConfig(time_step=0.01, contact_model="point",
+                                discrete_contact_approximation="lagged")
 
 
 @dataclasses.dataclass

@@ -179,6 +179,11 @@ def test_mission_reference_matches_the_printed_formulas():
     integral = p[:, :1] + np.concatenate(
         [np.zeros((3, 1)), np.cumsum(0.5 * (d[:, 1:] + d[:, :-1]) * np.diff(g), axis=1)], axis=1)
     np.testing.assert_allclose(p, integral, atol=1e-6)
+    for gamma in (0.0, 7.3, 12.0, 18.2, 50.0, 101.5, 110.0):   # the scalar fast path
+        np.testing.assert_allclose(path.position(gamma), path.position(np.array([gamma]))[:, 0],
+                                   atol=1e-12)
+        np.testing.assert_allclose(path.derivative(gamma),
+                                   path.derivative(np.array([gamma]))[:, 0], atol=1e-12)
     exact = MissionPath(ramp="raised_cosine")
     assert exact.horizontal.speed(19.999999) == pytest.approx(2.0, abs=1e-9)
     assert path.horizontal.speed(19.999999) == pytest.approx(1.9991, abs=1e-4)
@@ -216,3 +221,42 @@ def test_a_broken_cable_stops_the_run_and_keeps_its_results(tmp_path, capsys):
     assert summary["status"] == "failed" and "cable" in summary["reason"]
     assert summary["sim_time_s"] < 1.0
     assert (out / "physics.npz").exists()
+
+
+def test_meshcat_replay_is_one_offline_html_file(tmp_path):
+    from stcpf_drake.results import run_scenario
+    scenario = short("duration: 2.0\nteam: {start_times: [1.0, 1.5, 1.9]}\n"
+                     "transport: {meshcat: true}")
+    outcome = run_scenario(scenario, tmp_path)
+    html = (tmp_path / "replay.html").read_text()
+    assert len(html) > 100_000
+    assert "<script src=" not in html.replace(" ", "")      # everything inlined
+    assert outcome.summary["status"] == "completed"
+
+
+def test_the_meshcat_server_listens_on_localhost_only_and_draws_the_cables():
+    from stcpf_drake.visualization import CableVisuals, make_meshcat
+    meshcat = make_meshcat()
+    assert meshcat.web_url().startswith("http://localhost:")
+    CableVisuals(meshcat, 3)
+    assert meshcat.HasPath("/drake/cables/cable3/taut")
+    assert meshcat.HasPath("/drake/cables/cable3/slack")
+
+
+def test_continuous_plant_switches_cables_by_witness_and_balances_the_payload():
+    scenario = short("duration: 6.0\nteam: {start_times: [5.0, 5.5, 5.9]}\n"
+                     "simulator: {accuracy: 1.0e-4}\n"
+                     "transport: {plant: {time_step: 0.0}, payload: {start: hanging}, "
+                     "path: {start_altitude: 20.0}}")
+    diagram = build_diagram(scenario)
+    cables = diagram.GetSubsystemByName("cables")
+    context = diagram.CreateDefaultContext()
+    assert len(cables.GetWitnessFunctions(cables.GetMyContextFromRoot(context))) == 3
+    discrete = build_diagram(short()).GetSubsystemByName("cables")
+    assert discrete.GetWitnessFunctions(discrete.CreateDefaultContext()) == []
+    run = simulate(scenario)
+    u = cable_directions(run)
+    vertical = -(run.physics["tension"] * u[:, 2, :]).sum(axis=0)
+    keep = run.physics["t"] > 4.0
+    np.testing.assert_allclose(vertical[keep].mean(), scenario.transport.payload.mass * GRAVITY,
+                               rtol=1e-2)

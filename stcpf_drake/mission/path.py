@@ -36,8 +36,16 @@ class SpeedProfile:
         return 2.0 / math.pi if self.ramp == "printed" else math.pi / self.width
 
     def speed(self, g):
-        g = np.asarray(g, dtype=float)
         c, half = self._c, 0.5 * self.top
+        if isinstance(g, float):           # one gamma: the hot path of the controllers
+            if g < self.up or g >= self.down + self.width:
+                return 0.0
+            if g < self.up + self.width:
+                return half * (1 - math.cos(c * (g - self.up)))
+            if g < self.down:
+                return self.top
+            return half * (1 + math.cos(c * (g - self.down)))
+        g = np.asarray(g, dtype=float)
         rising = (g >= self.up) & (g < self.up + self.width)
         plateau = (g >= self.up + self.width) & (g < self.down)
         falling = (g >= self.down) & (g < self.down + self.width)
@@ -47,7 +55,6 @@ class SpeedProfile:
 
     def distance(self, g):
         """int_0^g speed."""
-        g = np.asarray(g, dtype=float)
         c, half, w = self._c, 0.5 * self.top, self.width
 
         def rise(u):
@@ -57,6 +64,13 @@ class SpeedProfile:
             return half * (u + np.sin(c * u) / c)
         at_top = rise(w)
         at_down = at_top + self.top * (self.down - self.up - w)
+        if isinstance(g, float):
+            if g < self.up + w:
+                return float(rise(min(max(g - self.up, 0.0), w)))
+            if g < self.down:
+                return float(at_top + self.top * (g - self.up - w))
+            return float(at_down + fall(min(g - self.down, w)))
+        g = np.asarray(g, dtype=float)
         u_up = np.clip(g - self.up, 0.0, w)
         u_mid = np.clip(g - self.up - w, 0.0, self.down - self.up - w)
         u_down = np.clip(g - self.down, 0.0, w)

@@ -21,7 +21,8 @@ class DesiredPath(LeafSystem):
                                      prerequisites_of_calc={self._gamma.ticket()})
 
     def _calc_position(self, context, output):
-        output.SetFromVector(self._path.position(self._gamma.Eval(context)[0]) + self._offset)
+        gamma = float(self._gamma.Eval(context)[0])
+        output.SetFromVector(self._path.position(gamma) + self._offset)
 
     def _calc_tangent(self, context, output):
-        output.SetFromVector(self._path.derivative(self._gamma.Eval(context)[0]))
+        output.SetFromVector(self._path.derivative(float(self._gamma.Eval(context)[0])))

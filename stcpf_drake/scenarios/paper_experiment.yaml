@@ -11,11 +11,10 @@ coordination:
   k: 0.5
   trigger: {law: restarting_clock, alpha: 0.5, beta: 2.0, check: witness, tick: 0.1}
 output:
-  log_period: 0.02
+  log_period: 0.05
   compare_continuous: false
 transport:
   plant: {time_step: 0.01, discrete_contact_approximation: lagged, contact_model: point}
-  control: {inner_period: 0.01}
   # An equilateral triangle of side 12 m, as the text describes (see TransportConfig).
   formation: [[0.0, 6.928203230275509, 0.0], [-6.0, -3.4641016151377544, 0.0],
               [6.0, -3.4641016151377544, 0.0]]
