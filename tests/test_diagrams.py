@@ -39,3 +39,12 @@ def test_a_renamed_system_changes_the_diagram():
 def test_export_writes_dot_files(tmp_path, capsys):
     assert main(["diagrams", "--out", str(tmp_path)]) == 0
     assert (tmp_path / "paper_simulation.dot").read_text().startswith("digraph")
+
+
+def test_without_graphviz_it_writes_dot_and_says_how_to_install(tmp_path, capsys, monkeypatch):
+    import stcpf_drake.diagrams as diagrams
+    monkeypatch.setattr(diagrams.shutil, "which", lambda name: None)
+    assert main(["diagrams", "--out", str(tmp_path)]) == 0
+    assert (tmp_path / "paper_experiment.dot").exists()
+    assert not list(tmp_path.glob("*.svg"))
+    assert "apt-get install graphviz" in capsys.readouterr().err
