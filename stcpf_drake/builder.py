@@ -11,6 +11,8 @@ or continuous), `consensus` (eq. 4), the `telemetry` multiplexer feeding the
 """
 from __future__ import annotations
 
+import math
+
 from pydrake.multibody.plant import ExternallyAppliedSpatialForceMultiplexer, Propeller
 from pydrake.systems.framework import Diagram, DiagramBuilder
 from pydrake.systems.primitives import Adder, Multiplexer, TrajectorySource, VectorLogSink
@@ -53,16 +55,20 @@ def make_threshold(scenario: Scenario, l_ii: float):
 def make_broadcaster(scenario: Scenario, uav: int, l_ii: float):
     c = scenario.coordination
     t_start = scenario.team.start_times[uav - 1]
+    silent = min([f.at for f in scenario.faults.radio_failures if f.uav == uav],
+                 default=math.inf)
     if c.protocol == "continuous":
         return ContinuousBroadcaster(uav)
     if c.protocol == "periodic":
-        return PeriodicBroadcaster(uav, t_start, c.period)
+        return PeriodicBroadcaster(uav, t_start, c.period, silent_from=silent)
     if c.trigger.check == "control_tick":
-        return ControlTickBroadcaster(uav, t_start, make_threshold(scenario, l_ii), c.trigger.tick)
+        return ControlTickBroadcaster(uav, t_start, make_threshold(scenario, l_ii), c.trigger.tick,
+                                      silent_from=silent)
     ch = c.chattering
     return SelfTriggeredBroadcaster(
         uav, t_start, make_threshold(scenario, l_ii), dwell=c.trigger.dwell,
-        max_rate=ch.max_rate, window=ch.window, action=ch.action, chatter_dwell=ch.dwell)
+        max_rate=ch.max_rate, window=ch.window, action=ch.action, chatter_dwell=ch.dwell,
+        silent_from=silent)
 
 
 def make_uav(scenario: Scenario, graph: CommunicationGraph, uav: int,
@@ -151,7 +157,9 @@ def _add_physics(builder: DiagramBuilder, scenario: Scenario, meshcat=None) -> T
     cables = builder.AddNamedSystem("cables", TensionOnlyCables(
         physics.cables, nq=nq, nv=nv, length=transport.cable.length,
         stiffness=cable_stiffness(transport.cable), damping=cable_damping(transport),
-        period=transport.plant.time_step))
+        period=transport.plant.time_step,
+        breaks={b.cable - 1: b.at for b in scenario.faults.cable_breaks},
+        stop_on_break=scenario.faults.on_cable_break == "stop"))
     wind = builder.AddNamedSystem("wind", TrajectorySource(
         wind_trajectory(transport.wind, scenario.duration)))
     drag = builder.AddNamedSystem("drag", AerodynamicDrag(

@@ -2,13 +2,18 @@
 from __future__ import annotations
 
 import argparse
+import signal
 import sys
 import time
 from pathlib import Path
 
 from .scenario import ScenarioError, bundled_scenarios, load_scenario, scenario_path
 
-EXIT_BAD_INPUT, EXIT_STOPPED = 2, 3
+EXIT_BAD_INPUT, EXIT_STOPPED, EXIT_INTERRUPTED = 2, 3, 130
+
+
+def _interrupt(signum, frame):
+    raise KeyboardInterrupt
 
 
 class Progress:
@@ -53,10 +58,12 @@ def _run(args) -> int:
         scenario.output.figures = False
     out = Path(args.out) if args.out else Path("results") / scenario_path(args.scenario).stem
     progress = Progress()
+    signal.signal(signal.SIGTERM, _interrupt)      # a kill stops the run like Ctrl-C
     try:
         outcome = run_scenario(scenario, out, progress=progress)
     finally:
         progress.close()
+        signal.signal(signal.SIGTERM, signal.SIG_DFL)
     s = outcome.summary
     print(f"{s['status']}: {s['sim_time_s']:g} s simulated in {s['wall_time_s']:.3f} s wall")
     if s["broadcasts"][0] is not None:
@@ -83,8 +90,8 @@ def _run(args) -> int:
                 f"{k}: {' / '.join(map(str, v))}" for k, v in s["broadcasts_by_check"].items()))
     print(f"results in {out}/")
     if s["status"] != "completed":
-        print(f"stopped: {s['reason']}", file=sys.stderr)
-        return EXIT_STOPPED
+        print(f"{s['status']}: {s['reason']}", file=sys.stderr)
+        return EXIT_INTERRUPTED if s["status"] == "interrupted" else EXIT_STOPPED
     return 0
 
 

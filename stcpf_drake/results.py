@@ -71,8 +71,10 @@ def run_scenario(scenario: Scenario, out_dir: str | Path | None = None, *,
         from .visualization import make_meshcat
         meshcat = make_meshcat()
     run = simulate(scenario, progress=progress, meshcat=meshcat)
+    whole = run.status != "interrupted"
     reference = None
-    if scenario.output.compare_continuous and scenario.coordination.protocol != "continuous":
+    if whole and scenario.output.compare_continuous and \
+            scenario.coordination.protocol != "continuous":
         reference = simulate(continuous_reference(scenario))
     result = summary(run)
     if reference is not None:
@@ -82,7 +84,7 @@ def run_scenario(scenario: Scenario, out_dir: str | Path | None = None, *,
         }
     if scenario.transport is not None:
         result["transport"] = transport_summary(run)
-        if scenario.coordination.protocol == "self_triggered":
+        if whole and scenario.coordination.protocol == "self_triggered":
             other = simulate(other_check(scenario))
             result["broadcasts_by_check"] = {
                 scenario.coordination.trigger.check: result["broadcasts"],

@@ -208,6 +208,32 @@ class TransportConfig:
     min_altitude: float = 0.3
 
 
+@dataclasses.dataclass
+class RadioFailure:
+    """UAV `uav` (1-based) stops broadcasting at time `at`; it still receives."""
+
+    uav: int = 1
+    at: float = 0.0
+
+
+@dataclasses.dataclass
+class CableBreak:
+    """Cable `cable` (1-based, UAV i's) breaks at time `at`."""
+
+    cable: int = 1
+    at: float = 0.0
+
+
+@dataclasses.dataclass
+class FaultsConfig:
+    """Faults to inject. `on_cable_break`: continue (the run reports the break and goes on)
+    or stop (the run ends there, as failed)."""
+
+    radio_failures: list[RadioFailure] = dataclasses.field(default_factory=list)
+    cable_breaks: list[CableBreak] = dataclasses.field(default_factory=list)
+    on_cable_break: str = "continue"
+
+
 def _default_simulator_config() -> SimulatorConfig:
     # Witness isolation is 0.01 * accuracy seconds wide: 1e-8 s here.
     return SimulatorConfig(accuracy=1e-6, max_step_size=0.1)
@@ -224,6 +250,7 @@ class Scenario:
     simulator: SimulatorConfig = dataclasses.field(default_factory=_default_simulator_config)
     output: OutputConfig = dataclasses.field(default_factory=OutputConfig)
     transport: typing.Optional[TransportConfig] = None
+    faults: FaultsConfig = dataclasses.field(default_factory=FaultsConfig)
 
     @property
     def n(self) -> int:
@@ -290,7 +317,7 @@ def load_scenario(name_or_path: "str | Path | None" = "paper_simulation", *,
     for where, source in sources:
         try:
             scenario = yaml_load_typed(schema=Scenario, defaults=scenario, **source)
-        except (RuntimeError, ValueError, TypeError) as error:
+        except (RuntimeError, ValueError, TypeError, AssertionError, AttributeError) as error:
             raise ScenarioError(f"{where}: {error}") from None
     validate(scenario)
     return scenario
@@ -366,7 +393,24 @@ def validate(scenario: Scenario) -> Scenario:
             _positive("coordination.trigger.tick", c.trigger.tick)
     if scenario.transport is not None:
         validate_transport(scenario)
+    validate_faults(scenario)
     return scenario
+
+
+def validate_faults(scenario: Scenario):
+    f = scenario.faults
+    for i, failure in enumerate(f.radio_failures):
+        _check(isinstance(failure.uav, int) and 1 <= failure.uav <= scenario.n,
+               f"faults.radio_failures[{i}].uav", failure.uav, f"a UAV id from 1 to {scenario.n}")
+        _non_negative(f"faults.radio_failures[{i}].at", failure.at)
+    for i, br in enumerate(f.cable_breaks):
+        _check(scenario.transport is not None, f"faults.cable_breaks[{i}]", br.cable,
+               "cables exist only in a transport scenario")
+        _check(isinstance(br.cable, int) and 1 <= br.cable <= scenario.n,
+               f"faults.cable_breaks[{i}].cable", br.cable, f"a cable id from 1 to {scenario.n}")
+        _positive(f"faults.cable_breaks[{i}].at", br.at)
+    _check(f.on_cable_break in ("continue", "stop"), "faults.on_cable_break", f.on_cable_break,
+           "allowed: continue, stop")
 
 
 def validate_transport(scenario: Scenario):

@@ -34,7 +34,8 @@ class Run:
     """What one simulation produced. UAV i is index i - 1 in every list."""
 
     scenario: Scenario
-    status: str                      # "completed", "stopped" (chattering) or "failed" (a fault)
+    status: str                      # "completed", "stopped" (chattering), "failed" (a fault)
+                                     # or "interrupted" (Ctrl-C or a kill)
     message: str                     # why it ended early ("" if completed)
     t_end: float                     # simulated time reached, s
     wall_time: float                 # s, AdvanceTo only
@@ -102,7 +103,8 @@ def collect_physics(scenario: Scenario, diagram: Diagram, context) -> dict[str, 
     """The logged physics: "t"; "uav_position" (N, 3, T) and "uav_velocity"; "payload_position"
     (3, T) and "payload_quaternion" (4, T); "tension" and "stretch" (N, T); "desired_position",
     "velocity_command" (N, 3, T) and "rotor_thrusts" (N, 4, T) on the UAV logs' times
-    "t_uav"; "cable_events": (k, 3) rows of (t, cable, taut) for every slack/taut switch."""
+    "t_uav"; "cable_events": (k, 3) rows of (t, cable, taut) for every slack/taut switch;
+    "cable_broken_at" (N): when each cable broke (NaN: never)."""
     plant = diagram.GetSubsystemByName("plant")
     log = diagram.GetSubsystemByName("plant_log").FindLog(context)
     t, x = log.sample_times(), log.data()
@@ -134,7 +136,13 @@ def collect_physics(scenario: Scenario, diagram: Diagram, context) -> dict[str, 
     events = [(times[k], i + 1, taut[i, k]) for k in range(1, taut.shape[1])
               for i in range(taut.shape[0]) if taut[i, k] != taut[i, k - 1]]
     out["cable_events"] = np.array(events, dtype=float).reshape(-1, 3)
+    cables = diagram.GetSubsystemByName("cables")
+    out["cable_broken_at"] = np.array(cables.GetOutputPort("broken").Eval(
+        cables.GetMyContextFromRoot(context)))
     return out
+
+
+EXPLODING_SPEED = 200.0
 
 
 def fault_monitor(scenario: Scenario, diagram: Diagram, faults: list[str]):
@@ -156,15 +164,20 @@ def fault_monitor(scenario: Scenario, diagram: Diagram, faults: list[str]):
         what = None
         if not np.all(np.isfinite(x)):
             what = f"the plant state is not finite at t = {t:.3f} s"
+        elif np.max(np.abs(x[plant.num_positions():])) > EXPLODING_SPEED:
+            what = (f"the plant state is exploding at t = {t:.3f} s: a speed above "
+                    f"{EXPLODING_SPEED:g} (m/s or rad/s)")
         else:
             for i, k in enumerate(heights, start=1):
                 if x[k] < transport.min_altitude:
                     what = (f"UAV {i} is at z = {x[k]:.3f} m, below transport.min_altitude = "
                             f"{transport.min_altitude} m, at t = {t:.3f} s")
                     break
-            stretch = cables.GetOutputPort("stretch").Eval(cables.GetMyContextFromRoot(root_context))
-            for i, s in enumerate(stretch, start=1):
-                if what is None and s > breaking:
+            sub = cables.GetMyContextFromRoot(root_context)
+            stretch = cables.GetOutputPort("stretch").Eval(sub)
+            whole = np.isnan(cables.GetOutputPort("broken").Eval(sub))
+            for i, (s, intact) in enumerate(zip(stretch, whole), start=1):
+                if what is None and intact and s > breaking:
                     what = (f"cable {i} is stretched {s:.3f} m, past its breaking strain "
                             f"({transport.cable.breaking_strain:g} of {transport.cable.length} m), "
                             f"at t = {t:.3f} s")
@@ -186,6 +199,29 @@ def broadcasts_from_log(packets: np.ndarray, final_packet: np.ndarray) -> np.nda
     if not np.array_equal(found, np.arange(1, len(found) + 1)):
         raise RuntimeError(f"broadcast log skips a packet: counts {found.tolist()}")
     return np.column_stack([packets[T_K, first], packets[GAMMA_K, first]])
+
+
+def _run_loop(advance, context, duration, foresight, lead, chunk):
+    """Advances to `duration` in chunks of at most `chunk` s, ending steps around
+    foreseen triggers (see the module's docstring)."""
+    status = None
+    while context.get_time() < duration:
+        t = context.get_time()
+        if not foresight:
+            status = advance(t + chunk)
+        else:
+            hint = min(port.Eval(sub)[0] for port, sub in foresight)
+            if math.isinf(hint):
+                status = advance(t + 1.0)
+            else:
+                hint = max(hint, t + lead)
+                if hint - lead > t:
+                    status = advance(hint - lead)
+                if status is None or status.succeeded():
+                    status = advance(hint + lead)
+        if not status.succeeded():
+            break
+    return status
 
 
 def simulate(scenario: Scenario, *, hints: bool = True,
@@ -223,29 +259,28 @@ def simulate(scenario: Scenario, *, hints: bool = True,
         visualizer.StartRecording(set_transforms_while_recording=False)
     wall = time.perf_counter()
     simulator.Initialize()
-    status = None
-    while context.get_time() < duration:
-        t = context.get_time()
-        if not foresight:
-            status = advance(t + max(duration / 100.0, 1.0) if progress else duration)
-        else:
-            hint = min(port.Eval(sub)[0] for port, sub in foresight)
-            if math.isinf(hint):
-                status = advance(t + 1.0)
-            else:
-                hint = max(hint, t + lead)
-                if hint - lead > t:
-                    status = advance(hint - lead)
-                if status is None or status.succeeded():
-                    status = advance(hint + lead)
-        if not status.succeeded():
-            break
+    status, interrupted = None, False
+    try:
+        status = _run_loop(advance, context, duration, foresight, lead,
+                           duration if progress is None else max(duration / 100.0, 1.0))
+    except KeyboardInterrupt:
+        interrupted = True
     wall = time.perf_counter() - wall
     if visualizer is not None:
         visualizer.StopRecording()
         visualizer.PublishRecording()
 
     stopped = status is not None and not status.succeeded()
+    if interrupted:
+        verdict, message = "interrupted", f"interrupted at t = {context.get_time():.3f} s"
+    elif stopped:
+        broke = scenario.transport is not None and not np.all(np.isnan(
+            diagram.GetSubsystemByName("cables").GetOutputPort("broken").Eval(
+                diagram.GetSubsystemByName("cables").GetMyContextFromRoot(context))))
+        verdict = "failed" if faults or broke else "stopped"
+        message = status.message()
+    else:
+        verdict, message = "completed", ""
     broadcasts, dwell, final_gamma = [], [], []
     for i in range(1, scenario.n + 1):
         uav = _uav(diagram, i)
@@ -267,8 +302,8 @@ def simulate(scenario: Scenario, *, hints: bool = True,
     integrator = simulator.get_integrator()
     return Run(
         scenario=scenario,
-        status=("failed" if faults else "stopped") if stopped else "completed",
-        message=status.message() if stopped else "",
+        status=verdict,
+        message=message,
         t_end=context.get_time(),
         wall_time=wall,
         broadcasts=broadcasts,

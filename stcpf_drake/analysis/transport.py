@@ -81,6 +81,8 @@ def transport_summary(run: Run) -> dict:
         "cable_tension_min_N": float(tension.min()),
         "cable_tension_max_N": float(tension.max()),
         "cable_events": int(len(p["cable_events"])),
+        "cable_breaks": [{"cable": i + 1, "time_s": float(t)}
+                         for i, t in enumerate(p["cable_broken_at"]) if not np.isnan(t)],
         "table_I": table_one(run),
     }
     if keep.any():

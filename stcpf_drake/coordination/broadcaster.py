@@ -26,7 +26,7 @@ class SampleAndHold(LeafSystem):
     of `packet` records every broadcast: each one starts a Simulator step.
     """
 
-    def __init__(self, uav: int):
+    def __init__(self, uav: int, silent_from: float = math.inf):
         super().__init__()
         self._uav = uav
         self._gamma = self.DeclareVectorInputPort("gamma", 1)
@@ -35,18 +35,30 @@ class SampleAndHold(LeafSystem):
         self._packet = self.DeclareDiscreteState(PACKET_SIZE)
         self.DeclareStateOutputPort("packet", self._packet)
         self.DeclareStateOutputPort("error", error)
+        # 1 once the radio has failed (an injected fault): nothing is sent from then on.
+        self._silent = self.DeclareDiscreteState(1)
+        self.DeclareStateOutputPort("silent", self._silent)
+        if math.isfinite(silent_from):
+            self.DeclarePeriodicUnrestrictedUpdateEvent(
+                math.inf, silent_from, lambda context, state: state.get_mutable_discrete_state(
+                    self._silent).SetAtIndex(0, 1.0))
+
+    def _is_silent(self, context) -> bool:
+        return context.get_discrete_state(self._silent).GetAtIndex(0) > 0.0
 
     def _count(self, context) -> float:
         return context.get_discrete_state(self._packet).GetAtIndex(COUNT)
 
     def _broadcast(self, context, state, t_k=None):
-        """Sends the packet (gamma_i(t_k), t_k, k + 1).
+        """Sends the packet (gamma_i(t_k), t_k, k + 1), unless the radio has failed.
 
         t_k defaults to now. An earlier t_k (the instant the trigger condition
         was met, inside the Simulator's isolation window) dates the packet
         there, with gamma_i(t_k) found back from now, and e_i is set to its
         value now for that packet, -integral of mu_i from t_k.
         """
+        if self._is_silent(context):
+            return
         t = context.get_time()
         t_k = t if t_k is None else t_k
         mu = self._mu.Eval(context)
@@ -87,8 +99,9 @@ class SelfTriggeredBroadcaster(SampleAndHold):
 
     def __init__(self, uav: int, t_start: float, threshold, *, dwell: float = 0.0,
                  max_rate: float = 100.0, window: float = 0.5, action: str = "stop",
-                 chatter_dwell: float = 0.01, horizon: float = 1.0):
-        super().__init__(uav)
+                 chatter_dwell: float = 0.01, horizon: float = 1.0,
+                 silent_from: float = math.inf):
+        super().__init__(uav, silent_from)
         self._t_start = float(t_start)
         self._horizon = horizon
         self._threshold = threshold
@@ -131,7 +144,7 @@ class SelfTriggeredBroadcaster(SampleAndHold):
 
     def _calc_next_trigger(self, context, output):
         t = context.get_time()
-        if not self._count(context):        # the first broadcast is a timed event
+        if not self._count(context) or self._is_silent(context):   # timed, or never
             output.SetAtIndex(0, np.inf)
             return
         t_k = context.get_discrete_state(self._packet).GetAtIndex(T_K)
@@ -155,6 +168,8 @@ class SelfTriggeredBroadcaster(SampleAndHold):
         output.SetAtIndex(0, hi)
 
     def _on_trigger(self, context, event, state):
+        if self._is_silent(context):
+            return EventStatus.DidNothing()
         t = self._crossing_time(context)
         previous = context.get_discrete_state(self._packet).GetAtIndex(T_K)
         self._broadcast(context, state, t_k=t)
@@ -182,14 +197,14 @@ class SelfTriggeredBroadcaster(SampleAndHold):
             "(restarting_clock).")
 
     def DoGetWitnessFunctions(self, context):
-        return [self._trigger] if self._count(context) else []
+        return [self._trigger] if self._count(context) and not self._is_silent(context) else []
 
 
 class PeriodicBroadcaster(SampleAndHold):
     """Broadcasts every `period` seconds from t_start on (the 10 Hz baseline)."""
 
-    def __init__(self, uav: int, t_start: float, period: float):
-        super().__init__(uav)
+    def __init__(self, uav: int, t_start: float, period: float, silent_from: float = math.inf):
+        super().__init__(uav, silent_from)
         self.DeclarePeriodicUnrestrictedUpdateEvent(
             period, float(t_start), lambda context, state: self._broadcast(context, state))
 
@@ -214,8 +229,9 @@ class ControlTickBroadcaster(SampleAndHold):
     `tick` seconds UAV i broadcasts if it has started and sent nothing yet, or if |e_i|
     has reached threshold(t, t_k)."""
 
-    def __init__(self, uav: int, t_start: float, threshold, tick: float):
-        super().__init__(uav)
+    def __init__(self, uav: int, t_start: float, threshold, tick: float,
+                 silent_from: float = math.inf):
+        super().__init__(uav, silent_from)
         self._t_start, self._threshold = float(t_start), threshold
         self.DeclarePeriodicUnrestrictedUpdateEvent(tick, 0.0, self._check)
 

@@ -5,7 +5,7 @@ import dataclasses
 import math
 
 import numpy as np
-from pydrake.systems.framework import (LeafSystem, UnrestrictedUpdateEvent,
+from pydrake.systems.framework import (EventStatus, LeafSystem, UnrestrictedUpdateEvent,
                                        WitnessFunctionDirection)
 
 
@@ -67,13 +67,21 @@ class TensionOnlyCables(LeafSystem):
     """
 
     def __init__(self, cables: list[Cable], *, nq: int, nv: int, length: float,
-                 stiffness: float, damping: float, period: float = 0.0):
+                 stiffness: float, damping: float, period: float = 0.0,
+                 breaks: dict[int, float] | None = None, stop_on_break: bool = False):
         super().__init__()
         self._cables, self._nq, self._nv = cables, nq, nv
         self._L, self._k, self._c = length, stiffness, damping
         n = len(cables)
         self._state = self.DeclareVectorInputPort("state", nq + nv)
         self._taut = self.DeclareDiscreteState(n)
+        # Injected faults: broken[i] = the time cable i broke (NaN while whole).
+        self._broken = self.DeclareDiscreteState(np.full(n, np.nan))
+        self.DeclareStateOutputPort("broken", self._broken)
+        for i, at in (breaks or {}).items():
+            self.DeclarePeriodicUnrestrictedUpdateEvent(
+                math.inf, at, lambda context, state, i=i: self._break(context, state, i,
+                                                                        stop_on_break))
         self._transitions = self.DeclareDiscreteState(np.array([0.0, 0.0, np.nan]))
         self.DeclareStateOutputPort("taut", self._taut)
         self.DeclareStateOutputPort("transitions", self._transitions)
@@ -113,10 +121,19 @@ class TensionOnlyCables(LeafSystem):
             row[5:8], row[8:11], row[11:14] = r_a, r_b, p_a
         output.SetFromVector(out)
 
+    def _break(self, context, state, i, stop):
+        state.get_mutable_discrete_state(self._broken).SetAtIndex(i, context.get_time())
+        if stop:
+            return EventStatus.ReachedTermination(
+                self, f"cable {i + 1} broke at t = {context.get_time():.3f} s "
+                "(faults.on_cable_break: stop)")
+        return EventStatus.Succeeded()
+
     def _tensions(self, context) -> np.ndarray:
         k = self._kinematics.Eval(context)
         d, d_dot = k[0::KINEMATICS], k[1::KINEMATICS]
         taut = context.get_discrete_state(self._taut).value() > 0.5
+        taut &= np.isnan(context.get_discrete_state(self._broken).value())
         return np.where(taut & (d > self._L),
                         np.maximum(0.0, self._k * (d - self._L) + self._c * d_dot), 0.0)
 
