@@ -19,7 +19,7 @@ from pydrake.systems.primitives import Adder, Multiplexer, TrajectorySource, Vec
 
 from .control import PathFollower, VelocityTracker
 from .coordination import (ConsensusLaw, ContinuousBroadcaster, ControlTickBroadcaster,
-                           ExponentialThreshold, IdealNetwork, MissionClock,
+                           ExponentialThreshold, IdealNetwork, LossyNetwork, MissionClock,
                            PeriodicBroadcaster, SelfTriggeredBroadcaster, SeybothThreshold)
 from .coordination.packet import PACKET_SIZE
 from .graph import CommunicationGraph
@@ -69,6 +69,15 @@ def make_broadcaster(scenario: Scenario, uav: int, l_ii: float):
         uav, t_start, make_threshold(scenario, l_ii), dwell=c.trigger.dwell,
         max_rate=ch.max_rate, window=ch.window, action=ch.action, chatter_dwell=ch.dwell,
         silent_from=silent)
+
+
+def make_network(scenario: Scenario, graph: CommunicationGraph):
+    """The network of scenario.network: ideal, or with delay and loss."""
+    net = scenario.network
+    if net.model == "ideal":
+        return IdealNetwork(graph)
+    return LossyNetwork(graph, delay=net.delay, jitter=net.jitter, loss=net.loss,
+                        burst=net.burst, seed=net.seed)
 
 
 def make_uav(scenario: Scenario, graph: CommunicationGraph, uav: int,
@@ -197,7 +206,7 @@ def build_diagram(scenario: Scenario, meshcat=None) -> Diagram:
     physics = None
     if scenario.transport is not None:
         physics = _add_physics(builder, scenario, meshcat)
-    network = builder.AddNamedSystem("network", IdealNetwork(graph))
+    network = builder.AddNamedSystem("network", make_network(scenario, graph))
     forces = []
     for uav in range(1, graph.n + 1):
         member = builder.AddSystem(make_uav(scenario, graph, uav, physics))

@@ -18,6 +18,9 @@ and for a transport scenario also
 - table1.md        Table I: broadcasts per UAV against 10 Hz continuous broadcasting
 - fig7_path_derivative.png ... fig13_formation_error.png
 - replay.html      the Meshcat replay (with transport.meshcat: true)
+
+and on a lossy network, packets.csv: every packet on every link, sent, lost or delivered,
+its delay, and whether the receiver discarded it as older than the one it held.
 """
 from __future__ import annotations
 
@@ -89,6 +92,9 @@ def run_scenario(scenario: Scenario, out_dir: str | Path | None = None, *,
             result["broadcasts_by_check"] = {
                 scenario.coordination.trigger.check: result["broadcasts"],
                 other.scenario.coordination.trigger.check: [len(b) for b in other.broadcasts]}
+    if scenario.network.model == "lossy":
+        from .analysis.network import packet_summary
+        result["packets"] = packet_summary(run)
     result["scenario"] = yaml_load(data=scenario.to_yaml())
     outcome = Outcome(run, reference, result, meshcat.StaticHtml() if meshcat else None)
     if out_dir is not None:
@@ -159,6 +165,10 @@ def write_results(out_dir: str | Path, outcome: Outcome) -> Path:
         _atomic_write(out / "physics.npz", buffer.getvalue())
         _atomic_write(out / "cable_events.csv", cable_events_csv(run).encode())
         _atomic_write(out / "table1.md", table_one_markdown(outcome.summary).encode())
+    if run.scenario.network.model == "lossy":
+        from .analysis.network import COLUMNS, packet_log
+        rows = [",".join(COLUMNS)] + [",".join(repr(float(v)) for v in r) for r in packet_log(run)]
+        _atomic_write(out / "packets.csv", ("\n".join(rows) + "\n").encode())
     if outcome.replay_html is not None:
         _atomic_write(out / "replay.html", outcome.replay_html.encode())
     if run.scenario.output.figures:

@@ -209,6 +209,31 @@ class TransportConfig:
 
 
 @dataclasses.dataclass
+class BurstLossConfig:
+    """Gilbert-Elliott loss: a two-state chain per link, stepped once per packet."""
+
+    p_good_to_bad: float = 0.05
+    p_bad_to_good: float = 0.3
+    loss_good: float = 0.0
+    loss_bad: float = 0.8
+
+
+@dataclasses.dataclass
+class NetworkConfig:
+    """The links between the UAVs. model: `ideal` (the paper: instant, lossless) or `lossy`:
+    every packet on a link is lost with probability `loss` (or by the `burst` chain), and
+    otherwise arrives `delay` + U[0, jitter) seconds after it was sent. Draws are seeded
+    by `seed`, the link and the packet's count, so a run is reproducible."""
+
+    model: str = "ideal"
+    delay: float = 0.0
+    jitter: float = 0.0
+    loss: float = 0.0
+    burst: typing.Optional[BurstLossConfig] = None
+    seed: int = 0
+
+
+@dataclasses.dataclass
 class RadioFailure:
     """UAV `uav` (1-based) stops broadcasting at time `at`; it still receives."""
 
@@ -251,6 +276,7 @@ class Scenario:
     output: OutputConfig = dataclasses.field(default_factory=OutputConfig)
     transport: typing.Optional[TransportConfig] = None
     faults: FaultsConfig = dataclasses.field(default_factory=FaultsConfig)
+    network: NetworkConfig = dataclasses.field(default_factory=NetworkConfig)
 
     @property
     def n(self) -> int:
@@ -394,8 +420,28 @@ def validate(scenario: Scenario) -> Scenario:
     if scenario.transport is not None:
         validate_transport(scenario)
     validate_faults(scenario)
+    validate_network(scenario)
     return scenario
 
+
+def validate_network(scenario: Scenario):
+    net = scenario.network
+    _check(net.model in ("ideal", "lossy"), "network.model", net.model, "allowed: ideal, lossy")
+    _non_negative("network.delay", net.delay)
+    _non_negative("network.jitter", net.jitter)
+    _check(isinstance(net.loss, (int, float)) and 0.0 <= net.loss < 1.0, "network.loss",
+           net.loss, "a probability in [0, 1)")
+    if net.burst is not None:
+        for key in ("p_good_to_bad", "p_bad_to_good", "loss_good", "loss_bad"):
+            value = getattr(net.burst, key)
+            _check(isinstance(value, (int, float)) and 0.0 <= value <= 1.0,
+                   f"network.burst.{key}", value, "a probability in [0, 1]")
+    if net.model == "ideal":
+        _check(net.delay == 0 and net.jitter == 0 and net.loss == 0 and net.burst is None,
+               "network.model", net.model, "an ideal network has no delay, jitter or loss; "
+               "set network.model: lossy")
+    _check(scenario.coordination.protocol != "continuous" or net.model == "ideal",
+           "network.model", net.model, "the continuous protocol needs the ideal network")
 
 def validate_faults(scenario: Scenario):
     f = scenario.faults

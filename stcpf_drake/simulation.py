@@ -248,6 +248,10 @@ def simulate(scenario: Scenario, *, hints: bool = True,
             if broadcaster.HasOutputPort("next_trigger"):
                 foresight.append((broadcaster.GetOutputPort("next_trigger"),
                                   broadcaster.GetMyContextFromRoot(context)))
+        network = diagram.GetSubsystemByName("network")
+        if foresight and network.HasOutputPort("next_delivery"):
+            foresight.append((network.GetOutputPort("next_delivery"),
+                              network.GetMyContextFromRoot(context)))
 
     def advance(t_target):
         status = simulator.AdvanceTo(min(t_target, duration))

@@ -32,16 +32,23 @@ def threshold_function(law, alpha=0.5, beta=2.0, c0=0.0, c1=0.5, rate=0.5):
     raise ValueError(law)
 
 
-def solve(start_times, edges, k, duration, thr, grid=1e-3, dwell=0.0):
-    """Returns (events, gamma_final): events[i] is the list of (t, gamma) of UAV i+1."""
+def solve(start_times, edges, k, duration, thr, grid=1e-3, dwell=0.0, delay=0.0):
+    """Returns (events, gamma_final): events[i] is the list of (t, gamma) of UAV i+1.
+
+    With `delay` > 0 a packet sent at t_k reaches each neighbour at t_k + delay; the
+    sender uses its own packet at once.
+    """
     n = len(start_times)
     lap = laplacian(n, edges)
     deg = np.diag(lap).copy()
+    neighbours = [[j for j in range(n) if lap[i, j] < 0] for i in range(n)]
     gamma = np.zeros(n)
     err = np.zeros(n)              # e_i = gamma-hat_i - gamma_i
-    g_k = np.zeros(n)              # packet: gamma at last broadcast
-    t_k = np.zeros(n)              # packet: time of last broadcast
+    g_k = np.zeros(n)              # own packet: gamma at last broadcast
+    t_k = np.zeros(n)              # own packet: time of last broadcast
     sent = np.zeros(n, dtype=bool)
+    view = {}                      # (receiver, sender) -> (gamma_k, t_k) of the packet held
+    in_flight = []                 # (arrival, receiver, sender, gamma_k, t_k)
     started = np.zeros(n, dtype=bool)
     events = [[] for _ in range(n)]
     t = 0.0
@@ -49,18 +56,35 @@ def solve(start_times, edges, k, duration, thr, grid=1e-3, dwell=0.0):
     def broadcast(i, now):
         g_k[i], t_k[i], sent[i], err[i] = gamma[i], now, True, 0.0
         events[i].append((now, gamma[i]))
+        for r in neighbours[i]:
+            in_flight.append((now + delay, r, i, gamma[i], now))
+
+    def deliver(now):
+        for item in sorted(in_flight):
+            if item[0] <= now + 1e-15:
+                in_flight.remove(item)
+                view[(item[1], item[2])] = (item[3], item[4])
 
     for i in range(n):
         if start_times[i] <= 0.0:
             started[i] = True
             broadcast(i, 0.0)
+    deliver(0.0)
     while t < duration:
-        # mu(t + tau) = m + b tau on this interval
-        hat0 = np.where(sent, g_k + (t - t_k), 0.0)
-        m = -k * lap @ hat0
-        b = -k * lap @ sent.astype(float)
+        # mu_i(t + tau) = m_i + b_i tau on this interval
+        m, b = np.zeros(n), np.zeros(n)
+        for i in range(n):
+            if sent[i]:
+                m[i] -= k * deg[i] * (g_k[i] + t - t_k[i])
+                b[i] -= k * deg[i]
+            for j in neighbours[i]:
+                if (i, j) in view:
+                    g, tk = view[(i, j)]
+                    m[i] += k * (g + t - tk)
+                    b[i] += k
         pending = [start_times[i] for i in range(n) if not started[i]]
-        horizon = min([duration] + pending) - t
+        arrivals = [item[0] for item in in_flight]
+        horizon = min([duration] + pending + arrivals) - t
         best_tau, best = horizon, None
         for i in range(n):
             if not started[i]:
@@ -99,6 +123,7 @@ def solve(start_times, edges, k, duration, thr, grid=1e-3, dwell=0.0):
             if not started[i] and start_times[i] <= t + 1e-15:
                 started[i] = True
                 broadcast(i, t)
+        deliver(t)
     return events, gamma
 
 

@@ -4,14 +4,14 @@ from .broadcaster import (ContinuousBroadcaster, ControlTickBroadcaster, Periodi
 from .clock import MissionClock
 from .consensus import ConsensusLaw, mu_at, mu_integral
 from .packet import estimate
-from .network import IdealNetwork
+from .network import IdealNetwork, LossyNetwork
 from .triggers import ExponentialThreshold, SeybothThreshold, zeno_bound
 
 __all__ = [
     "ConsensusLaw", "ContinuousBroadcaster", "ControlTickBroadcaster", "ExponentialThreshold",
     "MissionClock",
     "PeriodicBroadcaster", "SampleAndHold",
-    "SelfTriggeredBroadcaster", "SeybothThreshold", "estimate", "IdealNetwork",
+    "SelfTriggeredBroadcaster", "SeybothThreshold", "estimate", "IdealNetwork", "LossyNetwork",
     "mu_at", "mu_integral",
     "zeno_bound",
 ]

@@ -1,0 +1,68 @@
+"""The network block: ideal, delayed and lossy links."""
+import numpy as np
+import pytest
+
+from exact_reference import solve, threshold_function
+from stcpf_drake import load_scenario, simulate
+from stcpf_drake.analysis.metrics import max_disagreement
+from stcpf_drake.analysis.network import packet_log, packet_summary
+
+
+def test_lossless_network_with_no_delay_reproduces_the_ideal_events_exactly():
+    ideal = simulate(load_scenario("paper_simulation"))
+    lossy = simulate(load_scenario("paper_simulation", data="network: {model: lossy}"))
+    for a, b in zip(ideal.broadcasts, lossy.broadcasts):
+        np.testing.assert_array_equal(a, b)
+
+
+@pytest.mark.parametrize("delay", [0.1, 0.3])
+def test_fixed_delay_matches_an_independent_delayed_consensus_solution(delay):
+    run = simulate(load_scenario("paper_simulation",
+                                 data=f"network: {{model: lossy, delay: {delay}}}"))
+    exact, gamma = solve([2.0, 4.0, 7.0], [(1, 2), (2, 3)], 0.5, 30.0,
+                         threshold_function("restarting_clock"), delay=delay)
+    for got, want in zip(run.broadcasts, exact):
+        assert len(got) == len(want)
+        np.testing.assert_allclose(got, np.array(want), atol=1e-6)
+    np.testing.assert_allclose(run.final_gamma, gamma, atol=1e-6)
+    arrivals = packet_log(run)
+    np.testing.assert_allclose(arrivals[:, 6] - arrivals[:, 3], delay)
+
+
+@pytest.mark.parametrize("loss", [0.2, 0.5])
+def test_loss_rate_is_binomial_and_consensus_holds(loss):
+    scenario = load_scenario("paper_simulation", data=(
+        f"duration: 60.0\nnetwork: {{model: lossy, loss: {loss}, seed: 11}}"))
+    run = simulate(scenario)
+    log = packet_log(run)
+    n, lost = len(log), log[:, 4].sum()
+    sigma = np.sqrt(n * loss * (1 - loss))
+    assert abs(lost - n * loss) < 4 * sigma, (n, lost)
+    # consensus still holds: the team ends within the restarting clock's neighbourhood
+    assert max_disagreement(run) < 0.25
+    summary = packet_summary(run)
+    assert summary["sent"] == n and summary["lost"] == lost
+
+
+def test_jitter_reorders_and_older_packets_are_discarded():
+    run = simulate(load_scenario("periodic", data=(
+        "duration: 10.0\nnetwork: {model: lossy, delay: 0.05, jitter: 0.3, seed: 2}")))
+    log = packet_log(run)
+    assert log[:, 7].sum() > 0                        # some arrived after a newer one
+    assert np.all((log[:, 5] >= 0.05) & (log[:, 5] < 0.35))
+
+
+def test_bursty_loss_clusters():
+    run = simulate(load_scenario("periodic", data=(
+        "duration: 30.0\nnetwork: {model: lossy, seed: 5, burst: {p_good_to_bad: 0.05, "
+        "p_bad_to_good: 0.2, loss_good: 0.0, loss_bad: 0.9}}")))
+    log = packet_log(run)
+    link = log[(log[:, 0] == 1) & (log[:, 1] == 2)][:, 4]
+    assert 0 < link.mean() < 1
+    runs = np.diff(np.flatnonzero(np.diff(np.concatenate([[0], link, [0]]))))[::2]
+    assert runs.max() >= 3                            # losses come in bursts
+
+
+def test_same_seed_same_packets():
+    s = load_scenario("paper_simulation", data="network: {model: lossy, loss: 0.3, seed: 4}")
+    np.testing.assert_array_equal(packet_log(simulate(s)), packet_log(simulate(s)))
