@@ -68,7 +68,7 @@ def make_broadcaster(scenario: Scenario, uav: int, l_ii: float):
     return SelfTriggeredBroadcaster(
         uav, t_start, make_threshold(scenario, l_ii), dwell=c.trigger.dwell,
         max_rate=ch.max_rate, window=ch.window, action=ch.action, chatter_dwell=ch.dwell,
-        silent_from=silent)
+        horizon=scenario.duration, silent_from=silent)
 
 
 def make_network(scenario: Scenario, graph: CommunicationGraph):

@@ -83,8 +83,45 @@ class CommunicationGraph:
 
     def neighbours(self, uav: int) -> tuple[int, ...]:
         """Neighbours of a UAV, 1-based ids in increasing order."""
-        return tuple(sorted({j for i, j in self.edges if i == uav}
-                            | {i for i, j in self.edges if j == uav}))
+        return self._neighbourhoods()[uav - 1]
+
+    def _neighbourhoods(self) -> tuple[tuple[int, ...], ...]:
+        if "_nbrs" not in self.__dict__:
+            sets = [set() for _ in range(self.n)]
+            for i, j in self.edges:
+                sets[i - 1].add(j)
+                sets[j - 1].add(i)
+            object.__setattr__(self, "_nbrs", tuple(tuple(sorted(x)) for x in sets))
+        return self.__dict__["_nbrs"]
+
+    @classmethod
+    def generate(cls, n: int, kind: str, *, radius: float = 0.3, seed: int = 0
+                 ) -> "CommunicationGraph":
+        """A generated graph on n UAVs: `path`, `ring`, `complete`, or `random_geometric`
+        (n points uniform in the unit square, seeded, joined when closer than `radius`);
+        always checked connected."""
+        if kind == "path":
+            edges = [(i, i + 1) for i in range(1, n)]
+        elif kind == "ring":
+            edges = [(i, i % n + 1) for i in range(1, n + 1)] if n > 2 else [(1, 2)]
+        elif kind == "complete":
+            edges = [(i, j) for i in range(1, n + 1) for j in range(i + 1, n + 1)]
+        elif kind == "random_geometric":
+            points = np.random.default_rng(seed).random((n, 2))
+            close = np.linalg.norm(points[:, None] - points[None], axis=2) < radius
+            edges = [(i + 1, j + 1) for i in range(n) for j in range(i + 1, n) if close[i, j]]
+        else:
+            raise ValueError(f"team.generate.graph = {kind!r}: allowed: path, ring, complete, "
+                             "random_geometric")
+        try:
+            return cls.from_edges(n, edges)
+        except ValueError as error:
+            if kind == "random_geometric":
+                raise ValueError(
+                    f"team.generate: the random geometric graph of {n} UAVs (radius {radius}, "
+                    f"seed {seed}) is not connected; raise team.generate.radius or change the "
+                    "seed") from None
+            raise error
 
     def components(self) -> list[set[int]]:
         left = set(range(1, self.n + 1))

@@ -12,6 +12,7 @@ import typing
 from importlib import resources
 from pathlib import Path
 
+import numpy as np
 from pydrake.common.yaml import yaml_dump_typed, yaml_load_typed
 from pydrake.multibody.plant import MultibodyPlantConfig
 from pydrake.systems.analysis import GetIntegrationSchemes, SimulatorConfig
@@ -31,11 +32,25 @@ class ScenarioError(ValueError):
 
 
 @dataclasses.dataclass
+class GenerateConfig:
+    """A generated team of `size` UAVs: start times uniform in [0, start_spread] and a
+    `graph` (path, ring, complete, random_geometric with `radius`), both from `seed`."""
+
+    size: int = 10
+    graph: str = "ring"
+    radius: float = 0.3
+    start_spread: float = 5.0
+    seed: int = 0
+
+
+@dataclasses.dataclass
 class TeamConfig:
-    """The UAVs (one start time each; ids are 1-based) and their graph."""
+    """The UAVs (one start time each; ids are 1-based) and their graph. With `generate`,
+    start_times and edges are generated (and replace any given)."""
 
     start_times: list[float] = dataclasses.field(default_factory=lambda: [2.0, 4.0, 7.0])
     edges: list[list[int]] = dataclasses.field(default_factory=lambda: [[1, 2], [2, 3]])
+    generate: typing.Optional[GenerateConfig] = None
 
 
 @dataclasses.dataclass
@@ -345,8 +360,39 @@ def load_scenario(name_or_path: "str | Path | None" = "paper_simulation", *,
             scenario = yaml_load_typed(schema=Scenario, defaults=scenario, **source)
         except (RuntimeError, ValueError, TypeError, AssertionError, AttributeError) as error:
             raise ScenarioError(f"{where}: {error}") from None
+    generate_team(scenario)
     validate(scenario)
     return scenario
+
+
+def generate_team(scenario: Scenario) -> Scenario:
+    """Fills team.start_times and team.edges from team.generate, if given."""
+    g = scenario.team.generate
+    if g is None:
+        return scenario
+    _check(isinstance(g.size, int) and 2 <= g.size <= MAX_TEAM_SIZE, "team.generate.size",
+           g.size, f"2 to {MAX_TEAM_SIZE} UAVs")
+    _non_negative("team.generate.start_spread", g.start_spread)
+    _positive("team.generate.radius", g.radius)
+    try:
+        graph = CommunicationGraph.generate(g.size, g.graph, radius=g.radius, seed=g.seed)
+    except ValueError as error:
+        raise ScenarioError(str(error)) from None
+    rng = np.random.default_rng(g.seed)
+    scenario.team.start_times = [float(x) for x in np.round(
+        rng.uniform(0.0, g.start_spread, g.size), 3)]
+    scenario.team.edges = [list(e) for e in graph.edges]
+    if scenario.transport is not None and not scenario.transport.formation:
+        scenario.transport.formation = regular_polygon(g.size, scenario.transport)
+    return scenario
+
+
+def regular_polygon(n: int, transport) -> list[list[float]]:
+    """n formation offsets on a circle whose chords to neighbours are 12 m, like the paper's
+    triangle, capped so every cable can still lift the payload."""
+    radius = min(6.0 / math.sin(math.pi / n), 0.6 * transport.cable.length)
+    return [[radius * math.sin(2 * math.pi * i / n), radius * math.cos(2 * math.pi * i / n), 0.0]
+            for i in range(n)]
 
 
 def _check(condition: bool, key: str, value, allowed: str):

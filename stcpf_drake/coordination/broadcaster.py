@@ -87,9 +87,9 @@ class SelfTriggeredBroadcaster(SampleAndHold):
 
     Self-triggered means UAV i can foresee its next broadcast from its own
     state: between packets mu_i is affine in t, so e_i is quadratic. The
-    output `next_trigger` is the first time within `horizon` seconds at which
-    w crosses zero if mu_i stays as it is (inf if none); a run loop can use it
-    to end a Simulator step right at the crossing. The witness still decides.
+    output `next_trigger` is the first time at which w crosses zero if mu_i
+    stays as it is (inf if none before `horizon`); a run loop can use it to
+    end a Simulator step right at the crossing. The witness still decides.
 
     Chattering guard: if UAV i sends more than max_rate * window packets
     within `window` seconds, the run stops with a message naming the UAV, the
@@ -99,7 +99,7 @@ class SelfTriggeredBroadcaster(SampleAndHold):
 
     def __init__(self, uav: int, t_start: float, threshold, *, dwell: float = 0.0,
                  max_rate: float = 100.0, window: float = 0.5, action: str = "stop",
-                 chatter_dwell: float = 0.01, horizon: float = 1.0,
+                 chatter_dwell: float = 0.01, horizon: float = math.inf,
                  silent_from: float = math.inf):
         super().__init__(uav, silent_from)
         self._t_start = float(t_start)
@@ -113,7 +113,14 @@ class SelfTriggeredBroadcaster(SampleAndHold):
         # The times of the last burst + 1 broadcasts, broadcast k at (k - 1) mod size.
         self._recent = self.DeclareDiscreteState(np.full(self._burst + 1, -np.inf))
         self.DeclareStateOutputPort("guard", self._guard)
-        self.DeclareVectorOutputPort("next_trigger", 1, self._calc_next_trigger)
+        # The crossing time is constant along the flow while the packet, the dwell, the radio
+        # and mu_i stay as they are, so Drake may cache it on those alone.
+        self.DeclareVectorOutputPort(
+            "next_trigger", 1, self._calc_next_trigger,
+            prerequisites_of_calc={self.discrete_state_ticket(self._packet),
+                                   self.discrete_state_ticket(self._guard),
+                                   self.discrete_state_ticket(self._silent),
+                                   self._mu.ticket()})
         declare_start_event(self, self._t_start, self._broadcast)
         self._trigger = self.MakeWitnessFunction(
             "eq. (5) trigger", WitnessFunctionDirection.kPositiveThenNonPositive,
@@ -157,13 +164,19 @@ class SelfTriggeredBroadcaster(SampleAndHold):
             w = self._threshold(s, t_k) - np.abs(e)
             return np.maximum(w, t_k + dwell - s) if dwell > 0.0 else w
 
-        lo, hi = t, t + self._horizon
-        for _ in range(4):  # 200 ** 4 refinement: far below any isolation window
+        # 10 ms steps over the next 2 s, then geometric ones (1 % of the time ahead) up to
+        # the horizon; then three 200-fold refinements, far below any isolation window.
+        ahead = np.concatenate([np.linspace(0.0, 2.0, 201), 2.0 * np.geomspace(
+            1.01, max(1.02, min(self._horizon, 1e4) / 2.0), 400)])
+        s = t + ahead
+        crossed = np.flatnonzero(witness(s[1:]) <= 0.0)
+        if len(crossed) == 0:
+            output.SetAtIndex(0, np.inf)
+            return
+        lo, hi = s[crossed[0]], s[crossed[0] + 1]
+        for _ in range(3):
             s = np.linspace(lo, hi, 201)
             crossed = np.flatnonzero(witness(s[1:]) <= 0.0)
-            if len(crossed) == 0:
-                output.SetAtIndex(0, np.inf)
-                return
             lo, hi = s[crossed[0]], s[crossed[0] + 1]
         output.SetAtIndex(0, hi)
 

@@ -16,7 +16,8 @@ def check_transport(scenario, check, positive, non_negative):
     t = scenario.transport
     n = scenario.n
     check(len(t.formation) == n, "transport.formation", f"{len(t.formation)} offsets",
-          f"give one offset r_i per UAV ({n}, one per team.start_times)")
+          f"give one offset r_i per UAV ({n}, one per team.start_times), or none with "
+          "team.generate for a regular polygon")
     for i, r in enumerate(t.formation):
         check(len(r) == 3 and all(math.isfinite(v) for v in r), f"transport.formation[{i}]",
               r, "an offset is [x, y, z] in metres")
