@@ -95,6 +95,15 @@ def _run(args) -> int:
     return 0
 
 
+def _sweep(args) -> int:
+    from .sweep import run_sweep
+    out = Path(args.out) if args.out else Path("results") / "sweeps" / Path(args.sweep).stem
+    table = run_sweep(args.sweep, out, workers=args.workers, engine=args.engine,
+                      scheduler=args.scheduler)
+    print(f"table: {table}")
+    return 0
+
+
 def _scenarios(args) -> int:
     for name in bundled_scenarios():
         print(f"{name:24s} {load_scenario(name).description}")
@@ -120,6 +129,13 @@ def main(argv: list[str] | None = None) -> int:
                      help="override a scenario key, e.g. --set coordination.k=0.8")
     run.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
     run.set_defaults(handler=_run)
+    sweep = commands.add_parser("sweep", help="run a base scenario over a grid of overlays")
+    sweep.add_argument("sweep", help="a sweep YAML file (see stcpf_drake/sweep.py)")
+    sweep.add_argument("--out", help="folder of the table (default: results/sweeps/<file>)")
+    sweep.add_argument("--workers", type=int, help="processes (default: the file's, or one per core)")
+    sweep.add_argument("--engine", choices=["local", "dask"], help="default: the file's, or local")
+    sweep.add_argument("--scheduler", help="a Dask scheduler address (engine dask)")
+    sweep.set_defaults(handler=_sweep)
     listing = commands.add_parser("scenarios", help="list the bundled scenarios")
     listing.set_defaults(handler=_scenarios)
     diagrams = commands.add_parser("diagrams", help="export the GraphViz diagrams")
