@@ -19,6 +19,7 @@ from pydrake.systems.primitives import Adder, Multiplexer, TrajectorySource, Vec
 
 from .control import PathFollower, VelocityTracker
 from .coordination import (ConsensusLaw, ContinuousBroadcaster, ControlTickBroadcaster,
+                           DynamicTriggeredBroadcaster,
                            ExponentialThreshold, IdealNetwork, LossyNetwork, MissionClock,
                            PeriodicBroadcaster, SelfTriggeredBroadcaster, SeybothThreshold)
 from .coordination.packet import PACKET_SIZE
@@ -61,6 +62,11 @@ def make_broadcaster(scenario: Scenario, uav: int, l_ii: float):
         return ContinuousBroadcaster(uav)
     if c.protocol == "periodic":
         return PeriodicBroadcaster(uav, t_start, c.period, silent_from=silent)
+    if c.trigger.law == "dynamic":
+        tr = c.trigger
+        return DynamicTriggeredBroadcaster(
+            uav, t_start, int(l_ii), sigma=tr.sigma, theta=tr.theta, delta=tr.delta,
+            beta=tr.beta, eta0=tr.eta0, dwell=tr.dwell, silent_from=silent)
     if c.trigger.check == "control_tick":
         return ControlTickBroadcaster(uav, t_start, make_threshold(scenario, l_ii), c.trigger.tick,
                                       silent_from=silent)
@@ -102,7 +108,9 @@ def make_uav(scenario: Scenario, graph: CommunicationGraph, uav: int,
         builder.Connect(consensus.GetOutputPort("mu_affine"),
                         broadcaster.GetInputPort("mu_affine"))
     builder.Connect(broadcaster.GetOutputPort("packet"), consensus.GetInputPort("own_packet"))
-    builder.ExportInput(consensus.GetInputPort("inbox"), "inbox")
+    inbox = builder.ExportInput(consensus.GetInputPort("inbox"), "inbox")
+    if broadcaster.HasInputPort("inbox"):
+        builder.ConnectInput(inbox, broadcaster.GetInputPort("inbox"))
     builder.ExportOutput(broadcaster.GetOutputPort("packet"), "packet")
     builder.ExportOutput(clock.GetOutputPort("gamma"), "gamma")
     builder.ExportOutput(consensus.GetOutputPort("mu_affine"), "mu_affine")

@@ -54,6 +54,11 @@ def _overrides(pairs: list[str]) -> dict[str, str]:
 def _run(args) -> int:
     from .results import run_scenario
     scenario = load_scenario(args.scenario, overrides=_overrides(args.set))
+    from .coordination.triggers import zeno_condition
+    zeno = zeno_condition(scenario.coordination, scenario.graph().rho2)
+    if zeno["holds"] is False:
+        print(f"warning: this trigger is not known to be Zeno-free: {zeno['condition']}",
+              file=sys.stderr)
     if args.no_figures:
         scenario.output.figures = False
     out = Path(args.out) if args.out else Path("results") / scenario_path(args.scenario).stem

@@ -20,7 +20,7 @@ from pydrake.systems.analysis import GetIntegrationSchemes, SimulatorConfig
 from .graph import CommunicationGraph
 
 PROTOCOLS = ("continuous", "periodic", "self_triggered")
-LAWS = ("as_printed", "restarting_clock", "seyboth")
+LAWS = ("as_printed", "restarting_clock", "seyboth", "dynamic")
 CHECKS = ("witness", "control_tick")
 RAMPS = ("printed", "raised_cosine")
 CHATTERING_ACTIONS = ("stop", "dwell")
@@ -58,7 +58,8 @@ class TriggerConfig:
     """The threshold of eq. (5).
 
     law: as_printed (alpha, beta; absolute t), restarting_clock (alpha, beta;
-    t - t_k, the clock of eq. 14) or seyboth (c0 + c1 exp(-rate t)).
+    t - t_k, the clock of eq. 14), seyboth (c0 + c1 exp(-rate t)) or dynamic (Yi et al.
+    2019: sigma, theta, delta, eta0 and beta).
     dwell: a minimum time between two broadcasts of one UAV, s (0 for none).
     check: `witness` (continuous time, isolated by the Simulator) or
     `control_tick` (evaluated every `tick` seconds, as the experiment ran it).
@@ -71,6 +72,10 @@ class TriggerConfig:
     c1: float = 0.5
     rate: float = 0.5
     dwell: float = 0.0
+    sigma: float = 0.5
+    theta: float = 1.0
+    delta: float = 0.5
+    eta0: float = 0.1
     check: str = "witness"
     tick: float = 0.1
 
@@ -431,7 +436,14 @@ def validate(scenario: Scenario) -> Scenario:
     if c.protocol == "self_triggered":
         tr = c.trigger
         _check(tr.law in LAWS, "coordination.trigger.law", tr.law, f"allowed: {', '.join(LAWS)}")
-        if tr.law == "seyboth":
+        if tr.law == "dynamic":
+            for key in ("sigma", "theta", "eta0", "beta"):
+                _positive(f"coordination.trigger.{key}", getattr(tr, key))
+            _check(isinstance(tr.delta, (int, float)) and 0.0 <= tr.delta <= 1.0,
+                   "coordination.trigger.delta", tr.delta, "must lie in [0, 1]")
+            _check(tr.check == "witness", "coordination.trigger.check", tr.check,
+                   "the dynamic law runs on its witness only")
+        elif tr.law == "seyboth":
             _non_negative("coordination.trigger.c0", tr.c0)
             _non_negative("coordination.trigger.c1", tr.c1)
             _check(tr.c0 + tr.c1 > 0, "coordination.trigger.c0 + c1", tr.c0 + tr.c1,

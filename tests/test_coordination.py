@@ -180,3 +180,24 @@ def test_a_fresh_run_is_the_same_run(paper_run):
     again = simulate(paper_run.scenario)
     for a, b in zip(paper_run.broadcasts, again.broadcasts):
         np.testing.assert_array_equal(a, b)
+
+
+def test_dynamic_law_reaches_consensus_and_reports_its_zeno_condition():
+    from stcpf_drake.analysis import summary
+    run = simulate(load_scenario("paper_simulation", data="coordination: {trigger: {law: dynamic}}"))
+    assert run.status == "completed"
+    assert np.ptp(run.final_gamma) < 1e-3
+    s = summary(run)
+    assert s["zeno"]["holds"] is True and "Yi" in s["zeno"]["condition"]
+    bad = load_scenario("paper_simulation", data=(
+        "coordination: {trigger: {law: dynamic, theta: 0.1, delta: 0.0, beta: 2.0}}"))
+    from stcpf_drake.coordination.triggers import zeno_condition
+    assert zeno_condition(bad.coordination, 1.0)["holds"] is False
+
+
+def test_dwell_law_keeps_every_interval_above_the_dwell():
+    run = simulate(load_scenario("paper_simulation", data=(
+        "duration: 12.0\ncoordination: {trigger: {law: as_printed, dwell: 0.05}}")))
+    assert run.status == "completed"
+    for events in run.broadcasts:
+        assert np.diff(events[:, 0]).min() >= 0.05 - 1e-9

@@ -5,7 +5,7 @@ import math
 
 import numpy as np
 
-from ..coordination.triggers import zeno_bound
+from ..coordination.triggers import zeno_bound, zeno_condition
 from ..simulation import Run
 
 
@@ -48,7 +48,7 @@ def tau_inf(run: Run) -> list[float | None]:
     """The Zeno bound of eq. (14) per UAV, with M = sup V over the run once all
     UAVs have started (the regime of Section III); None where the law has none."""
     c = run.scenario.coordination
-    if c.protocol != "self_triggered" or c.trigger.law == "seyboth":
+    if c.protocol != "self_triggered" or c.trigger.law in ("seyboth", "dynamic"):
         return [None] * run.n
     start = all_started_index(run)
     if start >= len(run.series["t"]):
@@ -72,6 +72,7 @@ def summary(run: Run) -> dict:
         "min_inter_event": [None if g is None or len(g) == 0 else float(g.min()) for g in gaps],
         "tau_inf": tau_inf(run),
         "dwell_imposed_at": run.dwell_imposed,
+        "zeno": zeno_condition(run.scenario.coordination, run.scenario.graph().rho2),
         "broadcasts_per_second": None if None in counts else sum(counts) / run.t_end,
         "sim_time_s": float(run.t_end),
         "wall_time_s": float(run.wall_time),

@@ -1,6 +1,7 @@
 """Coordination layer (Sections II-III): mission clocks, broadcasters, consensus, network."""
-from .broadcaster import (ContinuousBroadcaster, ControlTickBroadcaster, PeriodicBroadcaster,
-                          SampleAndHold, SelfTriggeredBroadcaster)
+from .broadcaster import (ContinuousBroadcaster, ControlTickBroadcaster,
+                          DynamicTriggeredBroadcaster, PeriodicBroadcaster, SampleAndHold,
+                          SelfTriggeredBroadcaster)
 from .clock import MissionClock
 from .consensus import ConsensusLaw, mu_at, mu_integral
 from .packet import estimate
@@ -8,7 +9,8 @@ from .network import IdealNetwork, LossyNetwork
 from .triggers import ExponentialThreshold, SeybothThreshold, zeno_bound
 
 __all__ = [
-    "ConsensusLaw", "ContinuousBroadcaster", "ControlTickBroadcaster", "ExponentialThreshold",
+    "ConsensusLaw", "ContinuousBroadcaster", "ControlTickBroadcaster",
+    "DynamicTriggeredBroadcaster", "ExponentialThreshold",
     "MissionClock",
     "PeriodicBroadcaster", "SampleAndHold",
     "SelfTriggeredBroadcaster", "SeybothThreshold", "estimate", "IdealNetwork", "LossyNetwork",

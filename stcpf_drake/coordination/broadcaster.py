@@ -26,15 +26,18 @@ class SampleAndHold(LeafSystem):
     of `packet` records every broadcast: each one starts a Simulator step.
     """
 
-    def __init__(self, uav: int, silent_from: float = math.inf):
+    def __init__(self, uav: int, silent_from: float = math.inf, extra_states: int = 0):
         super().__init__()
         self._uav = uav
         self._gamma = self.DeclareVectorInputPort("gamma", 1)
         self._mu = self.DeclareVectorInputPort("mu_affine", 2)
-        error = self.DeclareContinuousState(1)
+        self.DeclareContinuousState(1 + extra_states)      # e_i first, then a law's own
         self._packet = self.DeclareDiscreteState(PACKET_SIZE)
         self.DeclareStateOutputPort("packet", self._packet)
-        self.DeclareStateOutputPort("error", error)
+        self.DeclareVectorOutputPort(
+            "error", 1, lambda context, output: output.SetAtIndex(
+                0, context.get_continuous_state_vector().GetAtIndex(0)),
+            prerequisites_of_calc={self.xc_ticket()})
         # 1 once the radio has failed (an injected fault): nothing is sent from then on.
         self._silent = self.DeclareDiscreteState(1)
         self.DeclareStateOutputPort("silent", self._silent)
@@ -208,6 +211,87 @@ class SelfTriggeredBroadcaster(SampleAndHold):
             f"is {self._threshold(t, previous):.3g}. Set coordination.chattering.action: "
             "dwell to go on under a minimum inter-event time, or choose a Zeno-free law "
             "(restarting_clock).")
+
+    def DoGetWitnessFunctions(self, context):
+        return [self._trigger] if self._count(context) and not self._is_silent(context) else []
+
+
+class DynamicTriggeredBroadcaster(SampleAndHold):
+    """A dynamic event-triggered law after Yi, Liu, Dimarogonas and Johansson (2019):
+    an internal variable eta_i >= 0, in continuous state, follows
+        d eta_i / dt = -beta eta_i + delta (sigma q_i - e_i^2),
+    q_i = 1/4 sum_{j in N_i} (gamma-hat_i - gamma-hat_j)^2 from the packets UAV i holds,
+    and UAV i broadcasts when theta (e_i^2 - sigma q_i) reaches eta_i (witness
+    w = eta_i + theta (sigma q_i - e_i^2)). Zeno-free for beta > 0, delta in [0, 1],
+    theta > (1 - delta) / beta and eta_i(0) > 0. Extra input `inbox`; output `eta`.
+
+    A neighbour's packet can make the condition true at once (q_i jumps down), which no
+    witness sees (w is already <= 0 when the step starts); a per-step check sends then, and
+    `next_trigger` (now, in that case; inf otherwise) lets the run loop start that step
+    at once.
+    """
+
+    def __init__(self, uav: int, t_start: float, degree: int, *, sigma: float, theta: float,
+                 delta: float, beta: float, eta0: float, dwell: float = 0.0,
+                 silent_from: float = math.inf):
+        super().__init__(uav, silent_from, extra_states=1)
+        self._sigma, self._theta, self._delta, self._beta = sigma, theta, delta, beta
+        self._degree, self._dwell = degree, dwell
+        self._inbox = self.DeclareVectorInputPort("inbox", PACKET_SIZE * degree)
+        self.DeclareVectorOutputPort(
+            "eta", 1, lambda context, output: output.SetAtIndex(
+                0, context.get_continuous_state_vector().GetAtIndex(1)),
+            prerequisites_of_calc={self.xc_ticket()})
+        self.DeclareInitializationUnrestrictedUpdateEvent(
+            lambda context, state: state.get_mutable_continuous_state()
+            .get_mutable_vector().SetAtIndex(1, eta0))
+        declare_start_event(self, float(t_start), self._broadcast)
+        self._trigger = self.MakeWitnessFunction(
+            "dynamic trigger", WitnessFunctionDirection.kPositiveThenNonPositive,
+            self._witness, UnrestrictedUpdateEvent(
+                lambda context, event, state: self._broadcast(context, state)))
+        self.DeclarePerStepUnrestrictedUpdateEvent(self._catch_jump)
+        self.DeclareVectorOutputPort(
+            "next_trigger", 1, lambda context, output: output.SetAtIndex(
+                0, context.get_time() if self._violated(context) else np.inf))
+
+    def _violated(self, context) -> bool:
+        return bool(self._count(context)) and not self._is_silent(context) \
+            and self._witness(context) <= 0.0
+
+    def _catch_jump(self, context, state):
+        if self._violated(context):
+            self._broadcast(context, state)
+
+    def _q(self, context) -> float:
+        """1/4 sum_j (gamma-hat_i - gamma-hat_j)^2 over the neighbours' packets held."""
+        t = context.get_time()
+        own = context.get_discrete_state(self._packet).value()
+        inbox = self._inbox.Eval(context)
+        mine = own[0] + t - own[1] if own[COUNT] > 0 else 0.0
+        total = 0.0
+        for j in range(0, PACKET_SIZE * self._degree, PACKET_SIZE):
+            theirs = inbox[j] + t - inbox[j + 1] if inbox[j + COUNT] > 0 else 0.0
+            total += (mine - theirs) ** 2
+        return 0.25 * total
+
+    def _witness(self, context):
+        x = context.get_continuous_state_vector()
+        e, eta = x.GetAtIndex(0), x.GetAtIndex(1)
+        w = eta + self._theta * (self._sigma * self._q(context) - e * e)
+        if self._dwell > 0.0:
+            t_k = context.get_discrete_state(self._packet).GetAtIndex(T_K)
+            return max(w, t_k + self._dwell - context.get_time())
+        return w
+
+    def DoCalcTimeDerivatives(self, context, derivatives):
+        x = context.get_continuous_state_vector()
+        e, eta = x.GetAtIndex(0), x.GetAtIndex(1)
+        rates = [0.0, 0.0]
+        if self._count(context):
+            rates[0] = -mu_at(self._mu.Eval(context), context.get_time())
+            rates[1] = -self._beta * eta + self._delta * (self._sigma * self._q(context) - e * e)
+        derivatives.get_mutable_vector().SetFromVector(rates)
 
     def DoGetWitnessFunctions(self, context):
         return [self._trigger] if self._count(context) and not self._is_silent(context) else []

@@ -74,3 +74,30 @@ def zeno_bound(*, k: float, alpha: float, beta: float, l_ii: float, n: int,
         else:
             hi = mid
     return 0.5 * (lo + hi)
+
+
+def zeno_condition(coordination, rho2: float) -> dict:
+    """The condition under which the scenario's trigger is free of Zeno behaviour, and
+    whether this scenario meets it (None where no such guarantee is known)."""
+    tr = coordination.trigger
+    if coordination.protocol != "self_triggered":
+        return {"condition": f"{coordination.protocol}: broadcasts are not triggered by the "
+                "error", "holds": True}
+    if tr.dwell > 0:
+        return {"condition": f"dwell {tr.dwell:g} s > 0: intervals are at least the dwell",
+                "holds": True}
+    if tr.law == "restarting_clock":
+        return {"condition": "restarting clock: intervals are at least tau_inf > 0, eq. (14)",
+                "holds": True}
+    if tr.law == "as_printed":
+        return {"condition": "as printed: none; the threshold decays with absolute time and "
+                "the intervals with it (set trigger.dwell > 0)", "holds": False}
+    if tr.law == "seyboth":
+        holds = tr.c0 > 0 or (0 < tr.rate < rho2)
+        return {"condition": f"Seyboth et al. 2013: c0 > 0, or c0 = 0 and 0 < rate < rho2(L) "
+                f"= {rho2:.3g}", "holds": bool(holds)}
+    holds = tr.beta > 0 and 0 <= tr.delta <= 1 and tr.theta > (1 - tr.delta) / tr.beta \
+        and tr.eta0 > 0
+    return {"condition": "dynamic (Yi et al. 2019): beta > 0, delta in [0, 1], "
+            f"theta > (1 - delta) / beta = {(1 - tr.delta) / tr.beta:.3g}, eta0 > 0",
+            "holds": bool(holds)}
