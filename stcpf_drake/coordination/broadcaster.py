@@ -168,7 +168,7 @@ class SelfTriggeredBroadcaster(SampleAndHold):
             return np.maximum(w, t_k + dwell - s) if dwell > 0.0 else w
 
         # 10 ms steps over the next 2 s, then geometric ones (1 % of the time ahead) up to
-        # the horizon; then three 200-fold refinements, far below any isolation window.
+        # the horizon; then four 200-fold refinements, far below any isolation window.
         ahead = np.concatenate([np.linspace(0.0, 2.0, 201), 2.0 * np.geomspace(
             1.01, max(1.02, min(self._horizon, 1e4) / 2.0), 400)])
         s = t + ahead
@@ -177,7 +177,7 @@ class SelfTriggeredBroadcaster(SampleAndHold):
             output.SetAtIndex(0, np.inf)
             return
         lo, hi = s[crossed[0]], s[crossed[0] + 1]
-        for _ in range(3):
+        for _ in range(4):
             s = np.linspace(lo, hi, 201)
             crossed = np.flatnonzero(witness(s[1:]) <= 0.0)
             lo, hi = s[crossed[0]], s[crossed[0] + 1]
