@@ -88,7 +88,8 @@ def _run(args) -> int:
                     f"{m:.2f} / {r:.2f}" for m, r in zip(tr[key]["max"], tr[key]["rms"])))
         print("Table I: " + "; ".join(
             f"UAV {row['uav']} {row['self_triggered']} of {row['continuous_10Hz']} "
-            f"({100 * row['reduction']:.1f} % fewer; paper {row['paper_broadcasts']})"
+            f"({100 * row['reduction']:.1f} % fewer"
+            + (f"; paper {row['paper_broadcasts']})" if row["paper_broadcasts"] else ")")
             for row in tr["table_I"]))
         if "broadcasts_by_check" in s:
             print("broadcasts by trigger check: " + "; ".join(

@@ -1,0 +1,18 @@
+# Six quadrotors on a ring carry a payload sized to the team (0.57 kg per UAV, as in
+# Section V) along the Section V path; the formation is a regular hexagon, its radius
+# capped at 0.6 of the cable length (8.4 m) so that every cable can lift.
+description: "Six tethered quadrotors on a ring, a 3.4 kg payload, the Section V path"
+duration: 140.0
+team:
+  generate: {size: 6, graph: ring, start_spread: 6.0, seed: 2}
+coordination:
+  protocol: self_triggered
+  k: 0.5
+  trigger: {law: restarting_clock, alpha: 0.5, beta: 2.0}
+output:
+  log_period: 0.05
+  compare_continuous: false
+transport:
+  formation: []
+  payload: {mass: 3.4}
+  path: {start_altitude: 10.6}

@@ -1,0 +1,52 @@
+"""Section V end to end: the whole 160 s paper_experiment, and a team of six."""
+import json
+
+import numpy as np
+import pytest
+
+from stcpf_drake import load_scenario
+from stcpf_drake.results import run_scenario
+
+
+@pytest.fixture(scope="module")
+def experiment(tmp_path_factory):
+    out = tmp_path_factory.mktemp("experiment")
+    scenario = load_scenario("paper_experiment", overrides={"output.figures": "false"})
+    return run_scenario(scenario, out), out
+
+
+def test_the_payload_lifts_off_and_the_team_finishes_by_160_s(experiment):
+    outcome, _ = experiment
+    tr = outcome.summary["transport"]
+    assert outcome.summary["status"] == "completed"
+    assert 37.4 < tr["lift_off_time_s"] < 70.0
+    assert all(t is not None and t <= 160.0 for t in tr["finish_time_s"])
+    assert np.linalg.norm(tr["payload_final_position"][:2]) > 5.0      # it travelled
+    assert tr["cable_tension_min_N"] >= 0.0                            # no cable pushes
+
+
+def test_it_follows_the_path_in_formation(experiment):
+    tr = experiment[0].summary["transport"]
+    assert max(tr["path_following_error_m"]["rms"]) < 0.5
+    assert max(tr["formation_error_m"]["rms"]) < 0.2
+
+
+def test_broadcasts_are_cut_by_more_than_90_percent(experiment):
+    outcome, out = experiment
+    rows = outcome.summary["transport"]["table_I"]
+    assert all(r["reduction"] > 0.9 and r["continuous_10Hz"] > 1000 for r in rows)
+    by_check = outcome.summary["broadcasts_by_check"]
+    assert set(by_check) == {"witness", "control_tick"}
+    assert json.loads((out / "summary.json").read_text())["broadcasts"] == by_check["witness"]
+    for name in ("physics.npz", "cable_events.csv", "table1.md", "events.csv"):
+        assert (out / name).exists()
+
+
+def test_six_uavs_lift_a_payload_sized_to_the_team(tmp_path):
+    scenario = load_scenario("transport_six", overrides={"duration": "20.0",
+                                                         "output.figures": "false"})
+    assert len(scenario.transport.formation) == 6
+    outcome = run_scenario(scenario, tmp_path)
+    tr = outcome.summary["transport"]
+    assert outcome.summary["status"] == "completed"
+    assert tr["lift_off_time_s"] is not None and tr["cable_tension_min_N"] >= 0.0
