@@ -1,8 +1,8 @@
 """Benchmarks of large teams and sweeps.
 
 Prints and rewrites results/scaling.json:
-- the coordination alone for N UAVs on a random geometric graph (radius 0.35, seed 3,
-  starts spread over 5 s): wall time, broadcasts, broadcasts per wall second and the cost
+- the coordination alone for N UAVs on a random geometric graph (radius about the
+  connectivity threshold, starts spread over 5 s): wall time, broadcasts, broadcasts per wall second and the cost
   per broadcast, for N in --sizes, with the mean neighbourhood size;
 - a 64-point sweep (paper_simulation over 8 alpha x 8 beta) with 1 and 2 workers.
 
@@ -12,13 +12,14 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import statistics
 import sys
 import tempfile
 import time
 from pathlib import Path
 
-from stcpf_drake import load_scenario, simulate
+from stcpf_drake import ScenarioError, load_scenario, simulate
 from stcpf_drake.sweep import run_sweep
 
 HERE = Path(__file__).resolve().parent
@@ -32,9 +33,18 @@ grid:
 
 
 def team(n: int, duration: float):
-    return load_scenario("paper_simulation", data=(
-        f"duration: {duration}\nteam: {{generate: {{size: {n}, graph: random_geometric, "
-        "radius: 0.35, seed: 3, start_spread: 5.0}}}\noutput: {compare_continuous: false}"))
+    """n UAVs on a random geometric graph of radius 1.6 sqrt(ln(n + 1) / n) (about the
+    connectivity threshold), the first connected seed from 3 on."""
+    radius = min(1.5, 1.6 * math.sqrt(math.log(n + 1) / n))
+    for seed in range(3, 100):
+        try:
+            return load_scenario("paper_simulation", data=(
+                f"duration: {duration}\nteam: {{generate: {{size: {n}, graph: random_geometric, "
+                f"radius: {radius}, seed: {seed}, start_spread: 5.0}}}}\n"
+                "output: {compare_continuous: false}"))
+        except ScenarioError:
+            continue
+    raise RuntimeError(f"no connected random geometric graph of {n} UAVs")
 
 
 def main():

@@ -13,6 +13,7 @@ from importlib import resources
 from pathlib import Path
 
 import numpy as np
+import yaml
 from pydrake.common.yaml import yaml_dump_typed, yaml_load_typed
 from pydrake.multibody.plant import MultibodyPlantConfig
 from pydrake.systems.analysis import GetIntegrationSchemes, SimulatorConfig
@@ -363,7 +364,8 @@ def load_scenario(name_or_path: "str | Path | None" = "paper_simulation", *,
     for where, source in sources:
         try:
             scenario = yaml_load_typed(schema=Scenario, defaults=scenario, **source)
-        except (RuntimeError, ValueError, TypeError, AssertionError, AttributeError) as error:
+        except (RuntimeError, ValueError, TypeError, AssertionError, AttributeError,
+                yaml.YAMLError) as error:
             raise ScenarioError(f"{where}: {error}") from None
     generate_team(scenario)
     validate(scenario)

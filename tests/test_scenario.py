@@ -63,6 +63,13 @@ def test_bad_input_names_the_key(yaml, key):
         load_scenario(BASE, data=yaml)
 
 
+@pytest.mark.parametrize("text", ["duration: 30.0}", "team: [1, 2", "coordination: {k: }}",
+                                  "\tduration: 1", "duration: 30\n  k: 2"])
+def test_malformed_yaml_is_a_scenario_error(text):
+    with pytest.raises(ScenarioError):
+        load_scenario(BASE, data=text)
+
+
 def test_unknown_scenario_lists_the_bundled_ones():
     with pytest.raises(ScenarioError, match="paper_simulation"):
         load_scenario("no_such_scenario")
