@@ -319,17 +319,23 @@ def bundled_scenarios() -> list[str]:
     return sorted(p.name[:-5] for p in folder.iterdir() if p.name.endswith(".yaml"))
 
 
-def scenario_path(name_or_path: str | Path) -> Path:
-    """A bundled scenario's file, or the given path if it exists."""
+def resolve_file(name_or_path: str | Path, folder: str) -> Path | None:
+    """The file at `name_or_path`, or the package's `folder`/<name>.yaml; None if neither."""
     path = Path(name_or_path)
     if path.is_file():
         return path
-    bundled = resources.files("stcpf_drake") / "scenarios" / f"{name_or_path}.yaml"
-    if bundled.is_file():
-        return Path(str(bundled))
-    raise ScenarioError(
-        f"no scenario file {str(name_or_path)!r} and no bundled scenario of that name; "
-        f"bundled: {', '.join(bundled_scenarios())}")
+    bundled = resources.files("stcpf_drake") / folder / f"{name_or_path}.yaml"
+    return Path(str(bundled)) if bundled.is_file() else None
+
+
+def scenario_path(name_or_path: str | Path) -> Path:
+    """A bundled scenario's file, or the given path if it exists."""
+    path = resolve_file(name_or_path, "scenarios")
+    if path is None:
+        raise ScenarioError(
+            f"no scenario file {str(name_or_path)!r} and no bundled scenario of that name; "
+            f"bundled: {', '.join(bundled_scenarios())}")
+    return path
 
 
 def _overlay_yaml(dotted: str, value: str) -> str:

@@ -36,7 +36,7 @@ import numpy as np
 from pydrake.common.yaml import yaml_load
 
 from .analysis.metrics import summary
-from .scenario import Scenario, ScenarioError, load_scenario
+from .scenario import Scenario, ScenarioError, load_scenario, resolve_file
 from .simulation import simulate
 
 SWEEP_KEYS = {"base", "overrides", "grid", "random", "workers", "engine", "scheduler"}
@@ -86,15 +86,11 @@ def _text(value) -> str:
 
 def sweep_path(name_or_path: str | Path) -> Path:
     """A bundled study (delay_loss, scaling) or a sweep file."""
-    path = Path(name_or_path)
-    if path.is_file():
-        return path
-    from importlib import resources
-    bundled = resources.files("stcpf_drake") / "studies" / f"{name_or_path}.yaml"
-    if bundled.is_file():
-        return Path(str(bundled))
-    raise ScenarioError(f"no sweep file {str(name_or_path)!r} and no bundled study of that name "
-                        "(delay_loss, scaling)")
+    path = resolve_file(name_or_path, "studies")
+    if path is None:
+        raise ScenarioError(f"no sweep file {str(name_or_path)!r} and no bundled study of "
+                            "that name (delay_loss, scaling)")
+    return path
 
 
 def load_sweep(path: str | Path) -> dict:
