@@ -203,7 +203,7 @@ class WindConfig:
 
 def _default_plant_config() -> MultibodyPlantConfig:
     # A discrete (SAP) plant at 10 ms: the stiff rope and the resting contact cost a
-    # continuous, error-controlled plant many small steps (benchmarks/bench_transport.py).
+    # continuous, error-controlled plant more, smaller steps (benchmarks/bench_transport.py).
     return MultibodyPlantConfig(time_step=0.01, contact_model="point",
                                 discrete_contact_approximation="lagged")
 
