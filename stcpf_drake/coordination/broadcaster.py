@@ -12,7 +12,7 @@ from pydrake.systems.framework import (EventStatus, LeafSystem, UnrestrictedUpda
 
 from .clock import declare_start_event
 from .consensus import mu_at, mu_integral
-from .packet import COUNT, PACKET_SIZE, T_K
+from .packet import COUNT, GAMMA_K, PACKET_SIZE, T_K, estimate
 
 
 class SampleAndHold(LeafSystem):
@@ -268,11 +268,10 @@ class DynamicTriggeredBroadcaster(SampleAndHold):
         t = context.get_time()
         own = context.get_discrete_state(self._packet).value()
         inbox = self._inbox.Eval(context)
-        mine = own[0] + t - own[1] if own[COUNT] > 0 else 0.0
+        mine = estimate(own[GAMMA_K], own[T_K], own[COUNT], t)
         total = 0.0
         for j in range(0, PACKET_SIZE * self._degree, PACKET_SIZE):
-            theirs = inbox[j] + t - inbox[j + 1] if inbox[j + COUNT] > 0 else 0.0
-            total += (mine - theirs) ** 2
+            total += (mine - estimate(inbox[j + GAMMA_K], inbox[j + T_K], inbox[j + COUNT], t)) ** 2
         return 0.25 * total
 
     def _witness(self, context):

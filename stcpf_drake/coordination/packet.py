@@ -16,4 +16,6 @@ def estimate(gamma_k, t_k, count, t):
 
     Works on numpy arrays (a logged packet series) as well as floats.
     """
+    if np.ndim(count) == 0:
+        return gamma_k + (t - t_k) if count > 0 else 0.0
     return np.where(np.asarray(count) > 0, gamma_k + (t - t_k), 0.0)
