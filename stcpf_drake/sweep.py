@@ -25,7 +25,6 @@ import hashlib
 import io
 import itertools
 import json
-import math
 import os
 import sys
 import time
