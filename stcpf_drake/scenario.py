@@ -210,7 +210,7 @@ def _default_plant_config() -> MultibodyPlantConfig:
 
 @dataclasses.dataclass
 class TransportConfig:
-    """The tethered transport of Section V (issue: MultibodyPlant physics)."""
+    """The tethered transport of Section V in a MultibodyPlant."""
 
     plant: MultibodyPlantConfig = dataclasses.field(default_factory=_default_plant_config)
     quadrotor: QuadrotorConfig = dataclasses.field(default_factory=QuadrotorConfig)
