@@ -99,6 +99,12 @@ def collect_series(scenario: Scenario, diagram: Diagram, context) -> dict[str, n
     return series
 
 
+def _uav_bodies(plant, n: int):
+    """The rigid bodies of UAVs 1..n."""
+    return [plant.GetBodyByName("body", plant.GetModelInstanceByName(f"uav{i}"))
+            for i in range(1, n + 1)]
+
+
 def collect_physics(scenario: Scenario, diagram: Diagram, context) -> dict[str, np.ndarray]:
     """The logged physics: "t"; "uav_position" (N, 3, T) and "uav_velocity"; "payload_position"
     (3, T) and "payload_quaternion" (4, T); "tension" and "stretch" (N, T); "desired_position",
@@ -111,8 +117,7 @@ def collect_physics(scenario: Scenario, diagram: Diagram, context) -> dict[str, 
     nq = plant.num_positions()
     out = {"t": t}
     positions, velocities = [], []
-    for i in range(1, scenario.n + 1):
-        body = plant.GetBodyByName("body", plant.GetModelInstanceByName(f"uav{i}"))
+    for body in _uav_bodies(plant, scenario.n):
         q, v = body.floating_positions_start(), body.floating_velocities_start_in_v()
         positions.append(x[q + 4:q + 7])
         velocities.append(x[nq + v + 3:nq + v + 6])
@@ -152,10 +157,7 @@ def fault_monitor(scenario: Scenario, diagram: Diagram, faults: list[str]):
     transport = scenario.transport
     plant = diagram.GetSubsystemByName("plant")
     cables = diagram.GetSubsystemByName("cables")
-    heights = []
-    for i in range(1, scenario.n + 1):
-        body = plant.GetBodyByName("body", plant.GetModelInstanceByName(f"uav{i}"))
-        heights.append(body.floating_positions_start() + 6)
+    heights = [body.floating_positions_start() + 6 for body in _uav_bodies(plant, scenario.n)]
     breaking = transport.cable.breaking_strain * transport.cable.length
 
     def monitor(root_context):
@@ -278,9 +280,8 @@ def simulate(scenario: Scenario, *, hints: bool = True,
     if interrupted:
         verdict, message = "interrupted", f"interrupted at t = {context.get_time():.3f} s"
     elif stopped:
-        broke = scenario.transport is not None and not np.all(np.isnan(
-            diagram.GetSubsystemByName("cables").GetOutputPort("broken").Eval(
-                diagram.GetSubsystemByName("cables").GetMyContextFromRoot(context))))
+        # a fault: the monitor's, or the cables' own stop on a break (chattering: "stopped")
+        broke = status.system() is not None and status.system().get_name() == "cables"
         verdict = "failed" if faults or broke else "stopped"
         message = status.message()
     else:

@@ -132,19 +132,23 @@ class SelfTriggeredBroadcaster(SampleAndHold):
     def _dwell(self, context) -> float:
         return context.get_discrete_state(self._guard).GetAtIndex(0)
 
+    def _gap(self, s, t_k, e, dwell):
+        """The witness at time(s) s for error(s) e: threshold - |e|, or t_k + dwell - s where
+        a dwell is in force and that is larger. Floats or numpy arrays."""
+        w = self._threshold(s, t_k) - abs(e)
+        return np.maximum(w, t_k + dwell - s) if dwell > 0.0 else w
+
     def _witness(self, context):
-        t = context.get_time()
-        t_k = context.get_discrete_state(self._packet).GetAtIndex(T_K)
-        w = self._threshold(t, t_k) - abs(context.get_continuous_state_vector().GetAtIndex(0))
-        dwell = self._dwell(context)
-        return max(w, t_k + dwell - t) if dwell > 0.0 else w
+        return self._gap(context.get_time(),
+                         context.get_discrete_state(self._packet).GetAtIndex(T_K),
+                         context.get_continuous_state_vector().GetAtIndex(0), self._dwell(context))
 
     def _crossing_time(self, context) -> float:
         """Where w crossed zero: the root of its tangent at the current time."""
         t = context.get_time()
         t_k = context.get_discrete_state(self._packet).GetAtIndex(T_K)
         e = context.get_continuous_state_vector().GetAtIndex(0)
-        w = self._threshold(t, t_k) - abs(e)
+        w = self._gap(t, t_k, e, 0.0)
         dwell = self._dwell(context)
         if dwell > 0.0 and t_k + dwell - t >= w:
             return t_k + dwell
@@ -163,9 +167,7 @@ class SelfTriggeredBroadcaster(SampleAndHold):
         dwell = self._dwell(context)
 
         def witness(s):  # w(s) along the quadratic e_i(s) = e_i(t) - integral of mu_i
-            e = e_now - (s - t) * (a + 0.5 * b * (s + t))
-            w = self._threshold(s, t_k) - np.abs(e)
-            return np.maximum(w, t_k + dwell - s) if dwell > 0.0 else w
+            return self._gap(s, t_k, e_now - (s - t) * (a + 0.5 * b * (s + t)), dwell)
 
         # 10 ms steps over the next 2 s, then geometric ones (1 % of the time ahead) up to
         # the horizon; then four 200-fold refinements, far below any isolation window.
