@@ -35,7 +35,7 @@ from typing import Callable
 import numpy as np
 from pydrake.common.yaml import yaml_load
 
-from .analysis.metrics import summary
+from .analysis.metrics import max_disagreement, summary
 from .analysis.transport import transport_summary
 from .scenario import Scenario
 from .simulation import Run, simulate
@@ -83,7 +83,7 @@ def run_scenario(scenario: Scenario, out_dir: str | Path | None = None, *,
     if reference is not None:
         result["continuous_reference"] = {
             "final_gamma": [float(g) for g in reference.final_gamma],
-            "max_disagreement": summary(reference)["max_disagreement"],
+            "max_disagreement": max_disagreement(reference),
         }
     if scenario.transport is not None:
         result["transport"] = transport_summary(run)
