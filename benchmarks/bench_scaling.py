@@ -2,8 +2,11 @@
 
 Prints and rewrites results/scaling.json:
 - the coordination alone for N UAVs on a random geometric graph (radius about the
-  connectivity threshold, starts spread over 5 s): wall time, broadcasts, broadcasts per wall second and the cost
-  per broadcast, for N in --sizes, with the mean neighbourhood size;
+  connectivity threshold, starts spread over 5 s; RK2 at a fixed step, exact for the
+  clocks, and the team's log at 10 Hz, as in the bundled `scaling` study): wall time,
+  broadcasts, broadcasts per wall second and the cost per broadcast, for N in --sizes,
+  with the mean neighbourhood size and the cost ratios to the smallest team;
+- the cost of one change of time on each Diagram (`SetTime`, in microseconds);
 - a 64-point sweep (paper_simulation over 8 alpha x 8 beta) with 1 and 2 workers.
 
     python benchmarks/bench_scaling.py [--sizes 3 10 30 100] [--duration 60]
@@ -17,7 +20,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from stcpf_drake import ScenarioError, load_scenario, simulate
+from stcpf_drake import ScenarioError, build_diagram, load_scenario, simulate
 from stcpf_drake.sweep import run_sweep
 
 HERE = Path(__file__).resolve().parent
@@ -39,10 +42,25 @@ def team(n: int, duration: float):
             return load_scenario("paper_simulation", data=(
                 f"duration: {duration}\nteam: {{generate: {{size: {n}, graph: random_geometric, "
                 f"radius: {radius}, seed: {seed}, start_spread: 5.0}}}}\n"
-                "output: {compare_continuous: false}"))
+                "output: {compare_continuous: false, log_period: 0.1}\n"
+                "simulator: {integration_scheme: runge_kutta2}"))
         except ScenarioError:
             continue
     raise RuntimeError(f"no connected random geometric graph of {n} UAVs")
+
+
+def set_time_cost(scenario, calls: int = 200, repeats: int = 5) -> float:
+    """Microseconds per Context.SetTime on the scenario's Diagram (best of `repeats`): every
+    step and integrator stage changes time, and the change reaches every system's context,
+    so this is the part of an event's cost that grows with N whatever the neighbourhood."""
+    context = build_diagram(scenario).CreateDefaultContext()
+    best = math.inf
+    for _ in range(repeats):
+        start = time.perf_counter()
+        for k in range(calls):
+            context.SetTime(1.0 + 1e-3 * k)
+        best = min(best, (time.perf_counter() - start) / calls)
+    return 1e6 * best
 
 
 def main():
@@ -53,6 +71,7 @@ def main():
     results = {"duration_s": args.duration, "teams": []}
     for n in args.sizes:
         scenario = team(n, args.duration)
+        set_time_us = set_time_cost(scenario)
         start = time.perf_counter()
         run = simulate(scenario)
         wall = time.perf_counter() - start
@@ -60,12 +79,15 @@ def main():
         degree = 2 * len(scenario.team.edges) / n
         row = {"n": n, "mean_degree": degree, "wall_time_s": wall, "broadcasts": events,
                "broadcasts_per_wall_s": events / wall, "ms_per_broadcast": 1000 * wall / events,
-               "status": run.status, "derivative_evaluations":
-               run.statistics["derivative_evaluations"]}
+               "status": run.status, "set_time_us": set_time_us,
+               "simulator_steps": run.statistics["simulator_steps"],
+               "derivative_evaluations": run.statistics["derivative_evaluations"]}
         results["teams"].append(row)
         print(f"N = {n:3d} (mean degree {degree:.1f}): {wall:7.2f} s wall for {args.duration:g} s, "
               f"{events} broadcasts, {row['broadcasts_per_wall_s']:.0f} per wall s, "
-              f"{row['ms_per_broadcast']:.2f} ms per broadcast", flush=True)
+              f"{row['ms_per_broadcast']:.2f} ms per broadcast, "
+              f"{row['simulator_steps'] / events:.1f} Simulator steps per broadcast, "
+              f"SetTime {set_time_us:.0f} us", flush=True)
     with tempfile.TemporaryDirectory() as folder:
         path = Path(folder) / "sweep.yaml"
         path.write_text(SWEEP)

@@ -1,13 +1,13 @@
 """Builds the Drake Diagram of a scenario.
 
-Top level: one sub-diagram per UAV (`uav1`, `uav2`, ...) and the `network`
-between them; with `transport`, also the MultibodyPlant `plant` and its
-`scene_graph`, the `cables`, the `drag` of the `wind`, and their sums.
+Top level: one sub-diagram per UAV (`uav1`, `uav2`, ...), the `network`
+between them and the team's `telemetry` multiplexer feeding the `log`; with
+`transport`, also the MultibodyPlant `plant` and its `scene_graph`, the
+`cables`, the `drag` of the `wind`, and their sums.
 Inside `uav{i}`: `mission_clock` (eq. 2), `broadcaster` (eq. 5, or periodic,
-or continuous), `consensus` (eq. 4), the `telemetry` multiplexer feeding the
-`log`, the per-step `broadcast_log` of packets; with transport, the
-`desired_path` (eq. 1), the `path_follower` (outer loop), the
-`velocity_tracker` (inner loop) and the `rotors` (Drake's Propeller).
+or continuous; it records its broadcasts in its state), `consensus` (eq. 4);
+with transport, the `desired_path` (eq. 1), the `path_follower` (outer loop),
+the `velocity_tracker` (inner loop) and the `rotors` (Drake's Propeller).
 """
 from __future__ import annotations
 
@@ -92,7 +92,8 @@ def make_uav(scenario: Scenario, graph: CommunicationGraph, uav: int,
     physics, the path following and the rotors of UAV i.
 
     Inputs `inbox` (neighbours' packets) and, with physics, `uav_state` and
-    `body_poses`; outputs `packet`, `gamma`, `mu_affine` and, with physics, `rotor_forces`.
+    `body_poses`; outputs `packet`, `gamma`, `mu_affine`, the other `telemetry_fields`
+    and, with physics, `rotor_forces`.
     """
     builder = DiagramBuilder()
     neighbours = graph.neighbours(uav)
@@ -103,6 +104,8 @@ def make_uav(scenario: Scenario, graph: CommunicationGraph, uav: int,
     consensus = builder.AddNamedSystem(
         "consensus", ConsensusLaw(scenario.coordination.k, len(neighbours)))
     builder.Connect(clock.GetOutputPort("gamma"), broadcaster.GetInputPort("gamma"))
+    if broadcaster.HasInputPort("drift"):
+        builder.Connect(clock.GetOutputPort("drift"), broadcaster.GetInputPort("drift"))
     builder.Connect(consensus.GetOutputPort("mu_affine"), clock.GetInputPort("mu_affine"))
     if broadcaster.HasInputPort("mu_affine"):
         builder.Connect(consensus.GetOutputPort("mu_affine"),
@@ -149,17 +152,9 @@ def make_uav(scenario: Scenario, graph: CommunicationGraph, uav: int,
                         "velocity_command": follower.GetOutputPort("velocity_command"),
                         "rotor_thrusts": tracker.GetOutputPort("rotor_thrusts")})
 
-    fields = telemetry_fields(scenario)
-    telemetry = builder.AddNamedSystem("telemetry", Multiplexer(list(fields.values())))
-    for port, name in enumerate(fields):
-        builder.Connect(sources[name], telemetry.get_input_port(port))
-    log = builder.AddNamedSystem(
-        "log", VectorLogSink(sum(fields.values()), scenario.output.log_period))
-    builder.Connect(telemetry.get_output_port(), log.get_input_port())
-    if scenario.coordination.protocol != "continuous":
-        # Every broadcast starts a Simulator step, so a per-step log sees them all.
-        packets = builder.AddNamedSystem("broadcast_log", VectorLogSink(PACKET_SIZE, 0.0))
-        builder.Connect(broadcaster.GetOutputPort("packet"), packets.get_input_port())
+    for name in telemetry_fields(scenario):
+        if name not in ("gamma", "mu_affine", "packet"):   # exported above
+            builder.ExportOutput(sources[name], name)
     diagram = builder.Build()
     diagram.set_name(f"uav{uav}")
     return diagram
@@ -205,6 +200,22 @@ def _add_physics(builder: DiagramBuilder, scenario: Scenario, meshcat=None) -> T
     return physics
 
 
+def _add_telemetry(builder: DiagramBuilder, scenario: Scenario, members: list[Diagram]):
+    """One `telemetry` multiplexer of every UAV's `telemetry_fields`, UAV after UAV, and
+    its `log` (every Simulator step, or every output.log_period s). One log for the team,
+    not one per UAV: a Context's cost to change time grows with its number of systems."""
+    fields = telemetry_fields(scenario)
+    telemetry = builder.AddNamedSystem(
+        "telemetry", Multiplexer(list(fields.values()) * len(members)))
+    for i, member in enumerate(members):
+        for k, name in enumerate(fields):
+            builder.Connect(member.GetOutputPort(name),
+                            telemetry.get_input_port(i * len(fields) + k))
+    log = builder.AddNamedSystem("log", VectorLogSink(
+        telemetry.get_output_port().size(), scenario.output.log_period))
+    builder.Connect(telemetry.get_output_port(), log.get_input_port())
+
+
 def build_diagram(scenario: Scenario, meshcat=None) -> Diagram:
     """The Diagram of a scenario: `uav1`..`uavN`, the `network` and, with `transport`,
     the physics (and its Meshcat replay if a Meshcat is given)."""
@@ -215,9 +226,10 @@ def build_diagram(scenario: Scenario, meshcat=None) -> Diagram:
     if scenario.transport is not None:
         physics = _add_physics(builder, scenario, meshcat)
     network = builder.AddNamedSystem("network", make_network(scenario, graph))
-    forces = []
+    forces, members = [], []
     for uav in range(1, graph.n + 1):
         member = builder.AddSystem(make_uav(scenario, graph, uav, physics))
+        members.append(member)
         builder.Connect(network.GetOutputPort(f"uav{uav}_inbox"), member.GetInputPort("inbox"))
         builder.Connect(member.GetOutputPort("packet"), network.GetInputPort(f"uav{uav}_packet"))
         if physics is not None:
@@ -227,6 +239,7 @@ def build_diagram(scenario: Scenario, meshcat=None) -> Diagram:
                             member.GetInputPort("uav_state"))
             builder.Connect(plant.get_body_poses_output_port(), member.GetInputPort("body_poses"))
             forces.append(member.GetOutputPort("rotor_forces"))
+    _add_telemetry(builder, scenario, members)
     if physics is not None:
         mux = builder.AddNamedSystem("rotor_forces",
                                      ExternallyAppliedSpatialForceMultiplexer(len(forces)))

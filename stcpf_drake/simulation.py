@@ -52,15 +52,30 @@ class Run:
 
 
 def isolation_window(scenario: Scenario) -> float:
-    """The witness isolation window of Drake's Simulator for this scenario, s."""
+    """The witness isolation window of Drake's Simulator for this scenario, s: 0.01 *
+    accuracy, times max_step_size for an integrator run at a fixed step (as the Euler
+    schemes and RK2 always are)."""
     sim = scenario.simulator
-    if sim.use_error_control:
-        return 0.01 * sim.accuracy
-    return 0.01 * sim.accuracy * sim.max_step_size
+    fixed = not sim.use_error_control or sim.integration_scheme in FIXED_STEP_SCHEMES
+    return 0.01 * sim.accuracy * (sim.max_step_size if fixed else 1.0)
 
 
 def _uav(diagram: Diagram, i: int):
     return diagram.GetSubsystemByName(f"uav{i}")
+
+
+def _telemetry(scenario: Scenario, diagram: Diagram, context):
+    """The team log's sample times and a function field(uav, name) -> (size, T) array."""
+    fields = telemetry_fields(scenario)
+    offsets = dict(zip(fields, np.cumsum([0] + list(fields.values()))))
+    stride = sum(fields.values())
+    log = diagram.GetSubsystemByName("log").FindLog(context)
+    data = log.data()
+
+    def field(uav: int, name: str) -> np.ndarray:
+        start = (uav - 1) * stride + offsets[name]
+        return data[start:start + fields[name]]
+    return log.sample_times(), field
 
 
 def collect_series(scenario: Scenario, diagram: Diagram, context) -> dict[str, np.ndarray]:
@@ -69,26 +84,18 @@ def collect_series(scenario: Scenario, diagram: Diagram, context) -> dict[str, n
     gamma, mu, gamma_hat (the UAV's own broadcast estimate), error (e_i),
     threshold (of eq. 5; NaN where the protocol has none), started.
     """
-    fields = telemetry_fields(scenario)
-    offsets = dict(zip(fields, np.cumsum([0] + list(fields.values()))))
+    t, field = _telemetry(scenario, diagram, context)
+    has_error = "error" in telemetry_fields(scenario)
     out = {key: [] for key in ("gamma", "mu", "gamma_hat", "error", "threshold", "started")}
-    t = None
     graph = scenario.graph()
     for i in range(1, scenario.n + 1):
-        log = _uav(diagram, i).GetSubsystemByName("log").FindLog(context)
-        t, data = log.sample_times(), log.data()
-
-        def field(name, k=0):
-            return data[offsets[name] + k]
-        gamma_k, t_k, count = (field("packet", j) for j in (GAMMA_K, T_K, COUNT))
-        out["gamma"].append(field("gamma"))
-        out["mu"].append(mu_at((field("mu_affine", 0), field("mu_affine", 1)), t))
+        gamma_k, t_k, count = field(i, "packet")[[GAMMA_K, T_K, COUNT]]
+        out["gamma"].append(field(i, "gamma")[0])
+        mu = field(i, "mu_affine")
+        out["mu"].append(mu_at((mu[0], mu[1]), t))
         out["gamma_hat"].append(estimate(gamma_k, t_k, count, t))
-        out["started"].append(field("started"))
-        if "error" in fields:
-            out["error"].append(field("error"))
-        else:
-            out["error"].append(np.zeros_like(t))
+        out["started"].append(field(i, "started")[0])
+        out["error"].append(field(i, "error")[0] if has_error else np.zeros_like(t))
         if scenario.coordination.protocol == "self_triggered":
             law = make_threshold(scenario, float(len(graph.neighbours(i))))
             out["threshold"].append(np.where(count > 0, law(t, t_k), np.nan))
@@ -127,15 +134,10 @@ def collect_physics(scenario: Scenario, diagram: Diagram, context) -> dict[str, 
     out["payload_position"], out["payload_quaternion"] = x[q + 4:q + 7], x[q:q + 4]
     for name in ("tension", "stretch"):
         out[name] = diagram.GetSubsystemByName(f"{name}_log").FindLog(context).data()
-    fields = telemetry_fields(scenario)
-    offsets = dict(zip(fields, np.cumsum([0] + list(fields.values()))))
-    uav_logs = [_uav(diagram, i).GetSubsystemByName("log").FindLog(context)
-                for i in range(1, scenario.n + 1)]
-    out["t_uav"] = uav_logs[0].sample_times()
+    out["t_uav"], field = _telemetry(scenario, diagram, context)
     for name in ("position", "velocity_command", "rotor_thrusts"):
         key = "desired_position" if name == "position" else name
-        out[key] = np.array([u.data()[offsets[name]:offsets[name] + fields[name]]
-                             for u in uav_logs])
+        out[key] = np.array([field(i, name) for i in range(1, scenario.n + 1)])
     modes = diagram.GetSubsystemByName("cable_event_log").FindLog(context)
     taut, times = modes.data(), modes.sample_times()
     events = [(times[k], i + 1, taut[i, k]) for k in range(1, taut.shape[1])
@@ -147,6 +149,7 @@ def collect_physics(scenario: Scenario, diagram: Diagram, context) -> dict[str, 
     return out
 
 
+FIXED_STEP_SCHEMES = ("explicit_euler", "runge_kutta2", "semi_explicit_euler")
 EXPLODING_SPEED = 200.0
 
 
@@ -190,19 +193,6 @@ def fault_monitor(scenario: Scenario, diagram: Diagram, faults: list[str]):
     return monitor
 
 
-def broadcasts_from_log(packets: np.ndarray, final_packet: np.ndarray) -> np.ndarray:
-    """The (t_k, gamma(t_k)) of every broadcast, from a per-step packet log
-    (3, T) and the packet in the final state (a broadcast in the run's last
-    event is in the state but not yet in the log)."""
-    packets = np.column_stack([packets, final_packet])
-    counts = packets[COUNT]
-    first = np.flatnonzero(np.diff(np.concatenate([[0.0], counts])) != 0)
-    found = counts[first]
-    if not np.array_equal(found, np.arange(1, len(found) + 1)):
-        raise RuntimeError(f"broadcast log skips a packet: counts {found.tolist()}")
-    return np.column_stack([packets[T_K, first], packets[GAMMA_K, first]])
-
-
 def _run_loop(advance, context, duration, foresight, lead, chunk):
     """Advances to `duration` in chunks of at most `chunk` s, ending steps around
     foreseen triggers (see the module's docstring)."""
@@ -242,7 +232,7 @@ def simulate(scenario: Scenario, *, hints: bool = True,
     faults = []
     if scenario.transport is not None:
         simulator.set_monitor(fault_monitor(scenario, diagram, faults))
-    lead = 0.5 * isolation_window(scenario)
+    lead = 0.45 * isolation_window(scenario)   # the bracket fits in one window
     foresight = []
     if hints:
         for i in range(1, scenario.n + 1):
@@ -293,12 +283,8 @@ def simulate(scenario: Scenario, *, hints: bool = True,
         final_gamma.append(clock.GetOutputPort("gamma").Eval(clock.GetMyContextFromRoot(context))[0])
         broadcaster = uav.GetSubsystemByName("broadcaster")
         sub = broadcaster.GetMyContextFromRoot(context)
-        if uav.HasSubsystemNamed("broadcast_log"):
-            packets = uav.GetSubsystemByName("broadcast_log").FindLog(context).data()
-            broadcasts.append(broadcasts_from_log(
-                packets, broadcaster.GetOutputPort("packet").Eval(sub)))
-        else:
-            broadcasts.append(None)
+        broadcasts.append(broadcaster.broadcasts(sub) if hasattr(broadcaster, "broadcasts")
+                          else None)
         imposed = None
         if broadcaster.HasOutputPort("guard"):
             value = broadcaster.GetOutputPort("guard").Eval(sub)[1]
@@ -324,5 +310,5 @@ def simulate(scenario: Scenario, *, hints: bool = True,
         })
 
 
-__all__ = ["Run", "broadcasts_from_log", "collect_physics", "collect_series", "fault_monitor",
+__all__ = ["Run", "collect_physics", "collect_series", "fault_monitor",
            "isolation_window", "simulate"]

@@ -5,13 +5,12 @@ import numpy as np
 import pytest
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
-from pydrake.systems.primitives import ConstantVectorSource, VectorLogSink
+from pydrake.systems.primitives import ConstantVectorSource
 
 from stcpf_drake import build_diagram, load_scenario
 from stcpf_drake.coordination import (IdealNetwork, MissionClock, ExponentialThreshold,
                                       SelfTriggeredBroadcaster)
 from stcpf_drake.graph import CommunicationGraph
-from stcpf_drake.simulation import broadcasts_from_log
 
 
 def clock_and_broadcaster(mu, threshold, gamma0=0.0, t_start=0.0):
@@ -19,17 +18,17 @@ def clock_and_broadcaster(mu, threshold, gamma0=0.0, t_start=0.0):
     source = builder.AddSystem(ConstantVectorSource([mu, 0.0]))
     clock = builder.AddSystem(MissionClock(t_start))
     broadcaster = builder.AddSystem(SelfTriggeredBroadcaster(1, t_start, threshold))
-    log = builder.AddSystem(VectorLogSink(3, 0.0))
     builder.Connect(source.get_output_port(), clock.GetInputPort("mu_affine"))
     builder.Connect(source.get_output_port(), broadcaster.GetInputPort("mu_affine"))
-    builder.Connect(clock.GetOutputPort("gamma"), broadcaster.GetInputPort("gamma"))
-    builder.Connect(broadcaster.GetOutputPort("packet"), log.get_input_port())
+    for name in ("gamma", "drift"):
+        builder.Connect(clock.GetOutputPort(name), broadcaster.GetInputPort(name))
     diagram = builder.Build()
     simulator = Simulator(diagram)
     context = simulator.get_mutable_context()
     context.SetAccuracy(1e-6)
-    clock.GetMyMutableContextFromRoot(context).SetContinuousState([gamma0])
-    return simulator, clock, broadcaster, log
+    clock.GetSubsystemByName("integrator").GetMyMutableContextFromRoot(
+        context).SetContinuousState([gamma0, 0.0])
+    return simulator, clock, broadcaster
 
 
 def test_trigger_times_match_the_analytic_crossing():
@@ -37,11 +36,9 @@ def test_trigger_times_match_the_analytic_crossing():
     |mu| tau = a exp(-beta tau / 2)."""
     mu, a, beta = -0.2, 0.5, 2.0
     threshold = ExponentialThreshold(alpha=a, beta=beta, l_ii=1.0, restarting=True)
-    simulator, clock, broadcaster, log = clock_and_broadcaster(mu, threshold)
+    simulator, clock, broadcaster = clock_and_broadcaster(mu, threshold)
     simulator.AdvanceTo(10.0)
-    context = simulator.get_context()
-    events = broadcasts_from_log(log.FindLog(context).data(), broadcaster.GetOutputPort(
-        "packet").Eval(broadcaster.GetMyContextFromRoot(context)))
+    events = broadcaster.broadcasts(broadcaster.GetMyContextFromRoot(simulator.get_context()))
     lo, hi = 0.0, 10.0
     for _ in range(200):
         mid = 0.5 * (lo + hi)
@@ -53,10 +50,10 @@ def test_trigger_times_match_the_analytic_crossing():
 
 def test_error_keeps_its_precision_when_gamma_is_large():
     """gamma = 1e9: gamma-hat - gamma would carry errors of ulp(1e9) ~ 1e-7;
-    the integrated e_i keeps full relative precision."""
+    e_i formed from the drift D_i keeps full relative precision."""
     mu = 3e-9
     threshold = ExponentialThreshold(alpha=1.0, beta=1e-3, l_ii=1.0, restarting=True)
-    simulator, clock, broadcaster, _ = clock_and_broadcaster(mu, threshold, gamma0=1e9)
+    simulator, clock, broadcaster = clock_and_broadcaster(mu, threshold, gamma0=1e9)
     simulator.AdvanceTo(2.5)
     sub = broadcaster.GetMyContextFromRoot(simulator.get_context())
     error = broadcaster.GetOutputPort("error").Eval(sub)[0]
@@ -64,7 +61,7 @@ def test_error_keeps_its_precision_when_gamma_is_large():
 
 
 def test_clock_waits_for_its_start_and_starts_exactly():
-    simulator, clock, broadcaster, log = clock_and_broadcaster(
+    simulator, clock, broadcaster = clock_and_broadcaster(
         0.25, ExponentialThreshold(alpha=10.0, beta=0.1, l_ii=1.0, restarting=True),
         t_start=1.3)
     simulator.AdvanceTo(1.0)
@@ -95,4 +92,5 @@ def test_diagram_reads_like_the_paper():
     assert {"uav1", "uav2", "uav3", "network"} <= names
     uav = diagram.GetSubsystemByName("uav2")
     assert {s.get_name() for s in uav.GetSystems()} >= {
-        "mission_clock", "broadcaster", "consensus", "telemetry", "log", "broadcast_log"}
+        "mission_clock", "broadcaster", "consensus"}
+    assert {"telemetry", "log"} <= names

@@ -7,6 +7,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import (EventStatus, LeafSystem, UnrestrictedUpdateEvent,
                                        WitnessFunctionDirection)
 
@@ -15,29 +16,62 @@ from .consensus import mu_at, mu_integral
 from .packet import COUNT, GAMMA_K, PACKET_SIZE, T_K, estimate
 
 
+def _just_past_root(f, lo: float, hi: float) -> float:
+    """A time just past f's crossing in [lo, hi] (f(lo) > 0 >= f(hi)): the bracket is
+    shrunk below 1e-14 relative by regula falsi with the Illinois rule (bisection where
+    that stalls; f need not be smooth, a dwell makes it a maximum), and its right end
+    moved 1e-13 relative further, so that the integrated witness is surely <= 0 there
+    (it differs from this model of it by round-off)."""
+    f_lo, f_hi = f(lo), f(hi)
+    side = 0
+    scale = max(1.0, abs(hi))
+    for _ in range(100):
+        if hi - lo <= 1e-14 * scale:
+            break
+        mid = hi - f_hi * (hi - lo) / (f_hi - f_lo) if f_lo != f_hi else 0.5 * (lo + hi)
+        if not lo < mid < hi:
+            mid = 0.5 * (lo + hi)
+        f_mid = f(mid)
+        if f_mid > 0.0:
+            lo, f_lo = mid, f_mid
+            if side == -1:
+                f_hi *= 0.5
+            side = -1
+        else:
+            hi, f_hi = mid, f_mid
+            if side == 1:
+                f_lo *= 0.5
+            side = 1
+    return hi + 1e-13 * scale
+
+
 class SampleAndHold(LeafSystem):
     """Holds the last packet of UAV i and the error e_i = gamma-hat_i - gamma_i.
 
-    e_i is integrated as de_i/dt = -mu_i from e_i(t_k) = 0 (eq. 13) rather than
-    formed as the difference of two large numbers, so it keeps full relative
-    precision however large gamma grows. Subclasses decide when to broadcast.
+    e_i is formed from the clock's drift D_i = integral of mu_i (see `MissionClock`):
+    between broadcasts gamma-hat_i and gamma_i - D_i both grow at rate 1, so
+    e_i(t) = D_i(t_k) - D_i(t) (eq. 13: e_i(t_k) = 0, de_i/dt = -mu_i). D_i stays
+    small, so e_i keeps full relative precision however large gamma grows, and the
+    broadcaster needs no continuous state of its own. Subclasses decide when to
+    broadcast.
 
-    Inputs `gamma`, `mu_affine`; outputs `packet` and `error`. A per-step log
-    of `packet` records every broadcast: each one starts a Simulator step.
+    Inputs `gamma`, `drift`, `mu_affine`; outputs `packet` and `error`. Every broadcast
+    is also recorded, as a row (t_k, gamma_i(t_k)), in abstract state (`broadcasts`).
     """
 
-    def __init__(self, uav: int, silent_from: float = math.inf, extra_states: int = 0):
+    def __init__(self, uav: int, silent_from: float = math.inf):
         super().__init__()
         self._uav = uav
         self._gamma = self.DeclareVectorInputPort("gamma", 1)
+        self._drift = self.DeclareVectorInputPort("drift", 1)
         self._mu = self.DeclareVectorInputPort("mu_affine", 2)
-        self.DeclareContinuousState(1 + extra_states)      # e_i first, then a law's own
         self._packet = self.DeclareDiscreteState(PACKET_SIZE)
+        self._drift_k = self.DeclareDiscreteState(1)       # D_i(t_k), not broadcast
+        self._record = self.DeclareAbstractState(AbstractValue.Make(np.zeros((0, 2))))
         self.DeclareStateOutputPort("packet", self._packet)
         self.DeclareVectorOutputPort(
-            "error", 1, lambda context, output: output.SetAtIndex(
-                0, context.get_continuous_state_vector().GetAtIndex(0)),
-            prerequisites_of_calc={self.xc_ticket()})
+            "error", 1, lambda context, output: output.SetAtIndex(0, self._error(context)),
+            prerequisites_of_calc={self._drift.ticket(), self.xd_ticket()})
         # 1 once the radio has failed (an injected fault): nothing is sent from then on.
         self._silent = self.DeclareDiscreteState(1)
         self.DeclareStateOutputPort("silent", self._silent)
@@ -46,36 +80,44 @@ class SampleAndHold(LeafSystem):
                 math.inf, silent_from, lambda context, state: state.get_mutable_discrete_state(
                     self._silent).SetAtIndex(0, 1.0))
 
+    def broadcasts(self, context) -> np.ndarray:
+        """The (k, 2) rows (t_k, gamma_i(t_k)) of every broadcast so far, from this system's
+        `context`."""
+        return context.get_abstract_state(self._record).get_value()
+
     def _is_silent(self, context) -> bool:
         return context.get_discrete_state(self._silent).GetAtIndex(0) > 0.0
 
     def _count(self, context) -> float:
         return context.get_discrete_state(self._packet).GetAtIndex(COUNT)
 
+    def _error(self, context) -> float:
+        """e_i = D_i(t_k) - D_i(t); 0 before the first packet."""
+        if not self._count(context):
+            return 0.0
+        return context.get_discrete_state(self._drift_k).GetAtIndex(0) \
+            - self._drift.Eval(context)[0]
+
     def _broadcast(self, context, state, t_k=None):
         """Sends the packet (gamma_i(t_k), t_k, k + 1), unless the radio has failed.
 
         t_k defaults to now. An earlier t_k (the instant the trigger condition
         was met, inside the Simulator's isolation window) dates the packet
-        there, with gamma_i(t_k) found back from now, and e_i is set to its
-        value now for that packet, -integral of mu_i from t_k.
+        there, with gamma_i(t_k) and D_i(t_k) found back from now (mu_i is
+        affine over the window), so e_i now is -integral of mu_i from t_k.
         """
         if self._is_silent(context):
             return
         t = context.get_time()
         t_k = t if t_k is None else t_k
-        mu = self._mu.Eval(context)
-        gamma_k = self._gamma.Eval(context)[0] - (t - t_k) - mu_integral(mu, t_k, t)
+        back = mu_integral(self._mu.Eval(context), t_k, t)
+        gamma_k = self._gamma.Eval(context)[0] - (t - t_k) - back
         state.get_mutable_discrete_state(self._packet).SetFromVector(
             [gamma_k, t_k, self._count(context) + 1.0])
-        state.get_mutable_continuous_state().get_mutable_vector().SetAtIndex(
-            0, -mu_integral(mu, t_k, t))
-
-    def DoCalcTimeDerivatives(self, context, derivatives):
-        rate = 0.0
-        if self._count(context):
-            rate = -mu_at(self._mu.Eval(context), context.get_time())
-        derivatives.get_mutable_vector().SetAtIndex(0, rate)
+        state.get_mutable_discrete_state(self._drift_k).SetAtIndex(
+            0, self._drift.Eval(context)[0] - back)
+        state.get_mutable_abstract_state(self._record).set_value(
+            np.vstack([self.broadcasts(context), [t_k, gamma_k]]))
 
 
 class SelfTriggeredBroadcaster(SampleAndHold):
@@ -91,8 +133,12 @@ class SelfTriggeredBroadcaster(SampleAndHold):
     Self-triggered means UAV i can foresee its next broadcast from its own
     state: between packets mu_i is affine in t, so e_i is quadratic. The
     output `next_trigger` is the first time at which w crosses zero if mu_i
-    stays as it is (inf if none before `horizon`); a run loop can use it to
-    end a Simulator step right at the crossing. The witness still decides.
+    stays as it is (inf if none before `horizon`), or t_start before the first
+    broadcast; a run loop can use it to end a Simulator step right at the
+    crossing. The witness still decides. The foresight lies 1e-13 relative past
+    the crossing: the Simulator fires the event there, and since until then
+    eq. (4) runs on the previous packet, firing late by d costs an error of
+    about k l_ii threshold d in gamma_i (the packet itself is back-dated).
 
     Chattering guard: if UAV i sends more than max_rate * window packets
     within `window` seconds, the run stops with a message naming the UAV, the
@@ -106,11 +152,15 @@ class SelfTriggeredBroadcaster(SampleAndHold):
                  silent_from: float = math.inf):
         super().__init__(uav, silent_from)
         self._t_start = float(t_start)
-        self._horizon = horizon
+        # Where `next_trigger` looks: 10 ms steps over the next 2 s, then geometric ones
+        # (1 % of the time ahead) up to the horizon; the first bracket is then refined.
+        self._ahead = np.concatenate([np.linspace(0.0, 2.0, 201), 2.0 * np.geomspace(
+            1.01, max(1.02, min(horizon, 1e4) / 2.0), 400)])
         self._threshold = threshold
         self._burst = max(1, math.ceil(max_rate * window))
         self._max_rate, self._window = max_rate, window
         self._action, self._chatter_dwell = action, chatter_dwell
+        self._may_dwell = dwell > 0.0 or action == "dwell"
         # [dwell in force (s), time a chattering dwell was imposed (NaN: never)]
         self._guard = self.DeclareDiscreteState(np.array([dwell, np.nan]))
         # The times of the last burst + 1 broadcasts, broadcast k at (k - 1) mod size.
@@ -139,15 +189,20 @@ class SelfTriggeredBroadcaster(SampleAndHold):
         return np.maximum(w, t_k + dwell - s) if dwell > 0.0 else w
 
     def _witness(self, context):
-        return self._gap(context.get_time(),
-                         context.get_discrete_state(self._packet).GetAtIndex(T_K),
-                         context.get_continuous_state_vector().GetAtIndex(0), self._dwell(context))
+        # Active only once a packet is out (DoGetWitnessFunctions), so e_i = D_i(t_k) - D_i(t).
+        # Evaluated for every UAV at both ends of every Simulator step: kept lean.
+        t = context.get_time()
+        t_k = context.get_discrete_state(self._packet).GetAtIndex(T_K)
+        e = context.get_discrete_state(self._drift_k).GetAtIndex(0) - self._drift.Eval(context)[0]
+        if self._may_dwell:
+            return self._gap(t, t_k, e, self._dwell(context))
+        return self._threshold(t, t_k) - abs(e)
 
     def _crossing_time(self, context) -> float:
         """Where w crossed zero: the root of its tangent at the current time."""
         t = context.get_time()
         t_k = context.get_discrete_state(self._packet).GetAtIndex(T_K)
-        e = context.get_continuous_state_vector().GetAtIndex(0)
+        e = self._error(context)
         w = self._gap(t, t_k, e, 0.0)
         dwell = self._dwell(context)
         if dwell > 0.0 and t_k + dwell - t >= w:
@@ -158,32 +213,26 @@ class SelfTriggeredBroadcaster(SampleAndHold):
 
     def _calc_next_trigger(self, context, output):
         t = context.get_time()
-        if not self._count(context) or self._is_silent(context):   # timed, or never
+        if self._is_silent(context):          # never
             output.SetAtIndex(0, np.inf)
             return
+        if not self._count(context):          # the timed first broadcast
+            output.SetAtIndex(0, self._t_start)
+            return
         t_k = context.get_discrete_state(self._packet).GetAtIndex(T_K)
-        e_now = context.get_continuous_state_vector().GetAtIndex(0)
+        e_now = self._error(context)
         a, b = self._mu.Eval(context)
         dwell = self._dwell(context)
 
         def witness(s):  # w(s) along the quadratic e_i(s) = e_i(t) - integral of mu_i
             return self._gap(s, t_k, e_now - (s - t) * (a + 0.5 * b * (s + t)), dwell)
 
-        # 10 ms steps over the next 2 s, then geometric ones (1 % of the time ahead) up to
-        # the horizon; then four 200-fold refinements, far below any isolation window.
-        ahead = np.concatenate([np.linspace(0.0, 2.0, 201), 2.0 * np.geomspace(
-            1.01, max(1.02, min(self._horizon, 1e4) / 2.0), 400)])
-        s = t + ahead
+        s = t + self._ahead
         crossed = np.flatnonzero(witness(s[1:]) <= 0.0)
         if len(crossed) == 0:
             output.SetAtIndex(0, np.inf)
             return
-        lo, hi = s[crossed[0]], s[crossed[0] + 1]
-        for _ in range(4):
-            s = np.linspace(lo, hi, 201)
-            crossed = np.flatnonzero(witness(s[1:]) <= 0.0)
-            lo, hi = s[crossed[0]], s[crossed[0] + 1]
-        output.SetAtIndex(0, hi)
+        output.SetAtIndex(0, _just_past_root(witness, float(s[crossed[0]]), float(s[crossed[0] + 1])))
 
     def _on_trigger(self, context, event, state):
         if self._is_silent(context):
@@ -236,17 +285,18 @@ class DynamicTriggeredBroadcaster(SampleAndHold):
     def __init__(self, uav: int, t_start: float, degree: int, *, sigma: float, theta: float,
                  delta: float, beta: float, eta0: float, dwell: float = 0.0,
                  silent_from: float = math.inf):
-        super().__init__(uav, silent_from, extra_states=1)
+        super().__init__(uav, silent_from)
+        self.DeclareContinuousState(1)
         self._sigma, self._theta, self._delta, self._beta = sigma, theta, delta, beta
         self._degree, self._dwell = degree, dwell
         self._inbox = self.DeclareVectorInputPort("inbox", PACKET_SIZE * degree)
         self.DeclareVectorOutputPort(
             "eta", 1, lambda context, output: output.SetAtIndex(
-                0, context.get_continuous_state_vector().GetAtIndex(1)),
+                0, context.get_continuous_state_vector().GetAtIndex(0)),
             prerequisites_of_calc={self.xc_ticket()})
         self.DeclareInitializationUnrestrictedUpdateEvent(
             lambda context, state: state.get_mutable_continuous_state()
-            .get_mutable_vector().SetAtIndex(1, eta0))
+            .get_mutable_vector().SetAtIndex(0, eta0))
         declare_start_event(self, float(t_start), self._broadcast)
         self._trigger = self.MakeWitnessFunction(
             "dynamic trigger", WitnessFunctionDirection.kPositiveThenNonPositive,
@@ -277,8 +327,7 @@ class DynamicTriggeredBroadcaster(SampleAndHold):
         return 0.25 * total
 
     def _witness(self, context):
-        x = context.get_continuous_state_vector()
-        e, eta = x.GetAtIndex(0), x.GetAtIndex(1)
+        e, eta = self._error(context), context.get_continuous_state_vector().GetAtIndex(0)
         w = eta + self._theta * (self._sigma * self._q(context) - e * e)
         if self._dwell > 0.0:
             t_k = context.get_discrete_state(self._packet).GetAtIndex(T_K)
@@ -286,13 +335,11 @@ class DynamicTriggeredBroadcaster(SampleAndHold):
         return w
 
     def DoCalcTimeDerivatives(self, context, derivatives):
-        x = context.get_continuous_state_vector()
-        e, eta = x.GetAtIndex(0), x.GetAtIndex(1)
-        rates = [0.0, 0.0]
+        rate = 0.0
         if self._count(context):
-            rates[0] = -mu_at(self._mu.Eval(context), context.get_time())
-            rates[1] = -self._beta * eta + self._delta * (self._sigma * self._q(context) - e * e)
-        derivatives.get_mutable_vector().SetFromVector(rates)
+            e, eta = self._error(context), context.get_continuous_state_vector().GetAtIndex(0)
+            rate = -self._beta * eta + self._delta * (self._sigma * self._q(context) - e * e)
+        derivatives.get_mutable_vector().SetAtIndex(0, rate)
 
     def DoGetWitnessFunctions(self, context):
         return [self._trigger] if self._count(context) and not self._is_silent(context) else []
@@ -340,5 +387,5 @@ class ControlTickBroadcaster(SampleAndHold):
                 self._broadcast(context, state)
             return
         t_k = context.get_discrete_state(self._packet).GetAtIndex(T_K)
-        if abs(context.get_continuous_state_vector().GetAtIndex(0)) >= self._threshold(t, t_k):
+        if abs(self._error(context)) >= self._threshold(t, t_k):
             self._broadcast(context, state)
