@@ -1,7 +1,8 @@
 """Builds the Drake Diagram of a scenario.
 
 Top level: one sub-diagram per UAV (`uav1`, `uav2`, ...), the `network`
-between them and the team's `telemetry` multiplexer feeding the `log`; with
+between them, the `schedule` of the next self-triggered broadcast and the
+team's `telemetry` multiplexer feeding the `log`; with
 `transport`, also the MultibodyPlant `plant` and its `scene_graph`, the
 `cables`, the `drag` of the `wind`, and their sums.
 Inside `uav{i}`: `mission_clock` (eq. 2), `broadcaster` (eq. 5, or periodic,
@@ -21,7 +22,8 @@ from .control import PathFollower, VelocityTracker
 from .coordination import (ConsensusLaw, ContinuousBroadcaster, ControlTickBroadcaster,
                            DynamicTriggeredBroadcaster,
                            ExponentialThreshold, IdealNetwork, LossyNetwork, MissionClock,
-                           PeriodicBroadcaster, SelfTriggeredBroadcaster, SeybothThreshold)
+                           PeriodicBroadcaster, SelfTriggeredBroadcaster, SeybothThreshold,
+                           TriggerSchedule)
 from .coordination.packet import PACKET_SIZE
 from .graph import CommunicationGraph
 from .mission import DesiredPath
@@ -74,7 +76,8 @@ def make_broadcaster(scenario: Scenario, uav: int, l_ii: float):
     return SelfTriggeredBroadcaster(
         uav, t_start, make_threshold(scenario, l_ii), dwell=c.trigger.dwell,
         max_rate=ch.max_rate, window=ch.window, action=ch.action, chatter_dwell=ch.dwell,
-        horizon=scenario.duration, silent_from=silent)
+        horizon=scenario.duration, max_step=scenario.simulator.max_step_size,
+        silent_from=silent)
 
 
 def make_network(scenario: Scenario, graph: CommunicationGraph):
@@ -115,6 +118,10 @@ def make_uav(scenario: Scenario, graph: CommunicationGraph, uav: int,
     if broadcaster.HasInputPort("inbox"):
         builder.ConnectInput(inbox, broadcaster.GetInputPort("inbox"))
     builder.ExportOutput(broadcaster.GetOutputPort("packet"), "packet")
+    if broadcaster.HasInputPort("team_next_broadcast"):
+        builder.ExportInput(broadcaster.GetInputPort("team_next_broadcast"),
+                            "team_next_broadcast")
+        builder.ExportOutput(broadcaster.GetOutputPort("next_trigger"), "next_trigger")
     builder.ExportOutput(clock.GetOutputPort("gamma"), "gamma")
     builder.ExportOutput(consensus.GetOutputPort("mu_affine"), "mu_affine")
     sources = {"gamma": clock.GetOutputPort("gamma"), "started": clock.GetOutputPort("started"),
@@ -239,6 +246,13 @@ def build_diagram(scenario: Scenario, meshcat=None) -> Diagram:
                             member.GetInputPort("uav_state"))
             builder.Connect(plant.get_body_poses_output_port(), member.GetInputPort("body_poses"))
             forces.append(member.GetOutputPort("rotor_forces"))
+    if members[0].HasInputPort("team_next_broadcast"):
+        schedule = builder.AddNamedSystem("schedule", TriggerSchedule(len(members)))
+        for uav, member in enumerate(members, start=1):
+            builder.Connect(member.GetOutputPort("next_trigger"),
+                            schedule.GetInputPort(f"uav{uav}_next_trigger"))
+            builder.Connect(schedule.GetOutputPort("next_broadcast"),
+                            member.GetInputPort("team_next_broadcast"))
     _add_telemetry(builder, scenario, members)
     if physics is not None:
         mux = builder.AddNamedSystem("rotor_forces",

@@ -234,16 +234,20 @@ def simulate(scenario: Scenario, *, hints: bool = True,
         simulator.set_monitor(fault_monitor(scenario, diagram, faults))
     lead = 0.45 * isolation_window(scenario)   # the bracket fits in one window
     foresight = []
-    if hints:
+    if hints and diagram.HasSubsystemNamed("schedule"):
+        schedule = diagram.GetSubsystemByName("schedule")
+        foresight.append((schedule.GetOutputPort("next_broadcast"),
+                          schedule.GetMyContextFromRoot(context)))
+    elif hints:
         for i in range(1, scenario.n + 1):
             broadcaster = _uav(diagram, i).GetSubsystemByName("broadcaster")
             if broadcaster.HasOutputPort("next_trigger"):
                 foresight.append((broadcaster.GetOutputPort("next_trigger"),
                                   broadcaster.GetMyContextFromRoot(context)))
-        network = diagram.GetSubsystemByName("network")
-        if foresight and network.HasOutputPort("next_delivery"):
-            foresight.append((network.GetOutputPort("next_delivery"),
-                              network.GetMyContextFromRoot(context)))
+    network = diagram.GetSubsystemByName("network")
+    if foresight and network.HasOutputPort("next_delivery"):
+        foresight.append((network.GetOutputPort("next_delivery"),
+                          network.GetMyContextFromRoot(context)))
 
     def advance(t_target):
         status = simulator.AdvanceTo(min(t_target, duration))

@@ -201,3 +201,32 @@ def test_dwell_law_keeps_every_interval_above_the_dwell():
     assert run.status == "completed"
     for events in run.broadcasts:
         assert np.diff(events[:, 0]).min() >= 0.05 - 1e-9
+
+
+def test_active_witnesses_give_the_same_events_with_fewer_evaluations(monkeypatch):
+    """The schedule keeps a broadcaster's witness active only around its own turn: the
+    events are those of witnesses active all the time, for a fraction of the witness
+    evaluations, and the exact ones, hints or not (without hints events fire up to an
+    isolation window late, which the later events amplify)."""
+    from stcpf_drake.coordination import SelfTriggeredBroadcaster
+    scenario = load_scenario("paper_simulation", data=(
+        "duration: 12.0\nteam: {generate: {size: 8, graph: random_geometric, radius: 0.7, "
+        "seed: 4, start_spread: 3.0}}\noutput: {compare_continuous: false}"))
+    calls = {"n": 0}
+    witness = SelfTriggeredBroadcaster._witness
+
+    def counted(self, context):
+        calls["n"] += 1
+        return witness(self, context)
+    monkeypatch.setattr(SelfTriggeredBroadcaster, "_witness", counted)
+    gated = simulate(scenario)
+    gated_calls, calls["n"] = calls["n"], 0
+    plain = simulate(scenario, hints=False)
+    monkeypatch.setattr(SelfTriggeredBroadcaster, "ACTIVE_MARGIN", np.inf)
+    calls["n"] = 0
+    always = simulate(scenario)
+    assert gated_calls < calls["n"] / 3
+    assert_events_match(always, [b.tolist() for b in gated.broadcasts], tol=1e-9)
+    exact, _ = reference_of(scenario)
+    assert_events_match(gated, exact, tol=1e-8)
+    assert_events_match(plain, exact, tol=1e-5)

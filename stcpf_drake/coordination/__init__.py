@@ -5,6 +5,7 @@ from .broadcaster import (ContinuousBroadcaster, ControlTickBroadcaster,
 from .clock import MissionClock
 from .consensus import ConsensusLaw, mu_at, mu_integral
 from .packet import estimate
+from .schedule import TriggerSchedule
 from .network import IdealNetwork, LossyNetwork
 from .triggers import ExponentialThreshold, SeybothThreshold, zeno_bound
 
@@ -13,7 +14,7 @@ __all__ = [
     "DynamicTriggeredBroadcaster", "ExponentialThreshold",
     "MissionClock",
     "PeriodicBroadcaster", "SampleAndHold",
-    "SelfTriggeredBroadcaster", "SeybothThreshold", "estimate", "IdealNetwork", "LossyNetwork",
+    "SelfTriggeredBroadcaster", "SeybothThreshold", "TriggerSchedule", "estimate", "IdealNetwork", "LossyNetwork",
     "mu_at", "mu_integral",
     "zeno_bound",
 ]

@@ -16,6 +16,16 @@ from .consensus import mu_at, mu_integral
 from .packet import COUNT, GAMMA_K, PACKET_SIZE, T_K, estimate
 
 
+def _foresight_grid(horizon: float, max_step: float) -> np.ndarray:
+    """Offsets ahead of now: every 10 ms up to 2 s, then growing by 1 % but by at most
+    `max_step`, up to `horizon` (at least 2 s)."""
+    far, s = [], 2.0
+    while s < horizon:
+        s = min(horizon, s + min(0.01 * s, max_step))
+        far.append(s)
+    return np.concatenate([np.linspace(0.0, 2.0, 201), far])
+
+
 def _just_past_root(f, lo: float, hi: float) -> float:
     """A time just past f's crossing in [lo, hi] (f(lo) > 0 >= f(hi)): the bracket is
     shrunk below 1e-14 relative by regula falsi with the Illinois rule (bisection where
@@ -140,22 +150,34 @@ class SelfTriggeredBroadcaster(SampleAndHold):
     eq. (4) runs on the previous packet, firing late by d costs an error of
     about k l_ii threshold d in gamma_i (the packet itself is back-dated).
 
+    The foresight samples w every 10 ms over the next 2 s and then at least
+    every `max_step` s (never more coarsely than the Simulator's own steps) up
+    to the horizon, and refines the first bracket.
+
+    Active witness: given the team's earliest foreseen broadcast (input
+    `team_next_broadcast`, from `TriggerSchedule`; optional), the witness is
+    active only while UAV i's own foresight is within ACTIVE_MARGIN of it.
+    Between two events every mu_j is fixed, so every foresight is exact until
+    the next event, and the next event is the earliest foreseen one; after it
+    Drake asks every system for its active witnesses again. So each witness is
+    watched around its own turn, not at both ends of every step of the team.
+
     Chattering guard: if UAV i sends more than max_rate * window packets
     within `window` seconds, the run stops with a message naming the UAV, the
     time and the rate (action "stop"), or from then on a dwell of
     `chatter_dwell` is imposed and its start recorded (action "dwell").
     """
 
+    ACTIVE_MARGIN = 1e-3     # s, far above any isolation window
+
     def __init__(self, uav: int, t_start: float, threshold, *, dwell: float = 0.0,
                  max_rate: float = 100.0, window: float = 0.5, action: str = "stop",
                  chatter_dwell: float = 0.01, horizon: float = math.inf,
-                 silent_from: float = math.inf):
+                 max_step: float = 0.1, silent_from: float = math.inf):
         super().__init__(uav, silent_from)
         self._t_start = float(t_start)
-        # Where `next_trigger` looks: 10 ms steps over the next 2 s, then geometric ones
-        # (1 % of the time ahead) up to the horizon; the first bracket is then refined.
-        self._ahead = np.concatenate([np.linspace(0.0, 2.0, 201), 2.0 * np.geomspace(
-            1.01, max(1.02, min(horizon, 1e4) / 2.0), 400)])
+        self._ahead = _foresight_grid(min(horizon, 1e4), max_step)
+        self._team_next = self.DeclareVectorInputPort("team_next_broadcast", 1)
         self._threshold = threshold
         self._burst = max(1, math.ceil(max_rate * window))
         self._max_rate, self._window = max_rate, window
@@ -168,7 +190,7 @@ class SelfTriggeredBroadcaster(SampleAndHold):
         self.DeclareStateOutputPort("guard", self._guard)
         # The crossing time is constant along the flow while the packet, the dwell, the radio
         # and mu_i stay as they are, so Drake may cache it on those alone.
-        self.DeclareVectorOutputPort(
+        self._next = self.DeclareVectorOutputPort(
             "next_trigger", 1, self._calc_next_trigger,
             prerequisites_of_calc={self.discrete_state_ticket(self._packet),
                                    self.discrete_state_ticket(self._guard),
@@ -264,7 +286,12 @@ class SelfTriggeredBroadcaster(SampleAndHold):
             "(restarting_clock).")
 
     def DoGetWitnessFunctions(self, context):
-        return [self._trigger] if self._count(context) and not self._is_silent(context) else []
+        if not self._count(context) or self._is_silent(context):
+            return []
+        if self._team_next.HasValue(context) and self._next.Eval(context)[0] > \
+                self._team_next.Eval(context)[0] + self.ACTIVE_MARGIN:
+            return []
+        return [self._trigger]
 
 
 class DynamicTriggeredBroadcaster(SampleAndHold):
