@@ -6,7 +6,8 @@ Prints and rewrites results/scaling.json:
   clocks, and the team's log at 10 Hz, as in the bundled `scaling` study): wall time,
   broadcasts, broadcasts per wall second and the cost per broadcast, for N in --sizes,
   with the mean neighbourhood size and the cost ratios to the smallest team;
-- the cost of one change of time on each Diagram (`SetTime`, in microseconds);
+- the cost of one change of time on each Diagram (`SetTime`, in microseconds), and the
+  Simulator steps and eq. (5) witness evaluations per broadcast;
 - a 64-point sweep (paper_simulation over 8 alpha x 8 beta) with 1 and 2 workers.
 
     python benchmarks/bench_scaling.py [--sizes 3 10 30 100] [--duration 60]
@@ -21,6 +22,7 @@ import time
 from pathlib import Path
 
 from stcpf_drake import ScenarioError, build_diagram, load_scenario, simulate
+from stcpf_drake.coordination import SelfTriggeredBroadcaster
 from stcpf_drake.sweep import run_sweep
 
 HERE = Path(__file__).resolve().parent
@@ -63,6 +65,26 @@ def set_time_cost(scenario, calls: int = 200, repeats: int = 5) -> float:
     return 1e6 * best
 
 
+class WitnessCount:
+    """Counts the evaluations of the eq. (5) witnesses while in force."""
+
+    def __init__(self):
+        self.calls = 0
+        self._original = SelfTriggeredBroadcaster._witness
+
+    def __enter__(self):
+        original = self._original
+
+        def counted(broadcaster, context):
+            self.calls += 1
+            return original(broadcaster, context)
+        SelfTriggeredBroadcaster._witness = counted
+        return self
+
+    def __exit__(self, *exc):
+        SelfTriggeredBroadcaster._witness = self._original
+
+
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--sizes", type=int, nargs="+", default=[3, 10, 30, 100])
@@ -72,21 +94,24 @@ def main():
     for n in args.sizes:
         scenario = team(n, args.duration)
         set_time_us = set_time_cost(scenario)
-        start = time.perf_counter()
-        run = simulate(scenario)
-        wall = time.perf_counter() - start
+        with WitnessCount() as witnesses:
+            start = time.perf_counter()
+            run = simulate(scenario)
+            wall = time.perf_counter() - start
         events = sum(len(b) for b in run.broadcasts)
         degree = 2 * len(scenario.team.edges) / n
         row = {"n": n, "mean_degree": degree, "wall_time_s": wall, "broadcasts": events,
                "broadcasts_per_wall_s": events / wall, "ms_per_broadcast": 1000 * wall / events,
                "status": run.status, "set_time_us": set_time_us,
+               "witness_evaluations_per_broadcast": witnesses.calls / events,
                "simulator_steps": run.statistics["simulator_steps"],
                "derivative_evaluations": run.statistics["derivative_evaluations"]}
         results["teams"].append(row)
         print(f"N = {n:3d} (mean degree {degree:.1f}): {wall:7.2f} s wall for {args.duration:g} s, "
               f"{events} broadcasts, {row['broadcasts_per_wall_s']:.0f} per wall s, "
               f"{row['ms_per_broadcast']:.2f} ms per broadcast, "
-              f"{row['simulator_steps'] / events:.1f} Simulator steps per broadcast, "
+              f"{row['simulator_steps'] / events:.1f} Simulator steps and "
+              f"{witnesses.calls / events:.1f} witness evaluations per broadcast, "
               f"SetTime {set_time_us:.0f} us", flush=True)
     with tempfile.TemporaryDirectory() as folder:
         path = Path(folder) / "sweep.yaml"

@@ -76,7 +76,7 @@ def make_broadcaster(scenario: Scenario, uav: int, l_ii: float):
     return SelfTriggeredBroadcaster(
         uav, t_start, make_threshold(scenario, l_ii), dwell=c.trigger.dwell,
         max_rate=ch.max_rate, window=ch.window, action=ch.action, chatter_dwell=ch.dwell,
-        horizon=scenario.duration, max_step=scenario.simulator.max_step_size,
+        horizon=scenario.duration, max_step=scenario.simulator.max_step_size, scheduled=True,
         silent_from=silent)
 
 

@@ -154,9 +154,9 @@ class SelfTriggeredBroadcaster(SampleAndHold):
     every `max_step` s (never more coarsely than the Simulator's own steps) up
     to the horizon, and refines the first bracket.
 
-    Active witness: given the team's earliest foreseen broadcast (input
-    `team_next_broadcast`, from `TriggerSchedule`; optional), the witness is
-    active only while UAV i's own foresight is within ACTIVE_MARGIN of it.
+    Active witness: with `scheduled`, given the team's earliest foreseen
+    broadcast (input `team_next_broadcast`, from `TriggerSchedule`), the witness
+    is active only while UAV i's own foresight is within ACTIVE_MARGIN of it.
     Between two events every mu_j is fixed, so every foresight is exact until
     the next event, and the next event is the earliest foreseen one; after it
     Drake asks every system for its active witnesses again. So each witness is
@@ -173,11 +173,13 @@ class SelfTriggeredBroadcaster(SampleAndHold):
     def __init__(self, uav: int, t_start: float, threshold, *, dwell: float = 0.0,
                  max_rate: float = 100.0, window: float = 0.5, action: str = "stop",
                  chatter_dwell: float = 0.01, horizon: float = math.inf,
-                 max_step: float = 0.1, silent_from: float = math.inf):
+                 max_step: float = 0.1, scheduled: bool = False,
+                 silent_from: float = math.inf):
         super().__init__(uav, silent_from)
         self._t_start = float(t_start)
         self._ahead = _foresight_grid(min(horizon, 1e4), max_step)
-        self._team_next = self.DeclareVectorInputPort("team_next_broadcast", 1)
+        self._team_next = self.DeclareVectorInputPort("team_next_broadcast", 1) \
+            if scheduled else None
         self._threshold = threshold
         self._burst = max(1, math.ceil(max_rate * window))
         self._max_rate, self._window = max_rate, window
@@ -286,10 +288,11 @@ class SelfTriggeredBroadcaster(SampleAndHold):
             "(restarting_clock).")
 
     def DoGetWitnessFunctions(self, context):
-        if not self._count(context) or self._is_silent(context):
-            return []
-        if self._team_next.HasValue(context) and self._next.Eval(context)[0] > \
+        # Asked of every UAV after every event: the cheap test first.
+        if self._team_next is not None and self._next.Eval(context)[0] > \
                 self._team_next.Eval(context)[0] + self.ACTIVE_MARGIN:
+            return []
+        if not self._count(context) or self._is_silent(context):
             return []
         return [self._trigger]
 
