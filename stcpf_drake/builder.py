@@ -5,8 +5,9 @@ between them, the `schedule` of the next self-triggered broadcast and the
 team's `telemetry` multiplexer feeding the `log`; with
 `transport`, also the MultibodyPlant `plant` and its `scene_graph`, the
 `cables`, the `drag` of the `wind`, and their sums.
-Inside `uav{i}`: `mission_clock` (eq. 2), `broadcaster` (eq. 5, or periodic,
-or continuous; it records its broadcasts in its state), `consensus` (eq. 4);
+Inside `uav{i}`: `mission_clock` (eq. 2; `clock_state` splits its state into
+gamma_i and the drift D_i), `broadcaster` (eq. 5, or periodic, or continuous; it
+records its broadcasts in its state), `consensus` (eq. 4, and the start of eq. 2);
 with transport, the `desired_path` (eq. 1), the `path_follower` (outer loop),
 the `velocity_tracker` (inner loop) and the `rotors` (Drake's Propeller).
 """
@@ -16,12 +17,13 @@ import math
 
 from pydrake.multibody.plant import ExternallyAppliedSpatialForceMultiplexer, Propeller
 from pydrake.systems.framework import Diagram, DiagramBuilder
-from pydrake.systems.primitives import Adder, Multiplexer, TrajectorySource, VectorLogSink
+from pydrake.systems.primitives import (Adder, Demultiplexer, Multiplexer, TrajectorySource,
+                                       VectorLogSink)
 
 from .control import PathFollower, VelocityTracker
 from .coordination import (ConsensusLaw, ContinuousBroadcaster, ControlTickBroadcaster,
                            DynamicTriggeredBroadcaster,
-                           ExponentialThreshold, IdealNetwork, LossyNetwork, MissionClock,
+                           ExponentialThreshold, IdealNetwork, LossyNetwork, mission_clock,
                            PeriodicBroadcaster, SelfTriggeredBroadcaster, SeybothThreshold,
                            TriggerSchedule)
 from .coordination.packet import PACKET_SIZE
@@ -100,16 +102,18 @@ def make_uav(scenario: Scenario, graph: CommunicationGraph, uav: int,
     """
     builder = DiagramBuilder()
     neighbours = graph.neighbours(uav)
-    clock = builder.AddNamedSystem(
-        "mission_clock", MissionClock(scenario.team.start_times[uav - 1]))
+    clock = builder.AddNamedSystem("mission_clock", mission_clock())
+    state = builder.AddNamedSystem("clock_state", Demultiplexer(2))   # gamma_i, D_i
     broadcaster = builder.AddNamedSystem(
         "broadcaster", make_broadcaster(scenario, uav, float(len(neighbours))))
-    consensus = builder.AddNamedSystem(
-        "consensus", ConsensusLaw(scenario.coordination.k, len(neighbours)))
-    builder.Connect(clock.GetOutputPort("gamma"), broadcaster.GetInputPort("gamma"))
+    consensus = builder.AddNamedSystem("consensus", ConsensusLaw(
+        scenario.coordination.k, len(neighbours), scenario.team.start_times[uav - 1]))
+    builder.Connect(consensus.GetOutputPort("rate_affine"), clock.get_input_port())
+    builder.Connect(clock.get_output_port(), state.get_input_port())
+    gamma = state.get_output_port(0)
+    builder.Connect(gamma, broadcaster.GetInputPort("gamma"))
     if broadcaster.HasInputPort("drift"):
-        builder.Connect(clock.GetOutputPort("drift"), broadcaster.GetInputPort("drift"))
-    builder.Connect(consensus.GetOutputPort("mu_affine"), clock.GetInputPort("mu_affine"))
+        builder.Connect(state.get_output_port(1), broadcaster.GetInputPort("drift"))
     if broadcaster.HasInputPort("mu_affine"):
         builder.Connect(consensus.GetOutputPort("mu_affine"),
                         broadcaster.GetInputPort("mu_affine"))
@@ -122,9 +126,9 @@ def make_uav(scenario: Scenario, graph: CommunicationGraph, uav: int,
         builder.ExportInput(broadcaster.GetInputPort("team_next_broadcast"),
                             "team_next_broadcast")
         builder.ExportOutput(broadcaster.GetOutputPort("next_trigger"), "next_trigger")
-    builder.ExportOutput(clock.GetOutputPort("gamma"), "gamma")
+    builder.ExportOutput(gamma, "gamma")
     builder.ExportOutput(consensus.GetOutputPort("mu_affine"), "mu_affine")
-    sources = {"gamma": clock.GetOutputPort("gamma"), "started": clock.GetOutputPort("started"),
+    sources = {"gamma": gamma, "started": consensus.GetOutputPort("started"),
                "mu_affine": consensus.GetOutputPort("mu_affine"),
                "packet": broadcaster.GetOutputPort("packet")}
     if broadcaster.HasOutputPort("error"):
@@ -143,11 +147,12 @@ def make_uav(scenario: Scenario, graph: CommunicationGraph, uav: int,
             attitude_frequency=control.attitude_frequency,
             attitude_damping=control.attitude_damping))
         rotors = builder.AddNamedSystem("rotors", Propeller(physics.rotors(uav - 1)))
-        builder.Connect(clock.GetOutputPort("gamma"), desired.GetInputPort("gamma"))
+        builder.Connect(gamma, desired.GetInputPort("gamma"))
         builder.Connect(desired.GetOutputPort("position"),
                         follower.GetInputPort("desired_position"))
         builder.Connect(desired.GetOutputPort("tangent"), follower.GetInputPort("tangent"))
-        builder.Connect(clock.GetOutputPort("gamma_rate"), follower.GetInputPort("gamma_rate"))
+        builder.Connect(consensus.GetOutputPort("gamma_rate"),
+                        follower.GetInputPort("gamma_rate"))
         builder.Connect(follower.GetOutputPort("velocity_command"),
                         tracker.GetInputPort("velocity_command"))
         builder.Connect(tracker.GetOutputPort("rotor_thrusts"), rotors.get_command_input_port())

@@ -283,8 +283,7 @@ def simulate(scenario: Scenario, *, hints: bool = True,
     broadcasts, dwell, final_gamma = [], [], []
     for i in range(1, scenario.n + 1):
         uav = _uav(diagram, i)
-        clock = uav.GetSubsystemByName("mission_clock")
-        final_gamma.append(clock.GetOutputPort("gamma").Eval(clock.GetMyContextFromRoot(context))[0])
+        final_gamma.append(uav.GetOutputPort("gamma").Eval(uav.GetMyContextFromRoot(context))[0])
         broadcaster = uav.GetSubsystemByName("broadcaster")
         sub = broadcaster.GetMyContextFromRoot(context)
         broadcasts.append(broadcaster.broadcasts(sub) if hasattr(broadcaster, "broadcasts")

@@ -5,30 +5,33 @@ import numpy as np
 import pytest
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
-from pydrake.systems.primitives import ConstantVectorSource
+from pydrake.systems.primitives import ConstantVectorSource, Demultiplexer
 
 from stcpf_drake import build_diagram, load_scenario
-from stcpf_drake.coordination import (IdealNetwork, MissionClock, ExponentialThreshold,
-                                      SelfTriggeredBroadcaster)
+from stcpf_drake.coordination import (ConsensusLaw, ExponentialThreshold, IdealNetwork,
+                                      SelfTriggeredBroadcaster, mission_clock)
 from stcpf_drake.graph import CommunicationGraph
 
 
-def clock_and_broadcaster(mu, threshold, gamma0=0.0, t_start=0.0):
+def clock_and_broadcaster(mu, threshold, gamma0=0.0):
+    """A clock started at t = 0 and its broadcaster, under a constant mu."""
     builder = DiagramBuilder()
-    source = builder.AddSystem(ConstantVectorSource([mu, 0.0]))
-    clock = builder.AddSystem(MissionClock(t_start))
-    broadcaster = builder.AddSystem(SelfTriggeredBroadcaster(1, t_start, threshold))
-    builder.Connect(source.get_output_port(), clock.GetInputPort("mu_affine"))
-    builder.Connect(source.get_output_port(), broadcaster.GetInputPort("mu_affine"))
-    for name in ("gamma", "drift"):
-        builder.Connect(clock.GetOutputPort(name), broadcaster.GetInputPort(name))
+    rates = builder.AddSystem(ConstantVectorSource([1.0, mu, 0.0]))
+    mu_affine = builder.AddSystem(ConstantVectorSource([mu, 0.0]))
+    clock = builder.AddSystem(mission_clock())
+    state = builder.AddSystem(Demultiplexer(2))
+    broadcaster = builder.AddSystem(SelfTriggeredBroadcaster(1, 0.0, threshold))
+    builder.Connect(rates.get_output_port(), clock.get_input_port())
+    builder.Connect(clock.get_output_port(), state.get_input_port())
+    builder.Connect(mu_affine.get_output_port(), broadcaster.GetInputPort("mu_affine"))
+    for k, name in enumerate(("gamma", "drift")):
+        builder.Connect(state.get_output_port(k), broadcaster.GetInputPort(name))
     diagram = builder.Build()
     simulator = Simulator(diagram)
     context = simulator.get_mutable_context()
     context.SetAccuracy(1e-6)
-    clock.GetSubsystemByName("integrator").GetMyMutableContextFromRoot(
-        context).SetContinuousState([gamma0, 0.0])
-    return simulator, clock, broadcaster
+    clock.GetMyMutableContextFromRoot(context).SetContinuousState([gamma0, 0.0])
+    return simulator, broadcaster
 
 
 def test_trigger_times_match_the_analytic_crossing():
@@ -36,7 +39,7 @@ def test_trigger_times_match_the_analytic_crossing():
     |mu| tau = a exp(-beta tau / 2)."""
     mu, a, beta = -0.2, 0.5, 2.0
     threshold = ExponentialThreshold(alpha=a, beta=beta, l_ii=1.0, restarting=True)
-    simulator, clock, broadcaster = clock_and_broadcaster(mu, threshold)
+    simulator, broadcaster = clock_and_broadcaster(mu, threshold)
     simulator.AdvanceTo(10.0)
     events = broadcaster.broadcasts(broadcaster.GetMyContextFromRoot(simulator.get_context()))
     lo, hi = 0.0, 10.0
@@ -53,7 +56,7 @@ def test_error_keeps_its_precision_when_gamma_is_large():
     e_i formed from the drift D_i keeps full relative precision."""
     mu = 3e-9
     threshold = ExponentialThreshold(alpha=1.0, beta=1e-3, l_ii=1.0, restarting=True)
-    simulator, clock, broadcaster = clock_and_broadcaster(mu, threshold, gamma0=1e9)
+    simulator, broadcaster = clock_and_broadcaster(mu, threshold, gamma0=1e9)
     simulator.AdvanceTo(2.5)
     sub = broadcaster.GetMyContextFromRoot(simulator.get_context())
     error = broadcaster.GetOutputPort("error").Eval(sub)[0]
@@ -61,16 +64,34 @@ def test_error_keeps_its_precision_when_gamma_is_large():
 
 
 def test_clock_waits_for_its_start_and_starts_exactly():
-    simulator, clock, broadcaster = clock_and_broadcaster(
-        0.25, ExponentialThreshold(alpha=10.0, beta=0.1, l_ii=1.0, restarting=True),
-        t_start=1.3)
+    """A lone UAV (no neighbours, so mu = 0): gamma holds at 0 until t_start = 1.3, then
+    runs at rate 1 from exactly there, and the first packet is (0, 1.3, 1)."""
+    builder = DiagramBuilder()
+    consensus = builder.AddSystem(ConsensusLaw(k=0.5, degree=0, t_start=1.3))
+    clock = builder.AddSystem(mission_clock())
+    state = builder.AddSystem(Demultiplexer(2))
+    broadcaster = builder.AddSystem(SelfTriggeredBroadcaster(
+        1, 1.3, ExponentialThreshold(alpha=10.0, beta=0.1, l_ii=1.0, restarting=True)))
+    builder.Connect(consensus.GetOutputPort("rate_affine"), clock.get_input_port())
+    builder.Connect(clock.get_output_port(), state.get_input_port())
+    builder.Connect(consensus.GetOutputPort("mu_affine"), broadcaster.GetInputPort("mu_affine"))
+    builder.Connect(broadcaster.GetOutputPort("packet"), consensus.GetInputPort("own_packet"))
+    for k, name in enumerate(("gamma", "drift")):
+        builder.Connect(state.get_output_port(k), broadcaster.GetInputPort(name))
+    diagram = builder.Build()
+    simulator = Simulator(diagram)
+    context = simulator.get_mutable_context()
+    context.SetAccuracy(1e-6)
+    consensus.GetInputPort("inbox").FixValue(consensus.GetMyMutableContextFromRoot(context),
+                                             np.zeros(0))
+    gamma = state.get_output_port(0)
     simulator.AdvanceTo(1.0)
-    sub = clock.GetMyContextFromRoot(simulator.get_context())
-    assert clock.GetOutputPort("gamma").Eval(sub)[0] == 0.0
+    assert gamma.Eval(state.GetMyContextFromRoot(context))[0] == 0.0
+    assert consensus.GetOutputPort("started").Eval(
+        consensus.GetMyContextFromRoot(context))[0] == 0.0
     simulator.AdvanceTo(3.0)
-    assert clock.GetOutputPort("gamma").Eval(sub)[0] == pytest.approx(1.25 * 1.7, abs=1e-12)
-    packet = broadcaster.GetOutputPort("packet").Eval(broadcaster.GetMyContextFromRoot(
-        simulator.get_context()))
+    assert gamma.Eval(state.GetMyContextFromRoot(context))[0] == pytest.approx(1.7, abs=1e-12)
+    packet = broadcaster.GetOutputPort("packet").Eval(broadcaster.GetMyContextFromRoot(context))
     np.testing.assert_allclose(packet, [0.0, 1.3, 1.0])
 
 
@@ -92,5 +113,5 @@ def test_diagram_reads_like_the_paper():
     assert {"uav1", "uav2", "uav3", "network"} <= names
     uav = diagram.GetSubsystemByName("uav2")
     assert {s.get_name() for s in uav.GetSystems()} >= {
-        "mission_clock", "broadcaster", "consensus"}
+        "mission_clock", "clock_state", "broadcaster", "consensus"}
     assert {"telemetry", "log"} <= names

@@ -2,7 +2,7 @@
 from .broadcaster import (ContinuousBroadcaster, ControlTickBroadcaster,
                           DynamicTriggeredBroadcaster, PeriodicBroadcaster, SampleAndHold,
                           SelfTriggeredBroadcaster)
-from .clock import MissionClock
+from .clock import mission_clock
 from .consensus import ConsensusLaw, mu_at, mu_integral
 from .packet import estimate
 from .schedule import TriggerSchedule
@@ -12,7 +12,7 @@ from .triggers import ExponentialThreshold, SeybothThreshold, zeno_bound
 __all__ = [
     "ConsensusLaw", "ContinuousBroadcaster", "ControlTickBroadcaster",
     "DynamicTriggeredBroadcaster", "ExponentialThreshold",
-    "MissionClock",
+    "mission_clock",
     "PeriodicBroadcaster", "SampleAndHold",
     "SelfTriggeredBroadcaster", "SeybothThreshold", "TriggerSchedule", "estimate", "IdealNetwork", "LossyNetwork",
     "mu_at", "mu_integral",

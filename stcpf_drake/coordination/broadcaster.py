@@ -58,7 +58,7 @@ def _just_past_root(f, lo: float, hi: float) -> float:
 class SampleAndHold(LeafSystem):
     """Holds the last packet of UAV i and the error e_i = gamma-hat_i - gamma_i.
 
-    e_i is formed from the clock's drift D_i = integral of mu_i (see `MissionClock`):
+    e_i is formed from the clock's drift D_i = integral of mu_i (see `mission_clock`):
     between broadcasts gamma-hat_i and gamma_i - D_i both grow at rate 1, so
     e_i(t) = D_i(t_k) - D_i(t) (eq. 13: e_i(t_k) = 0, de_i/dt = -mu_i). D_i stays
     small, so e_i keeps full relative precision however large gamma grows, and the

@@ -1,8 +1,9 @@
-"""The discrete consensus law of one UAV, eq. (4)."""
+"""The discrete consensus law of one UAV, eq. (4), driving its mission clock (eq. 2)."""
 from __future__ import annotations
 
 from pydrake.systems.framework import LeafSystem
 
+from .clock import declare_start_event
 from .packet import COUNT, GAMMA_K, PACKET_SIZE, T_K
 
 
@@ -29,17 +30,41 @@ class ConsensusLaw(LeafSystem):
     The output `mu_affine` = [a, b] gives mu_i(t) = a + b t; it depends on the
     packets only, so Drake recomputes it when a packet changes, not at every
     integrator stage. With continuously fresh packets this is eq. (3).
+
+    The law drives the mission clock from t_start on, eq. (2): discrete state
+    `started` (0 or 1), switched by a timed event at t_start exactly (so the
+    integrator never steps over the kink), and outputs `rate_affine` =
+    started * [1, a, b], the coefficients of d gamma_i/dt = r0 + r1 + r2 t, and
+    `gamma_rate`, d gamma_i/dt now.
     """
 
-    def __init__(self, k: float, degree: int):
+    def __init__(self, k: float, degree: int, t_start: float = 0.0):
         super().__init__()
         self._k = float(k)
         self._degree = degree
         self._own = self.DeclareVectorInputPort("own_packet", PACKET_SIZE)
         self._inbox = self.DeclareVectorInputPort("inbox", PACKET_SIZE * degree)
+        packets = {self._own.ticket(), self._inbox.ticket()}
+        mu = self.DeclareVectorOutputPort(
+            "mu_affine", 2, self._calc_mu_affine, prerequisites_of_calc=packets)
+        self._started = self.DeclareDiscreteState(1)
+        self.DeclareStateOutputPort("started", self._started)
+        modes = packets | {self.discrete_state_ticket(self._started)}
+        rates = self.DeclareVectorOutputPort(
+            "rate_affine", 3, lambda context, output: self._calc_rate_affine(
+                context, mu.Eval(context), output), prerequisites_of_calc=modes)
         self.DeclareVectorOutputPort(
-            "mu_affine", 2, self._calc_mu_affine,
-            prerequisites_of_calc={self._own.ticket(), self._inbox.ticket()})
+            "gamma_rate", 1, lambda context, output: output.SetAtIndex(0, _rate(
+                rates.Eval(context), context.get_time())),
+            prerequisites_of_calc=modes | {self.time_ticket()})
+        declare_start_event(self, float(t_start), lambda context, state: state
+                            .get_mutable_discrete_state(self._started).SetAtIndex(0, 1.0))
+
+    def _calc_rate_affine(self, context, mu, output):
+        if context.get_discrete_state(self._started).GetAtIndex(0):
+            output.SetFromVector([1.0, mu[0], mu[1]])
+        else:
+            output.SetZero()
 
     def _calc_mu_affine(self, context, output):
         own = self._own.Eval(context)
@@ -54,3 +79,8 @@ class ConsensusLaw(LeafSystem):
                 intercept -= inbox[j + GAMMA_K] - inbox[j + T_K]
                 slope -= 1.0
         output.SetFromVector([-self._k * intercept, -self._k * slope])
+
+
+def _rate(r, t):
+    """d gamma_i/dt from the `rate_affine` coefficients."""
+    return r[0] + r[1] + r[2] * t
