@@ -115,3 +115,22 @@ def test_diagram_reads_like_the_paper():
     assert {s.get_name() for s in uav.GetSystems()} >= {
         "mission_clock", "clock_state", "broadcaster", "consensus"}
     assert {"telemetry", "log"} <= names
+
+
+@pytest.mark.parametrize("smooth", [True, False])
+def test_foresight_lands_just_past_the_crossing(smooth):
+    """The refinement of `next_trigger`'s bracket, with Newton's method (smooth witness)
+    or regula falsi (a dwell's maximum), against scipy's root: never before it, and
+    at most 2e-13 relative after."""
+    from scipy.optimize import brentq
+    from stcpf_drake.coordination.broadcaster import _just_past_root
+
+    def w(s):
+        return 0.5 * math.exp(-(s - 10.0)) - 0.2 * (s - 10.0) - 0.01 * (s - 10.0) ** 2
+
+    def slope(s):
+        return -0.5 * math.exp(-(s - 10.0)) - 0.2 - 0.02 * (s - 10.0)
+    root = brentq(w, 10.0, 14.0, xtol=1e-15, rtol=8.9e-16)
+    got = _just_past_root(w, root - 0.004, root + 0.006, slope if smooth else None)
+    assert root <= got <= root + 2e-13 * root
+    assert w(got) <= 0.0

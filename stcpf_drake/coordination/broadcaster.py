@@ -26,17 +26,35 @@ def _foresight_grid(horizon: float, max_step: float) -> np.ndarray:
     return np.concatenate([np.linspace(0.0, 2.0, 201), far])
 
 
-def _just_past_root(f, lo: float, hi: float) -> float:
-    """A time just past f's crossing in [lo, hi] (f(lo) > 0 >= f(hi)): the bracket is
-    shrunk below 1e-14 relative by regula falsi with the Illinois rule (bisection where
-    that stalls; f need not be smooth, a dwell makes it a maximum), and its right end
-    moved 1e-13 relative further, so that the integrated witness is surely <= 0 there
-    (it differs from this model of it by round-off)."""
+def _just_past_root(f, lo: float, hi: float, slope=None) -> float:
+    """A time just past f's crossing in [lo, hi] (f(lo) > 0 >= f(hi)), 1e-13 relative past
+    it, so that the integrated witness is surely <= 0 there (it differs from this model of
+    it by round-off). Newton's method kept inside the bracket where f is smooth (`slope`
+    given), else regula falsi with the Illinois rule (f need not be smooth: a dwell makes
+    it a maximum); bisection where either stalls."""
+    scale = max(1.0, abs(hi))
+    tol = 1e-14 * scale
+    if slope is not None:
+        x = hi
+        for _ in range(30):
+            f_x = f(x)
+            if f_x > 0.0:
+                lo = x
+            else:
+                hi = x
+            d = slope(x)
+            step = x - f_x / d if d != 0.0 else 0.5 * (lo + hi)
+            if not lo <= step <= hi:
+                step = 0.5 * (lo + hi)
+            if abs(step - x) <= tol or hi - lo <= tol:
+                if step + tol < hi and f(step + tol) <= 0.0:
+                    hi = step + tol
+                return hi + 1e-13 * scale
+            x = step
     f_lo, f_hi = f(lo), f(hi)
     side = 0
-    scale = max(1.0, abs(hi))
     for _ in range(100):
-        if hi - lo <= 1e-14 * scale:
+        if hi - lo <= tol:
             break
         mid = hi - f_hi * (hi - lo) / (f_hi - f_lo) if f_lo != f_hi else 0.5 * (lo + hi)
         if not lo < mid < hi:
@@ -177,7 +195,8 @@ class SelfTriggeredBroadcaster(SampleAndHold):
                  silent_from: float = math.inf):
         super().__init__(uav, silent_from)
         self._t_start = float(t_start)
-        self._ahead = _foresight_grid(min(horizon, 1e4), max_step)
+        ahead = _foresight_grid(min(horizon, 1e4), max_step)
+        self._ahead_parts = (ahead[:201], ahead[200:])
         self._team_next = self.DeclareVectorInputPort("team_next_broadcast", 1) \
             if scheduled else None
         self._threshold = threshold
@@ -251,12 +270,19 @@ class SelfTriggeredBroadcaster(SampleAndHold):
         def witness(s):  # w(s) along the quadratic e_i(s) = e_i(t) - integral of mu_i
             return self._gap(s, t_k, e_now - (s - t) * (a + 0.5 * b * (s + t)), dwell)
 
-        s = t + self._ahead
-        crossed = np.flatnonzero(witness(s[1:]) <= 0.0)
-        if len(crossed) == 0:
-            output.SetAtIndex(0, np.inf)
-            return
-        output.SetAtIndex(0, _just_past_root(witness, float(s[crossed[0]]), float(s[crossed[0] + 1])))
+        def slope(s):  # dw/ds where w = threshold - |e|, away from a dwell
+            e = e_now - (s - t) * (a + 0.5 * b * (s + t))
+            return self._threshold.rate(s, t_k) + math.copysign(1.0, e) * (a + b * s)
+
+        for part in self._ahead_parts:   # the next 2 s first: most crossings are there
+            s = t + part
+            crossed = np.flatnonzero(witness(s[1:]) <= 0.0)
+            if len(crossed):
+                output.SetAtIndex(0, _just_past_root(
+                    witness, float(s[crossed[0]]), float(s[crossed[0] + 1]),
+                    None if self._may_dwell else slope))
+                return
+        output.SetAtIndex(0, np.inf)
 
     def _on_trigger(self, context, event, state):
         if self._is_silent(context):
