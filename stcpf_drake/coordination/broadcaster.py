@@ -274,6 +274,14 @@ class SelfTriggeredBroadcaster(SampleAndHold):
             e = e_now - (s - t) * (a + 0.5 * b * (s + t))
             return self._threshold.rate(s, t_k) + math.copysign(1.0, e) * (a + b * s)
 
+        if witness(t) <= 0.0:
+            # w is continuous and every crossing fires a broadcast, so this means one was
+            # missed: say so rather than crawl on towards it.
+            raise RuntimeError(
+                f"UAV {self._uav}: the eq. (5) trigger is past at t = {t:.9f} s without a "
+                f"broadcast (|e_i| = {abs(e_now):.3g}, threshold "
+                f"{self._threshold(t, t_k):.3g}); lower simulator.max_step_size")
+
         for part in self._ahead_parts:   # the next 2 s first: most crossings are there
             s = t + part
             crossed = np.flatnonzero(witness(s[1:]) <= 0.0)
