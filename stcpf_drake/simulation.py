@@ -203,6 +203,11 @@ def _run_loop(advance, context, duration, foresight, lead, chunk):
             status = advance(t + chunk)
         else:
             hint = min(port.Eval(sub)[0] for port, sub in foresight)
+            if hint < t - lead:
+                # a foreseen broadcast that did not fire; stepping on towards it would crawl
+                raise RuntimeError(
+                    f"the broadcast foreseen at t = {hint:.9f} s has not fired by "
+                    f"t = {t:.9f} s; lower simulator.max_step_size")
             if math.isinf(hint):
                 status = advance(t + 1.0)
             else:

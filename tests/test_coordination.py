@@ -230,3 +230,13 @@ def test_active_witnesses_give_the_same_events_with_fewer_evaluations(monkeypatc
     exact, _ = reference_of(scenario)
     assert_events_match(gated, exact, tol=1e-8)
     assert_events_match(plain, exact, tol=1e-5)
+
+
+def test_a_foreseen_broadcast_that_never_fires_is_an_error(monkeypatch):
+    """A foresight stuck in the past (here forced to 2.5 s) stops the run with a message
+    instead of crawling on towards it."""
+    from stcpf_drake.coordination import SelfTriggeredBroadcaster
+    monkeypatch.setattr(SelfTriggeredBroadcaster, "_calc_next_trigger",
+                        lambda self, context, output: output.SetAtIndex(0, 2.5))
+    with pytest.raises(RuntimeError, match="foreseen at t = 2.500000000 s has not fired"):
+        simulate(load_scenario("paper_simulation"))
