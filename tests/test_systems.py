@@ -13,23 +13,35 @@ from stcpf_drake.coordination import (ConsensusLaw, ExponentialThreshold, IdealN
 from stcpf_drake.graph import CommunicationGraph
 
 
+def add_clock(builder, rates, mu_affine, broadcaster):
+    """A mission clock driven by the output port `rates`, wired with `mu_affine` into
+    `broadcaster`; returns the clock and the splitter of its state."""
+    clock = builder.AddSystem(mission_clock())
+    state = builder.AddSystem(Demultiplexer(2))
+    builder.Connect(rates, clock.get_input_port())
+    builder.Connect(clock.get_output_port(), state.get_input_port())
+    builder.Connect(mu_affine, broadcaster.GetInputPort("mu_affine"))
+    for k, name in enumerate(("gamma", "drift")):
+        builder.Connect(state.get_output_port(k), broadcaster.GetInputPort(name))
+    return clock, state
+
+
+def simulator_of(builder):
+    simulator = Simulator(builder.Build())
+    context = simulator.get_mutable_context()
+    context.SetAccuracy(1e-6)
+    return simulator, context
+
+
 def clock_and_broadcaster(mu, threshold, gamma0=0.0):
     """A clock started at t = 0 and its broadcaster, under a constant mu."""
     builder = DiagramBuilder()
     rates = builder.AddSystem(ConstantVectorSource([1.0, mu, 0.0]))
     mu_affine = builder.AddSystem(ConstantVectorSource([mu, 0.0]))
-    clock = builder.AddSystem(mission_clock())
-    state = builder.AddSystem(Demultiplexer(2))
     broadcaster = builder.AddSystem(SelfTriggeredBroadcaster(1, 0.0, threshold))
-    builder.Connect(rates.get_output_port(), clock.get_input_port())
-    builder.Connect(clock.get_output_port(), state.get_input_port())
-    builder.Connect(mu_affine.get_output_port(), broadcaster.GetInputPort("mu_affine"))
-    for k, name in enumerate(("gamma", "drift")):
-        builder.Connect(state.get_output_port(k), broadcaster.GetInputPort(name))
-    diagram = builder.Build()
-    simulator = Simulator(diagram)
-    context = simulator.get_mutable_context()
-    context.SetAccuracy(1e-6)
+    clock, _ = add_clock(builder, rates.get_output_port(), mu_affine.get_output_port(),
+                         broadcaster)
+    simulator, context = simulator_of(builder)
     clock.GetMyMutableContextFromRoot(context).SetContinuousState([gamma0, 0.0])
     return simulator, broadcaster
 
@@ -68,20 +80,12 @@ def test_clock_waits_for_its_start_and_starts_exactly():
     runs at rate 1 from exactly there, and the first packet is (0, 1.3, 1)."""
     builder = DiagramBuilder()
     consensus = builder.AddSystem(ConsensusLaw(k=0.5, degree=0, t_start=1.3))
-    clock = builder.AddSystem(mission_clock())
-    state = builder.AddSystem(Demultiplexer(2))
     broadcaster = builder.AddSystem(SelfTriggeredBroadcaster(
         1, 1.3, ExponentialThreshold(alpha=10.0, beta=0.1, l_ii=1.0, restarting=True)))
-    builder.Connect(consensus.GetOutputPort("rate_affine"), clock.get_input_port())
-    builder.Connect(clock.get_output_port(), state.get_input_port())
-    builder.Connect(consensus.GetOutputPort("mu_affine"), broadcaster.GetInputPort("mu_affine"))
+    _, state = add_clock(builder, consensus.GetOutputPort("rate_affine"),
+                         consensus.GetOutputPort("mu_affine"), broadcaster)
     builder.Connect(broadcaster.GetOutputPort("packet"), consensus.GetInputPort("own_packet"))
-    for k, name in enumerate(("gamma", "drift")):
-        builder.Connect(state.get_output_port(k), broadcaster.GetInputPort(name))
-    diagram = builder.Build()
-    simulator = Simulator(diagram)
-    context = simulator.get_mutable_context()
-    context.SetAccuracy(1e-6)
+    simulator, context = simulator_of(builder)
     consensus.GetInputPort("inbox").FixValue(consensus.GetMyMutableContextFromRoot(context),
                                              np.zeros(0))
     gamma = state.get_output_port(0)
