@@ -34,13 +34,13 @@ from .physics import (AerodynamicDrag, TensionOnlyCables, TransportPlant, add_tr
 from .scenario import Scenario, validate
 from .visualization import add_replay
 
-# What the per-UAV log holds, in order, and which system gives it.
+# What the team's log holds of each UAV, in order.
 TELEMETRY = {"gamma": 1, "mu_affine": 2, "started": 1, "packet": PACKET_SIZE, "error": 1}
 TRANSPORT_TELEMETRY = {"position": 3, "velocity_command": 3, "rotor_thrusts": 4}
 
 
 def telemetry_fields(scenario: Scenario) -> dict[str, int]:
-    """The signals in each UAV's log and their sizes, in order."""
+    """The signals the team's log holds of each UAV, and their sizes, in order."""
     fields = dict(TELEMETRY)
     if scenario.coordination.protocol == "continuous":
         del fields["error"]
