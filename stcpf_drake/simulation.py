@@ -207,7 +207,7 @@ def _run_loop(advance, context, duration, foresight, lead, chunk):
                 # a foreseen broadcast that did not fire; stepping on towards it would crawl
                 raise RuntimeError(
                     f"the broadcast foreseen at t = {hint:.9f} s has not fired by "
-                    f"t = {t:.9f} s; lower simulator.max_step_size")
+                    f"t = {t:.9f} s: its crossing was missed; lower simulator.max_step_size")
             if math.isinf(hint):
                 status = advance(t + 1.0)
             else:

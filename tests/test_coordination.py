@@ -240,3 +240,11 @@ def test_a_foreseen_broadcast_that_never_fires_is_an_error(monkeypatch):
                         lambda self, context, output: output.SetAtIndex(0, 2.5))
     with pytest.raises(RuntimeError, match="foreseen at t = 2.500000000 s has not fired"):
         simulate(load_scenario("paper_simulation"))
+
+
+@pytest.mark.parametrize("scheme", ["runge_kutta2", "runge_kutta3", "runge_kutta5",
+                                    "bogacki_shampine3", "radau3"])
+def test_every_scheme_allowed_for_the_witnesses_gives_the_exact_events(scheme):
+    run = simulate(load_scenario("paper_simulation",
+                                 data=f"simulator: {{integration_scheme: {scheme}}}"))
+    assert_events_match(run, reference_of(run.scenario)[0], tol=1e-8)

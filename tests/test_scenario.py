@@ -57,6 +57,7 @@ def test_override_and_path(tmp_path):
     ("duration: fast", "fast"),
     ("simulator: {accuracy: 0.0}", "simulator.accuracy"),
     ("simulator: {integration_scheme: magic}", "simulator.integration_scheme"),
+    ("simulator: {integration_scheme: explicit_euler}", "integrated exactly"),
 ])
 def test_bad_input_names_the_key(yaml, key):
     with pytest.raises(ScenarioError, match=key):
