@@ -5,12 +5,13 @@ returns a `Run`: the broadcasts of every UAV, the logged time series, the
 final state, the Simulator's statistics and how the run ended.
 
 Step hints: a self-triggered broadcaster foresees its next trigger from its
-own state (output `next_trigger`). The run loop ends Simulator steps half an
-isolation window before and after the earliest foreseen trigger, so Drake's
-witness isolation starts from a bracket one window wide instead of bisecting
-a whole step many times over. The witness functions still decide every
-event; `hints=False` runs plain `AdvanceTo(duration)` and gives the same
-events (tests hold the two together).
+own state (output `next_trigger`; the `schedule` gives the team's earliest).
+The run loop ends Simulator steps 0.45 isolation window before and after the
+earliest foreseen trigger (or network delivery), so Drake's witness isolation
+starts from a bracket inside one window instead of bisecting a whole step
+many times over. The witness functions still decide every event;
+`hints=False` runs plain `AdvanceTo(duration)` and gives the same events
+(tests hold the two together).
 """
 from __future__ import annotations
 
