@@ -85,3 +85,11 @@ def test_bad_sweeps_are_refused_before_anything_runs(tmp_path, text, words):
     with pytest.raises(ScenarioError, match=words):
         run_sweep(path, tmp_path / "out")
     assert not (tmp_path / "out" / "sweep.csv").exists()
+
+
+@pytest.mark.parametrize("study", ["delay_loss", "scaling"])
+def test_every_point_of_a_bundled_study_is_a_valid_scenario(study):
+    from stcpf_drake.sweep import _scenario_text
+    sweep = load_sweep(study)
+    for overlay in points(sweep):
+        _scenario_text(sweep, overlay)      # raises ScenarioError on a bad point
