@@ -121,13 +121,10 @@ def make_uav(scenario: Scenario, graph: CommunicationGraph, uav: int,
     inbox = builder.ExportInput(consensus.GetInputPort("inbox"), "inbox")
     if broadcaster.HasInputPort("inbox"):
         builder.ConnectInput(inbox, broadcaster.GetInputPort("inbox"))
-    builder.ExportOutput(broadcaster.GetOutputPort("packet"), "packet")
     if broadcaster.HasInputPort("team_next_broadcast"):
         builder.ExportInput(broadcaster.GetInputPort("team_next_broadcast"),
                             "team_next_broadcast")
         builder.ExportOutput(broadcaster.GetOutputPort("next_trigger"), "next_trigger")
-    builder.ExportOutput(gamma, "gamma")
-    builder.ExportOutput(consensus.GetOutputPort("mu_affine"), "mu_affine")
     sources = {"gamma": gamma, "started": consensus.GetOutputPort("started"),
                "mu_affine": consensus.GetOutputPort("mu_affine"),
                "packet": broadcaster.GetOutputPort("packet")}
@@ -164,9 +161,8 @@ def make_uav(scenario: Scenario, graph: CommunicationGraph, uav: int,
                         "velocity_command": follower.GetOutputPort("velocity_command"),
                         "rotor_thrusts": tracker.GetOutputPort("rotor_thrusts")})
 
-    for name in telemetry_fields(scenario):
-        if name not in ("gamma", "mu_affine", "packet"):   # exported above
-            builder.ExportOutput(sources[name], name)
+    for name in telemetry_fields(scenario):   # packet, gamma, mu_affine among them
+        builder.ExportOutput(sources[name], name)
     diagram = builder.Build()
     diagram.set_name(f"uav{uav}")
     return diagram

@@ -12,7 +12,7 @@ from pydrake.systems.framework import (EventStatus, LeafSystem, UnrestrictedUpda
                                        WitnessFunctionDirection)
 
 from .clock import declare_start_event
-from .consensus import mu_at, mu_integral
+from .consensus import mu_integral
 from .packet import COUNT, GAMMA_K, PACKET_SIZE, T_K, estimate
 
 
@@ -231,15 +231,14 @@ class SelfTriggeredBroadcaster(SampleAndHold):
         w = self._threshold(s, t_k) - abs(e)
         return np.maximum(w, t_k + dwell - s) if dwell > 0.0 else w
 
+    def _slope(self, s, t_k, e, a, b):
+        """dw/ds of threshold - |e| at time s, for e_i = e there and mu_i = a + b t."""
+        return self._threshold.rate(s, t_k) + math.copysign(1.0, e) * (a + b * s)
+
     def _witness(self, context):
-        # Active only once a packet is out (DoGetWitnessFunctions), so e_i = D_i(t_k) - D_i(t).
-        # Evaluated for every UAV at both ends of every Simulator step: kept lean.
-        t = context.get_time()
-        t_k = context.get_discrete_state(self._packet).GetAtIndex(T_K)
-        e = context.get_discrete_state(self._drift_k).GetAtIndex(0) - self._drift.Eval(context)[0]
-        if self._may_dwell:
-            return self._gap(t, t_k, e, self._dwell(context))
-        return self._threshold(t, t_k) - abs(e)
+        return self._gap(context.get_time(),
+                         context.get_discrete_state(self._packet).GetAtIndex(T_K),
+                         self._error(context), self._dwell(context))
 
     def _crossing_time(self, context) -> float:
         """Where w crossed zero: the root of its tangent at the current time."""
@@ -250,8 +249,7 @@ class SelfTriggeredBroadcaster(SampleAndHold):
         dwell = self._dwell(context)
         if dwell > 0.0 and t_k + dwell - t >= w:
             return t_k + dwell
-        slope = self._threshold.rate(t, t_k) + math.copysign(1.0, e) * mu_at(
-            self._mu.Eval(context), t)
+        slope = self._slope(t, t_k, e, *self._mu.Eval(context))
         return min(t, max(t_k, t - w / slope)) if slope < 0.0 else t
 
     def _calc_next_trigger(self, context, output):
@@ -267,12 +265,14 @@ class SelfTriggeredBroadcaster(SampleAndHold):
         a, b = self._mu.Eval(context)
         dwell = self._dwell(context)
 
-        def witness(s):  # w(s) along the quadratic e_i(s) = e_i(t) - integral of mu_i
-            return self._gap(s, t_k, e_now - (s - t) * (a + 0.5 * b * (s + t)), dwell)
+        def error(s):  # the quadratic e_i(s) = e_i(t) - integral of mu_i from t
+            return e_now - (s - t) * (a + 0.5 * b * (s + t))
 
-        def slope(s):  # dw/ds where w = threshold - |e|, away from a dwell
-            e = e_now - (s - t) * (a + 0.5 * b * (s + t))
-            return self._threshold.rate(s, t_k) + math.copysign(1.0, e) * (a + b * s)
+        def witness(s):
+            return self._gap(s, t_k, error(s), dwell)
+
+        def slope(s):  # away from a dwell
+            return self._slope(s, t_k, error(s), a, b)
 
         if witness(t) <= 0.0:
             # w is continuous and every crossing fires a broadcast, so this means one was

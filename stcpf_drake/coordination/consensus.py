@@ -54,11 +54,16 @@ class ConsensusLaw(LeafSystem):
             "rate_affine", 3, lambda context, output: self._calc_rate_affine(
                 context, mu.Eval(context), output), prerequisites_of_calc=modes)
         self.DeclareVectorOutputPort(
-            "gamma_rate", 1, lambda context, output: output.SetAtIndex(0, _rate(
+            "gamma_rate", 1, lambda context, output: output.SetAtIndex(0, self._rate(
                 rates.Eval(context), context.get_time())),
             prerequisites_of_calc=modes | {self.time_ticket()})
         declare_start_event(self, float(t_start), lambda context, state: state
                             .get_mutable_discrete_state(self._started).SetAtIndex(0, 1.0))
+
+    @staticmethod
+    def _rate(r, t):
+        """d gamma_i/dt from the `rate_affine` coefficients: started (1 + mu_i(t))."""
+        return r[0] + mu_at(r[1:], t)
 
     def _calc_rate_affine(self, context, mu, output):
         if context.get_discrete_state(self._started).GetAtIndex(0):
@@ -80,7 +85,3 @@ class ConsensusLaw(LeafSystem):
                 slope -= 1.0
         output.SetFromVector([-self._k * intercept, -self._k * slope])
 
-
-def _rate(r, t):
-    """d gamma_i/dt from the `rate_affine` coefficients."""
-    return r[0] + r[1] + r[2] * t
