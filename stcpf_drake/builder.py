@@ -15,12 +15,11 @@ from __future__ import annotations
 
 import math
 
-from pydrake.multibody.plant import ExternallyAppliedSpatialForceMultiplexer, Propeller
+from pydrake.multibody.plant import ExternallyAppliedSpatialForceMultiplexer
 from pydrake.systems.framework import Diagram, DiagramBuilder
-from pydrake.systems.primitives import (Adder, Demultiplexer, Multiplexer, TrajectorySource,
-                                       VectorLogSink)
+from pydrake.systems.primitives import Demultiplexer, Multiplexer, VectorLogSink
 
-from .control import PathFollower, VelocityTracker
+from .control.flight import FLIGHT_TELEMETRY, add_flight
 from .coordination import (ConsensusLaw, ContinuousBroadcaster, ControlTickBroadcaster,
                            DynamicTriggeredBroadcaster,
                            ExponentialThreshold, IdealNetwork, LossyNetwork, mission_clock,
@@ -28,15 +27,12 @@ from .coordination import (ConsensusLaw, ContinuousBroadcaster, ControlTickBroad
                            TriggerSchedule)
 from .coordination.packet import PACKET_SIZE
 from .graph import CommunicationGraph
-from .mission import DesiredPath
-from .physics import (AerodynamicDrag, TensionOnlyCables, TransportPlant, add_transport_plant,
-                      cable_damping, cable_stiffness, mission_path, wind_trajectory)
+from .physics import TransportPlant
+from .physics.assembly import add_physics
 from .scenario import Scenario, validate
-from .visualization import add_replay
 
 # What the team's log holds of each UAV, in order.
 TELEMETRY = {"gamma": 1, "mu_affine": 2, "started": 1, "packet": PACKET_SIZE, "error": 1}
-TRANSPORT_TELEMETRY = {"position": 3, "velocity_command": 3, "rotor_thrusts": 4}
 
 
 def telemetry_fields(scenario: Scenario) -> dict[str, int]:
@@ -45,7 +41,7 @@ def telemetry_fields(scenario: Scenario) -> dict[str, int]:
     if scenario.coordination.protocol == "continuous":
         del fields["error"]
     if scenario.transport is not None:
-        fields.update(TRANSPORT_TELEMETRY)
+        fields.update(FLIGHT_TELEMETRY)
     return fields
 
 
@@ -132,80 +128,14 @@ def make_uav(scenario: Scenario, graph: CommunicationGraph, uav: int,
         sources["error"] = broadcaster.GetOutputPort("error")
 
     if physics is not None:
-        transport, control = scenario.transport, scenario.transport.control
-        desired = builder.AddNamedSystem("desired_path", DesiredPath(
-            mission_path(transport), transport.formation[uav - 1]))
-        follower = builder.AddNamedSystem("path_follower", PathFollower(
-            period=control.period, position_gain=control.position_gain,
-            max_speed=control.max_speed))
-        tracker = builder.AddNamedSystem("velocity_tracker", VelocityTracker(
-            physics.model, period=control.inner_period, velocity_gain=control.velocity_gain,
-            integral_gain=control.velocity_integral_gain, max_tilt_deg=control.max_tilt_deg,
-            attitude_frequency=control.attitude_frequency,
-            attitude_damping=control.attitude_damping))
-        rotors = builder.AddNamedSystem("rotors", Propeller(physics.rotors(uav - 1)))
-        builder.Connect(gamma, desired.GetInputPort("gamma"))
-        builder.Connect(desired.GetOutputPort("position"),
-                        follower.GetInputPort("desired_position"))
-        builder.Connect(desired.GetOutputPort("tangent"), follower.GetInputPort("tangent"))
-        builder.Connect(consensus.GetOutputPort("gamma_rate"),
-                        follower.GetInputPort("gamma_rate"))
-        builder.Connect(follower.GetOutputPort("velocity_command"),
-                        tracker.GetInputPort("velocity_command"))
-        builder.Connect(tracker.GetOutputPort("rotor_thrusts"), rotors.get_command_input_port())
-        state = builder.ExportInput(follower.GetInputPort("uav_state"), "uav_state")
-        builder.ConnectInput(state, tracker.GetInputPort("uav_state"))
-        builder.ExportInput(rotors.get_body_poses_input_port(), "body_poses")
-        builder.ExportOutput(rotors.get_spatial_forces_output_port(), "rotor_forces")
-        sources.update({"position": desired.GetOutputPort("position"),
-                        "velocity_command": follower.GetOutputPort("velocity_command"),
-                        "rotor_thrusts": tracker.GetOutputPort("rotor_thrusts")})
+        sources.update(add_flight(builder, scenario, physics, uav, gamma,
+                                  consensus.GetOutputPort("gamma_rate")))
 
     for name in telemetry_fields(scenario):   # packet, gamma, mu_affine among them
         builder.ExportOutput(sources[name], name)
     diagram = builder.Build()
     diagram.set_name(f"uav{uav}")
     return diagram
-
-
-def _add_physics(builder: DiagramBuilder, scenario: Scenario, meshcat=None) -> TransportPlant:
-    """The plant, the cables, the wind and its drag, the loggers of the physics and, given a
-    Meshcat, its replay."""
-    physics = add_transport_plant(builder, scenario)
-    plant, transport = physics.plant, scenario.transport
-    nq, nv = plant.num_positions(), plant.num_velocities()
-    cables = builder.AddNamedSystem("cables", TensionOnlyCables(
-        physics.cables, nq=nq, nv=nv, length=transport.cable.length,
-        stiffness=cable_stiffness(transport.cable), damping=cable_damping(transport),
-        period=transport.plant.time_step,
-        breaks={b.cable - 1: b.at for b in scenario.faults.cable_breaks},
-        stop_on_break=scenario.faults.on_cable_break == "stop"))
-    wind = builder.AddNamedSystem("wind", TrajectorySource(
-        wind_trajectory(transport.wind, scenario.duration)))
-    drag = builder.AddNamedSystem("drag", AerodynamicDrag(
-        physics.uav_index + [physics.payload_index],
-        [transport.wind.uav_drag_area] * len(physics.uavs) + [transport.wind.payload_drag_area],
-        nq=nq, nv=nv))
-    disturbances = builder.AddNamedSystem("disturbances", Adder(2, nv))
-    builder.Connect(plant.get_state_output_port(), cables.GetInputPort("state"))
-    builder.Connect(plant.get_state_output_port(), drag.GetInputPort("state"))
-    builder.Connect(wind.get_output_port(), drag.GetInputPort("wind"))
-    builder.Connect(cables.GetOutputPort("generalized_forces"), disturbances.get_input_port(0))
-    builder.Connect(drag.GetOutputPort("generalized_forces"), disturbances.get_input_port(1))
-    builder.Connect(disturbances.get_output_port(),
-                    plant.get_applied_generalized_force_input_port())
-    period = scenario.output.log_period
-    for name, port in (("plant_log", plant.get_state_output_port()),
-                       ("tension_log", cables.GetOutputPort("tensions")),
-                       ("stretch_log", cables.GetOutputPort("stretch"))):
-        sink = builder.AddNamedSystem(name, VectorLogSink(port.size(), period))
-        builder.Connect(port, sink.get_input_port())
-    transitions = builder.AddNamedSystem("cable_event_log", VectorLogSink(
-        cables.GetOutputPort("taut").size(), 0.0))
-    builder.Connect(cables.GetOutputPort("taut"), transitions.get_input_port())
-    if meshcat is not None:
-        add_replay(builder, physics.scene_graph, cables, meshcat, len(physics.uavs))
-    return physics
 
 
 def _add_telemetry(builder: DiagramBuilder, scenario: Scenario, members: list[Diagram]):
@@ -232,7 +162,7 @@ def build_diagram(scenario: Scenario, meshcat=None) -> Diagram:
     builder = DiagramBuilder()
     physics = None
     if scenario.transport is not None:
-        physics = _add_physics(builder, scenario, meshcat)
+        physics = add_physics(builder, scenario, meshcat)
     network = builder.AddNamedSystem("network", make_network(scenario, graph))
     forces, members = [], []
     for uav in range(1, graph.n + 1):

@@ -25,6 +25,8 @@ from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
 from pydrake.systems.framework import Diagram, EventStatus
 
 from .builder import build_diagram, make_threshold, telemetry_fields
+from .control.flight import FLIGHT_TELEMETRY
+from .physics.assembly import collect_physics as physics_log, fault_monitor
 from .coordination.consensus import mu_at
 from .coordination.packet import COUNT, GAMMA_K, T_K, estimate
 from .scenario import Scenario, validate
@@ -107,91 +109,19 @@ def collect_series(scenario: Scenario, diagram: Diagram, context) -> dict[str, n
     return series
 
 
-def _uav_bodies(plant, n: int):
-    """The rigid bodies of UAVs 1..n."""
-    return [plant.GetBodyByName("body", plant.GetModelInstanceByName(f"uav{i}"))
-            for i in range(1, n + 1)]
-
-
 def collect_physics(scenario: Scenario, diagram: Diagram, context) -> dict[str, np.ndarray]:
-    """The logged physics: "t"; "uav_position" (N, 3, T) and "uav_velocity"; "payload_position"
-    (3, T) and "payload_quaternion" (4, T); "tension" and "stretch" (N, T); "desired_position",
-    "velocity_command" (N, 3, T) and "rotor_thrusts" (N, 4, T) on the UAV logs' times
-    "t_uav"; "cable_events": (k, 3) rows of (t, cable, taut) for every slack/taut switch;
-    "cable_broken_at" (N): when each cable broke (NaN: never)."""
-    plant = diagram.GetSubsystemByName("plant")
-    log = diagram.GetSubsystemByName("plant_log").FindLog(context)
-    t, x = log.sample_times(), log.data()
-    nq = plant.num_positions()
-    out = {"t": t}
-    positions, velocities = [], []
-    for body in _uav_bodies(plant, scenario.n):
-        q, v = body.floating_positions_start(), body.floating_velocities_start_in_v()
-        positions.append(x[q + 4:q + 7])
-        velocities.append(x[nq + v + 3:nq + v + 6])
-    out["uav_position"], out["uav_velocity"] = np.array(positions), np.array(velocities)
-    payload = plant.GetBodyByName("payload")
-    q = payload.floating_positions_start()
-    out["payload_position"], out["payload_quaternion"] = x[q + 4:q + 7], x[q:q + 4]
-    for name in ("tension", "stretch"):
-        out[name] = diagram.GetSubsystemByName(f"{name}_log").FindLog(context).data()
+    """The logged physics (`physics.assembly.collect_physics`) with, on the UAV logs' times
+    "t_uav", each UAV's "desired_position", "velocity_command" (N, 3, T) and "rotor_thrusts"
+    (N, 4, T)."""
+    out = physics_log(scenario, diagram, context)
     out["t_uav"], field = _telemetry(scenario, diagram, context)
-    for name in ("position", "velocity_command", "rotor_thrusts"):
+    for name in FLIGHT_TELEMETRY:
         key = "desired_position" if name == "position" else name
         out[key] = np.array([field(i, name) for i in range(1, scenario.n + 1)])
-    modes = diagram.GetSubsystemByName("cable_event_log").FindLog(context)
-    taut, times = modes.data(), modes.sample_times()
-    events = [(times[k], i + 1, taut[i, k]) for k in range(1, taut.shape[1])
-              for i in range(taut.shape[0]) if taut[i, k] != taut[i, k - 1]]
-    out["cable_events"] = np.array(events, dtype=float).reshape(-1, 3)
-    cables = diagram.GetSubsystemByName("cables")
-    out["cable_broken_at"] = np.array(cables.GetOutputPort("broken").Eval(
-        cables.GetMyContextFromRoot(context)))
     return out
 
 
 FIXED_STEP_SCHEMES = ("explicit_euler", "runge_kutta2", "semi_explicit_euler")
-EXPLODING_SPEED = 200.0
-
-
-def fault_monitor(scenario: Scenario, diagram: Diagram, faults: list[str]):
-    """A Simulator monitor that ends the run, naming what, who and when, if a UAV flies
-    below transport.min_altitude, a cable stretches past its breaking strain, or the
-    plant's state stops being finite. `faults` receives the message."""
-    transport = scenario.transport
-    plant = diagram.GetSubsystemByName("plant")
-    cables = diagram.GetSubsystemByName("cables")
-    heights = [body.floating_positions_start() + 6 for body in _uav_bodies(plant, scenario.n)]
-    breaking = transport.cable.breaking_strain * transport.cable.length
-
-    def monitor(root_context):
-        t = root_context.get_time()
-        x = plant.get_state_output_port().Eval(plant.GetMyContextFromRoot(root_context))
-        what = None
-        if not np.all(np.isfinite(x)):
-            what = f"the plant state is not finite at t = {t:.3f} s"
-        elif np.max(np.abs(x[plant.num_positions():])) > EXPLODING_SPEED:
-            what = (f"the plant state is exploding at t = {t:.3f} s: a speed above "
-                    f"{EXPLODING_SPEED:g} (m/s or rad/s)")
-        else:
-            for i, k in enumerate(heights, start=1):
-                if x[k] < transport.min_altitude:
-                    what = (f"UAV {i} is at z = {x[k]:.3f} m, below transport.min_altitude = "
-                            f"{transport.min_altitude} m, at t = {t:.3f} s")
-                    break
-            sub = cables.GetMyContextFromRoot(root_context)
-            stretch = cables.GetOutputPort("stretch").Eval(sub)
-            whole = np.isnan(cables.GetOutputPort("broken").Eval(sub))
-            for i, (s, intact) in enumerate(zip(stretch, whole), start=1):
-                if what is None and intact and s > breaking:
-                    what = (f"cable {i} is stretched {s:.3f} m, past its breaking strain "
-                            f"({transport.cable.breaking_strain:g} of {transport.cable.length} m), "
-                            f"at t = {t:.3f} s")
-        if what is None:
-            return EventStatus.Succeeded()
-        faults.append(what)
-        return EventStatus.ReachedTermination(diagram, what)
-    return monitor
 
 
 def _run_loop(advance, context, duration, foresight, lead, chunk):

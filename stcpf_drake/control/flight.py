@@ -1,0 +1,47 @@
+"""One UAV's flight inside its sub-diagram: the desired path (eq. 1), the path follower
+and velocity tracker (Problem 1) and the rotors."""
+from __future__ import annotations
+
+from pydrake.multibody.plant import Propeller
+from pydrake.systems.framework import DiagramBuilder, OutputPort
+
+from ..mission import DesiredPath
+from ..physics.plant import TransportPlant, mission_path
+from .follower import PathFollower, VelocityTracker
+
+# What the team's log holds of each UAV's flight, and the sizes.
+FLIGHT_TELEMETRY = {"position": 3, "velocity_command": 3, "rotor_thrusts": 4}
+
+
+def add_flight(builder: DiagramBuilder, scenario, physics: TransportPlant, uav: int,
+               gamma: OutputPort, gamma_rate: OutputPort) -> dict[str, OutputPort]:
+    """Adds UAV `uav`'s desired path, path follower, velocity tracker and rotors, driven by
+    its mission time `gamma` and its rate; exports the inputs `uav_state` and `body_poses`
+    and the output `rotor_forces`. Returns the FLIGHT_TELEMETRY sources."""
+    transport, control = scenario.transport, scenario.transport.control
+    desired = builder.AddNamedSystem("desired_path", DesiredPath(
+        mission_path(transport), transport.formation[uav - 1]))
+    follower = builder.AddNamedSystem("path_follower", PathFollower(
+        period=control.period, position_gain=control.position_gain,
+        max_speed=control.max_speed))
+    tracker = builder.AddNamedSystem("velocity_tracker", VelocityTracker(
+        physics.model, period=control.inner_period, velocity_gain=control.velocity_gain,
+        integral_gain=control.velocity_integral_gain, max_tilt_deg=control.max_tilt_deg,
+        attitude_frequency=control.attitude_frequency,
+        attitude_damping=control.attitude_damping))
+    rotors = builder.AddNamedSystem("rotors", Propeller(physics.rotors(uav - 1)))
+    builder.Connect(gamma, desired.GetInputPort("gamma"))
+    builder.Connect(desired.GetOutputPort("position"),
+                    follower.GetInputPort("desired_position"))
+    builder.Connect(desired.GetOutputPort("tangent"), follower.GetInputPort("tangent"))
+    builder.Connect(gamma_rate, follower.GetInputPort("gamma_rate"))
+    builder.Connect(follower.GetOutputPort("velocity_command"),
+                    tracker.GetInputPort("velocity_command"))
+    builder.Connect(tracker.GetOutputPort("rotor_thrusts"), rotors.get_command_input_port())
+    state = builder.ExportInput(follower.GetInputPort("uav_state"), "uav_state")
+    builder.ConnectInput(state, tracker.GetInputPort("uav_state"))
+    builder.ExportInput(rotors.get_body_poses_input_port(), "body_poses")
+    builder.ExportOutput(rotors.get_spatial_forces_output_port(), "rotor_forces")
+    return {"position": desired.GetOutputPort("position"),
+            "velocity_command": follower.GetOutputPort("velocity_command"),
+            "rotor_thrusts": tracker.GetOutputPort("rotor_thrusts")}
