@@ -260,3 +260,28 @@ def test_continuous_plant_switches_cables_by_witness_and_balances_the_payload():
     keep = run.physics["t"] > 4.0
     np.testing.assert_allclose(vertical[keep].mean(), scenario.transport.payload.mass * GRAVITY,
                                rtol=1e-2)
+
+
+def test_the_wind_of_a_seed_does_not_depend_on_the_duration():
+    from stcpf_drake.physics import wind_trajectory
+    wind = load_scenario("paper_experiment").transport.wind
+    short_, long_ = wind_trajectory(wind, 60.0), wind_trajectory(wind, 160.0)
+    times = np.linspace(0.0, 60.0, 1201)
+    np.testing.assert_array_equal(np.hstack([short_.value(t) for t in times]),
+                                  np.hstack([long_.value(t) for t in times]))
+
+
+def test_two_durations_give_the_same_flight_over_the_shorter_one():
+    """Gusts, starts during the run and the payload lifting: a 6 s run is the first 6 s
+    of a 9 s run, sample for sample."""
+    gusty = SHORT.replace("gust_intensity: 0.0", "gust_intensity: 0.8, seed: 3") \
+        .replace("[7.0, 7.5, 7.9]", "[1.0, 2.0, 3.0]")
+    runs = [simulate(load_scenario("paper_experiment", data=gusty + f"duration: {d}\n"))
+            for d in (6.0, 9.0)]
+    p, q = runs[0].physics, runs[1].physics
+    keep = q["t"] <= p["t"][-1]
+    np.testing.assert_array_equal(p["t"], q["t"][keep])
+    for key in ("uav_position", "payload_position", "tension"):
+        np.testing.assert_array_equal(p[key], q[key][..., keep], err_msg=key)
+    for a, b in zip(runs[0].broadcasts, runs[1].broadcasts):
+        np.testing.assert_array_equal(a, b[:len(a)])

@@ -14,15 +14,17 @@ def wind_trajectory(config, duration: float, dt: float = 0.05) -> PiecewisePolyn
     """w(t) = mean + g(t), each gust component a first-order Gauss-Markov process
     (the Dryden model's low-order form) with standard deviation `gust_intensity` and
     time constant `gust_time_constant`, sampled exactly every dt from `seed` and joined
-    linearly."""
+    linearly. The draws are taken sample after sample, so a seed gives the same gusts
+    over any common stretch of time, whatever `duration` is."""
     rng = np.random.default_rng(config.seed)
     steps = int(math.ceil(duration / dt)) + 1
     times = dt * np.arange(steps)
     gust = np.zeros((3, steps))
     if config.gust_intensity > 0.0:
         a = math.exp(-dt / config.gust_time_constant)
-        gust[:, 0] = config.gust_intensity * rng.standard_normal(3)
-        kicks = config.gust_intensity * math.sqrt(1 - a * a) * rng.standard_normal((3, steps))
+        draws = rng.standard_normal((steps, 3))     # row k: the kick of sample k
+        gust[:, 0] = config.gust_intensity * draws[0]
+        kicks = config.gust_intensity * math.sqrt(1 - a * a) * draws.T
         for k in range(1, steps):
             gust[:, k] = a * gust[:, k - 1] + kicks[:, k]
     return PiecewisePolynomial.FirstOrderHold(times, np.asarray(config.mean)[:, None] + gust)
