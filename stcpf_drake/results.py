@@ -50,9 +50,13 @@ class Outcome:
 
 
 def continuous_reference(scenario: Scenario) -> Scenario:
-    """The same team under the continuous protocol (3), k_c = k."""
+    """The same team under the continuous protocol (3), k_c = k, on the ideal network
+    (continuous communication has no packets to delay or lose), with no physics."""
     reference = copy.deepcopy(scenario)
     reference.coordination.protocol = "continuous"
+    reference.network = type(scenario.network)()
+    reference.transport = None
+    reference.faults.cable_breaks = []
     return reference
 
 

@@ -518,7 +518,8 @@ def validate_network(scenario: Scenario):
                "network.model", net.model, "an ideal network has no delay, jitter or loss; "
                "set network.model: lossy")
     _check(scenario.coordination.protocol != "continuous" or net.model == "ideal",
-           "network.model", net.model, "the continuous protocol needs the ideal network")
+           "network.model", net.model, "continuous communication (coordination.protocol: "
+           "continuous) has no packets to delay or lose: use network.model: ideal")
 
 def validate_faults(scenario: Scenario):
     f = scenario.faults

@@ -68,3 +68,15 @@ def test_bursty_loss_clusters():
 def test_same_seed_same_packets():
     s = load_scenario("paper_simulation", data="network: {model: lossy, loss: 0.3, seed: 4}")
     np.testing.assert_array_equal(packet_log(simulate(s)), packet_log(simulate(s)))
+
+
+def test_a_lossy_run_is_compared_with_the_continuous_protocol_on_the_ideal_network(tmp_path):
+    from stcpf_drake import run_scenario
+    scenario = load_scenario("paper_simulation", overrides={
+        "network.model": "lossy", "network.delay": "0.1", "duration": "12.0"})
+    outcome = run_scenario(scenario, tmp_path)
+    assert outcome.run.status == "completed"
+    assert outcome.reference.scenario.network.model == "ideal"
+    assert outcome.reference.scenario.coordination.protocol == "continuous"
+    assert "continuous_reference" in outcome.summary
+    assert (tmp_path / "fig4_gamma.png").exists()

@@ -14,7 +14,11 @@ _LABELS = {"self_triggered": "self-triggered", "periodic": "periodic", "continuo
 def _protocol(run: Run) -> str:
     c = run.scenario.coordination
     name = _LABELS[c.protocol]
-    return f"{name} ({c.trigger.law})" if c.protocol == "self_triggered" else name
+    if c.protocol == "self_triggered":
+        name = f"{name} ({c.trigger.law})"
+    if run.scenario.network.model != "ideal":
+        name += ", lossy network"
+    return name
 
 
 def figure_gamma(run: Run, reference: Run | None = None, zoom: tuple[float, float] | None = None):
@@ -30,8 +34,10 @@ def figure_gamma(run: Run, reference: Run | None = None, zoom: tuple[float, floa
         t, gamma = r.series["t"], r.series["gamma"]
         keep = (t >= zoom[0]) & (t <= zoom[1])
         for i in range(r.n):
+            network = " (ideal network)" if r is reference and \
+                run.scenario.network.model != "ideal" else ""
             axes[0].plot(t, gamma[i], style, color=f"C{i % 10}", lw=1.4,
-                         label=f"$\\gamma_{{{i + 1}}}$ {_protocol(r)}")
+                         label=f"$\\gamma_{{{i + 1}}}$ {_protocol(r)}{network}")
             axes[1].plot(t[keep], gamma[i, keep] - gamma[:, keep].mean(axis=0), style,
                          color=f"C{i % 10}", lw=1.4)
     axes[0].set_xlim(0.0, t_end)
