@@ -122,6 +122,8 @@ def _diagrams(args) -> int:
 
 
 def main(argv: list[str] | None = None) -> int:
+    import matplotlib
+    matplotlib.use("Agg")     # the command line draws into files, with or without a display
     parser = argparse.ArgumentParser(
         prog="stcpf-drake",
         description="Self-triggered cooperative path following as a Drake hybrid diagram.")

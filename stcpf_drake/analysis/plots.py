@@ -1,12 +1,9 @@
 """Figures in the spirit of the paper's Fig. 4 (gamma_i) and Fig. 5 (broadcast instants)."""
 from __future__ import annotations
 
-import matplotlib
+import matplotlib.pyplot as plt
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-
-from ..simulation import Run  # noqa: E402
+from ..simulation import Run
 
 _LABELS = {"self_triggered": "self-triggered", "periodic": "periodic", "continuous": "continuous"}
 

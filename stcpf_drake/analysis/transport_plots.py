@@ -1,15 +1,12 @@
 """Figures in the spirit of the paper's Figs. 7-13 for a transport run."""
 from __future__ import annotations
 
-import matplotlib
+import matplotlib.pyplot as plt
+import numpy as np
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-
-from ..physics.plant import mission_path  # noqa: E402
-from ..simulation import Run  # noqa: E402
-from .transport import formation_error, lift_off_time, path_following_error  # noqa: E402
+from ..physics.plant import mission_path
+from ..simulation import Run
+from .transport import formation_error, lift_off_time, path_following_error
 
 
 def figure_path_derivative(run: Run):
