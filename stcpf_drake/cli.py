@@ -89,7 +89,8 @@ def _run(args) -> int:
         print("Table I: " + "; ".join(
             f"UAV {row['uav']} {row['self_triggered']} of {row['continuous_10Hz']} "
             f"({100 * row['reduction']:.1f} % fewer"
-            + (f"; paper {row['paper_broadcasts']})" if row["paper_broadcasts"] else ")")
+            + (f"; paper's row {row['paper_row']}: {row['paper_broadcasts']})"
+               if row["paper_row"] else ")")
             for row in tr["table_I"]))
         if "broadcasts_by_check" in s:
             print("broadcasts by trigger check: " + "; ".join(

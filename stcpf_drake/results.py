@@ -130,13 +130,24 @@ def cable_events_csv(run: Run) -> str:
 
 
 def table_one_markdown(summary: dict) -> str:
-    lines = ["| UAV | mission duration (s) | 10 Hz continuous | self-triggered | reduction "
-             "| paper: duration (s) | paper: broadcasts |", "|---|---|---|---|---|---|---|"]
-    for row in summary["transport"]["table_I"]:
+    """Table I of a transport run; with the paper's rows beside the UAVs they describe
+    where the paper applies (see analysis.transport.paper_table_one)."""
+    rows = summary["transport"]["table_I"]
+    paper = rows[0]["paper_row"] is not None
+    lines = ["| UAV | mission duration (s) | 10 Hz continuous | self-triggered | reduction |"
+             + (" paper: row | paper: duration (s) | paper: broadcasts |" if paper else ""),
+             "|---" * (8 if paper else 5) + "|"]
+    for row in rows:
         reduction = "" if row["reduction"] is None else f"{100 * row['reduction']:.1f} %"
-        lines.append(f"| {row['uav']} | {row['duration_s']:.1f} | {row['continuous_10Hz']} | "
-                     f"{row['self_triggered']} | {reduction} | {row['paper_duration_s']} | "
+        line = (f"| {row['uav']} | {row['duration_s']:.1f} | {row['continuous_10Hz']} | "
+                f"{row['self_triggered']} | {reduction} |")
+        if paper:
+            line += (f" {row['paper_row']} | {row['paper_duration_s']} | "
                      f"{row['paper_broadcasts']} |")
+        lines.append(line)
+    if paper:
+        lines.append("\nTable I's durations are 160 s minus the starts of UAVs 3, 2, 1: its rows "
+                     "run opposite to the starts, so UAV i is the paper's row 4 - i.")
     return "\n".join(lines) + "\n"
 
 

@@ -5,6 +5,7 @@ import numpy as np
 import pytest
 
 from stcpf_drake import load_scenario
+from stcpf_drake.analysis.transport import paper_table_one
 from stcpf_drake.results import run_scenario
 
 
@@ -42,6 +43,26 @@ def test_broadcasts_are_cut_by_more_than_90_percent(experiment):
         assert (out / name).exists()
 
 
+def test_table_one_pairs_each_uav_with_the_paper_row_of_its_own_duration(experiment):
+    outcome, out = experiment
+    rows = outcome.summary["transport"]["table_I"]
+    assert [r["paper_row"] for r in rows] == [3, 2, 1]
+    for r in rows:       # the printed durations are 160 s minus the starts, to 0.05 s
+        assert abs(r["paper_duration_s"] - r["duration_s"]) < 0.051
+    assert "| 1 | 122.6 |" in (out / "table1.md").read_text()
+    assert "paper's row 3: 62" in "".join(
+        f"paper's row {r['paper_row']}: {r['paper_broadcasts']}" for r in rows)
+
+
+@pytest.mark.parametrize("name, overrides", [
+    ("paper_simulation", {"transport.meshcat": "true"}),     # the Section IV team
+    ("paper_experiment", {"duration": "60"}),                # not the whole experiment
+    ("paper_experiment", {"team.start_times": "[37.4, 43.5, 49.8]"}),
+    ("transport_six", {})])
+def test_the_paper_column_is_left_out_where_the_paper_does_not_apply(name, overrides):
+    assert paper_table_one(load_scenario(name, overrides=overrides)) is None
+
+
 def test_six_uavs_lift_a_payload_sized_to_the_team(tmp_path):
     scenario = load_scenario("transport_six", overrides={"duration": "20.0",
                                                          "output.figures": "false"})
@@ -50,3 +71,5 @@ def test_six_uavs_lift_a_payload_sized_to_the_team(tmp_path):
     tr = outcome.summary["transport"]
     assert outcome.summary["status"] == "completed"
     assert tr["lift_off_time_s"] is not None and tr["cable_tension_min_N"] >= 0.0
+    assert all(r["paper_row"] is None for r in tr["table_I"])
+    assert "paper" not in (tmp_path / "table1.md").read_text()

@@ -7,7 +7,10 @@ import numpy as np
 from ..physics.plant import mission_path
 from ..simulation import Run
 
+# Table I as printed, row by row, and the experiment it reports: three UAVs starting at
+# 37.4, 43.5 and 49.7 s, all finished by 160 s (Section V).
 PAPER_TABLE_I = {"durations_s": [110.3, 116.5, 122.6], "broadcasts": [41, 54, 62]}
+PAPER_START_TIMES, PAPER_END = (37.4, 43.5, 49.7), 160.0
 
 
 def lift_off_time(run: Run, height: float = 0.1) -> float | None:
@@ -50,10 +53,26 @@ def _stats(values: np.ndarray, keep: np.ndarray) -> dict:
             "rms": [float(x) for x in np.sqrt((v ** 2).mean(axis=1))]}
 
 
+def paper_table_one(scenario) -> list[dict] | None:
+    """Table I's row for each UAV of the scenario, or None where the paper does not apply:
+    only the paper's team (three UAVs starting at 37.4, 43.5 and 49.7 s, 160 s). Table I's
+    durations 110.3 / 116.5 / 122.6 s are 160 s minus the starts of UAVs 3, 2, 1, so its rows
+    run opposite to the starts: UAV i is the paper's row 4 - i."""
+    starts = scenario.team.start_times
+    if len(starts) != len(PAPER_START_TIMES) or scenario.duration != PAPER_END or \
+            not np.allclose(starts, PAPER_START_TIMES, rtol=0.0, atol=1e-9):
+        return None
+    rows = range(len(starts) - 1, -1, -1)
+    return [{"row": r + 1, "duration_s": PAPER_TABLE_I["durations_s"][r],
+             "broadcasts": PAPER_TABLE_I["broadcasts"][r]} for r in rows]
+
+
 def table_one(run: Run, rate: float = 10.0) -> list[dict]:
     """Table I: per UAV its mission duration (from its start to the end of the run, as the
     paper counts it: all finished at 160 s), the broadcasts that continuous broadcasting
-    at `rate` Hz needs over it, the self-triggered broadcasts and the reduction."""
+    at `rate` Hz needs over it, the self-triggered broadcasts and the reduction; beside
+    them the paper's row (`paper_table_one`) for a run of the paper's whole experiment."""
+    paper = paper_table_one(run.scenario) if run.t_end >= PAPER_END else None
     rows = []
     for i, start in enumerate(run.scenario.team.start_times):
         events = run.broadcasts[i]
@@ -63,9 +82,9 @@ def table_one(run: Run, rate: float = 10.0) -> list[dict]:
                      "continuous_10Hz": continuous,
                      "self_triggered": sent,
                      "reduction": None if sent is None else 1.0 - sent / continuous,
-                     "paper_duration_s": PAPER_TABLE_I["durations_s"][i]
-                     if i < 3 else None,
-                     "paper_broadcasts": PAPER_TABLE_I["broadcasts"][i] if i < 3 else None})
+                     "paper_row": paper[i]["row"] if paper else None,
+                     "paper_duration_s": paper[i]["duration_s"] if paper else None,
+                     "paper_broadcasts": paper[i]["broadcasts"] if paper else None})
     return rows
 
 
