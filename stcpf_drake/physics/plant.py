@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 from pydrake.geometry import Box, Cylinder, HalfSpace, Sphere
-from pydrake.math import RigidTransform
+from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.multibody.plant import (AddMultibodyPlant, CoulombFriction, MultibodyPlant,
                                      PropellerInfo)
 from pydrake.multibody.tree import RigidBody, SpatialInertia, UnitInertia
@@ -90,13 +90,31 @@ class TransportPlant:
 
 
 def _add_quadrotor_visuals(plant, body, model: QuadrotorModel, color):
-    plant.RegisterVisualGeometry(body, RigidTransform(), Box(0.30, 0.22, 0.18), "core", color)
+    """An M210-class look: a body with its battery on top, a thin round arm to each motor,
+    rotor discs that leave a gap between neighbours (17-inch propellers, or smaller on a
+    short wheelbase) and two landing skids."""
+    dark, grey = [0.15, 0.15, 0.15, 1.0], [0.75, 0.75, 0.78, 0.45]
+    plant.RegisterVisualGeometry(body, RigidTransform(), Box(0.32, 0.20, 0.12), "core", color)
+    plant.RegisterVisualGeometry(body, RigidTransform([0.0, 0.0, 0.09]),
+                                 Box(0.14, 0.17, 0.06), "battery", dark)
+    neighbours = model.wheelbase / math.sqrt(2.0)     # adjacent rotors in X
+    radius = min(0.216, 0.45 * neighbours)
     for k, p in enumerate(model.rotor_positions):
-        plant.RegisterVisualGeometry(body, RigidTransform(p / 2.0),
-                                     Box(abs(p[0]) + 0.03, abs(p[1]) + 0.03, 0.03),
-                                     f"arm{k}", [0.2, 0.2, 0.2, 1.0])
-        plant.RegisterVisualGeometry(body, RigidTransform(p + [0, 0, 0.05]),
-                                     Cylinder(0.27, 0.01), f"rotor{k}", [0.6, 0.6, 0.6, 0.5])
+        along = RotationMatrix.MakeFromOneVector(p, 2)
+        plant.RegisterVisualGeometry(body, RigidTransform(along, p / 2.0),
+                                     Cylinder(0.016, np.linalg.norm(p)), f"arm{k}", dark)
+        plant.RegisterVisualGeometry(body, RigidTransform(p + [0.0, 0.0, 0.02]),
+                                     Cylinder(0.03, 0.05), f"motor{k}", dark)
+        plant.RegisterVisualGeometry(body, RigidTransform(p + [0.0, 0.0, 0.06]),
+                                     Cylinder(radius, 0.004), f"rotor{k}", grey)
+    for side in (-1.0, 1.0):
+        y = 0.13 * side
+        plant.RegisterVisualGeometry(
+            body, RigidTransform(RotationMatrix.MakeYRotation(math.pi / 2), [0.0, y, -0.22]),
+            Cylinder(0.012, 0.40), f"skid{side:+.0f}", dark)
+        for x in (-0.09, 0.09):
+            plant.RegisterVisualGeometry(body, RigidTransform([x, y, -0.14]),
+                                         Cylinder(0.01, 0.16), f"leg{x:+.2f}{side:+.0f}", dark)
 
 
 def add_transport_plant(builder, scenario) -> TransportPlant:
