@@ -226,6 +226,7 @@ class TransportConfig:
     control: ControlConfig = dataclasses.field(default_factory=ControlConfig)
     wind: WindConfig = dataclasses.field(default_factory=WindConfig)
     meshcat: bool = False
+    replay_camera: str = "follow"     # follow (the team, through the flight) | fixed
     min_altitude: float = 0.3
 
 

@@ -50,7 +50,7 @@ def add_physics(builder: DiagramBuilder, scenario, meshcat=None) -> TransportPla
     builder.Connect(cables.GetOutputPort("taut"), transitions.get_input_port())
     if meshcat is not None:
         from ..visualization import add_replay
-        add_replay(builder, physics.scene_graph, cables, meshcat, len(physics.uavs))
+        add_replay(builder, physics, cables, meshcat, transport)
     return physics
 
 

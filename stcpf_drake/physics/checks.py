@@ -10,6 +10,7 @@ from .quadrotor import GRAVITY, QuadrotorModel
 
 CONTACT_MODELS = ("point", "hydroelastic", "hydroelastic_with_fallback")
 PAYLOAD_STARTS = ("ground", "hanging")
+REPLAY_CAMERAS = ("follow", "fixed")
 
 
 def check_transport(scenario, check, positive, non_negative):
@@ -62,6 +63,8 @@ def check_transport(scenario, check, positive, non_negative):
           "transport.wind.mean", t.wind.mean, "a wind velocity is [x, y, z] in m/s")
     check(p.start in PAYLOAD_STARTS, "transport.payload.start", p.start,
           f"allowed: {', '.join(PAYLOAD_STARTS)}")
+    check(t.replay_camera in REPLAY_CAMERAS, "transport.replay_camera", t.replay_camera,
+          f"allowed: {', '.join(REPLAY_CAMERAS)}")
     check(t.plant.contact_model in CONTACT_MODELS, "transport.plant.contact_model",
           t.plant.contact_model, f"allowed: {', '.join(CONTACT_MODELS)}")
     model = QuadrotorModel.from_config(q)
