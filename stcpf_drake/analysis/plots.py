@@ -12,7 +12,9 @@ def _protocol(run: Run) -> str:
     c = run.scenario.coordination
     name = _LABELS[c.protocol]
     if c.protocol == "self_triggered":
-        name = f"{name} ({c.trigger.law})"
+        law = c.trigger.law.replace("_", " ")
+        tick = f", checked every {c.trigger.tick:g} s" if c.trigger.check == "control_tick" else ""
+        name = f"{name} ({law}{tick})"
     if run.scenario.network.model != "ideal":
         name += ", lossy network"
     return name
@@ -45,7 +47,8 @@ def figure_gamma(run: Run, reference: Run | None = None, zoom: tuple[float, floa
     axes[0].set_ylabel(r"local mission time $\gamma_i$")
     axes[0].set_title("local mission times")
     axes[1].set_ylabel(r"$\gamma_i - \bar\gamma$")
-    axes[1].set_title(f"consensus phase, {zoom[0]:g}-{zoom[1]:g} s")
+    axes[1].set_title(f"consensus phase, {zoom[0]:g}-{zoom[1]:g} s"
+                      + (" (dashed: continuous)" if reference is not None else ""))
     if run.n <= 6:
         axes[0].legend(fontsize=8, ncol=2)
     fig.tight_layout()
@@ -60,6 +63,7 @@ def figure_broadcasts(run: Run):
             continue
         ax.vlines(events[:, 0], i + 0.65, i + 1.35, color=f"C{i % 10}", lw=1.2)
         ax.text(run.scenario.duration * 1.005, i + 1, f"{len(events)}", va="center", fontsize=9)
+    ax.text(run.scenario.duration * 1.005, run.n + 0.5, "count", va="bottom", fontsize=8)
     ax.set_yticks(range(1, run.n + 1), [f"UAV {i}" for i in range(1, run.n + 1)])
     ax.set_xlim(0.0, run.scenario.duration)
     ax.set_ylim(0.4, run.n + 0.6)

@@ -19,9 +19,9 @@ def figure_path_derivative(run: Run):
         ax.plot(g, d[k], label=label)
     ax.plot(g, np.hypot(d[0], d[1]), "k--", lw=1, label="$v(\\gamma)$")
     ax.set_xlabel(r"local mission time $\gamma$")
-    ax.set_ylabel("m/s")
+    ax.set_ylabel(r"$d\mathbf{p}_{mission}/d\gamma$ (m/s)")
     ax.set_title("derivative of the mission path")
-    ax.legend(ncol=4)
+    ax.legend(loc="upper left", bbox_to_anchor=(1.0, 1.0))
     ax.grid(alpha=0.3)
     fig.tight_layout()
     return fig
@@ -88,7 +88,7 @@ def figure_errors(run: Run):
     for i in range(run.n):
         axes[0].plot(t, formation_error(run)[i], color=f"C{i}", label=f"UAV {i + 1}")
         axes[1].plot(t, path_following_error(run)[i], color=f"C{i}")
-    axes[0].set_ylabel("formation error (m)")
+    axes[0].set_ylabel("formation-keeping error (m)")
     axes[1].set_ylabel("path-following error (m)")
     axes[1].set_xlabel("absolute mission time t (s)")
     for ax in axes:
