@@ -10,6 +10,8 @@ import dataclasses
 
 import numpy as np
 
+GRAPH_KINDS = ("path", "ring", "complete", "random_geometric")
+
 
 @dataclasses.dataclass(frozen=True)
 class CommunicationGraph:
@@ -111,8 +113,7 @@ class CommunicationGraph:
             close = np.linalg.norm(points[:, None] - points[None], axis=2) < radius
             edges = [(i + 1, j + 1) for i in range(n) for j in range(i + 1, n) if close[i, j]]
         else:
-            raise ValueError(f"team.generate.graph = {kind!r}: allowed: path, ring, complete, "
-                             "random_geometric")
+            raise ValueError(f"team.generate.graph = {kind!r}: allowed: {', '.join(GRAPH_KINDS)}")
         try:
             return cls.from_edges(n, edges)
         except ValueError as error:

@@ -14,17 +14,20 @@ from pathlib import Path
 
 import numpy as np
 import yaml
-from pydrake.common.yaml import yaml_dump_typed, yaml_load_typed
+from pydrake.common.yaml import yaml_dump_typed, yaml_load, yaml_load_typed
 from pydrake.multibody.plant import MultibodyPlantConfig
 from pydrake.systems.analysis import GetIntegrationSchemes, SimulatorConfig
 
-from .graph import CommunicationGraph
+from .graph import GRAPH_KINDS, CommunicationGraph
+from .schema import schema_error
 
 PROTOCOLS = ("continuous", "periodic", "self_triggered")
 LAWS = ("as_printed", "restarting_clock", "seyboth", "dynamic")
 CHECKS = ("witness", "control_tick")
 RAMPS = ("printed", "raised_cosine")
 CHATTERING_ACTIONS = ("stop", "dwell")
+NETWORK_MODELS = ("ideal", "lossy")
+CABLE_BREAK_ACTIONS = ("continue", "stop")
 MAX_TEAM_SIZE = 1000
 
 
@@ -362,12 +365,28 @@ def load_scenario(name_or_path: "str | Path | None" = "paper_simulation", *,
     sources = []
     if name_or_path is not None:
         path = scenario_path(name_or_path)
-        sources.append((str(path), dict(filename=str(path))))
+        sources.append((str(path), None, dict(filename=str(path))))
     if data is not None:
-        sources.append(("the given YAML text", dict(data=data)))
+        sources.append(("the given YAML text", None, dict(data=data)))
     for key, value in (overrides or {}).items():
-        sources.append((f"override {key}={value}", dict(data=_overlay_yaml(key, value))))
-    for where, source in sources:
+        sources.append((f"override {key}={value}", key, dict(data=_overlay_yaml(key, value))))
+    for where, key, source in sources:
+        try:
+            plain = yaml_load(**source)
+        except (RuntimeError, yaml.YAMLError) as error:
+            raise ScenarioError(f"{where}: {error}") from None
+        if plain is None:           # an empty file or text: nothing to change
+            continue
+        error = schema_error(Scenario, plain, choices=_choices)
+        if error is not None:
+            raise ScenarioError(f"{where}: {error}")
+        if key is not None and key.startswith("transport.") and scenario.transport is None:
+            raise ScenarioError(
+                f"{where}: this scenario has no `transport` section (it runs the coordination "
+                f"alone), and {key} would add the whole transport physics of Section V with "
+                "its defaults. Start from a transport scenario instead, e.g. "
+                f"`stcpf-drake run paper_experiment --set {key}={value}`, or write a "
+                "scenario file with a `transport:` section")
         try:
             scenario = yaml_load_typed(schema=Scenario, defaults=scenario, **source)
         except (RuntimeError, ValueError, TypeError, AssertionError, AttributeError,
@@ -503,7 +522,8 @@ def validate(scenario: Scenario) -> Scenario:
 
 def validate_network(scenario: Scenario):
     net = scenario.network
-    _check(net.model in ("ideal", "lossy"), "network.model", net.model, "allowed: ideal, lossy")
+    _check(net.model in NETWORK_MODELS, "network.model", net.model,
+           f"allowed: {', '.join(NETWORK_MODELS)}")
     _non_negative("network.delay", net.delay)
     _non_negative("network.jitter", net.jitter)
     _check(isinstance(net.loss, (int, float)) and 0.0 <= net.loss < 1.0, "network.loss",
@@ -533,11 +553,26 @@ def validate_faults(scenario: Scenario):
         _check(isinstance(br.cable, int) and 1 <= br.cable <= scenario.n,
                f"faults.cable_breaks[{i}].cable", br.cable, f"a cable id from 1 to {scenario.n}")
         _positive(f"faults.cable_breaks[{i}].at", br.at)
-    _check(f.on_cable_break in ("continue", "stop"), "faults.on_cable_break", f.on_cable_break,
-           "allowed: continue, stop")
+    _check(f.on_cable_break in CABLE_BREAK_ACTIONS, "faults.on_cable_break", f.on_cable_break,
+           f"allowed: {', '.join(CABLE_BREAK_ACTIONS)}")
 
 
 def validate_transport(scenario: Scenario):
     """The checks of the `transport` section (physics of Section V)."""
     from .physics.checks import check_transport
+    _check(scenario.transport.path.ramp in RAMPS, "transport.path.ramp",
+           scenario.transport.path.ramp, f"allowed: {', '.join(RAMPS)}")
     check_transport(scenario, _check, _positive, _non_negative)
+
+
+def _choices(schema, name: str):
+    """The names a string field of the scenario allows, for the messages of a wrong type."""
+    from .physics.checks import CONTACT_MODELS, PAYLOAD_STARTS
+    return {(CoordinationConfig, "protocol"): PROTOCOLS, (TriggerConfig, "law"): LAWS,
+            (TriggerConfig, "check"): CHECKS, (ChatteringConfig, "action"): CHATTERING_ACTIONS,
+            (NetworkConfig, "model"): NETWORK_MODELS, (GenerateConfig, "graph"): GRAPH_KINDS,
+            (FaultsConfig, "on_cable_break"): CABLE_BREAK_ACTIONS, (PathConfig, "ramp"): RAMPS,
+            (PayloadConfig, "start"): PAYLOAD_STARTS,
+            (MultibodyPlantConfig, "contact_model"): CONTACT_MODELS,
+            (SimulatorConfig, "integration_scheme"): tuple(GetIntegrationSchemes()),
+            }.get((schema, name))
