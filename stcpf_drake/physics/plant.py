@@ -5,7 +5,8 @@ import dataclasses
 import math
 
 import numpy as np
-from pydrake.geometry import Box, Cylinder, HalfSpace, Sphere
+from pydrake.geometry import (Box, Cylinder, DefaultProximityProperties, HalfSpace,
+                              SceneGraphConfig, Sphere)
 from pydrake.math import RigidTransform
 from pydrake.multibody.plant import (AddMultibodyPlant, CoulombFriction, MultibodyPlant,
                                      PropellerInfo)
@@ -99,10 +100,21 @@ def _add_quadrotor_visuals(plant, body, model: QuadrotorModel, color):
                                      Cylinder(0.27, 0.01), f"rotor{k}", [0.6, 0.6, 0.6, 0.5])
 
 
+def scene_graph_config(transport) -> SceneGraphConfig:
+    """Drake's defaults, but with point contact no hydroelastic defaults for the geometry:
+    given those, SceneGraph also registers the ground's half space for deformable contact,
+    which it does not support, and warns of it on every run."""
+    if transport.plant.contact_model != "point":
+        return SceneGraphConfig()
+    return SceneGraphConfig(default_proximity_properties=DefaultProximityProperties(
+        hydroelastic_modulus=None, resolution_hint=None))
+
+
 def add_transport_plant(builder, scenario) -> TransportPlant:
     """Adds the MultibodyPlant (and SceneGraph) of scenario.transport to `builder`."""
     transport = scenario.transport
-    plant, scene_graph = AddMultibodyPlant(transport.plant, builder)
+    plant, scene_graph = AddMultibodyPlant(transport.plant, scene_graph_config(transport),
+                                           builder)
     model = QuadrotorModel.from_config(transport.quadrotor)
     uav_start, payload_start = initial_positions(transport)
     uavs = []
