@@ -1,4 +1,4 @@
-"""GraphViz export of the diagrams a user meets (`stcpf-drake diagrams`)."""
+"""GraphViz export of the diagrams a user meets (`stcpf-drake diagrams [SCENARIO]`)."""
 from __future__ import annotations
 
 import re
@@ -8,22 +8,23 @@ import sys
 from pathlib import Path
 
 from .builder import build_diagram
-from .scenario import load_scenario
+from .scenario import Scenario, load_scenario, scenario_path
+
+
+def scenario_sources(name: str, scenario: Scenario, uav: int = 1) -> dict[str, str]:
+    """name -> GraphViz source, Drake's system ids made stable: the scenario's Diagram (top
+    level, sub-diagrams collapsed) as `name`, and UAV `uav`'s, expanded, as name_uav<uav>."""
+    diagram = build_diagram(scenario)
+    return {name: stable_ids(diagram.GetGraphvizString(max_depth=1)),
+            f"{name}_uav{uav}": stable_ids(
+                diagram.GetSubsystemByName(f"uav{uav}").GetGraphvizString())}
 
 
 def diagram_sources() -> dict[str, str]:
-    """name -> GraphViz source, with Drake's system ids made stable: the coordination-only
-    diagram of paper_simulation, the transport diagram of paper_experiment (top level,
-    sub-diagrams collapsed) and one UAV of each, expanded."""
-    coordination = build_diagram(load_scenario("paper_simulation"))
-    transport = build_diagram(load_scenario("paper_experiment"))
-    sources = {
-        "paper_simulation": coordination.GetGraphvizString(max_depth=1),
-        "paper_simulation_uav2": coordination.GetSubsystemByName("uav2").GetGraphvizString(),
-        "paper_experiment": transport.GetGraphvizString(max_depth=1),
-        "paper_experiment_uav1": transport.GetSubsystemByName("uav1").GetGraphvizString(),
-    }
-    return {name: stable_ids(text) for name, text in sources.items()}
+    """The diagrams committed in diagrams/: the coordination of paper_simulation (and its
+    UAV 2) and the transport of paper_experiment (and its UAV 1)."""
+    return scenario_sources("paper_simulation", load_scenario("paper_simulation"), uav=2) \
+        | scenario_sources("paper_experiment", load_scenario("paper_experiment"), uav=1)
 
 
 def stable_ids(dot: str) -> str:
@@ -45,10 +46,15 @@ def stable_ids(dot: str) -> str:
     return "\n".join(out[:-1])
 
 
-def export_diagrams(out: Path) -> int:
+def export_diagrams(out: Path, scenario: str | Path | None = None,
+                    overrides: dict[str, str] | None = None) -> int:
+    """Writes the .dot files (and .svg, with GraphViz) of `scenario` (a bundled name or a
+    file, with `overrides`), or of the committed diagrams if None, into `out`."""
+    sources = diagram_sources() if scenario is None else scenario_sources(
+        scenario_path(scenario).stem, load_scenario(scenario, overrides=overrides))
     out.mkdir(parents=True, exist_ok=True)
     dot = shutil.which("dot")
-    for name, text in diagram_sources().items():
+    for name, text in sources.items():
         (out / f"{name}.dot").write_text(text)
         if dot:
             subprocess.run([dot, "-Tsvg", str(out / f"{name}.dot"), "-o", str(out / f"{name}.svg")],

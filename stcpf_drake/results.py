@@ -21,14 +21,20 @@ and for a transport scenario also
 
 and on a lossy network, packets.csv: every packet on every link, sent, lost or delivered,
 its delay, and whether the receiver discarded it as older than the one it held.
+
+A results folder holds one run: `prepare_folder` clears the files of the run before it
+(those its summary.json lists, by their names only), and refuses files of the project's
+names that no summary lists unless forced. `load_run` and `load_outcome` read a folder back.
 """
 from __future__ import annotations
 
 import copy
+import csv
 import dataclasses
 import io
 import json
 import os
+import traceback
 from pathlib import Path
 from typing import Callable
 
@@ -37,16 +43,31 @@ from pydrake.common.yaml import yaml_load
 
 from .analysis.metrics import max_disagreement, summary
 from .analysis.transport import transport_summary
-from .scenario import Scenario
+from .provenance import provenance
+from .scenario import Scenario, ScenarioError, load_scenario
 from .simulation import Run, simulate
+
+COORDINATION_FIGURES = ("fig4_gamma.png", "fig5_broadcasts.png")
+TRANSPORT_FIGURES = ("fig7_path_derivative.png", "fig8_path_3d.png", "fig9_10_consensus.png",
+                     "fig11_mu.png", "fig12_broadcasts.png", "fig13_formation_error.png")
+# Every name the project writes into a results folder; nothing else is ever removed.
+OUTPUT_FILES = ("events.csv", "summary.json", "timeseries.npz", "scenario.yaml", "physics.npz",
+                "cable_events.csv", "table1.md", "packets.csv", "replay.html") \
+    + COORDINATION_FIGURES + TRANSPORT_FIGURES
 
 
 @dataclasses.dataclass
 class Outcome:
+    """A run with what its results folder holds beside it."""
+
     run: Run
     reference: Run | None       # the continuous protocol on the same team, for Fig. 4
-    summary: dict
+    summary: dict               # summary.json
     replay_html: str | None = None
+
+
+class FolderError(ValueError):
+    """A results folder that cannot be written or read; the message says why and what to do."""
 
 
 def continuous_reference(scenario: Scenario) -> Scenario:
@@ -70,9 +91,58 @@ def other_check(scenario: Scenario) -> Scenario:
     return other
 
 
+def _ours(name: str) -> bool:
+    """A file name the project writes, or the temporary name of one being written."""
+    return name in OUTPUT_FILES or (name.startswith(".") and name.endswith(".partial")
+                                    and name[1:-len(".partial")] in OUTPUT_FILES)
+
+
+def _previous_files(out: Path) -> list[str] | None:
+    """The files that the run in `out` wrote, from its summary.json; None if there is no
+    summary of a run there."""
+    try:
+        previous = json.loads((out / "summary.json").read_text())
+    except (OSError, ValueError):
+        return None
+    if not isinstance(previous, dict) or "status" not in previous or "scenario" not in previous:
+        return None
+    listed = previous.get("files", OUTPUT_FILES)   # older summaries have no list
+    return [name for name in listed if name in OUTPUT_FILES] + ["summary.json"]
+
+
+def prepare_folder(out_dir: str | Path, *, force: bool = False) -> list[str]:
+    """Makes `out_dir` ready for a new run and returns the names of the files removed: those
+    the previous run there wrote (its summary.json lists them), and the temporary files of
+    an interrupted write. Files of the project's names that no summary lists (a run killed
+    before its summary) are removed only with `force`, else FolderError. Files of any
+    other name are never touched."""
+    out = Path(out_dir)
+    if not out.is_dir():
+        if out.exists():
+            raise FolderError(f"{out} is a file, not a folder; give another --out")
+        return []
+    present = {p.name for p in out.iterdir() if p.is_file() and _ours(p.name)}
+    listed = set(_previous_files(out) or ())
+    stray = sorted(n for n in present - listed if not n.endswith(".partial"))
+    if stray and not force:
+        raise FolderError(
+            f"{out} holds {', '.join(stray)}, of the names this package writes, but no "
+            "summary.json of a run lists them; move them away, choose another --out, or "
+            "give --force to replace them")
+    removed = sorted(present)
+    for name in removed:
+        (out / name).unlink()
+    return removed
+
+
 def run_scenario(scenario: Scenario, out_dir: str | Path | None = None, *,
-                 progress: Callable[[float, float], None] | None = None) -> Outcome:
-    """Runs a scenario and, if out_dir is given, writes its results there."""
+                 progress: Callable[[float, float], None] | None = None,
+                 force: bool = False, command: str | None = None) -> Outcome:
+    """Runs a scenario and, if out_dir is given, writes its results there (replacing the
+    run written there before: see `prepare_folder`, and `force`). `command` is recorded
+    in the summary's provenance."""
+    if out_dir is not None:
+        prepare_folder(out_dir, force=force)
     meshcat = None
     if scenario.transport is not None and scenario.transport.meshcat:
         from .visualization import make_meshcat
@@ -100,6 +170,7 @@ def run_scenario(scenario: Scenario, out_dir: str | Path | None = None, *,
         from .analysis.network import packet_summary
         result["packets"] = packet_summary(run)
     result["scenario"] = yaml_load(data=scenario.to_yaml())
+    result["provenance"] = provenance(command)
     outcome = Outcome(run, reference, result, meshcat.StaticHtml() if meshcat else None)
     if out_dir is not None:
         write_results(out_dir, outcome)
@@ -140,14 +211,41 @@ def table_one_markdown(summary: dict) -> str:
     return "\n".join(lines) + "\n"
 
 
-def _save_figures(out: Path, figures):
+def figures(outcome: Outcome) -> list[tuple[str, Callable]]:
+    """(file name, function drawing the figure) for the figures of a run: Figs. 4-5, or
+    Figs. 7-13 for a transport run."""
+    from .analysis import plots, transport_plots as tp
+    run = outcome.run
+    if run.physics is None:
+        makers = [lambda: plots.figure_gamma(run, outcome.reference),
+                  lambda: plots.figure_broadcasts(run)]
+        return list(zip(COORDINATION_FIGURES, makers))
+    makers = [lambda: tp.figure_path_derivative(run), lambda: tp.figure_path_3d(run),
+              lambda: tp.figure_consensus(run), lambda: tp.figure_mu(run),
+              lambda: plots.figure_broadcasts(run), lambda: tp.figure_errors(run)]
+    return list(zip(TRANSPORT_FIGURES, makers))
+
+
+def write_figures(out_dir: str | Path, outcome: Outcome) -> list[str]:
+    """Draws the run's figures into `out_dir` (each written atomically); returns their names."""
     import matplotlib.pyplot as plt
-    for name, make in figures:
+    names = []
+    for name, make in figures(outcome):
         fig = make()
         buffer = io.BytesIO()
         fig.savefig(buffer, format="png", dpi=120)
         plt.close(fig)
-        _atomic_write(out / name, buffer.getvalue())
+        _atomic_write(Path(out_dir) / name, buffer.getvalue())
+        names.append(name)
+    return names
+
+
+def _write_summary(out: Path, summary: dict):
+    """summary.json, written last: a summary.json present means the rest is complete. It
+    lists the project's files in the folder, which are the run's (see prepare_folder)."""
+    summary["files"] = sorted(p.name for p in out.iterdir() if p.name in OUTPUT_FILES
+                              and p.name != "summary.json")
+    _atomic_write(out / "summary.json", (json.dumps(summary, indent=2) + "\n").encode())
 
 
 def write_results(out_dir: str | Path, outcome: Outcome) -> Path:
@@ -176,17 +274,84 @@ def write_results(out_dir: str | Path, outcome: Outcome) -> Path:
     if outcome.replay_html is not None:
         _atomic_write(out / "replay.html", outcome.replay_html.encode())
     if run.scenario.output.figures:
-        from .analysis import plots, transport_plots as tp
-        figures = [("fig4_gamma.png", lambda: plots.figure_gamma(run, outcome.reference)),
-                   ("fig5_broadcasts.png", lambda: plots.figure_broadcasts(run))]
-        if run.physics is not None:
-            figures = [("fig7_path_derivative.png", lambda: tp.figure_path_derivative(run)),
-                       ("fig8_path_3d.png", lambda: tp.figure_path_3d(run)),
-                       ("fig9_10_consensus.png", lambda: tp.figure_consensus(run)),
-                       ("fig11_mu.png", lambda: tp.figure_mu(run)),
-                       ("fig12_broadcasts.png", lambda: plots.figure_broadcasts(run)),
-                       ("fig13_formation_error.png", lambda: tp.figure_errors(run))]
-        _save_figures(out, figures)
-    # Written last: a summary.json present means the rest is complete.
-    _atomic_write(out / "summary.json", (json.dumps(outcome.summary, indent=2) + "\n").encode())
+        write_figures(out, outcome)
+    _write_summary(out, outcome.summary)
     return out
+
+
+def write_failure(out_dir: str | Path, scenario: Scenario, error: BaseException,
+                  command: str | None = None) -> Path:
+    """The summary.json of a run that raised: status `failed`, the error as its reason and
+    its traceback, beside whatever the run had written."""
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    _atomic_write(out / "scenario.yaml", scenario.to_yaml().encode())
+    _write_summary(out, {
+        "status": "failed", "reason": f"{type(error).__name__}: {error}",
+        "traceback": "".join(traceback.format_exception(error)),
+        "scenario": yaml_load(data=scenario.to_yaml()), "provenance": provenance(command)})
+    return out
+
+
+def _read(out: Path, name: str):
+    path = out / name
+    if not path.is_file():
+        raise FolderError(f"{out} holds no complete run: {name} is missing"
+                          + ("" if (out / "summary.json").exists() else
+                             " (a results folder of `stcpf-drake run` has a summary.json)"))
+    if name.endswith(".json"):
+        return json.loads(path.read_text())
+    if name.endswith(".npz"):
+        with np.load(path) as data:
+            return {key: data[key] for key in data.files}
+    return path.read_text()
+
+
+def load_outcome(folder: str | Path) -> Outcome:
+    """A results folder read back: the Run rebuilt from its files (bit for bit the values
+    saved), the continuous reference of Fig. 4 if it was run, and summary.json."""
+    out = Path(folder)
+    summary_ = _read(out, "summary.json")
+    if summary_.get("status") == "failed" and "traceback" in summary_:
+        raise FolderError(f"{out} holds a run that failed before it produced results: "
+                          f"{summary_['reason']}")
+    try:
+        scenario = load_scenario(out / "scenario.yaml")
+    except ScenarioError as error:
+        raise FolderError(f"{out}/scenario.yaml: {error}") from None
+    series = _read(out, "timeseries.npz")
+    continuous = {"t": series.pop("continuous_t", None), "gamma": series.pop("continuous_gamma",
+                                                                            None)}
+    broadcasts = [None if count is None else np.zeros((0, 2)) for count in summary_["broadcasts"]]
+    events = {}
+    for row in csv.DictReader(io.StringIO(_read(out, "events.csv"))):
+        events.setdefault(int(row["uav"]) - 1, []).append((float(row["time"]), float(row["gamma"])))
+    for i, rows in events.items():
+        broadcasts[i] = np.array(rows)
+    run = Run(scenario=scenario, status=summary_["status"], message=summary_["reason"] or "",
+              t_end=summary_["sim_time_s"], wall_time=summary_["wall_time_s"],
+              broadcasts=broadcasts, final_gamma=np.array(summary_["final_gamma"]),
+              series=series, dwell_imposed=summary_["dwell_imposed_at"],
+              statistics=summary_["simulator"],
+              physics=_read(out, "physics.npz") if scenario.transport is not None else None)
+    reference = None
+    if continuous["t"] is not None:
+        ref = continuous_reference(scenario)
+        reference = Run(scenario=ref, status="completed", message="", t_end=float(
+            continuous["t"][-1]), wall_time=0.0, broadcasts=[None] * run.n,
+            final_gamma=continuous["gamma"][:, -1], series=continuous,
+            dwell_imposed=[None] * run.n, statistics={})
+    return Outcome(run, reference, summary_)
+
+
+def replot(folder: str | Path) -> list[str]:
+    """Redraws the figures of a results folder from its files; returns their names."""
+    outcome = load_outcome(folder)
+    names = write_figures(folder, outcome)
+    _write_summary(Path(folder), outcome.summary)     # its list of files
+    return names
+
+
+def load_run(folder: str | Path) -> Run:
+    """The Run a results folder holds (see `load_outcome`)."""
+    return load_outcome(folder).run

@@ -316,10 +316,15 @@ class Scenario:
         return yaml_dump_typed(self)
 
 
+def bundled(folder: str) -> list[str]:
+    """Names of the YAML files the package ships in `folder` (scenarios, studies)."""
+    files = (resources.files("stcpf_drake") / folder).iterdir()
+    return sorted(p.name[:-5] for p in files if p.name.endswith(".yaml"))
+
+
 def bundled_scenarios() -> list[str]:
     """Names of the scenarios shipped with the package."""
-    folder = resources.files("stcpf_drake") / "scenarios"
-    return sorted(p.name[:-5] for p in folder.iterdir() if p.name.endswith(".yaml"))
+    return bundled("scenarios")
 
 
 def resolve_file(name_or_path: str | Path, folder: str) -> Path | None:

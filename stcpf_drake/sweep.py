@@ -1,13 +1,18 @@
 """Parameter sweeps: a base scenario run over a grid or a random sample of overlays.
 
 Each run needs only its scenario, sent as YAML text, not a Drake object, so any process
-pool can take it: local processes by default, or Dask distributed (`engine: dask`, with a
-scheduler address or a local cluster on 127.0.0.1). Rows are appended to the table as the
-runs finish, one whole line each, keyed by a hash of the run's overlay, so re-running a
+pool can take it: local worker processes by default, or Dask distributed (`engine: dask`,
+with a scheduler address or a local cluster on 127.0.0.1). Rows are appended to the table as
+the runs finish, one whole line each, keyed by a hash of the run's overlay, so re-running a
 sweep skips what is done and the table ends with exactly one row per point.
+
+A point that raises (or whose worker dies) is a row with status `failed` and the error as
+its `reason`; the other points run. A rerun skips failed rows too, unless asked to retry
+them. Ctrl-C stops the local workers at once: the rows finished by then are in the table.
 
 A sweep file:
 
+    description: "what the study shows"   # optional, listed by `stcpf-drake studies`
     base: paper_simulation             # a bundled scenario or a path
     overrides: {network.model: lossy}  # applied to every run (optional)
     grid:                              # every combination (or `random`, below)
@@ -21,25 +26,32 @@ A sweep file:
 from __future__ import annotations
 
 import csv
+import ctypes
 import hashlib
 import io
 import itertools
 import json
+import multiprocessing
+import multiprocessing.connection
 import os
+import signal
 import sys
 import time
-from concurrent.futures import ProcessPoolExecutor, as_completed
+from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 import numpy as np
 from pydrake.common.yaml import yaml_load
 
 from .analysis.metrics import summary
-from .scenario import Scenario, ScenarioError, load_scenario, resolve_file
+from .scenario import Scenario, ScenarioError, bundled, load_scenario, resolve_file
 from .simulation import simulate
+from .tables import aligned
 
-SWEEP_KEYS = {"base", "overrides", "grid", "random", "workers", "engine", "scheduler"}
-METRICS = ("status", "broadcasts_total", "broadcasts", "max_disagreement", "final_gamma_mean",
+SWEEP_KEYS = {"description", "base", "overrides", "grid", "random", "workers", "engine",
+              "scheduler"}
+FAILED = "failed"
+METRICS = ("status", "reason", "broadcasts_total", "broadcasts", "max_disagreement", "final_gamma_mean",
            "min_inter_event", "packets_lost", "sim_time_s", "wall_time_s")
 
 
@@ -70,7 +82,7 @@ def metrics_row(scenario_yaml: str) -> dict:
         from .analysis.network import packet_summary
         lost = packet_summary(run)["lost"]
     gaps = [g for g in s["min_inter_event"] if g is not None]
-    return {"status": s["status"],
+    return {"status": s["status"], "reason": s["reason"],
             "broadcasts_total": None if None in counts else sum(counts),
             "broadcasts": " ".join(map(str, counts)),
             "max_disagreement": s["max_disagreement"],
@@ -83,12 +95,17 @@ def _text(value) -> str:
     return json.dumps(value) if isinstance(value, str) else repr(value)
 
 
+def bundled_studies() -> dict[str, str]:
+    """name -> description of the studies shipped with the package."""
+    return {name: load_sweep(name).get("description", "") for name in bundled("studies")}
+
+
 def sweep_path(name_or_path: str | Path) -> Path:
-    """A bundled study (delay_loss, scaling) or a sweep file."""
+    """A bundled study (see `bundled_studies()`) or a sweep file."""
     path = resolve_file(name_or_path, "studies")
     if path is None:
         raise ScenarioError(f"no sweep file {str(name_or_path)!r} and no bundled study of "
-                            "that name (delay_loss, scaling)")
+                            f"that name; bundled: {', '.join(bundled('studies'))}")
     return path
 
 
@@ -148,66 +165,244 @@ def _scenario_text(sweep: dict, overlay: dict) -> str:
     return load_scenario(sweep["base"], overrides=overrides).to_yaml()
 
 
-def _done(table: Path) -> set[str]:
-    """Run ids already in the table; a trailing half line (a killed sweep) is dropped."""
+def read_table(table: str | Path) -> list[dict]:
+    """The rows of a sweep table; a trailing half line (a sweep killed mid-write) is
+    dropped from the file."""
+    table = Path(table)
     if not table.exists():
-        return set()
+        return []
     text = table.read_text()
     if text and not text.endswith("\n"):
         text = text[:text.rfind("\n") + 1]
         table.write_text(text)
-    return {row["run_id"] for row in csv.DictReader(io.StringIO(text))}
+    return list(csv.DictReader(io.StringIO(text)))
+
+
+def _csv_line(values) -> str:
+    line = io.StringIO()
+    csv.writer(line, lineterminator="\n").writerow(["" if v is None else v for v in values])
+    return line.getvalue()
+
+
+def _rewrite(table: Path, columns: list[str], rows: list[dict]):
+    """Writes the table anew (atomically) with `columns`, e.g. after dropping rows."""
+    temporary = table.with_name(f".{table.name}.partial")
+    temporary.write_text(_csv_line(columns) + "".join(
+        _csv_line([row.get(c) for c in columns]) for row in rows))
+    os.replace(temporary, table)
+
+
+def failed_row(reason: str) -> dict:
+    """The row of a point that could not run to the end of its simulation."""
+    return dict.fromkeys(METRICS) | {"status": FAILED, "reason": reason}
+
+
+def point_row(scenario_yaml: str) -> dict:
+    """metrics_row, or a failed row with the error as its reason: one point's error
+    does not stop the others."""
+    try:
+        return metrics_row(scenario_yaml)
+    except Exception as error:           # anything a point raises is that point's result
+        return failed_row(f"{type(error).__name__}: {error}")
+
+
+def _describe_point(overlay: dict) -> str:
+    return ", ".join(f"{k}={v}" for k, v in overlay.items())
+
+
+def _counts(row: dict) -> str:
+    """The broadcasts of a row: per UAV for up to four UAVs, else the total."""
+    per_uav = str(row.get("broadcasts") or "").split()
+    if not per_uav:
+        return ""
+    return " / ".join(per_uav) if len(per_uav) <= 4 else f"{row['broadcasts_total']} in all"
+
+
+def table_text(path: str | Path, table: str | Path) -> str:
+    """A sweep's table as aligned text, one line per point in the sweep's order (points
+    not run yet left out): its inputs, status, broadcasts, max |gamma_i - gamma_j| over
+    the last 10 % and wall time."""
+    overlays = points(load_sweep(path))
+    rows = {r["run_id"]: r for r in read_table(table)}
+    keys = list(dict.fromkeys(k for o in overlays for k in o))
+    header = keys + ["status", "broadcasts", "max disagreement", "wall (s)"]
+    lines = []
+    for overlay in overlays:
+        row = rows.get(run_id(overlay))
+        if row is None:
+            continue
+        spread = row["max_disagreement"]
+        lines.append([str(overlay[k]) for k in keys] + [
+            row["status"], _counts(row), f"{float(spread):.3g}" if spread else "",
+            f"{float(row['wall_time_s']):.1f}" if row["wall_time_s"] else ""])
+    return aligned(header, lines)
 
 
 def run_sweep(path: str | Path, out: str | Path, *, workers: int | None = None,
               engine: str | None = None, scheduler: str | None = None,
-              stream=sys.stderr) -> Path:
-    """Runs (or resumes) a sweep and returns its table, out/sweep.csv."""
+              retry_failed: bool = False, stream=None) -> Path:
+    """Runs (or resumes) a sweep and returns its table, out/sweep.csv.
+
+    A rerun skips the points the table holds, failed ones too unless `retry_failed`
+    (their rows are then replaced). A point that raises is a row with status `failed`
+    and the error as its reason. A KeyboardInterrupt (Ctrl-C; the command line turns a
+    SIGTERM into one) stops the workers at once and propagates; every row finished by
+    then is in the table. Progress goes to `stream` (default: stderr).
+    """
+    stream = stream or sys.stderr
     sweep = load_sweep(path)
     overlays = points(sweep)
     keys = list(dict.fromkeys(k for o in overlays for k in o))
     texts = {run_id(o): (o, _scenario_text(sweep, o)) for o in overlays}   # validates all
+    workers = workers or sweep.get("workers") or os.cpu_count() or 1
+    if not isinstance(workers, int) or workers < 1:
+        raise ScenarioError(f"workers = {workers!r}: a whole number >= 1")
+    engine = engine or sweep.get("engine", "local")
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     table = out / "sweep.csv"
     columns = ["run_id"] + keys + list(METRICS)
-    done = _done(table)
+    rows = read_table(table)
+    retried = [r for r in rows if retry_failed and r["status"] == FAILED]
+    header = table.read_text().partition("\n")[0] if table.exists() else None
+    if retried or header != _csv_line(columns).rstrip("\n"):
+        rows = [r for r in rows if r not in retried]
+        _rewrite(table, columns, rows)
+    done = {r["run_id"] for r in rows} & set(texts)
     todo = [rid for rid in texts if rid not in done]
-    if not table.exists():
-        table.write_text(",".join(columns) + "\n")
-    workers = workers or sweep.get("workers") or os.cpu_count() or 1
-    engine = engine or sweep.get("engine", "local")
-    stream.write(f"sweep: {len(texts)} points, {len(done & set(texts))} done, {len(todo)} to run "
-                 f"on {workers} {engine} workers\n")
+    stream.write(f"sweep: {len(texts)} points, {len(done)} done, {len(todo)} to run "
+                 + (f"({len(retried)} failed before, run again) " if retried else "")
+                 + f"on {workers} {engine} worker{'s' if workers > 1 else ''}\n")
     start = time.perf_counter()
 
     def record(rid, metrics, k):
         overlay = texts[rid][0]
         row = [rid] + [overlay.get(key, "") for key in keys] + [metrics[m] for m in METRICS]
-        line = io.StringIO()
-        csv.writer(line).writerow(["" if v is None else v for v in row])
         with open(table, "a") as f:                       # one whole line per write
-            f.write(line.getvalue())
+            f.write(_csv_line(row))
             f.flush()
             os.fsync(f.fileno())
-        stream.write(f"  [{k}/{len(todo)}] {rid} {metrics['status']} "
+        outcome = metrics["status"]
+        if metrics["status"] == FAILED:
+            outcome += f": {metrics['reason']}"
+        elif _counts(metrics):
+            outcome += f", broadcasts {_counts(metrics)}"
+        stream.write(f"  [{k}/{len(todo)}] {_describe_point(overlay)}: {outcome} "
                      f"({time.perf_counter() - start:.1f} s)\n")
         stream.flush()
 
+    tasks = [(rid, texts[rid][1]) for rid in todo]
     if engine == "dask":
-        _run_dask(todo, texts, record, workers, scheduler or sweep.get("scheduler"))
-    elif workers == 1:
-        for k, rid in enumerate(todo, start=1):
-            record(rid, metrics_row(texts[rid][1]), k)
+        _run_dask(tasks, record, workers, scheduler or sweep.get("scheduler"))
     else:
-        with ProcessPoolExecutor(max_workers=workers) as pool:
-            futures = {pool.submit(metrics_row, texts[rid][1]): rid for rid in todo}
-            for k, future in enumerate(as_completed(futures), start=1):
-                record(futures[future], future.result(), k)
+        _run_local(tasks, record, workers)
     return table
 
 
-def _run_dask(todo, texts, record, workers, scheduler):
+def _worker(connection, parent: int):
+    """One worker process: runs the points it is sent until told to stop. Ctrl-C is the
+    parent's to handle (it reaches the whole process group), and the worker dies with
+    its parent, however that ends."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    signal.pthread_sigmask(signal.SIG_UNBLOCK, STOP_SIGNALS)
+    if sys.platform == "linux":
+        ctypes.CDLL(None).prctl(PR_SET_PDEATHSIG, signal.SIGKILL)
+    if os.getppid() != parent:
+        return
+    while True:
+        try:
+            task = connection.recv()
+        except EOFError:
+            return
+        if task is None:
+            return
+        rid, text = task
+        connection.send((rid, point_row(text)))
+
+
+STOP_SIGNALS = {signal.SIGINT, signal.SIGTERM}
+PR_SET_PDEATHSIG = 1
+
+
+class _Workers:
+    """Worker processes, each running at most one point; `stop` ends them at once."""
+
+    def __init__(self):
+        self._context = multiprocessing.get_context()
+        self.busy = {}            # connection -> (process, run id)
+        self._idle = []           # (process, connection)
+
+    def _start(self):
+        parent, child = self._context.Pipe()
+        # No stop signal may reach the worker before it has set its own handlers.
+        signal.pthread_sigmask(signal.SIG_BLOCK, STOP_SIGNALS)
+        try:
+            process = self._context.Process(target=_worker, args=(child, os.getpid()),
+                                            daemon=True)
+            process.start()
+        finally:
+            signal.pthread_sigmask(signal.SIG_UNBLOCK, STOP_SIGNALS)
+        child.close()
+        return process, parent
+
+    def send(self, rid: str, text: str):
+        """Gives a point to an idle worker, started if there is none."""
+        process, connection = self._idle.pop() if self._idle else self._start()
+        connection.send((rid, text))
+        self.busy[connection] = (process, rid)
+
+    def _receive(self, connection):
+        process, rid = self.busy.pop(connection)
+        try:
+            result = connection.recv()
+        except (EOFError, OSError):
+            process.join()
+            return rid, failed_row(f"its worker process died (exit code {process.exitcode})")
+        self._idle.append((process, connection))
+        return result
+
+    def finished(self):
+        """Waits until some points end and yields (run id, row) for each."""
+        sentinels = {process.sentinel: c for c, (process, _) in self.busy.items()}
+        ready = multiprocessing.connection.wait(list(self.busy) + list(sentinels))
+        for connection in {sentinels.get(r, r) for r in ready}:
+            yield self._receive(connection)
+
+    def drain(self):
+        """The rows that workers have sent already, without waiting."""
+        for connection in [c for c in self.busy if c.poll()]:
+            yield self._receive(connection)
+
+    def stop(self):
+        workers = self._idle + [(p, c) for c, (p, _) in self.busy.items()]
+        for process, connection in workers:
+            connection.close()
+            process.terminate()
+        for process, _ in workers:
+            process.join()
+        self._idle, self.busy = [], {}
+
+
+def _run_local(tasks, record, workers):
+    pool, queue, k = _Workers(), list(reversed(tasks)), 0
+    try:
+        while queue or pool.busy:
+            while queue and len(pool.busy) < workers:
+                pool.send(*queue.pop())
+            for rid, row in pool.finished():
+                k += 1
+                record(rid, row, k)
+    except KeyboardInterrupt:
+        for rid, row in pool.drain():
+            k += 1
+            record(rid, row, k)
+        raise
+    finally:
+        pool.stop()
+
+
+def _run_dask(tasks, record, workers, scheduler):
     try:
         from dask.distributed import Client, LocalCluster, as_completed as dask_completed
     except ImportError:
@@ -216,10 +411,16 @@ def _run_dask(todo, texts, record, workers, scheduler):
     cluster = None if scheduler else LocalCluster(
         n_workers=workers, threads_per_worker=1, processes=True, host="127.0.0.1",
         dashboard_address=None)
-    with Client(scheduler or cluster) as client:
-        futures = {client.submit(metrics_row, texts[rid][1], key=f"run-{rid}"): rid
-                   for rid in todo}
-        for k, future in enumerate(dask_completed(futures), start=1):
-            record(futures[future], future.result(), k)
-    if cluster is not None:
-        cluster.close()
+    try:
+        with Client(scheduler or cluster) as client:
+            futures = {client.submit(point_row, text, key=f"run-{rid}"): rid
+                       for rid, text in tasks}
+            for k, future in enumerate(dask_completed(futures), start=1):
+                try:
+                    row = future.result()
+                except Exception as error:     # a worker lost by the cluster
+                    row = failed_row(f"{type(error).__name__}: {error}")
+                record(futures[future], row, k)
+    finally:
+        if cluster is not None:
+            cluster.close()

@@ -1,9 +1,14 @@
 import csv
 import json
+import subprocess
+import sys
+from pathlib import Path
 
 import numpy as np
 
 from stcpf_drake.cli import EXIT_BAD_INPUT, EXIT_STOPPED, main
+from stcpf_drake.scenario import bundled_scenarios
+from stcpf_drake.sweep import bundled_studies
 
 SUMMARY_KEYS = {"broadcasts", "final_gamma", "max_disagreement", "min_inter_event", "tau_inf",
                 "sim_time_s", "wall_time_s", "scenario", "status"}
@@ -42,3 +47,31 @@ def test_chattering_run_stops_with_a_message_and_keeps_its_results(tmp_path, cap
     summary = json.loads((out / "summary.json").read_text())
     assert summary["status"] == "stopped" and "UAV" in summary["reason"]
     assert summary["sim_time_s"] < 30.0
+
+
+def test_a_transport_run_shows_no_drake_warning_about_deformable_contact(tmp_path):
+    process = subprocess.run(
+        [sys.executable, "-m", "stcpf_drake.cli", "run", "paper_experiment", "--out",
+         str(tmp_path), "--no-figures", "--set", "duration=3.0",
+         "--set", "team.start_times=[0.5, 1.0, 1.5]"], capture_output=True, text=True)
+    assert process.returncode == 0, process.stderr
+    assert "WARNING" not in process.stderr and "half spaces" not in process.stderr
+
+
+def test_diagrams_of_a_scenario_of_ones_own(tmp_path, capsys):
+    mine = tmp_path / "mine.yaml"
+    mine.write_text("team: {start_times: [0.0, 1.0, 2.0, 3.0], "
+                    "edges: [[1, 2], [2, 3], [3, 4]]}\n")
+    assert main(["diagrams", str(mine), "--out", str(tmp_path / "d")]) == 0
+    top = (tmp_path / "d" / "mine.dot").read_text()
+    assert "uav4" in top and "uav5" not in top
+    assert (tmp_path / "d" / "mine_uav1.dot").read_text().startswith("digraph")
+    assert main(["diagrams", "no_such", "--out", str(tmp_path / "e")]) == EXIT_BAD_INPUT
+    assert "bundled" in capsys.readouterr().err
+
+
+def test_the_readme_names_every_bundled_scenario_and_study():
+    readme = (Path(__file__).resolve().parent.parent / "README.md").read_text()
+    bundled = readme[readme.index("Bundled scenarios"):].split("\n\n")[0]
+    for name in bundled_scenarios() + list(bundled_studies()):
+        assert f"`{name}`" in bundled, name

@@ -1,11 +1,15 @@
 """Parameter sweeps: one row per point, resumable, local processes or Dask."""
 import csv
+import multiprocessing
+import os
+import signal
 import subprocess
 import sys
 import time
 
 import pytest
 
+from stcpf_drake.cli import EXIT_BAD_INPUT, EXIT_STOPPED, main
 from stcpf_drake.scenario import ScenarioError
 from stcpf_drake.sweep import load_sweep, points, run_sweep
 
@@ -93,3 +97,167 @@ def test_every_point_of_a_bundled_study_is_a_valid_scenario(study):
     sweep = load_sweep(study)
     for overlay in points(sweep):
         _scenario_text(sweep, overlay)      # raises ScenarioError on a bad point
+
+
+QUICK_AND_SLOW = """
+base: paper_simulation
+overrides: {output.compare_continuous: false}
+grid:
+  duration: [12.0, 13.0, 3000.0, 3001.0]
+workers: 2
+"""
+needs_fork = pytest.mark.skipif(multiprocessing.get_start_method() != "fork",
+                                reason="the workers must inherit the patched function")
+
+
+def children(pid: int) -> list[int]:
+    return [int(p) for p in open(f"/proc/{pid}/task/{pid}/children").read().split()]
+
+
+def alive(pid: int) -> bool:
+    try:
+        return open(f"/proc/{pid}/stat").read().split(")")[-1].split()[0] != "Z"
+    except FileNotFoundError:
+        return False
+
+
+def start_sweep(tmp_path, *extra):
+    path = tmp_path / "s.yaml"
+    path.write_text(QUICK_AND_SLOW)
+    out = tmp_path / "out"
+    process = subprocess.Popen([sys.executable, "-m", "stcpf_drake.cli", "sweep", str(path),
+                                "--out", str(out), *extra], stdout=subprocess.PIPE,
+                               stderr=subprocess.PIPE, text=True)
+    deadline = time.time() + 120
+    while time.time() < deadline and len(rows(out / "sweep.csv") if (out / "sweep.csv").exists()
+                                         else []) < 2:
+        time.sleep(0.1)
+    workers = children(process.pid)
+    assert len(workers) == 2 and all(alive(w) for w in workers)   # on the 3000 s points
+    return process, workers, out
+
+
+@pytest.mark.parametrize("stop", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
+def test_a_stop_signal_ends_the_workers_at_once_and_keeps_the_finished_rows(tmp_path, stop):
+    process, workers, out = start_sweep(tmp_path)
+    process.send_signal(stop)
+    _, err = process.communicate(timeout=60)
+    assert process.returncode == 130
+    assert "Traceback" not in err and "interrupted" in err
+    deadline = time.time() + 10
+    while time.time() < deadline and any(alive(w) for w in workers):
+        time.sleep(0.05)
+    assert not any(alive(w) for w in workers)
+    got = rows(out / "sweep.csv")
+    assert sorted(r["duration"] for r in got) == ["12.0", "13.0"]    # the 3000 s ones never end
+    assert all(r["status"] == "completed" for r in got)
+
+
+def test_a_killed_sweep_leaves_no_worker_behind(tmp_path):
+    process, workers, out = start_sweep(tmp_path)
+    process.kill()
+    process.communicate(timeout=60)
+    deadline = time.time() + 10
+    while time.time() < deadline and any(alive(w) for w in workers):
+        time.sleep(0.05)
+    assert not any(alive(w) for w in workers)
+
+
+def fail_at(duration: float, how):
+    """metrics_row, but a point of the given duration fails `how`."""
+    from stcpf_drake import sweep
+
+    original = sweep.metrics_row
+
+    def patched(text):
+        if f"duration: {duration}" in text:
+            how()
+        return original(text)
+    return patched
+
+
+def raise_error():
+    raise ValueError("an error inside the point")
+
+
+@needs_fork
+def test_a_point_that_raises_is_a_failed_row_and_the_others_run(tmp_path, monkeypatch, capsys):
+    from stcpf_drake import sweep
+    monkeypatch.setattr(sweep, "metrics_row", fail_at(8.0, raise_error))
+    path = tmp_path / "s.yaml"            # four points: two of 8 s (they fail), two of 12 s
+    path.write_text(GRID.replace("coordination.k: [0.5, 1.0]", "duration: [8.0, 12.0]")
+                    .replace("[0.3, 0.5, 0.8]", "[0.3, 0.5]"))
+    out = tmp_path / "out"
+    assert main(["sweep", str(path), "--out", str(out), "--workers", "2"]) == EXIT_STOPPED
+    captured = capsys.readouterr()
+    got = {(r["coordination.trigger.alpha"], r["duration"]): r for r in rows(out / "sweep.csv")}
+    assert len(got) == 4
+    for alpha in ("0.3", "0.5"):
+        assert got[alpha, "8.0"]["status"] == "failed"
+        assert got[alpha, "8.0"]["reason"] == "ValueError: an error inside the point"
+        assert got[alpha, "12.0"]["status"] == "completed"
+    assert "2 points failed" in captured.err and "Traceback" not in captured.err
+    assert "coordination.trigger.alpha=0.3, duration=8.0: failed: ValueError" in captured.err
+    table = captured.out.splitlines()
+    assert table[0].split() == ["coordination.trigger.alpha", "duration", "status",
+                                "broadcasts", "max", "disagreement", "wall", "(s)"]
+    assert [line.split()[:3] for line in table[1:5]] == [
+        ["0.3", "8.0", "failed"], ["0.3", "12.0", "completed"], ["0.5", "8.0", "failed"],
+        ["0.5", "12.0", "completed"]]
+    # A rerun keeps the failed rows; --retry-failed runs them again (now they work).
+    assert main(["sweep", str(path), "--out", str(out)]) == EXIT_STOPPED
+    assert "0 to run" in capsys.readouterr().err
+    monkeypatch.undo()
+    assert main(["sweep", str(path), "--out", str(out), "--retry-failed"]) == 0
+    assert "2 to run (2 failed before, run again)" in capsys.readouterr().err
+    again = rows(out / "sweep.csv")
+    assert len(again) == 4 and all(r["status"] == "completed" for r in again)
+
+
+@needs_fork
+def test_a_worker_that_dies_is_a_failed_row_and_is_replaced(tmp_path, monkeypatch):
+    from stcpf_drake import sweep
+    monkeypatch.setattr(sweep, "metrics_row",
+                        fail_at(12.0, lambda: os.kill(os.getpid(), signal.SIGKILL)))
+    path = tmp_path / "s.yaml"
+    path.write_text(GRID.replace("coordination.k: [0.5, 1.0]", "duration: [12.0, 13.0]"))
+    got = rows(run_sweep(path, tmp_path / "out", workers=2))
+    assert len(got) == 6
+    dead = [r for r in got if r["duration"] == "12.0"]
+    assert all(r["status"] == "failed" and "exit code -9" in r["reason"] for r in dead)
+    assert all(r["status"] == "completed" for r in got if r["duration"] == "13.0")
+
+
+def test_zero_workers_is_an_error(tmp_path, capsys):
+    path = tmp_path / "s.yaml"
+    path.write_text(GRID)
+    with pytest.raises(SystemExit) as exit_:
+        main(["sweep", str(path), "--workers", "0"])
+    assert exit_.value.code == EXIT_BAD_INPUT
+    assert "at least 1" in capsys.readouterr().err
+
+
+def test_a_table_of_other_columns_is_rewritten_and_its_rows_kept(tmp_path):
+    path = tmp_path / "s.yaml"
+    path.write_text(GRID)
+    out = tmp_path / "out"
+    table = run_sweep(path, out, workers=2)
+    first = rows(table)
+    old = [{k: v for k, v in r.items() if k != "reason"} for r in first[:3]]
+    with open(table, "w") as f:                   # as written before the `reason` column
+        writer = csv.DictWriter(f, fieldnames=list(old[0]))
+        writer.writeheader()
+        writer.writerows(old)
+    run_sweep(path, out, workers=2)
+    got = rows(table)
+    assert "reason" in got[0] and len(got) == 6
+    assert [r["run_id"] for r in got[:3]] == [r["run_id"] for r in old]
+
+
+def test_the_bundled_studies_are_listed(capsys):
+    assert main(["studies"]) == 0
+    listed = capsys.readouterr().out
+    assert "delay_loss" in listed and "scaling" in listed
+    with pytest.raises(SystemExit):
+        main(["sweep", "--help"])
+    assert "delay_loss" in capsys.readouterr().out

@@ -1,4 +1,5 @@
 # The experiment's timing under 0-300 ms of delay and 0-50 % packet loss.
+description: "the experiment's timing under 0-300 ms of delay and 0-50 % packet loss (16 runs)"
 base: experiment_timing
 overrides: {network.model: lossy, network.seed: 1}
 grid:
