@@ -37,8 +37,15 @@ class ScenarioError(ValueError):
 
 @dataclasses.dataclass
 class GenerateConfig:
-    """A generated team of `size` UAVs: start times uniform in [0, start_spread] and a
-    `graph` (path, ring, complete, random_geometric with `radius`), both from `seed`."""
+    """A generated team (`team.generate`).
+
+    size: the number of UAVs, 2 to 1000.
+    graph: path, ring, complete or random_geometric (points uniform in the unit square,
+      joined when closer than `radius`); it must be connected.
+    radius: the random geometric graph's radius.
+    start_spread: start times are drawn uniform in [0, start_spread] s.
+    seed: seeds the start times and the random geometric graph.
+    """
 
     size: int = 10
     graph: str = "ring"
@@ -49,8 +56,13 @@ class GenerateConfig:
 
 @dataclasses.dataclass
 class TeamConfig:
-    """The UAVs (one start time each; ids are 1-based) and their graph. With `generate`,
-    start_times and edges are generated (and replace any given)."""
+    """The team (`team`); UAV ids are 1-based in every output.
+
+    start_times: t_start^i of eq. (2), one per UAV, s (2 to 1000 UAVs).
+    edges: the undirected communication graph as pairs of ids; it must be connected.
+    generate: a GenerateConfig; when given, start_times and edges are generated from it
+      (and replace any given).
+    """
 
     start_times: list[float] = dataclasses.field(default_factory=lambda: [2.0, 4.0, 7.0])
     edges: list[list[int]] = dataclasses.field(default_factory=lambda: [[1, 2], [2, 3]])
@@ -59,14 +71,18 @@ class TeamConfig:
 
 @dataclasses.dataclass
 class TriggerConfig:
-    """The threshold of eq. (5).
+    """The triggering law of eq. (5) (`coordination.trigger`).
 
-    law: as_printed (alpha, beta; absolute t), restarting_clock (alpha, beta;
-    t - t_k, the clock of eq. 14), seyboth (c0 + c1 exp(-rate t)) or dynamic (Yi et al.
-    2019: sigma, theta, delta, eta0 and beta).
+    law: as_printed (alpha / sqrt(l_ii) exp(-beta t / 2), absolute t), restarting_clock
+      (the same with t - t_k, the clock of eq. 14), seyboth (c0 + c1 exp(-rate t)) or
+      dynamic (Yi et al. 2019: sigma, theta, delta, eta0 and beta).
+    alpha, beta: the threshold's alpha > 0 and beta > 0 (beta also of the dynamic law).
+    c0, c1, rate: the Seyboth threshold c0 + c1 exp(-rate t), c0, c1 >= 0.
     dwell: a minimum time between two broadcasts of one UAV, s (0 for none).
-    check: `witness` (continuous time, isolated by the Simulator) or
-    `control_tick` (evaluated every `tick` seconds, as the experiment ran it).
+    sigma, theta, delta, eta0: the dynamic law's parameters (eta0: its initial eta_i).
+    check: `witness` (continuous time, isolated by the Simulator) or `control_tick`
+      (evaluated every `tick` s, as the experiment ran it).
+    tick: the control tick, s.
     """
 
     law: str = "restarting_clock"
@@ -86,8 +102,12 @@ class TriggerConfig:
 
 @dataclasses.dataclass
 class ChatteringConfig:
-    """What to do when one UAV broadcasts faster than max_rate (per second,
-    counted over `window` seconds): stop the run, or impose `dwell` from then on."""
+    """Chattering (`coordination.chattering`): a UAV broadcasting faster than `max_rate`
+    per second, counted over `window` s.
+
+    max_rate: broadcasts per second; window: s (max_rate * window >= 1).
+    action: `stop` the run with a message, or impose `dwell` (s) from then on (recorded).
+    """
 
     max_rate: float = 100.0
     window: float = 0.5
@@ -97,8 +117,14 @@ class ChatteringConfig:
 
 @dataclasses.dataclass
 class CoordinationConfig:
-    """The consensus protocol: continuous (eq. 3, gain k = k_c), periodic
-    (broadcast every `period` s) or self_triggered (eqs. 4-5, `trigger`)."""
+    """The consensus protocol (`coordination`).
+
+    protocol: continuous (eq. 3), periodic (every `period` s) or self_triggered (eqs. 4-5).
+    k: k of eq. (4), or k_c of eq. (3) for the continuous protocol.
+    period: the broadcast period of the periodic protocol, s.
+    trigger: the TriggerConfig of the self-triggered protocol.
+    chattering: the ChatteringConfig of the self-triggered protocol.
+    """
 
     protocol: str = "self_triggered"
     k: float = 0.5
@@ -109,9 +135,13 @@ class CoordinationConfig:
 
 @dataclasses.dataclass
 class OutputConfig:
-    """log_period: sampling of the time series, s (0: every Simulator step,
-    which includes the instant before and after every event).
-    compare_continuous: also run the continuous protocol for Fig. 4."""
+    """What a run records (`output`).
+
+    log_period: sampling of the time series, s (0: every Simulator step, which includes
+      the instant before and after every event).
+    compare_continuous: also run the continuous protocol on the same team for Fig. 4.
+    figures: draw the PNG figures.
+    """
 
     log_period: float = 0.0
     compare_continuous: bool = True
@@ -120,11 +150,14 @@ class OutputConfig:
 
 @dataclasses.dataclass
 class QuadrotorConfig:
-    """A DJI Matrice 210 class quadrotor (X configuration, four rotors).
+    """A DJI Matrice 210 class quadrotor, X configuration, four rotors
+    (`transport.quadrotor`).
 
-    Rotor thrust limit: thrust_to_weight * max_takeoff_mass * g / 4 per rotor.
-    yaw_moment_ratio: rotor drag torque per newton of thrust (m).
-    attachment: the cable's attachment point below the body origin (m).
+    mass: kg; wheelbase: the rotor-to-rotor diagonal, m.
+    max_takeoff_mass, thrust_to_weight: each rotor's thrust limit is
+      thrust_to_weight * max_takeoff_mass * g / 4 (max_takeoff_mass > mass).
+    yaw_moment_ratio: rotor drag torque per newton of thrust, m.
+    attachment: the cable's attachment point below the body origin, m.
     """
 
     mass: float = 4.6
@@ -137,9 +170,14 @@ class QuadrotorConfig:
 
 @dataclasses.dataclass
 class PayloadConfig:
-    """A solid sphere; `point_mass` ties every cable to its centre, otherwise cable i is
-    tied `attach_radius` from the top centre toward UAV i. `start`: `ground` (at rest on
-    the ground, as in Section V) or `hanging` (at rest on taut cables under the UAVs)."""
+    """The payload, a solid sphere (`transport.payload`).
+
+    mass: kg; radius: m.
+    point_mass: tie every cable to its centre; otherwise cable i is tied `attach_radius`
+      (m, <= radius) from the top centre toward UAV i.
+    start: `ground` (at rest on the ground, as in Section V) or `hanging` (at rest on
+      taut cables under the UAVs).
+    """
 
     mass: float = 1.7
     radius: float = 0.15
@@ -150,9 +188,13 @@ class PayloadConfig:
 
 @dataclasses.dataclass
 class CableConfig:
-    """A tension-only rope. The default is a 4 mm braided nylon (polyamide) rope:
-    E = 2 GPa effective, EA = 25 kN, so 1.8 kN/m over 14 m; damping as a fraction of
-    critical for the payload's share; it breaks at `breaking_strain`."""
+    """A tension-only rope, one per UAV (`transport.cable`). The default is a 4 mm braided
+    nylon (polyamide) rope: E = 2 GPa effective, EA = 25 kN, so 1.8 kN/m over 14 m.
+
+    length, diameter: m; youngs_modulus: Pa.
+    damping_ratio: damping as a fraction of critical for the payload's share.
+    breaking_strain: the strain (d - L) / L at which it breaks.
+    """
 
     length: float = 14.0
     diameter: float = 0.004
@@ -163,8 +205,13 @@ class CableConfig:
 
 @dataclasses.dataclass
 class PathConfig:
-    """The mission path of Section V starting at [0, 0, start_altitude]; `ramp` is the
-    printed cosine ramp or the exact raised cosine."""
+    """The mission path of Section V (`transport.path`).
+
+    start_altitude: the path starts at [0, 0, start_altitude], m.
+    ramp: `printed` (the speed ramps as printed, cos(2 (gamma - a) / pi)) or
+      `raised_cosine` (the exact half period over 5 s).
+    radius: the radius of the circle the path turns on, m.
+    """
 
     start_altitude: float = 12.3
     ramp: str = "printed"
@@ -173,11 +220,16 @@ class PathConfig:
 
 @dataclasses.dataclass
 class ControlConfig:
-    """Path following (Problem 1). The outer loop runs every `period` s:
-    v_cmd = dp_d/dgamma * dgamma/dt + position_gain * (p_d - p), at most max_speed.
-    The inner loop, every `inner_period` s, tracks v_cmd with a PI velocity loop over a
-    geometric SO(3) attitude controller (Lee et al. 2010) of natural frequency
-    `attitude_frequency` (rad/s) and damping ratio `attitude_damping`."""
+    """Path following, Problem 1 (`transport.control`).
+
+    period, position_gain, max_speed: the outer loop runs every `period` s:
+      v_cmd = dp_d/dgamma * dgamma/dt + position_gain * (p_d - p), at most max_speed m/s.
+    inner_period, velocity_gain, velocity_integral_gain, max_tilt_deg: the inner loop,
+      every `inner_period` s (<= period), tracks v_cmd with a PI velocity loop, its tilt
+      limited to max_tilt_deg (< 80),
+    attitude_frequency, attitude_damping: over a geometric SO(3) attitude controller
+      (Lee et al. 2010) of this natural frequency (rad/s) and damping ratio.
+    """
 
     period: float = 0.1
     position_gain: float = 0.8
@@ -192,9 +244,15 @@ class ControlConfig:
 
 @dataclasses.dataclass
 class WindConfig:
-    """A steady wind plus first-order (Dryden-like) gusts of standard deviation
-    `gust_intensity` and time constant `gust_time_constant`, seeded; the force on a body
-    is drag_area * |w - v| (w - v), with drag_area = rho Cd A / 2 (kg/m)."""
+    """Wind (`transport.wind`): the force on a body is drag_area * |w - v| (w - v), with
+    drag_area = rho Cd A / 2 (kg/m).
+
+    mean: the steady wind [x, y, z], m/s.
+    gust_intensity, gust_time_constant: first-order (Dryden-like) gusts of this standard
+      deviation (m/s) and time constant (s).
+    uav_drag_area, payload_drag_area: kg/m.
+    seed: seeds the gusts.
+    """
 
     mean: list[float] = dataclasses.field(default_factory=lambda: [0.0, 0.0, 0.0])
     gust_intensity: float = 0.0
@@ -213,7 +271,16 @@ def _default_plant_config() -> MultibodyPlantConfig:
 
 @dataclasses.dataclass
 class TransportConfig:
-    """The tethered transport of Section V in a MultibodyPlant."""
+    """The tethered transport of Section V in a MultibodyPlant (`transport`; absent: the
+    coordination alone).
+
+    plant: Drake's MultibodyPlantConfig (time_step, contact_model, ...).
+    quadrotor, payload, cable, path, control, wind: the QuadrotorConfig, PayloadConfig,
+      CableConfig, PathConfig, ControlConfig and WindConfig.
+    formation: the offsets r_i of eq. (1), one [x, y, z] per UAV, m.
+    meshcat: record the flight and save replay.html.
+    min_altitude: a UAV lower than this ends the run, m.
+    """
 
     plant: MultibodyPlantConfig = dataclasses.field(default_factory=_default_plant_config)
     quadrotor: QuadrotorConfig = dataclasses.field(default_factory=QuadrotorConfig)
@@ -234,7 +301,12 @@ class TransportConfig:
 
 @dataclasses.dataclass
 class BurstLossConfig:
-    """Gilbert-Elliott loss: a two-state chain per link, stepped once per packet."""
+    """Gilbert-Elliott loss (`network.burst`): a good/bad chain per link, stepped once per
+    packet.
+
+    p_good_to_bad, p_bad_to_good: the chain's transition probabilities.
+    loss_good, loss_bad: the loss probability in each state.
+    """
 
     p_good_to_bad: float = 0.05
     p_bad_to_good: float = 0.3
@@ -244,10 +316,15 @@ class BurstLossConfig:
 
 @dataclasses.dataclass
 class NetworkConfig:
-    """The links between the UAVs. model: `ideal` (the paper: instant, lossless) or `lossy`:
-    every packet on a link is lost with probability `loss` (or by the `burst` chain), and
-    otherwise arrives `delay` + U[0, jitter) seconds after it was sent. Draws are seeded
-    by `seed`, the link and the packet's count, so a run is reproducible."""
+    """The links between the UAVs (`network`).
+
+    model: `ideal` (the paper: instant, lossless) or `lossy`.
+    delay, jitter: with `lossy`, a packet arrives delay + U[0, jitter) s after it was sent.
+    loss: with `lossy`, the probability that a link loses a packet, or
+    burst: a BurstLossConfig for bursts of loss.
+    seed: the draws are a function of it, the link and the packet's count, so a run is
+      reproducible.
+    """
 
     model: str = "ideal"
     delay: float = 0.0
@@ -259,7 +336,8 @@ class NetworkConfig:
 
 @dataclasses.dataclass
 class RadioFailure:
-    """UAV `uav` (1-based) stops broadcasting at time `at`; it still receives."""
+    """A radio failure: UAV `uav` (1-based) stops broadcasting at time `at` (s); it still
+    receives."""
 
     uav: int = 1
     at: float = 0.0
@@ -267,7 +345,7 @@ class RadioFailure:
 
 @dataclasses.dataclass
 class CableBreak:
-    """Cable `cable` (1-based, UAV i's) breaks at time `at`."""
+    """A cable break: cable `cable` (1-based, UAV i's) breaks at time `at` (s)."""
 
     cable: int = 1
     at: float = 0.0
@@ -275,8 +353,13 @@ class CableBreak:
 
 @dataclasses.dataclass
 class FaultsConfig:
-    """Faults to inject. `on_cable_break`: continue (the run reports the break and goes on)
-    or stop (the run ends there, as failed)."""
+    """Faults to inject (`faults`).
+
+    radio_failures: a list of RadioFailure.
+    cable_breaks: a list of CableBreak (transport only).
+    on_cable_break: continue (the run reports the break and goes on) or stop (the run
+      ends there, as failed).
+    """
 
     radio_failures: list[RadioFailure] = dataclasses.field(default_factory=list)
     cable_breaks: list[CableBreak] = dataclasses.field(default_factory=list)
@@ -290,7 +373,18 @@ def _default_simulator_config() -> SimulatorConfig:
 
 @dataclasses.dataclass
 class Scenario:
-    """One run. The defaults are the simulation of Section IV."""
+    """One run; the defaults are the simulation of Section IV. Load one with
+    `load_scenario`; every key can be overridden (`--set key.path=value`).
+
+    description: a line shown by `stcpf-drake scenarios`.
+    duration: the simulated time, s.
+    team: a TeamConfig; coordination: a CoordinationConfig; network: a NetworkConfig.
+    simulator: Drake's SimulatorConfig (integration_scheme, max_step_size, accuracy, ...);
+      the accuracy is also the context's: the witness window is 0.01 * accuracy s.
+    output: an OutputConfig.
+    transport: a TransportConfig for the physics of Section V, or None.
+    faults: a FaultsConfig.
+    """
 
     description: str = ""
     duration: float = 30.0
