@@ -31,6 +31,7 @@ import hashlib
 import io
 import itertools
 import json
+import logging
 import multiprocessing
 import multiprocessing.connection
 import os
@@ -51,8 +52,8 @@ from .tables import aligned
 SWEEP_KEYS = {"description", "base", "overrides", "grid", "random", "workers", "engine",
               "scheduler"}
 FAILED = "failed"
-METRICS = ("status", "reason", "broadcasts_total", "broadcasts", "max_disagreement", "final_gamma_mean",
-           "min_inter_event", "packets_lost", "sim_time_s", "wall_time_s")
+METRICS = ("status", "reason", "broadcasts_total", "broadcasts", "max_disagreement",
+           "final_gamma_mean", "min_inter_event", "packets_lost", "sim_time_s", "wall_time_s")
 
 
 def run_yaml(scenario_yaml: str) -> dict:
@@ -410,7 +411,7 @@ def _run_dask(tasks, record, workers, scheduler):
                             "'stcpf-drake[dask]'") from None
     cluster = None if scheduler else LocalCluster(
         n_workers=workers, threads_per_worker=1, processes=True, host="127.0.0.1",
-        dashboard_address=None)
+        dashboard_address=None, silence_logs=logging.ERROR)
     try:
         with Client(scheduler or cluster) as client:
             futures = {client.submit(point_row, text, key=f"run-{rid}"): rid
