@@ -300,6 +300,10 @@ def run_sweep(path: str | Path, out: str | Path, *, workers: int | None = None,
     return table
 
 
+STOP_SIGNALS = {signal.SIGINT, signal.SIGTERM}
+PR_SET_PDEATHSIG = 1          # prctl(2): the signal a process gets when its parent dies
+
+
 def _worker(connection, parent: int):
     """One worker process: runs the points it is sent until told to stop. Ctrl-C is the
     parent's to handle (it reaches the whole process group), and the worker dies with
@@ -321,9 +325,6 @@ def _worker(connection, parent: int):
         rid, text = task
         connection.send((rid, point_row(text)))
 
-
-STOP_SIGNALS = {signal.SIGINT, signal.SIGTERM}
-PR_SET_PDEATHSIG = 1
 
 
 class _Workers:

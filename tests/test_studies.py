@@ -1,6 +1,7 @@
 """The bundled studies at their full defaults, against the exact event-driven solution
 (tests/exact_reference.py) and the statistics of the packet losses they draw."""
 import math
+from concurrent.futures import ProcessPoolExecutor
 
 import numpy as np
 import pytest
@@ -10,18 +11,9 @@ from stcpf_drake import load_scenario
 from stcpf_drake.sweep import _scenario_text, load_sweep, points, read_table, run_id, run_sweep
 
 
-def study(name, tmp_path):
-    """Each point's overlay, scenario and table row, after running the study as shipped."""
-    table = run_sweep(name, tmp_path / name)
-    sweep = load_sweep(name)
-    rows = {r["run_id"]: r for r in read_table(table)}
-    overlays = points(sweep)
-    assert len(rows) == len(overlays)
-    return [(o, load_scenario(None, data=_scenario_text(sweep, o)), rows[run_id(o)])
-            for o in overlays]
-
-
-def exact(scenario, delay=0.0):
+def exact(scenario_yaml: str, delay: float = 0.0):
+    """Broadcasts per UAV and final gamma of the exact solution of a scenario."""
+    scenario = load_scenario(None, data=scenario_yaml)
     c = scenario.coordination
     events, gamma = solve(scenario.team.start_times, scenario.team.edges, c.k,
                           scenario.duration, threshold_function(
@@ -30,20 +22,37 @@ def exact(scenario, delay=0.0):
     return [len(e) for e in events], gamma
 
 
+def study(name, tmp_path, references):
+    """(overlay, scenario, table row, exact solution or None) for each point of a bundled
+    study run as shipped; `references(overlay)` gives the exact solution's delay, or None
+    for no exact solution. The exact solutions are computed on another process while the
+    study runs (its largest point leaves a core idle for minutes)."""
+    sweep = load_sweep(name)
+    texts = [(o, _scenario_text(sweep, o)) for o in points(sweep)]
+    with ProcessPoolExecutor(max_workers=1) as pool:
+        futures = [None if references(o) is None else pool.submit(exact, text, references(o))
+                   for o, text in texts]
+        rows = {r["run_id"]: r for r in read_table(run_sweep(name, tmp_path / name))}
+        assert len(rows) == len(texts)
+        return [(o, load_scenario(None, data=text), rows[run_id(o)],
+                 None if f is None else f.result()) for (o, text), f in zip(texts, futures)]
+
+
 def per_uav(row):
     return [int(b) for b in row["broadcasts"].split()]
 
 
 @pytest.mark.slow
 def test_the_delay_loss_study(tmp_path):
-    points_ = study("delay_loss", tmp_path)
+    # without loss, a delayed network is the exact solution with that delay
+    points_ = study("delay_loss", tmp_path,
+                    lambda o: o["network.delay"] if o["network.loss"] == 0.0 else None)
     assert len(points_) == 16
-    for overlay, scenario, row in points_:
+    for overlay, scenario, row, reference in points_:
         assert row["status"] == "completed", row
         counts = per_uav(row)
-        if overlay["network.loss"] == 0.0:
-            # without loss, a delayed network is the exact solution with that delay
-            want, gamma = exact(scenario, delay=overlay["network.delay"])
+        if reference is not None:
+            want, gamma = reference
             assert counts == want, overlay
             assert float(row["final_gamma_mean"]) == pytest.approx(gamma.mean(), abs=1e-6)
             assert float(row["max_disagreement"]) >= np.ptp(gamma) - 1e-6
@@ -59,16 +68,18 @@ def test_the_delay_loss_study(tmp_path):
 
 @pytest.mark.slow
 def test_the_scaling_study(tmp_path):
-    points_ = study("scaling", tmp_path)
-    assert {(o["team.generate.size"], o["team.generate.graph"]) for o, _, _ in points_} == {
+    # The 100-UAV random geometric team (about 11 500 broadcasts) would take the exact
+    # solution over ten minutes: it is checked for its status and counts only.
+    points_ = study("scaling", tmp_path, lambda o: None if (
+        o["team.generate.size"], o["team.generate.graph"]) == (100, "random_geometric") else 0.0)
+    assert {(o["team.generate.size"], o["team.generate.graph"]) for o, *_ in points_} == {
         (n, g) for n in (3, 10, 30, 100) for g in ("ring", "random_geometric")}
-    for overlay, scenario, row in points_:
+    for overlay, scenario, row, reference in points_:
         assert row["status"] == "completed", row
         counts = per_uav(row)
         assert len(counts) == overlay["team.generate.size"] and min(counts) >= 1
-        if (overlay["team.generate.size"], overlay["team.generate.graph"]) == \
-                (100, "random_geometric"):
-            continue            # about 10 000 broadcasts: minutes for the exact solution
-        want, gamma = exact(scenario)
+        if reference is None:
+            continue
+        want, gamma = reference
         assert counts == want, overlay
         assert float(row["final_gamma_mean"]) == pytest.approx(gamma.mean(), abs=1e-6)
