@@ -146,16 +146,52 @@ class PayloadConfig:
 
 
 @dataclasses.dataclass
+class Reel:
+    """A cable reeled at a constant `rate` (m/s, < 0 reels in) from t = `begin` to `end` s,
+    `start` m long before."""
+
+    start: float = 14.0
+    rate: float = 0.0
+    begin: float = 0.0
+    end: float = math.inf
+
+
+CABLE_MODELS = ("massless", "beads")
+
+
+@dataclasses.dataclass
 class CableConfig:
     """A tension-only rope. The default is a 4 mm braided nylon (polyamide) rope:
-    E = 2 GPa effective, EA = 25 kN, so 1.8 kN/m over 14 m; damping as a fraction of
-    critical for the payload's share; it breaks at `breaking_strain`."""
+    E = 2 GPa effective, EA = 25 kN, so 1.8 kN/m over 14 m, 10 g/m; damping as a fraction
+    of critical for the payload's share at the initial length; it breaks at
+    `breaking_strain`.
 
-    length: float = 14.0
+    length: m, or a schedule: a list of [t, L] points (joined linearly, held before the
+    first and after the last) or a `!Reel {start, rate, begin, end}`; `rope_length` is the
+    rope the winch holds (null: the length at t = 0).
+    model: `massless` (one spring-damper) or `beads` (`segments` point-mass beads of
+    `density` kg/m in all, joined by segments + 1 tension-only spring-dampers with the
+    same EA and damping per unit length)."""
+
+    length: typing.Union[list[list[float]], float, int, Reel] = 14.0
     diameter: float = 0.004
     youngs_modulus: float = 2.0e9
     damping_ratio: float = 0.1
     breaking_strain: float = 0.15
+    model: str = "massless"
+    segments: int = 8
+    density: float = 0.010
+    rope_length: typing.Optional[float] = None
+
+    @property
+    def initial_length(self) -> float:
+        """The length at t = 0 (NaN for a schedule too malformed to tell)."""
+        if isinstance(self.length, Reel):
+            return self.length.start
+        if isinstance(self.length, list):
+            first = self.length[0] if self.length else None
+            return float(first[1]) if isinstance(first, list) and len(first) == 2 else math.nan
+        return float(self.length)
 
 
 @dataclasses.dataclass
@@ -403,7 +439,7 @@ def generate_team(scenario: Scenario) -> Scenario:
 def regular_polygon(n: int, transport) -> list[list[float]]:
     """n formation offsets on a circle whose chords to neighbours are 12 m, like the paper's
     triangle, capped so every cable can still lift the payload."""
-    radius = min(6.0 / math.sin(math.pi / n), 0.6 * transport.cable.length)
+    radius = min(6.0 / math.sin(math.pi / n), 0.6 * transport.cable.initial_length)
     return [[radius * math.sin(2 * math.pi * i / n), radius * math.cos(2 * math.pi * i / n), 0.0]
             for i in range(n)]
 

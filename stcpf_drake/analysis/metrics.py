@@ -73,7 +73,8 @@ def summary(run: Run) -> dict:
         "tau_inf": tau_inf(run),
         "dwell_imposed_at": run.dwell_imposed,
         "zeno": zeno_condition(run.scenario.coordination, run.scenario.graph().rho2),
-        "broadcasts_per_second": None if None in counts else sum(counts) / run.t_end,
+        "broadcasts_per_second": None if None in counts or run.t_end <= 0 else
+        sum(counts) / run.t_end,
         "sim_time_s": float(run.t_end),
         "wall_time_s": float(run.wall_time),
         "simulator": dict(run.statistics),

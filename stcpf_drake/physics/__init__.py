@@ -1,11 +1,13 @@
 """Physics of the tethered transport (Section V): MultibodyPlant, cables, wind."""
-from .aero import AerodynamicDrag, wind_trajectory
-from .cables import Cable, FloatingBodyIndex, TensionOnlyCables, quaternion_to_rotation
-from .plant import (TransportPlant, add_transport_plant, cable_damping, cable_stiffness,
-                    initial_positions, mission_path, payload_attachments)
+from .aero import aerodynamic_drag, wind_trajectory
+from .cables import (BeadCables, BeadChains, Cable, FloatingBodyIndex, Rope, TensionOnlyCables,
+                     quaternion_to_rotation)
+from .plant import (TransportPlant, add_transport_plant, axial_stiffness, cable_damping,
+                    cable_stiffness, initial_positions, mission_path, payload_attachments, rope)
 from .quadrotor import GRAVITY, QuadrotorModel
 
-__all__ = ["AerodynamicDrag", "Cable", "FloatingBodyIndex", "GRAVITY", "QuadrotorModel",
-           "TensionOnlyCables", "TransportPlant", "add_transport_plant", "cable_damping",
-           "cable_stiffness", "initial_positions", "mission_path", "payload_attachments",
-           "quaternion_to_rotation", "wind_trajectory"]
+__all__ = ["BeadCables", "BeadChains", "Cable", "FloatingBodyIndex", "GRAVITY",
+           "QuadrotorModel", "Rope", "TensionOnlyCables", "TransportPlant", "aerodynamic_drag",
+           "add_transport_plant", "axial_stiffness", "cable_damping", "cable_stiffness",
+           "initial_positions", "mission_path", "payload_attachments", "quaternion_to_rotation",
+           "rope", "wind_trajectory"]

@@ -6,43 +6,61 @@ import numpy as np
 from pydrake.systems.framework import Diagram, DiagramBuilder, EventStatus
 from pydrake.systems.primitives import Adder, TrajectorySource, VectorLogSink
 
-from .aero import AerodynamicDrag, wind_trajectory
-from .cables import TensionOnlyCables
-from .plant import TransportPlant, add_transport_plant, cable_damping, cable_stiffness
+from .aero import add_drag, wind_trajectory
+from .cables import BeadCables, BeadChains, Faults, TensionOnlyCables
+from .plant import TransportPlant, add_transport_plant, rope
+from .reel import add_rest_lengths
 
-EXPLODING_SPEED = 200.0
+
+def _cables(physics: TransportPlant, scenario):
+    """The cable system of transport.cable.model, its beads at rest at the plant's start."""
+    plant, transport = physics.plant, scenario.transport
+    nq, nv = plant.num_positions(), plant.num_velocities()
+    faults = Faults(tuple(b.floating_positions_start() + 6 for b in physics.uavs),
+                    transport.min_altitude)
+    common = dict(nq=nq, nv=nv, breaks={b.cable - 1: b.at for b in scenario.faults.cable_breaks},
+                  stop_on_break=scenario.faults.on_cable_break == "stop")
+    cable = transport.cable
+    if cable.model == "massless":
+        return TensionOnlyCables(physics.cables, rope(transport), faults,
+                                 period=transport.plant.time_step, **common)
+    x = plant.GetPositionsAndVelocities(plant.CreateDefaultContext()).tolist()
+    ends = np.array([[c.uav.point(x, nq, c.p_uav)[:3], c.payload.point(x, nq, c.p_payload)[:3]]
+                     for c in physics.cables])
+    chains = BeadChains(len(physics.cables), cable.segments, rope(transport))
+    L = np.full(len(physics.cables), cable.initial_length)
+    initial = chains.relax(ends, chains.straight(ends, L), L)
+    return BeadCables(physics.cables, rope(transport), faults, beads=cable.segments,
+                      period=transport.plant.time_step, initial=initial, **common)
 
 
 def add_physics(builder: DiagramBuilder, scenario, meshcat=None) -> TransportPlant:
-    """The plant, the cables, the wind and its drag, the loggers of the physics and, given a
-    Meshcat, its replay."""
+    """The plant, the cables and their rest lengths, the wind and its drag, the loggers of
+    the physics and, given a Meshcat, its replay."""
     physics = add_transport_plant(builder, scenario)
     plant, transport = physics.plant, scenario.transport
     nq, nv = plant.num_positions(), plant.num_velocities()
-    cables = builder.AddNamedSystem("cables", TensionOnlyCables(
-        physics.cables, nq=nq, nv=nv, length=transport.cable.length,
-        stiffness=cable_stiffness(transport.cable), damping=cable_damping(transport),
-        period=transport.plant.time_step,
-        breaks={b.cable - 1: b.at for b in scenario.faults.cable_breaks},
-        stop_on_break=scenario.faults.on_cable_break == "stop"))
+    cables = builder.AddNamedSystem("cables", _cables(physics, scenario))
+    lengths = add_rest_lengths(builder, transport.cable, len(physics.uavs), scenario.duration)
+    builder.Connect(lengths, cables.GetInputPort("rest_lengths"))
     wind = builder.AddNamedSystem("wind", TrajectorySource(
         wind_trajectory(transport.wind, scenario.duration)))
-    drag = builder.AddNamedSystem("drag", AerodynamicDrag(
-        physics.uav_index + [physics.payload_index],
+    drag = add_drag(
+        builder, physics.uav_index + [physics.payload_index],
         [transport.wind.uav_drag_area] * len(physics.uavs) + [transport.wind.payload_drag_area],
-        nq=nq, nv=nv))
+        nq=nq, nv=nv, state=plant.get_state_output_port(), wind=wind.get_output_port())
     disturbances = builder.AddNamedSystem("disturbances", Adder(2, nv))
     builder.Connect(plant.get_state_output_port(), cables.GetInputPort("state"))
-    builder.Connect(plant.get_state_output_port(), drag.GetInputPort("state"))
-    builder.Connect(wind.get_output_port(), drag.GetInputPort("wind"))
     builder.Connect(cables.GetOutputPort("generalized_forces"), disturbances.get_input_port(0))
-    builder.Connect(drag.GetOutputPort("generalized_forces"), disturbances.get_input_port(1))
+    builder.Connect(drag, disturbances.get_input_port(1))
     builder.Connect(disturbances.get_output_port(),
                     plant.get_applied_generalized_force_input_port())
     period = scenario.output.log_period
     for name, port in (("plant_log", plant.get_state_output_port()),
                        ("tension_log", cables.GetOutputPort("tensions")),
-                       ("stretch_log", cables.GetOutputPort("stretch"))):
+                       ("stretch_log", cables.GetOutputPort("stretch")),
+                       ("rest_length_log", lengths),
+                       ("chain_log", cables.GetOutputPort("chain"))):
         sink = builder.AddNamedSystem(name, VectorLogSink(port.size(), period))
         builder.Connect(port, sink.get_input_port())
     transitions = builder.AddNamedSystem("cable_event_log", VectorLogSink(
@@ -62,16 +80,19 @@ def uav_bodies(plant, n: int):
 
 def collect_physics(scenario, diagram: Diagram, context) -> dict[str, np.ndarray]:
     """The logged physics: "t"; "uav_position" (N, 3, T) and "uav_velocity"; "payload_position"
-    (3, T) and "payload_quaternion" (4, T); "tension" and "stretch" (N, T); "cable_events":
-    (k, 3) rows of (t, cable, taut) for every slack/taut switch; "cable_broken_at" (N): when
-    each cable broke (NaN: never)."""
+    (3, T) and "payload_quaternion" (4, T); "tension" (N, T) at the UAVs and
+    "tension_payload" at the payload; "stretch" and "rest_length" (N, T); "chain"
+    (N, nodes, 3, T): every cable's nodes from the UAV's attachment to the payload's (its
+    beads between); "cable_events": (k, 3) rows of (t, cable, taut) for every switch of a
+    cable between slack and taut (taut: every piece taut); "segment_switches": the switches
+    of single pieces; "cable_broken_at" (N): when each cable broke (NaN: never)."""
     plant = diagram.GetSubsystemByName("plant")
     log = diagram.GetSubsystemByName("plant_log").FindLog(context)
     t, x = log.sample_times(), log.data()
-    nq = plant.num_positions()
+    nq, n = plant.num_positions(), scenario.n
     out = {"t": t}
     positions, velocities = [], []
-    for body in uav_bodies(plant, scenario.n):
+    for body in uav_bodies(plant, n):
         q, v = body.floating_positions_start(), body.floating_velocities_start_in_v()
         positions.append(x[q + 4:q + 7])
         velocities.append(x[nq + v + 3:nq + v + 6])
@@ -79,13 +100,22 @@ def collect_physics(scenario, diagram: Diagram, context) -> dict[str, np.ndarray
     payload = plant.GetBodyByName("payload")
     q = payload.floating_positions_start()
     out["payload_position"], out["payload_quaternion"] = x[q + 4:q + 7], x[q:q + 4]
-    for name in ("tension", "stretch"):
-        out[name] = diagram.GetSubsystemByName(f"{name}_log").FindLog(context).data()
+
+    def logged(name):
+        return diagram.GetSubsystemByName(name).FindLog(context).data()
+    tension = logged("tension_log")
+    out["tension"], out["tension_payload"] = tension[:n], tension[n:]
+    out["stretch"], out["rest_length"] = logged("stretch_log"), logged("rest_length_log")
+    chain = logged("chain_log")
+    out["chain"] = chain.reshape(n, -1, 3, chain.shape[-1])
     modes = diagram.GetSubsystemByName("cable_event_log").FindLog(context)
-    taut, times = modes.data(), modes.sample_times()
+    times = modes.sample_times()
+    pieces = modes.data().reshape(n, -1, len(times))
+    taut = pieces.min(axis=1)
     events = [(times[k], i + 1, taut[i, k]) for k in range(1, taut.shape[1])
-              for i in range(taut.shape[0]) if taut[i, k] != taut[i, k - 1]]
+              for i in range(n) if taut[i, k] != taut[i, k - 1]]
     out["cable_events"] = np.array(events, dtype=float).reshape(-1, 3)
+    out["segment_switches"] = np.abs(np.diff(pieces, axis=-1)).sum(axis=(1, 2))
     cables = diagram.GetSubsystemByName("cables")
     out["cable_broken_at"] = np.array(cables.GetOutputPort("broken").Eval(
         cables.GetMyContextFromRoot(context)))
@@ -93,40 +123,11 @@ def collect_physics(scenario, diagram: Diagram, context) -> dict[str, np.ndarray
 
 
 def fault_monitor(scenario, diagram: Diagram, faults: list[str]):
-    """A Simulator monitor that ends the run, naming what, who and when, if a UAV flies
-    below transport.min_altitude, a cable stretches past its breaking strain, or the
-    plant's state stops being finite. `faults` receives the message."""
-    transport = scenario.transport
-    plant = diagram.GetSubsystemByName("plant")
-    cables = diagram.GetSubsystemByName("cables")
-    heights = [body.floating_positions_start() + 6 for body in uav_bodies(plant, scenario.n)]
-    breaking = transport.cable.breaking_strain * transport.cable.length
-
+    """The Simulator monitor of a transport run. The faults (a UAV below
+    transport.min_altitude, a cable past its breaking strain, a non-finite or exploding
+    plant state) are checked by the cables at every plant step, where the plant's state is
+    at hand (`CableSystem._check`), and end the run with what, who and when; the monitor
+    has nothing left to check."""
     def monitor(root_context):
-        t = root_context.get_time()
-        x = plant.get_state_output_port().Eval(plant.GetMyContextFromRoot(root_context))
-        what = None
-        if not np.all(np.isfinite(x)):
-            what = f"the plant state is not finite at t = {t:.3f} s"
-        elif np.max(np.abs(x[plant.num_positions():])) > EXPLODING_SPEED:
-            what = (f"the plant state is exploding at t = {t:.3f} s: a speed above "
-                    f"{EXPLODING_SPEED:g} (m/s or rad/s)")
-        else:
-            for i, k in enumerate(heights, start=1):
-                if x[k] < transport.min_altitude:
-                    what = (f"UAV {i} is at z = {x[k]:.3f} m, below transport.min_altitude = "
-                            f"{transport.min_altitude} m, at t = {t:.3f} s")
-                    break
-            sub = cables.GetMyContextFromRoot(root_context)
-            stretch = cables.GetOutputPort("stretch").Eval(sub)
-            whole = np.isnan(cables.GetOutputPort("broken").Eval(sub))
-            for i, (s, intact) in enumerate(zip(stretch, whole), start=1):
-                if what is None and intact and s > breaking:
-                    what = (f"cable {i} is stretched {s:.3f} m, past its breaking strain "
-                            f"({transport.cable.breaking_strain:g} of {transport.cable.length} m), "
-                            f"at t = {t:.3f} s")
-        if what is None:
-            return EventStatus.Succeeded()
-        faults.append(what)
-        return EventStatus.ReachedTermination(diagram, what)
+        return EventStatus.Succeeded()
     return monitor

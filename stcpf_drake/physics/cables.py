@@ -1,18 +1,23 @@
-"""Tension-only cables between the quadrotors and the payload."""
+"""Tension-only cables between the quadrotors and the payload: massless, or chains of beads.
+
+Both models read the plant's state and each cable's rest length L(t) (the `rest_lengths`
+input, so a winch can drive it) and give the plant the generalized forces of the ropes.
+The per-step arithmetic of the ends is on Python floats (3-vectors of numpy arrays cost
+more than they compute); the bead chains are advanced together with numpy.
+"""
 from __future__ import annotations
 
 import dataclasses
 import math
 
 import numpy as np
+from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import (EventStatus, LeafSystem, UnrestrictedUpdateEvent,
-                                       WitnessFunctionDirection)
+                                       ValueProducer, WitnessFunctionDirection)
 
+from .quadrotor import GRAVITY
 
-def cross(a, b) -> np.ndarray:
-    """a x b for 3-vectors (numpy's cross is slow on single vectors)."""
-    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2],
-                     a[0] * b[1] - a[1] * b[0]])
+EXPLODING_SPEED = 200.0
 
 
 def quaternion_to_rotation(q) -> np.ndarray:
@@ -32,94 +37,100 @@ class FloatingBodyIndex:
     q: int
     v: int          # into v, i.e. the state index is nq + v
 
-    def point(self, state: np.ndarray, nq: int, p_B: np.ndarray):
-        """World position and velocity of the body-fixed point p_B, and R p_B."""
-        r = quaternion_to_rotation(state[self.q:self.q + 4]) @ p_B
-        w, v = state[nq + self.v:nq + self.v + 3], state[nq + self.v + 3:nq + self.v + 6]
-        return state[self.q + 4:self.q + 7] + r, v + cross(w, r), r
+    def point(self, x: list, nq: int, p_B: tuple) -> tuple:
+        """World position and velocity of the body-fixed point p_B and the lever arm R p_B,
+        nine floats, from the plant's state `x` as a list of floats."""
+        q, v = self.q, nq + self.v
+        w, a, b, c = x[q], x[q + 1], x[q + 2], x[q + 3]
+        s = 2.0 / (w * w + a * a + b * b + c * c)
+        px, py, pz = p_B
+        rx = (1 - s * (b * b + c * c)) * px + s * (a * b - w * c) * py + s * (a * c + w * b) * pz
+        ry = s * (a * b + w * c) * px + (1 - s * (a * a + c * c)) * py + s * (b * c - w * a) * pz
+        rz = s * (a * c - w * b) * px + s * (b * c + w * a) * py + (1 - s * (a * a + b * b)) * pz
+        wx, wy, wz = x[v], x[v + 1], x[v + 2]
+        return (x[q + 4] + rx, x[q + 5] + ry, x[q + 6] + rz,
+                x[v + 3] + wy * rz - wz * ry, x[v + 4] + wz * rx - wx * rz,
+                x[v + 5] + wx * ry - wy * rx, rx, ry, rz)
 
 
 @dataclasses.dataclass(frozen=True)
 class Cable:
     uav: FloatingBodyIndex
     payload: FloatingBodyIndex
-    p_uav: np.ndarray        # attachment in the UAV's frame
-    p_payload: np.ndarray    # attachment in the payload's frame
+    p_uav: tuple        # attachment in the UAV's frame
+    p_payload: tuple    # attachment in the payload's frame
 
 
-# Per cable in the `kinematics` output: d, d', unit vector UAV->payload, both lever arms,
-# and the UAV's attachment point (world).
-KINEMATICS = 14
+@dataclasses.dataclass(frozen=True)
+class Rope:
+    """The rope's material: EA (N), the damping per unit length eta (N s: a piece of length
+    l is a damper of eta / l), the linear density (kg/m) and the breaking strain."""
+
+    axial_stiffness: float
+    damping: float
+    density: float
+    breaking_strain: float
 
 
-class TensionOnlyCables(LeafSystem):
-    """One rope per UAV: tension T = max(0, k (d - L) + c d') while taut (d > L), 0 while
-    slack; it pulls the two attachment points together and never pushes.
+@dataclasses.dataclass(frozen=True)
+class Faults:
+    """What ends a run, checked at every plant step: a UAV below `min_altitude` (its height
+    at these state indices), a speed above EXPLODING_SPEED, a non-finite state."""
 
-    Input `state` (the plant's [q; v]); outputs `generalized_forces` (for the plant's
-    applied generalized force input), `tensions` (N), `stretch` (d - L, N), `taut` (the
-    mode of each cable) and `transitions` ([taut->slack count, slack->taut count, time
-    of the last switch]).
+    heights: tuple
+    min_altitude: float
 
-    The taut/slack mode is discrete state. With a continuous plant (`period` 0) a witness
-    on d - L switches it, so the integrator never steps across the kink; with a discrete
-    plant the mode is updated every plant step (`period`), the resolution the plant has.
-    """
 
-    def __init__(self, cables: list[Cable], *, nq: int, nv: int, length: float,
-                 stiffness: float, damping: float, period: float = 0.0,
-                 breaks: dict[int, float] | None = None, stop_on_break: bool = False):
+def add_wrench(tau: list, body: FloatingBodyIndex, r, f):
+    """Adds the force f applied at lever arm r (world) to the generalized forces tau."""
+    v = body.v
+    tau[v] += r[1] * f[2] - r[2] * f[1]
+    tau[v + 1] += r[2] * f[0] - r[0] * f[2]
+    tau[v + 2] += r[0] * f[1] - r[1] * f[0]
+    tau[v + 3] += f[0]
+    tau[v + 4] += f[1]
+    tau[v + 5] += f[2]
+
+
+class CableSystem(LeafSystem):
+    """What both cable models share: the `state` and `rest_lengths` inputs, the ends of
+    every cable, injected breaks, the fault checks and the slack/taut bookkeeping.
+
+    Outputs `generalized_forces` (for the plant's applied generalized force input),
+    `tensions` (2N: at the UAVs, then at the payload), `stretch` (N: rope length in use
+    minus L), `taut` (the mode of every segment), `transitions` ([taut->slack count,
+    slack->taut count, time of the last switch], over segments), `broken` (when each cable
+    broke, NaN while whole) and `chain` (the world positions of every cable's nodes, from
+    the UAV's attachment to the payload's, 3 per node)."""
+
+    def __init__(self, cables: list[Cable], rope: Rope, faults: Faults, *, nq: int, nv: int,
+                 segments: int, breaks: dict[int, float] | None, stop_on_break: bool):
         super().__init__()
-        self._cables, self._nq, self._nv = cables, nq, nv
-        self._L, self._k, self._c = length, stiffness, damping
-        n = len(cables)
+        self._cables, self._rope, self._faults = cables, rope, faults
+        self._nq, self._nv, self._n = nq, nv, len(cables)
         self._state = self.DeclareVectorInputPort("state", nq + nv)
-        self._taut = self.DeclareDiscreteState(n)
+        self._lengths = self.DeclareVectorInputPort("rest_lengths", self._n)
+        self._taut = self.DeclareDiscreteState(self._n * segments)
         # Injected faults: broken[i] = the time cable i broke (NaN while whole).
-        self._broken = self.DeclareDiscreteState(np.full(n, np.nan))
-        self.DeclareStateOutputPort("broken", self._broken)
+        self._broken = self.DeclareDiscreteState(np.full(self._n, np.nan))
+        self._transitions = self.DeclareDiscreteState(np.array([0.0, 0.0, np.nan]))
+        for name, index in (("taut", self._taut), ("broken", self._broken),
+                            ("transitions", self._transitions)):
+            self.DeclareStateOutputPort(name, index)
         for i, at in (breaks or {}).items():
             self.DeclarePeriodicUnrestrictedUpdateEvent(
                 math.inf, at, lambda context, state, i=i: self._break(context, state, i,
                                                                         stop_on_break))
-        self._transitions = self.DeclareDiscreteState(np.array([0.0, 0.0, np.nan]))
-        self.DeclareStateOutputPort("taut", self._taut)
-        self.DeclareStateOutputPort("transitions", self._transitions)
-        self._kinematics = self.DeclareVectorOutputPort(
-            "kinematics", KINEMATICS * n, self._calc_kinematics,
-            prerequisites_of_calc={self._state.ticket()})
-        self.DeclareVectorOutputPort("generalized_forces", nv, self._calc_forces)
-        self.DeclareVectorOutputPort("tensions", n, self._calc_tensions)
-        self.DeclareVectorOutputPort(
-            "stretch", n, lambda context, output: output.SetFromVector(
-                self._kinematics.Eval(context)[0::KINEMATICS] - self._L))
-        self.DeclareInitializationUnrestrictedUpdateEvent(self._update_modes)
-        self._witnesses = []
-        if period > 0.0:
-            self.DeclarePeriodicUnrestrictedUpdateEvent(period, 0.0, self._update_modes)
-        else:
-            self._witnesses = [
-                self.MakeWitnessFunction(
-                    f"cable {i + 1} taut/slack", WitnessFunctionDirection.kCrossesZero,
-                    lambda context, i=i: self._kinematics.Eval(context)[KINEMATICS * i]
-                    - self._L,
-                    UnrestrictedUpdateEvent(lambda context, event, state:
-                                            self._update_modes(context, state)))
-                for i in range(n)]
 
-    def _calc_kinematics(self, context, output):
-        x = self._state.Eval(context)
-        out = np.empty(KINEMATICS * len(self._cables))
-        for i, cable in enumerate(self._cables):
-            p_a, v_a, r_a = cable.uav.point(x, self._nq, cable.p_uav)
-            p_b, v_b, r_b = cable.payload.point(x, self._nq, cable.p_payload)
-            delta = p_b - p_a
-            d = math.sqrt(delta @ delta)
-            row = out[KINEMATICS * i:KINEMATICS * (i + 1)]
-            row[2:5] = delta / d
-            row[0], row[1] = d, row[2:5] @ (v_b - v_a)
-            row[5:8], row[8:11], row[11:14] = r_a, r_b, p_a
-        output.SetFromVector(out)
+    def _ends(self, x: list) -> list[tuple]:
+        """Per cable: the UAV's attachment and the payload's, each nine floats
+        (position, velocity, lever arm; see FloatingBodyIndex.point)."""
+        nq = self._nq
+        return [(c.uav.point(x, nq, c.p_uav), c.payload.point(x, nq, c.p_payload))
+                for c in self._cables]
+
+    def _whole(self, context) -> list[bool]:
+        return [math.isnan(b) for b in context.get_discrete_state(self._broken).value()]
 
     def _break(self, context, state, i, stop):
         state.get_mutable_discrete_state(self._broken).SetAtIndex(i, context.get_time())
@@ -129,43 +140,348 @@ class TensionOnlyCables(LeafSystem):
                 "(faults.on_cable_break: stop)")
         return EventStatus.Succeeded()
 
-    def _tensions(self, context) -> np.ndarray:
-        k = self._kinematics.Eval(context)
-        d, d_dot = k[0::KINEMATICS], k[1::KINEMATICS]
-        taut = context.get_discrete_state(self._taut).value() > 0.5
-        taut &= np.isnan(context.get_discrete_state(self._broken).value())
-        return np.where(taut & (d > self._L),
-                        np.maximum(0.0, self._k * (d - self._L) + self._c * d_dot), 0.0)
-
-    def _update_modes(self, context, state):
-        d = self._kinematics.Eval(context)[0::KINEMATICS]
-        taut = (d > self._L).astype(float)
+    def _record_modes(self, context, state, taut: list[float]):
+        """Stores the segments' modes and counts their switches."""
         before = context.get_discrete_state(self._taut).value()
-        changed = taut != before
-        if not changed.any():
+        up = down = 0
+        for old, new in zip(before, taut):
+            if old != new:
+                up, down = up + (new > 0.5), down + (new < 0.5)
+        if not (up or down):
             return
         state.get_mutable_discrete_state(self._taut).SetFromVector(taut)
         if context.get_time() > 0.0:
             counts = state.get_mutable_discrete_state(self._transitions)
-            counts.SetAtIndex(0, counts.GetAtIndex(0) + np.sum(changed & (taut == 0)))
-            counts.SetAtIndex(1, counts.GetAtIndex(1) + np.sum(changed & (taut == 1)))
+            counts.SetAtIndex(0, counts.GetAtIndex(0) + down)
+            counts.SetAtIndex(1, counts.GetAtIndex(1) + up)
             counts.SetAtIndex(2, context.get_time())
+
+    def _check(self, context, x: list, strains: list[float]):
+        """A ReachedTermination naming what, who and when, or Succeeded: the plant's state
+        finite and below EXPLODING_SPEED, every UAV above min_altitude, every whole cable
+        within its breaking strain (`strains`: the largest strain of each cable)."""
+        t = context.get_time()
+        what = None
+        speeds = x[self._nq:]
+        if not math.isfinite(sum(x)):
+            what = f"the plant state is not finite at t = {t:.3f} s"
+        elif max(speeds) > EXPLODING_SPEED or -min(speeds) > EXPLODING_SPEED:
+            what = (f"the plant state is exploding at t = {t:.3f} s: a speed above "
+                    f"{EXPLODING_SPEED:g} (m/s or rad/s)")
+        else:
+            limit = self._faults.min_altitude
+            for i, k in enumerate(self._faults.heights, start=1):
+                if x[k] < limit:
+                    what = (f"UAV {i} is at z = {x[k]:.3f} m, below transport.min_altitude = "
+                            f"{limit} m, at t = {t:.3f} s")
+                    break
+        if what is None:
+            strain = self._rope.breaking_strain
+            for i, (e, whole) in enumerate(zip(strains, self._whole(context)), start=1):
+                if whole and e > strain:
+                    what = (f"cable {i} is strained {e:.4f} (stretched {e * 100:.1f} %), "
+                            f"past its breaking strain {strain:g}, at t = {t:.3f} s")
+                    break
+        if what is None:
+            return EventStatus.Succeeded()
+        return EventStatus.ReachedTermination(self, what)
+
+
+# Per cable in the massless cables' cache: d, d', unit vector UAV->payload, both lever arms,
+# and both attachment points (world).
+MASSLESS = 17
+
+
+class TensionOnlyCables(CableSystem):
+    """One massless rope per UAV: tension T = max(0, k (d - L) + c d') while taut (d > L),
+    0 while slack, with k = EA / L and c = eta / L for the rest length L; it pulls the two
+    attachment points together and never pushes. The tension is the same at both ends.
+
+    The taut/slack mode is discrete state. With a continuous plant (`period` 0) a witness
+    on d - L switches it, so the integrator never steps across the kink; with a discrete
+    plant the mode is updated every plant step (`period`), the resolution the plant has.
+    The faults are checked at the same update (every Simulator step with a continuous
+    plant)."""
+
+    def __init__(self, cables: list[Cable], rope: Rope, faults: Faults, *, nq: int, nv: int,
+                 period: float = 0.0, breaks: dict[int, float] | None = None,
+                 stop_on_break: bool = False):
+        super().__init__(cables, rope, faults, nq=nq, nv=nv, segments=1, breaks=breaks,
+                         stop_on_break=stop_on_break)
+        n = self._n
+        self._kinematics = self.DeclareCacheEntry(
+            "kinematics", ValueProducer(allocate=lambda: AbstractValue.Make([]),
+                                        calc=self._calc_kinematics),
+            {self._state.ticket()})
+        self.DeclareVectorOutputPort("generalized_forces", nv, self._calc_forces)
+        self.DeclareVectorOutputPort("tensions", 2 * n, self._calc_tensions)
+        self.DeclareVectorOutputPort("stretch", n, self._calc_stretch)
+        self.DeclareVectorOutputPort("chain", 6 * n, self._calc_chain,
+                                     prerequisites_of_calc={self._state.ticket()})
+        self.DeclareInitializationUnrestrictedUpdateEvent(self._update_modes)
+        self._witnesses = []
+        if period > 0.0:
+            self.DeclarePeriodicUnrestrictedUpdateEvent(period, 0.0, self._update)
+        else:
+            self.DeclarePerStepUnrestrictedUpdateEvent(self._check_step)
+            self._witnesses = [
+                self.MakeWitnessFunction(
+                    f"cable {i + 1} taut/slack", WitnessFunctionDirection.kCrossesZero,
+                    lambda context, i=i: self._kinematics.Eval(context)[MASSLESS * i]
+                    - self._lengths.Eval(context)[i],
+                    UnrestrictedUpdateEvent(lambda context, event, state:
+                                            self._update_modes(context, state)))
+                for i in range(n)]
+
+    def _calc_kinematics(self, context, value):
+        out = []
+        for a, b in self._ends(self._state.Eval(context).tolist()):
+            dx, dy, dz = b[0] - a[0], b[1] - a[1], b[2] - a[2]
+            d = math.sqrt(dx * dx + dy * dy + dz * dz)
+            ux, uy, uz = dx / d, dy / d, dz / d
+            d_dot = ux * (b[3] - a[3]) + uy * (b[4] - a[4]) + uz * (b[5] - a[5])
+            out += (d, d_dot, ux, uy, uz, a[6], a[7], a[8], b[6], b[7], b[8],
+                    a[0], a[1], a[2], b[0], b[1], b[2])
+        value.set_value(out)
+
+    def _tensions(self, context) -> tuple[list, list[float]]:
+        k = self._kinematics.Eval(context)
+        taut = context.get_discrete_state(self._taut).value().tolist()
+        rope = self._rope
+        out = []
+        for i, (L, whole) in enumerate(zip(self._lengths.Eval(context).tolist(),
+                                           self._whole(context))):
+            d, d_dot = k[MASSLESS * i], k[MASSLESS * i + 1]
+            t = 0.0
+            if whole and taut[i] > 0.5 and d > L:
+                t = max(0.0, (rope.axial_stiffness * (d - L) + rope.damping * d_dot) / L)
+            out.append(t)
+        return k, out
+
+    def _calc_forces(self, context, output):
+        tau = [0.0] * self._nv
+        k, tensions = self._tensions(context)
+        for i, (cable, t) in enumerate(zip(self._cables, tensions)):
+            if t == 0.0:
+                continue
+            row = k[MASSLESS * i:MASSLESS * (i + 1)]
+            f = (t * row[2], t * row[3], t * row[4])      # on the UAV, toward the payload
+            add_wrench(tau, cable.uav, row[5:8], f)
+            add_wrench(tau, cable.payload, row[8:11], (-f[0], -f[1], -f[2]))
+        output.SetFromVector(tau)
+
+    def _calc_tensions(self, context, output):
+        tensions = self._tensions(context)[1]
+        output.SetFromVector(tensions + tensions)
+
+    def _calc_stretch(self, context, output):
+        k = self._kinematics.Eval(context)
+        output.SetFromVector([k[MASSLESS * i] - L
+                              for i, L in enumerate(self._lengths.Eval(context).tolist())])
+
+    def _calc_chain(self, context, output):
+        k = self._kinematics.Eval(context)
+        output.SetFromVector([v for i in range(self._n)
+                              for v in k[MASSLESS * i + 11:MASSLESS * (i + 1)]])
+
+    def _update_modes(self, context, state):
+        k = self._kinematics.Eval(context)
+        self._record_modes(context, state, [
+            float(k[MASSLESS * i] > L) for i, L in enumerate(self._lengths.Eval(context).tolist())])
+
+    def _check_step(self, context, state):
+        k = self._kinematics.Eval(context)
+        strains = [k[MASSLESS * i] / L - 1.0
+                   for i, L in enumerate(self._lengths.Eval(context).tolist())]
+        return self._check(context, self._state.Eval(context).tolist(), strains)
+
+    def _update(self, context, state):
+        self._update_modes(context, state)
+        return self._check_step(context, state)
 
     def DoGetWitnessFunctions(self, context):
         return self._witnesses
 
+
+class BeadChains:
+    """n point-mass beads per cable (mass density * L / n each) between two prescribed
+    ends, joined by n + 1 tension-only spring-dampers of rest length L / (n + 1): a piece of
+    length l pulls with T = max(0, (EA (d - l) + eta d') / l) while d > l. The beads of all
+    cables are advanced together by one linearly implicit (backward) Euler step,
+    (M + h C + h^2 K) dv = h (f + h K v), the Jacobians of the taut pieces only (Baraff and
+    Witkin 1998), so the stiff chain is stable at any step; a bead stays above the ground
+    (z >= 0)."""
+
+    def __init__(self, cables: int, beads: int, rope: Rope, gravity: float = GRAVITY):
+        self.cables, self.beads, self.rope, self.gravity = cables, beads, rope, gravity
+        n = beads
+        self._diagonal = (np.arange(n), np.arange(n))
+        self._upper = (np.arange(n - 1), np.arange(1, n))
+
+    def pieces(self, nodes, velocities, L, attached):
+        """Lengths d, unit vectors u (node k -> k + 1) and tensions of every piece, from the
+        (N, n + 2, 3) node positions and velocities; `attached` (N,) False cuts the piece at
+        the UAV."""
+        delta = nodes[:, 1:] - nodes[:, :-1]
+        d = np.sqrt(np.einsum("...i,...i->...", delta, delta))
+        u = delta / d[..., None]
+        rest = (L / (self.beads + 1))[:, None]
+        d_dot = np.einsum("...i,...i->...", u, velocities[:, 1:] - velocities[:, :-1])
+        taut = d > rest
+        taut[:, 0] &= attached
+        tension = np.where(taut, np.maximum(
+            0.0, (self.rope.axial_stiffness * (d - rest) + self.rope.damping * d_dot) / rest), 0.0)
+        return d, u, tension, taut, rest
+
+    def step(self, ends, end_velocities, x, v, L, h, attached):
+        """The beads' positions and velocities after a step h, the ends held at `ends`
+        ((N, 2, 3): UAV, payload) moving at `end_velocities`; x, v (N, n, 3); L (N,)."""
+        N, n = self.cables, self.beads
+        nodes = np.concatenate([ends[:, :1], x, ends[:, 1:]], axis=1)
+        velocities = np.concatenate([end_velocities[:, :1], v, end_velocities[:, 1:]], axis=1)
+        d, u, tension, taut, rest = self.pieces(nodes, velocities, L, attached)
+        force = np.zeros((N, n + 2, 3))
+        pull = tension[..., None] * u
+        force[:, :-1] += pull
+        force[:, 1:] -= pull
+        mass = self.rope.density * L / n
+        f = force[:, 1:-1]
+        f[..., 2] -= mass[:, None] * self.gravity
+        # Jacobians of the taut pieces: K = k ((1 - l/d)(I - u u') + u u'), C = c u u'.
+        uu = u[..., :, None] * u[..., None, :]
+        k = np.where(taut, self.rope.axial_stiffness / rest, 0.0)
+        c = np.where(taut, self.rope.damping / rest, 0.0)
+        eye = np.eye(3)
+        K = k[..., None, None] * ((1.0 - rest / d)[..., None, None] * (eye - uu) + uu)
+        G = h * c[..., None, None] * uu + h * h * K
+        still = np.concatenate([np.zeros((N, 1, 3)), v, np.zeros((N, 1, 3))], axis=1)
+        w = np.einsum("...ij,...j->...i", K, still[:, 1:] - still[:, :-1])
+        rhs = np.zeros((N, n + 2, 3))
+        rhs[:, :-1] += w
+        rhs[:, 1:] -= w
+        b = h * f + h * h * rhs[:, 1:-1]
+        A = np.zeros((N, n, n, 3, 3))
+        A[:, self._diagonal[0], self._diagonal[1]] = (mass[:, None, None, None] * eye
+                                                     + G[:, :-1] + G[:, 1:])
+        A[:, self._upper[0], self._upper[1]] = -G[:, 1:-1]
+        A[:, self._upper[1], self._upper[0]] = -G[:, 1:-1]
+        A = A.transpose(0, 1, 3, 2, 4).reshape(N, 3 * n, 3 * n)
+        dv = np.linalg.solve(A, b.reshape(N, 3 * n, 1)).reshape(N, n, 3)
+        v1 = v + dv
+        x1 = x + h * v1
+        below = x1[..., 2] < 0.0
+        if below.any():
+            x1[..., 2][below] = 0.0
+            v1[..., 2][below] = np.maximum(v1[..., 2][below], 0.0)
+        return x1, v1
+
+    def relax(self, ends, x, L, h=0.05, steps=4000, tolerance=1e-10):
+        """The chains at rest between fixed ends, from the guess x: implicit steps with the
+        velocity dropped after each (a damped Newton method on the static balance)."""
+        still, zero = np.zeros_like(ends), np.zeros_like(x)
+        attached = np.ones(self.cables, dtype=bool)
+        for _ in range(steps):
+            x1, _ = self.step(ends, still, x, zero, L, h, attached)
+            done = np.max(np.abs(x1 - x)) < tolerance
+            x = x1
+            if done:
+                break
+        return x
+
+    def straight(self, ends, L):
+        """Beads evenly along the chords (a first guess for `relax`), sagged a little
+        where the chord is shorter than the rope so no piece starts compressed to nothing."""
+        s = np.arange(1, self.beads + 1) / (self.beads + 1)
+        x = ends[:, :1] + s[None, :, None] * (ends[:, 1:] - ends[:, :1])
+        chord = np.linalg.norm(ends[:, 1] - ends[:, 0], axis=-1)
+        slack = np.sqrt(np.maximum(L * L - chord * chord, 0.0)) / 2.0
+        x[..., 2] -= slack[:, None] * np.sin(np.pi * s)[None, :]
+        return x
+
+
+class BeadCables(CableSystem):
+    """Each cable a chain of `beads` point masses (BeadChains), its positions and velocities
+    in discrete state, advanced every plant step `period`.
+
+    The chain is stepped implicitly with its ends where the plant has them at the start of
+    the step, and the plant is given the pull of the end pieces on the stepped beads: in the
+    limit of a massless rope the beads sit at their static balance and the forces are the
+    massless cable's. Slack and taut are tracked per piece; `tensions` gives each cable's
+    tension at the UAV and at the payload."""
+
+    def __init__(self, cables: list[Cable], rope: Rope, faults: Faults, *, nq: int, nv: int,
+                 beads: int, period: float, initial: np.ndarray,
+                 breaks: dict[int, float] | None = None, stop_on_break: bool = False):
+        super().__init__(cables, rope, faults, nq=nq, nv=nv, segments=beads + 1,
+                         breaks=breaks, stop_on_break=stop_on_break)
+        n = self._n
+        self._h = period
+        self.chains = BeadChains(n, beads, rope)
+        self._beads = self.DeclareDiscreteState(
+            np.concatenate([np.ravel(initial), np.zeros(initial.size)]))
+        self._advanced = self.DeclareCacheEntry(
+            "advanced", ValueProducer(allocate=lambda: AbstractValue.Make(()),
+                                      calc=self._advance),
+            {self._state.ticket(), self._lengths.ticket(), self.all_state_ticket()})
+        self.DeclareVectorOutputPort("generalized_forces", nv, self._calc_forces)
+        self.DeclareVectorOutputPort("tensions", 2 * n, self._calc_tensions)
+        self.DeclareVectorOutputPort("stretch", n, self._calc_stretch)
+        self.DeclareVectorOutputPort("chain", 3 * (beads + 2) * n, self._calc_chain,
+                                     prerequisites_of_calc={self._state.ticket(),
+                                                            self.all_state_ticket()})
+        self.DeclarePeriodicUnrestrictedUpdateEvent(period, 0.0, self._update)
+
+    def _split(self, context):
+        value = context.get_discrete_state(self._beads).value()
+        shape = (self._n, self.chains.beads, 3)
+        half = value.size // 2
+        return value[:half].reshape(shape), value[half:].reshape(shape)
+
+    def _advance(self, context, value):
+        """Everything one plant step needs, cached: the stepped beads, the nodes, the pieces
+        (lengths, unit vectors, tensions, modes) and the ends' lever arms."""
+        x = self._state.Eval(context).tolist()
+        ends = self._ends(x)
+        p = np.array([[a[0:3], b[0:3]] for a, b in ends])
+        p_dot = np.array([[a[3:6], b[3:6]] for a, b in ends])
+        L = self._lengths.Eval(context)
+        beads, beads_dot = self._split(context)
+        attached = np.array(self._whole(context))
+        x1, v1 = self.chains.step(p, p_dot, beads, beads_dot, L, self._h, attached)
+        nodes = np.concatenate([p[:, :1], x1, p[:, 1:]], axis=1)
+        velocities = np.concatenate([p_dot[:, :1], v1, p_dot[:, 1:]], axis=1)
+        d, u, tension, taut, rest = self.chains.pieces(nodes, velocities, L, attached)
+        value.set_value((x, ends, x1, v1, nodes, d, u, tension, taut, rest, L))
+
     def _calc_forces(self, context, output):
-        tau = np.zeros(self._nv)
-        k = self._kinematics.Eval(context)
-        for i, (cable, t) in enumerate(zip(self._cables, self._tensions(context))):
-            if t == 0.0:
-                continue
-            row = k[KINEMATICS * i:KINEMATICS * (i + 1)]
-            f = t * row[2:5]                            # on the UAV, toward the payload
-            for body, r, force in ((cable.uav, row[5:8], f), (cable.payload, row[8:11], -f)):
-                tau[body.v:body.v + 3] += cross(r, force)
-                tau[body.v + 3:body.v + 6] += force
+        _, ends, _, _, _, _, u, tension, _, _, _ = self._advanced.Eval(context)
+        tau = [0.0] * self._nv
+        top, bottom = tension[:, 0].tolist(), tension[:, -1].tolist()
+        u_top, u_bottom = u[:, 0].tolist(), u[:, -1].tolist()
+        for cable, (a, b), t, s, e, f in zip(self._cables, ends, top, bottom, u_top, u_bottom):
+            if t != 0.0:
+                add_wrench(tau, cable.uav, a[6:9], (t * e[0], t * e[1], t * e[2]))
+            if s != 0.0:
+                add_wrench(tau, cable.payload, b[6:9], (-s * f[0], -s * f[1], -s * f[2]))
         output.SetFromVector(tau)
 
     def _calc_tensions(self, context, output):
-        output.SetFromVector(self._tensions(context))
+        tension = self._advanced.Eval(context)[7]
+        output.SetFromVector(np.concatenate([tension[:, 0], tension[:, -1]]))
+
+    def _calc_stretch(self, context, output):
+        _, _, _, _, _, d, _, _, _, _, L = self._advanced.Eval(context)
+        output.SetFromVector(d.sum(axis=1) - L)
+
+    def _calc_chain(self, context, output):
+        x = self._state.Eval(context).tolist()
+        beads, _ = self._split(context)
+        ends = np.array([[a[0:3], b[0:3]] for a, b in self._ends(x)])
+        output.SetFromVector(np.concatenate([ends[:, :1], beads, ends[:, 1:]], axis=1).ravel())
+
+    def _update(self, context, state):
+        x, _, x1, v1, _, d, _, _, taut, rest, _ = self._advanced.Eval(context)
+        state.get_mutable_discrete_state(self._beads).SetFromVector(
+            np.concatenate([x1.ravel(), v1.ravel()]))
+        self._record_modes(context, state, taut.astype(float).ravel().tolist())
+        return self._check(context, x, (d / rest - 1.0).max(axis=1).tolist())

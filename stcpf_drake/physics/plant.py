@@ -12,7 +12,7 @@ from pydrake.multibody.plant import (AddMultibodyPlant, CoulombFriction, Multibo
 from pydrake.multibody.tree import RigidBody, SpatialInertia, UnitInertia
 
 from ..mission.path import MissionPath
-from .cables import Cable, FloatingBodyIndex
+from .cables import Cable, FloatingBodyIndex, Rope
 from .quadrotor import GRAVITY, QuadrotorModel
 
 GROUND_FRICTION = CoulombFriction(0.8, 0.6)
@@ -41,7 +41,7 @@ def payload_attachments(transport) -> list[np.ndarray]:
 def hanging_height(transport, uavs: list[np.ndarray]) -> float:
     """The payload's height at rest on taut cables below the UAVs (static balance:
     sum_i T_i h_i / d_i = m g, T_i = k (d_i - L)), found by bisection."""
-    k, L = cable_stiffness(transport.cable), transport.cable.length
+    k, L = cable_stiffness(transport.cable), transport.cable.initial_length
     weight = transport.payload.mass * GRAVITY
     tops = [u + np.array([0.0, 0.0, -transport.quadrotor.attachment]) for u in uavs]
     attach = payload_attachments(transport)
@@ -135,19 +135,31 @@ def add_transport_plant(builder, scenario) -> TransportPlant:
     def index(body):
         return FloatingBodyIndex(body.floating_positions_start(),
                                  body.floating_velocities_start_in_v())
-    attach = np.array([0.0, 0.0, -model.attachment])
-    cables = [Cable(index(u), index(payload), attach, a)
+    attach = (0.0, 0.0, -model.attachment)
+    cables = [Cable(index(u), index(payload), attach, tuple(float(v) for v in a))
               for u, a in zip(uavs, payload_attachments(transport))]
     return TransportPlant(plant, scene_graph, model, uavs, payload,
                           [index(u) for u in uavs], index(payload), cables)
 
 
 def cable_stiffness(cable) -> float:
-    """k = E A / L for a rope of the given diameter."""
-    return cable.youngs_modulus * math.pi * cable.diameter ** 2 / 4.0 / cable.length
+    """k = E A / L for a rope of the given diameter, at its length at t = 0."""
+    return axial_stiffness(cable) / cable.initial_length
+
+
+def axial_stiffness(cable) -> float:
+    """E A of a rope of the given diameter."""
+    return cable.youngs_modulus * math.pi * cable.diameter ** 2 / 4.0
 
 
 def cable_damping(transport) -> float:
-    """c = 2 zeta sqrt(k m), m the payload's share per cable."""
+    """c = 2 zeta sqrt(k m) at the length at t = 0, m the payload's share per cable."""
     share = transport.payload.mass / len(transport.formation)
     return 2.0 * transport.cable.damping_ratio * math.sqrt(cable_stiffness(transport.cable) * share)
+
+
+def rope(transport) -> Rope:
+    """The rope of every cable: EA, the damping per unit length (c L at t = 0), density."""
+    cable = transport.cable
+    return Rope(axial_stiffness(cable), cable_damping(transport) * cable.initial_length,
+                cable.density, cable.breaking_strain)
