@@ -1,138 +1,206 @@
-"""Benchmark of the whole transport, paper_experiment (160 s, MultibodyPlant).
+"""Benchmark of the transport: what the Python around the MultibodyPlant costs.
 
-Prints and rewrites results/transport.json:
-- the median wall time of the 160 s run (and the real-time factor);
-- the cost split under cProfile: Drake's C++ (plant, framework), and the Python of the
-  coordination, the controllers, the cables and drag, and the run loop;
-- how many integrator steps went to witness isolation;
-- event-time accuracy: the isolation window, and the broadcasts of the full run against
-  the coordination alone (the physics feeds nothing back into gamma);
-- the plant's time step: 10 ms against 5 ms (wall time, largest difference in position);
-- a continuous plant (time_step 0, error control) over the first seconds, for comparison.
+Prints, in one run, and rewrites results/transport.json (medians over --repeats, the runs
+of every repeat interleaved so that a shared machine's noise falls on all alike):
 
-    python benchmarks/bench_transport.py [--repeats 3]
+- the plant-only floor: the same plant (three quadrotors, the payload on the ground) with
+  no Python system, its rotors driven by a C++ hover law (constant thrust m g / 4);
+- the physics and control side alone: the plant with the cables, the drag, the path
+  followers, the velocity trackers, the desired paths and the loggers, each UAV's gamma
+  from a C++ source (t - t_start) instead of the coordination;
+- paper_experiment (160 s) and transport_six (140 s) with massless cables, and
+  paper_experiment with 8-bead cables: each as wall time, real-time factor and ratio to
+  the floor; the coordination's share is paper_experiment less the physics and control;
+- what runs after the flight in `stcpf-drake run`: the second simulation of the
+  coordination (the other trigger check) and the figures;
+- event-time accuracy: the broadcasts of the full run against the coordination alone
+  (the physics feeds nothing back into gamma), and the integrator steps spent on witness
+  isolation.
+
+    python benchmarks/bench_transport.py [--repeats 3] [--step-study]
+
+--step-study also runs paper_experiment at a 5 ms plant step and compares the flights.
 """
 from __future__ import annotations
 
 import argparse
 import copy
-import cProfile
 import json
-import pstats
 import statistics
+import tempfile
 import time
 from importlib.metadata import version
 from pathlib import Path
 
 import numpy as np
+from pydrake.multibody.plant import ExternallyAppliedSpatialForceMultiplexer, Propeller
+from pydrake.systems.analysis import Simulator
+from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.primitives import ConstantVectorSource, TrajectorySource, VectorLogSink
+from pydrake.trajectories import PiecewisePolynomial
 
 from stcpf_drake import load_scenario, simulate
+from stcpf_drake.control.flight import add_flight
+from stcpf_drake.physics import GRAVITY, add_transport_plant
+from stcpf_drake.physics.assembly import add_physics
+from stcpf_drake.results import other_check, write_results, run_scenario
 from stcpf_drake.simulation import isolation_window
 
 HERE = Path(__file__).resolve().parent
-GROUPS = {"coordination": "stcpf_drake/coordination", "controllers": "stcpf_drake/control",
-          "mission reference": "stcpf_drake/mission", "cables, drag": "stcpf_drake/physics",
-          "run loop, logs": "stcpf_drake/simulation"}
+BEADS = {"transport.cable.model": "beads", "transport.cable.segments": "8"}
 
 
-def timed(scenario):
+def _rotors(builder, physics, hover_law):
+    """Each UAV's Propeller, its command from hover_law(i) (an output port), its forces
+    multiplexed into the plant."""
+    plant = physics.plant
+    mux = builder.AddSystem(ExternallyAppliedSpatialForceMultiplexer(len(physics.uavs)))
+    for i in range(len(physics.uavs)):
+        rotors = builder.AddSystem(Propeller(physics.rotors(i)))
+        builder.Connect(hover_law(i), rotors.get_command_input_port())
+        builder.Connect(plant.get_body_poses_output_port(), rotors.get_body_poses_input_port())
+        builder.Connect(rotors.get_spatial_forces_output_port(), mux.get_input_port(i))
+    builder.Connect(mux.get_output_port(), plant.get_applied_spatial_force_input_port())
+
+
+def floor_diagram(scenario):
+    """The plant alone, its rotors at a constant m g / 4 (a C++ hover law)."""
+    builder = DiagramBuilder()
+    physics = add_transport_plant(builder, scenario)
+    hover = np.full(4, physics.model.mass * GRAVITY / 4.0)
+    _rotors(builder, physics, lambda i: builder.AddSystem(
+        ConstantVectorSource(hover)).get_output_port())
+    return builder.Build()
+
+
+def physics_and_control_diagram(scenario):
+    """The transport's physics and flight systems, each gamma_i = max(0, t - t_start) from
+    a C++ TrajectorySource: the whole Diagram less the coordination."""
+    builder = DiagramBuilder()
+    physics = add_physics(builder, scenario)
+    plant, end = physics.plant, scenario.duration
+    forces = []
+    for uav, start in enumerate(scenario.team.start_times, start=1):
+        sub = DiagramBuilder()
+        gamma = sub.AddSystem(TrajectorySource(PiecewisePolynomial.FirstOrderHold(
+            [0.0, start, end], [[0.0, 0.0, end - start]])))
+        rate = sub.AddSystem(TrajectorySource(PiecewisePolynomial.ZeroOrderHold(
+            [0.0, start, end], [[0.0, 1.0, 1.0]])))
+        telemetry = add_flight(sub, scenario, physics, uav, gamma.get_output_port(),
+                               rate.get_output_port())
+        for name, port in telemetry.items():
+            log = sub.AddSystem(VectorLogSink(port.size(), scenario.output.log_period))
+            sub.Connect(port, log.get_input_port())
+        member = builder.AddSystem(sub.Build())
+        builder.Connect(plant.get_state_output_port(plant.GetModelInstanceByName(f"uav{uav}")),
+                        member.GetInputPort("uav_state"))
+        builder.Connect(plant.get_body_poses_output_port(), member.GetInputPort("body_poses"))
+        forces.append(member.GetOutputPort("rotor_forces"))
+    mux = builder.AddSystem(ExternallyAppliedSpatialForceMultiplexer(len(forces)))
+    for k, port in enumerate(forces):
+        builder.Connect(port, mux.get_input_port(k))
+    builder.Connect(mux.get_output_port(), plant.get_applied_spatial_force_input_port())
+    return builder.Build()
+
+
+def time_diagram(diagram, duration: float) -> float:
+    simulator = Simulator(diagram)
+    simulator.Initialize()
     start = time.perf_counter()
-    run = simulate(scenario)
-    return run, time.perf_counter() - start
-
-
-def cost_split(scenario) -> dict:
-    profile = cProfile.Profile()
-    profile.enable()
-    simulate(scenario)
-    profile.disable()
-    stats = pstats.Stats(profile).stats
-    total = sum(v[2] for v in stats.values())      # tottime of every function
-    split = {name: 0.0 for name in GROUPS}
-    split["Drake C++ (plant, rotors, framework) and bindings"] = 0.0
-    for (filename, _, function), value in stats.items():
-        group = next((g for g, folder in GROUPS.items() if folder in filename), None)
-        if group is None:
-            group = "Drake C++ (plant, rotors, framework) and bindings" \
-                if "pydrake" in filename or filename == "~" else "numpy and other Python"
-            split.setdefault(group, 0.0)
-        split[group] += value[2]
-    return {k: v / total for k, v in sorted(split.items(), key=lambda kv: -kv[1])}
+    simulator.AdvanceTo(duration)
+    return time.perf_counter() - start
 
 
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeats", type=int, default=3)
+    parser.add_argument("--step-study", action="store_true")
     args = parser.parse_args()
-    scenario = load_scenario("paper_experiment")
-    results = {"scenario": "paper_experiment", "drake": version("drake"),
-               "plant_time_step_s": scenario.transport.plant.time_step}
-    runs = [timed(scenario) for _ in range(args.repeats)]
-    run = runs[0][0]
-    walls = [w for _, w in runs]
-    results["wall_time_s_median"] = statistics.median(walls)
-    results["wall_time_s_all"] = walls
-    results["realtime_factor"] = scenario.duration / statistics.median(walls)
+    paper = load_scenario("paper_experiment")
+    six = load_scenario("transport_six")
+    beads = load_scenario("paper_experiment", overrides=BEADS)
+    cases = {
+        "floor": (paper.duration, lambda: time_diagram(floor_diagram(paper), paper.duration)),
+        "physics_and_control": (paper.duration, lambda: time_diagram(
+            physics_and_control_diagram(paper), paper.duration)),
+        "paper_experiment": (paper.duration, lambda: simulate(paper).wall_time),
+        "transport_six": (six.duration, lambda: simulate(six).wall_time),
+        "paper_experiment_8_beads": (beads.duration, lambda: simulate(beads).wall_time),
+    }
+    walls = {name: [] for name in cases}
+    for _ in range(args.repeats):
+        for name, (_, run) in cases.items():
+            walls[name].append(run())
+    floor = statistics.median(walls["floor"])
+    results = {"drake": version("drake"), "plant_time_step_s": paper.transport.plant.time_step,
+               "repeats": args.repeats, "runs": {}}
+    for name, (duration, _) in cases.items():
+        wall = statistics.median(walls[name])
+        results["runs"][name] = {
+            "simulated_s": duration, "wall_time_s_median": wall, "wall_time_s_all": walls[name],
+            "realtime_factor": duration / wall,
+            "ratio_to_floor": wall / floor * paper.duration / duration}
+    runs = results["runs"]
+    results["coordination_share_s"] = (runs["paper_experiment"]["wall_time_s_median"]
+                                       - runs["physics_and_control"]["wall_time_s_median"])
+
+    run = simulate(paper)
     stats = run.statistics
     results["simulator_steps"] = stats["simulator_steps"]
     results["isolation_integrator_steps"] = stats["integrator_steps"] - stats["simulator_steps"]
     results["broadcasts"] = [len(b) for b in run.broadcasts]
-    results["cost_split"] = cost_split(scenario)
-
-    alone = copy.deepcopy(scenario)
+    alone = copy.deepcopy(paper)
     alone.transport = None
     reference = simulate(alone)
-    results["isolation_window_s"] = isolation_window(scenario)
+    results["isolation_window_s"] = isolation_window(paper)
     results["event_time_difference_to_coordination_alone_s"] = max(
         float(np.max(np.abs(a[:, 0] - b[:, 0]))) for a, b in zip(run.broadcasts,
                                                                    reference.broadcasts))
+    start = time.perf_counter()
+    simulate(other_check(paper))
+    second = time.perf_counter() - start
+    outcome = run_scenario(copy.deepcopy(paper))
+    with tempfile.TemporaryDirectory() as folder:
+        start = time.perf_counter()
+        write_results(folder, outcome)
+        files = time.perf_counter() - start
+    results["after_the_flight_s"] = {"coordination_with_the_other_check": second,
+                                     "files_and_figures": files}
 
-    fine = copy.deepcopy(scenario)
-    fine.transport.plant.time_step = fine.transport.control.inner_period = 0.005
-    fine_run, fine_wall = timed(fine)
-    results["time_step_5ms"] = {
-        "wall_time_s": fine_wall,
-        "max_uav_position_difference_m": float(np.max(np.abs(
-            fine_run.physics["uav_position"] - run.physics["uav_position"]))),
-        "max_payload_position_difference_m": float(np.max(np.abs(
-            fine_run.physics["payload_position"] - run.physics["payload_position"])))}
-
-    continuous = copy.deepcopy(scenario)
-    continuous.duration = 2.0
-    continuous.team.start_times = [1.0, 1.5, 1.9]
-    continuous.transport.plant.time_step = 0.0
-    continuous.transport.plant.stiction_tolerance = 1e-2
-    continuous.simulator.accuracy = 1e-3
-    _, continuous_wall = timed(continuous)
-    short = copy.deepcopy(continuous)
-    short.transport.plant = copy.deepcopy(scenario.transport.plant)
-    short.simulator = copy.deepcopy(scenario.simulator)
-    _, discrete_wall = timed(short)
-    results["continuous_plant_first_2s"] = {
-        "wall_time_s": continuous_wall, "discrete_plant_wall_time_s": discrete_wall,
-        "slowdown": continuous_wall / discrete_wall,
-        "settings": "time_step 0, point contact, stiction_tolerance 1e-2, accuracy 1e-3"}
+    if args.step_study:
+        fine = copy.deepcopy(paper)
+        fine.transport.plant.time_step = fine.transport.control.inner_period = 0.005
+        fine_run = simulate(fine)
+        results["time_step_5ms"] = {
+            "wall_time_s": fine_run.wall_time,
+            "max_uav_position_difference_m": float(np.max(np.abs(
+                fine_run.physics["uav_position"] - run.physics["uav_position"]))),
+            "max_payload_position_difference_m": float(np.max(np.abs(
+                fine_run.physics["payload_position"] - run.physics["payload_position"])))}
 
     out = HERE / "results" / "transport.json"
     out.write_text(json.dumps(results, indent=2) + "\n")
-    print(f"paper_experiment, 160 s: median {results['wall_time_s_median']:.2f} s wall over "
-          f"{args.repeats} runs ({results['realtime_factor']:.1f}x real time), "
-          f"plant time step {results['plant_time_step_s'] * 1000:g} ms; "
-          f"broadcasts {results['broadcasts']}")
-    print("cost split (cProfile, share of Python-visible time): " + "; ".join(
-        f"{k} {100 * v:.0f} %" for k, v in results["cost_split"].items()))
+    print(f"medians of {args.repeats} runs, plant step {paper.transport.plant.time_step * 1e3:g} ms")
+    for name, r in runs.items():
+        print(f"{name:26s} {r['simulated_s']:5.0f} s simulated: {r['wall_time_s_median']:6.2f} s "
+              f"wall, {r['realtime_factor']:5.1f}x real time, {r['ratio_to_floor']:4.2f}x the "
+              "floor (per simulated second)")
+    print(f"coordination's share of paper_experiment: {results['coordination_share_s']:.2f} s "
+          "(paper_experiment less the physics and control side)")
+    after = results["after_the_flight_s"]
+    print(f"after the flight: the coordination again with the other trigger check "
+          f"{after['coordination_with_the_other_check']:.2f} s; files and figures "
+          f"{after['files_and_figures']:.2f} s")
     print(f"witness isolation: {results['isolation_integrator_steps']} extra integrator steps "
-          f"over {results['simulator_steps']} Simulator steps")
-    print(f"events: isolation window {results['isolation_window_s']:.0e} s; broadcasts within "
+          f"over {results['simulator_steps']} Simulator steps; broadcasts "
+          f"{results['broadcasts']} within "
           f"{results['event_time_difference_to_coordination_alone_s']:.1e} s of the "
-          "coordination alone")
-    f = results["time_step_5ms"]
-    print(f"5 ms plant step: {f['wall_time_s']:.1f} s wall; UAV positions within "
-          f"{f['max_uav_position_difference_m']:.2f} m of the 10 ms run, payload within "
-          f"{f['max_payload_position_difference_m']:.2f} m")
-    c = results["continuous_plant_first_2s"]
-    print(f"continuous plant, first 2 s: {c['wall_time_s']:.1f} s wall against "
-          f"{c['discrete_plant_wall_time_s']:.2f} s discrete ({c['slowdown']:.0f}x slower)")
+          f"coordination alone (isolation window {results['isolation_window_s']:.0e} s)")
+    if args.step_study:
+        f = results["time_step_5ms"]
+        print(f"5 ms plant step: {f['wall_time_s']:.1f} s wall; UAV positions within "
+              f"{f['max_uav_position_difference_m']:.2f} m of the 10 ms run, payload within "
+              f"{f['max_payload_position_difference_m']:.2f} m")
     print(f"wrote {out.relative_to(HERE.parent)}")
 
 

@@ -4,8 +4,9 @@ from __future__ import annotations
 
 from pydrake.multibody.plant import Propeller
 from pydrake.systems.framework import DiagramBuilder, OutputPort
+from pydrake.systems.primitives import Demultiplexer
 
-from ..mission import DesiredPath
+from ..mission import desired_path
 from ..physics.plant import TransportPlant, mission_path
 from .follower import PathFollower, VelocityTracker
 
@@ -19,8 +20,9 @@ def add_flight(builder: DiagramBuilder, scenario, physics: TransportPlant, uav: 
     its mission time `gamma` and its rate; exports the inputs `uav_state` and `body_poses`
     and the output `rotor_forces`. Returns the FLIGHT_TELEMETRY sources."""
     transport, control = scenario.transport, scenario.transport.control
-    desired = builder.AddNamedSystem("desired_path", DesiredPath(
+    desired = builder.AddNamedSystem("desired_path", desired_path(
         mission_path(transport), transport.formation[uav - 1]))
+    split = builder.AddNamedSystem("desired_split", Demultiplexer([3, 3]))   # p_i^d, tangent
     follower = builder.AddNamedSystem("path_follower", PathFollower(
         period=control.period, position_gain=control.position_gain,
         max_speed=control.max_speed))
@@ -29,19 +31,21 @@ def add_flight(builder: DiagramBuilder, scenario, physics: TransportPlant, uav: 
         integral_gain=control.velocity_integral_gain, max_tilt_deg=control.max_tilt_deg,
         attitude_frequency=control.attitude_frequency,
         attitude_damping=control.attitude_damping))
+    thrusts = builder.AddNamedSystem("tracker_state", Demultiplexer([4, 3]))  # thrusts, integral
     rotors = builder.AddNamedSystem("rotors", Propeller(physics.rotors(uav - 1)))
-    builder.Connect(gamma, desired.GetInputPort("gamma"))
-    builder.Connect(desired.GetOutputPort("position"),
-                    follower.GetInputPort("desired_position"))
-    builder.Connect(desired.GetOutputPort("tangent"), follower.GetInputPort("tangent"))
+    builder.Connect(gamma, desired.get_input_port())
+    builder.Connect(desired.get_output_port(), split.get_input_port())
+    builder.Connect(split.get_output_port(0), follower.GetInputPort("desired_position"))
+    builder.Connect(split.get_output_port(1), follower.GetInputPort("tangent"))
     builder.Connect(gamma_rate, follower.GetInputPort("gamma_rate"))
     builder.Connect(follower.GetOutputPort("velocity_command"),
                     tracker.GetInputPort("velocity_command"))
-    builder.Connect(tracker.GetOutputPort("rotor_thrusts"), rotors.get_command_input_port())
+    builder.Connect(tracker.GetOutputPort("state"), thrusts.get_input_port())
+    builder.Connect(thrusts.get_output_port(0), rotors.get_command_input_port())
     state = builder.ExportInput(follower.GetInputPort("uav_state"), "uav_state")
     builder.ConnectInput(state, tracker.GetInputPort("uav_state"))
     builder.ExportInput(rotors.get_body_poses_input_port(), "body_poses")
     builder.ExportOutput(rotors.get_spatial_forces_output_port(), "rotor_forces")
-    return {"position": desired.GetOutputPort("position"),
+    return {"position": split.get_output_port(0),
             "velocity_command": follower.GetOutputPort("velocity_command"),
-            "rotor_thrusts": tracker.GetOutputPort("rotor_thrusts")}
+            "rotor_thrusts": thrusts.get_output_port(0)}

@@ -51,7 +51,8 @@ class VelocityTracker(LeafSystem):
     turns [f, M] into four rotor thrusts within [0, T_max]. Cable tension and wind are
     disturbances that the integral term rejects. Geometric because it is free of the
     singularities of Euler angles and its gains map to a natural frequency directly.
-    Inputs `velocity_command`, `uav_state`; output `rotor_thrusts`.
+    Inputs `velocity_command`, `uav_state`; output `state`: [rotor thrusts (4); the
+    velocity error integral (3)].
     """
 
     def __init__(self, model: QuadrotorModel, *, period: float, velocity_gain: float,
@@ -68,51 +69,58 @@ class VelocityTracker(LeafSystem):
         self._mass, self._t_max = model.mass, model.max_rotor_thrust
         self._command = self.DeclareVectorInputPort("velocity_command", 3)
         self._uav = self.DeclareVectorInputPort("uav_state", UAV_STATE)
-        self._integral = self.DeclareDiscreteState(3)
-        self._thrusts = self.DeclareDiscreteState(np.full(4, model.mass * GRAVITY / 4.0))
-        self.DeclareStateOutputPort("rotor_thrusts", self._thrusts)
+        # One group, [rotor thrusts (4); velocity error integral (3)]: one read and one
+        # write a step.
+        self._state = self.DeclareDiscreteState(
+            np.concatenate([np.full(4, model.mass * GRAVITY / 4.0), np.zeros(3)]))
+        self.DeclareStateOutputPort("state", self._state)
         self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._update)
 
     def _update(self, context, discrete_state):
         """One step of the inner loop, on Python floats (3-vectors as numpy arrays cost more
         than they compute)."""
-        x = self._uav.Eval(context).tolist()
-        command = self._command.Eval(context).tolist()
-        previous = context.get_discrete_state(self._integral).value().tolist()
-        w, qx, qy, qz = x[0:4]
+        w, qx, qy, qz, _, _, _, p, q, r, vx, vy, vz = self._uav.Eval(context).tolist()
+        cx, cy, cz = self._command.Eval(context).tolist()
+        ix, iy, iz = context.get_discrete_state(self._state).value().tolist()[4:7]
         s = 2.0 / (w * w + qx * qx + qy * qy + qz * qz)
-        R = ((1 - s * (qy * qy + qz * qz), s * (qx * qy - w * qz), s * (qx * qz + w * qy)),
-             (s * (qx * qy + w * qz), 1 - s * (qx * qx + qz * qz), s * (qy * qz - w * qx)),
-             (s * (qx * qz - w * qy), s * (qy * qz + w * qx), 1 - s * (qx * qx + qy * qy)))
-        omega = [R[0][j] * x[7] + R[1][j] * x[8] + R[2][j] * x[9] for j in range(3)]  # body
-        error = [x[10 + k] - command[k] for k in range(3)]
-        integral = [min(max(previous[k] + error[k] * self._dt, -10.0), 10.0) for k in range(3)]
-        a = [-self._kv * error[k] - self._ki * integral[k] for k in range(3)]
-        a[2] = max(a[2] + GRAVITY, 0.3 * GRAVITY)
-        horizontal = math.hypot(a[0], a[1])
-        if horizontal > self._tan_tilt * a[2]:
-            scale = self._tan_tilt * a[2] / horizontal
-            a[0], a[1] = a[0] * scale, a[1] * scale
-        force = [self._mass * c for c in a]
-        norm = math.sqrt(force[0] * force[0] + force[1] * force[1] + force[2] * force[2])
-        b3 = [c / norm for c in force]
-        norm = math.sqrt(b3[2] * b3[2] + b3[1] * b3[1])
-        b2 = (0.0, b3[2] / norm, -b3[1] / norm)                 # b3 x [1, 0, 0], unit
-        b1 = (b2[1] * b3[2] - b2[2] * b3[1], b2[2] * b3[0], -b2[1] * b3[0])   # b2 x b3
-        R_d = (b1, b2, b3)                                      # the columns of R_d
-
-        def m(i, j):                                            # (R_d' R)_ij
-            return R_d[i][0] * R[0][j] + R_d[i][1] * R[1][j] + R_d[i][2] * R[2][j]
-        e_R = (0.5 * (m(2, 1) - m(1, 2)), 0.5 * (m(0, 2) - m(2, 0)), 0.5 * (m(1, 0) - m(0, 1)))
-        J = self._J
-        wanted = [-self._kR * e_R[k] - self._kW * omega[k] for k in range(3)]
-        J_w = [J[i][0] * wanted[0] + J[i][1] * wanted[1] + J[i][2] * wanted[2] for i in range(3)]
-        J_o = [J[i][0] * omega[0] + J[i][1] * omega[1] + J[i][2] * omega[2] for i in range(3)]
-        wrench = (force[0] * R[0][2] + force[1] * R[1][2] + force[2] * R[2][2],
-                  J_w[0] + omega[1] * J_o[2] - omega[2] * J_o[1],
-                  J_w[1] + omega[2] * J_o[0] - omega[0] * J_o[2],
-                  J_w[2] + omega[0] * J_o[1] - omega[1] * J_o[0])
-        rotors = [min(max(r[0] * wrench[0] + r[1] * wrench[1] + r[2] * wrench[2]
-                          + r[3] * wrench[3], 0.0), self._t_max) for r in self._mixer]
-        discrete_state.set_value(self._integral, integral)
-        discrete_state.set_value(self._thrusts, rotors)
+        R00, R01, R02 = 1 - s * (qy * qy + qz * qz), s * (qx * qy - w * qz), s * (qx * qz + w * qy)
+        R10, R11, R12 = s * (qx * qy + w * qz), 1 - s * (qx * qx + qz * qz), s * (qy * qz - w * qx)
+        R20, R21, R22 = s * (qx * qz - w * qy), s * (qy * qz + w * qx), 1 - s * (qx * qx + qy * qy)
+        ox = R00 * p + R10 * q + R20 * r                         # body rates, R' omega
+        oy = R01 * p + R11 * q + R21 * r
+        oz = R02 * p + R12 * q + R22 * r
+        ex, ey, ez = vx - cx, vy - cy, vz - cz
+        dt, kv, ki = self._dt, self._kv, self._ki
+        ix = min(max(ix + ex * dt, -10.0), 10.0)
+        iy = min(max(iy + ey * dt, -10.0), 10.0)
+        iz = min(max(iz + ez * dt, -10.0), 10.0)
+        ax, ay = -kv * ex - ki * ix, -kv * ey - ki * iy
+        az = max(-kv * ez - ki * iz + GRAVITY, 0.3 * GRAVITY)
+        horizontal = math.hypot(ax, ay)
+        if horizontal > self._tan_tilt * az:
+            scale = self._tan_tilt * az / horizontal
+            ax, ay = ax * scale, ay * scale
+        m = self._mass
+        fx, fy, fz = m * ax, m * ay, m * az
+        norm = math.sqrt(fx * fx + fy * fy + fz * fz)
+        b3x, b3y, b3z = fx / norm, fy / norm, fz / norm
+        norm = math.sqrt(b3z * b3z + b3y * b3y)
+        b2y, b2z = b3z / norm, -b3y / norm                       # b3 x [1, 0, 0], unit
+        b1x, b1y, b1z = b2y * b3z - b2z * b3y, b2z * b3x, -b2y * b3x   # b2 x b3
+        # e_R = vee(R_d' R - R' R_d) / 2, R_d = [b1 b2 b3]
+        ex = 0.5 * ((b3x * R01 + b3y * R11 + b3z * R21) - (b2y * R12 + b2z * R22))
+        ey = 0.5 * ((b1x * R02 + b1y * R12 + b1z * R22) - (b3x * R00 + b3y * R10 + b3z * R20))
+        ez = 0.5 * ((b2y * R10 + b2z * R20) - (b1x * R01 + b1y * R11 + b1z * R21))
+        kR, kW = self._kR, self._kW
+        wx, wy, wz = -kR * ex - kW * ox, -kR * ey - kW * oy, -kR * ez - kW * oz
+        (J00, J01, J02), (J10, J11, J12), (J20, J21, J22) = self._J
+        jx, jy, jz = J00 * ox + J01 * oy + J02 * oz, J10 * ox + J11 * oy + J12 * oz, \
+            J20 * ox + J21 * oy + J22 * oz
+        thrust = fx * R02 + fy * R12 + fz * R22
+        mx = J00 * wx + J01 * wy + J02 * wz + oy * jz - oz * jy
+        my = J10 * wx + J11 * wy + J12 * wz + oz * jx - ox * jz
+        mz = J20 * wx + J21 * wy + J22 * wz + ox * jy - oy * jx
+        t_max = self._t_max
+        discrete_state.set_value(self._state, [
+            min(max(a * thrust + b * mx + c * my + d * mz, 0.0), t_max)
+            for a, b, c, d in self._mixer] + [ix, iy, iz])

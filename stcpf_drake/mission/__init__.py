@@ -1,5 +1,5 @@
 """The mission of Section V: the path p_mission(gamma) and the formation offsets r_i."""
 from .path import RAMPS, MissionPath, SpeedProfile
-from .reference import DesiredPath
+from .reference import desired_path
 
-__all__ = ["RAMPS", "DesiredPath", "MissionPath", "SpeedProfile"]
+__all__ = ["RAMPS", "desired_path", "MissionPath", "SpeedProfile"]

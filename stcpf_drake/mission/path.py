@@ -16,8 +16,18 @@ import dataclasses
 import math
 
 import numpy as np
+from pydrake import symbolic
 
 RAMPS = ("printed", "raised_cosine")
+
+
+def _symbolic(g) -> bool:
+    return isinstance(g, (symbolic.Variable, symbolic.Expression))
+
+
+def _trig(g):
+    """sin and cos for gamma: numpy's, or pydrake.symbolic's for an Expression."""
+    return (symbolic.sin, symbolic.cos) if _symbolic(g) else (np.sin, np.cos)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -36,15 +46,14 @@ class SpeedProfile:
         return 2.0 / math.pi if self.ramp == "printed" else math.pi / self.width
 
     def speed(self, g):
+        """v(gamma) of an array of gamma, or of a symbolic Expression."""
         c, half = self._c, 0.5 * self.top
-        if isinstance(g, float):           # one gamma: the hot path of the controllers
-            if g < self.up or g >= self.down + self.width:
-                return 0.0
-            if g < self.up + self.width:
-                return half * (1 - math.cos(c * (g - self.up)))
-            if g < self.down:
-                return self.top
-            return half * (1 + math.cos(c * (g - self.down)))
+        if _symbolic(g):
+            branch, cos = symbolic.if_then_else, symbolic.cos
+            return branch(g < self.up, 0.0, branch(
+                g < self.up + self.width, half * (1 - cos(c * (g - self.up))), branch(
+                    g < self.down, self.top, branch(
+                        g < self.down + self.width, half * (1 + cos(c * (g - self.down))), 0.0))))
         g = np.asarray(g, dtype=float)
         rising = (g >= self.up) & (g < self.up + self.width)
         plateau = (g >= self.up + self.width) & (g < self.down)
@@ -54,22 +63,24 @@ class SpeedProfile:
                           half * (1 + np.cos(c * (g - self.down)))], 0.0)
 
     def distance(self, g):
-        """int_0^g speed."""
+        """int_0^g speed, of an array of gamma or of a symbolic Expression."""
         c, half, w = self._c, 0.5 * self.top, self.width
+        sin = _trig(g)[0]
 
         def rise(u):
-            return half * (u - np.sin(c * u) / c)
+            return half * (u - sin(c * u) / c)
 
         def fall(u):
-            return half * (u + np.sin(c * u) / c)
+            return half * (u + sin(c * u) / c)
         at_top = rise(w)
         at_down = at_top + self.top * (self.down - self.up - w)
-        if isinstance(g, float):
-            if g < self.up + w:
-                return float(rise(min(max(g - self.up, 0.0), w)))
-            if g < self.down:
-                return float(at_top + self.top * (g - self.up - w))
-            return float(at_down + fall(min(g - self.down, w)))
+        if _symbolic(g):
+            branch = symbolic.if_then_else
+            return branch(
+                g < self.up, 0.0, branch(
+                    g < self.up + w, rise(g - self.up), branch(
+                        g < self.down, at_top + self.top * (g - self.up - w), branch(
+                            g < self.down + w, at_down + fall(g - self.down), at_down + fall(w)))))
         g = np.asarray(g, dtype=float)
         u_up = np.clip(g - self.up, 0.0, w)
         u_mid = np.clip(g - self.up - w, 0.0, self.down - self.up - w)
@@ -100,16 +111,18 @@ class MissionPath:
         return -self.horizontal.distance(g) / self.radius
 
     def position(self, g):
-        """p_mission(gamma), shape (3,) or (3, len(g))."""
+        """p_mission(gamma), shape (3,) or (3, len(g)); of an Expression, 3 Expressions."""
         psi = self.heading(g)
-        return np.array([self.start[0] - self.radius * np.sin(psi),
-                         self.start[1] + self.radius * (np.cos(psi) - 1.0),
+        sin, cos = _trig(g)
+        return np.array([self.start[0] - self.radius * sin(psi),
+                         self.start[1] + self.radius * (cos(psi) - 1.0),
                          self.start[2] + self.vertical.distance(g)])
 
     def derivative(self, g):
         """d p_mission / d gamma = [v cos psi, v sin psi, zdot]."""
         v, psi = self.horizontal.speed(g), self.heading(g)
-        return np.array([v * np.cos(psi), v * np.sin(psi), self.vertical.speed(g)])
+        sin, cos = _trig(g)
+        return np.array([v * cos(psi), v * sin(psi), self.vertical.speed(g)])
 
     def end(self) -> float:
         """The local mission time at which the path ends (both speeds are 0 after it)."""

@@ -4,8 +4,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from pydrake.symbolic import Expression, MakeVectorVariable, sqrt
-from pydrake.systems.primitives import Multiplexer, SymbolicVectorSystem
+from pydrake.systems.framework import LeafSystem
 from pydrake.trajectories import PiecewisePolynomial
 
 from .cables import FloatingBodyIndex
@@ -31,33 +30,28 @@ def wind_trajectory(config, duration: float, dt: float = 0.05) -> PiecewisePolyn
     return PiecewisePolynomial.FirstOrderHold(times, np.asarray(config.mean)[:, None] + gust)
 
 
-def aerodynamic_drag(bodies: list[FloatingBodyIndex], drag_areas: list[float], *,
-                     nq: int, nv: int) -> SymbolicVectorSystem:
-    """F = drag_area * |w - v| (w - v) at each body's origin, as generalized forces (nv), from
-    the input [plant state; wind]: a C++ SymbolicVectorSystem (no Python at run time)."""
-    u = MakeVectorVariable(nq + nv + 3, "u")
-    wind = u[nq + nv:]
-    tau = [Expression(0.0)] * nv
-    for body, area in zip(bodies, drag_areas):
-        start = nq + body.v + 3
-        relative = [wind[k] - u[start + k] for k in range(3)]
-        speed = sqrt(relative[0] * relative[0] + relative[1] * relative[1]
-                     + relative[2] * relative[2])
-        for k in range(3):
-            tau[body.v + 3 + k] = area * speed * relative[k]
-    # One constant state: a stateless SymbolicVectorSystem fails when the Simulator asks
-    # every system for its time derivatives (Drake 1.51).
-    constant = MakeVectorVariable(1, "unused")
-    return SymbolicVectorSystem(state=constant, dynamics=[Expression(0.0)], input=u,
-                                output=tau)
+class AerodynamicDrag(LeafSystem):
+    """F = drag_area * |w - v| (w - v) at each body's origin, from the wind `wind` and the
+    plant's `state`; output `generalized_forces`. On Python floats: a C++
+    SymbolicVectorSystem of the same law measured no faster inside the transport's Diagram
+    (it must carry a dummy continuous state, see `symbolic_function`)."""
 
+    def __init__(self, bodies: list[FloatingBodyIndex], drag_areas: list[float], *,
+                 nq: int, nv: int):
+        super().__init__()
+        self._bodies = [(nq + body.v + 3, body.v + 3, area)
+                        for body, area in zip(bodies, drag_areas)]
+        self._nv = nv
+        self._state = self.DeclareVectorInputPort("state", nq + nv)
+        self._wind = self.DeclareVectorInputPort("wind", 3)
+        self.DeclareVectorOutputPort("generalized_forces", nv, self._calc)
 
-def add_drag(builder, bodies, drag_areas, *, nq: int, nv: int, state, wind):
-    """Adds `drag_inputs` (the plant's `state` and the `wind` stacked) and `drag`
-    (aerodynamic_drag); returns the drag's generalized-force output port."""
-    inputs = builder.AddNamedSystem("drag_inputs", Multiplexer([nq + nv, 3]))
-    drag = builder.AddNamedSystem("drag", aerodynamic_drag(bodies, drag_areas, nq=nq, nv=nv))
-    builder.Connect(state, inputs.get_input_port(0))
-    builder.Connect(wind, inputs.get_input_port(1))
-    builder.Connect(inputs.get_output_port(), drag.get_input_port())
-    return drag.get_output_port()
+    def _calc(self, context, output):
+        x = self._state.Eval(context).tolist()
+        wx, wy, wz = self._wind.Eval(context).tolist()
+        tau = [0.0] * self._nv
+        for velocity, force, area in self._bodies:
+            rx, ry, rz = wx - x[velocity], wy - x[velocity + 1], wz - x[velocity + 2]
+            k = area * math.sqrt(rx * rx + ry * ry + rz * rz)
+            tau[force], tau[force + 1], tau[force + 2] = k * rx, k * ry, k * rz
+        output.SetFromVector(tau)

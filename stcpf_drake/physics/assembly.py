@@ -6,8 +6,9 @@ import numpy as np
 from pydrake.systems.framework import Diagram, DiagramBuilder, EventStatus
 from pydrake.systems.primitives import Adder, TrajectorySource, VectorLogSink
 
-from .aero import add_drag, wind_trajectory
-from .cables import BeadCables, BeadChains, Faults, TensionOnlyCables
+from .aero import AerodynamicDrag, wind_trajectory
+from .cables import (BeadCables, BeadChains, Faults, TensionOnlyCables,
+                     WitnessedTensionOnlyCables, attachment)
 from .plant import TransportPlant, add_transport_plant, rope
 from .reel import add_rest_lengths
 
@@ -21,11 +22,14 @@ def _cables(physics: TransportPlant, scenario):
     common = dict(nq=nq, nv=nv, breaks={b.cable - 1: b.at for b in scenario.faults.cable_breaks},
                   stop_on_break=scenario.faults.on_cable_break == "stop")
     cable = transport.cable
+    if cable.model == "massless" and transport.plant.time_step == 0.0:
+        return WitnessedTensionOnlyCables(physics.cables, rope(transport), faults, **common)
     if cable.model == "massless":
         return TensionOnlyCables(physics.cables, rope(transport), faults,
                                  period=transport.plant.time_step, **common)
     x = plant.GetPositionsAndVelocities(plant.CreateDefaultContext()).tolist()
-    ends = np.array([[c.uav.point(x, nq, c.p_uav)[:3], c.payload.point(x, nq, c.p_payload)[:3]]
+    ends = np.array([[attachment(c.uav.frame(x, nq), c.p_uav)[:3],
+                      attachment(c.payload.frame(x, nq), c.p_payload)[:3]]
                      for c in physics.cables])
     chains = BeadChains(len(physics.cables), cable.segments, rope(transport))
     L = np.full(len(physics.cables), cable.initial_length)
@@ -45,14 +49,16 @@ def add_physics(builder: DiagramBuilder, scenario, meshcat=None) -> TransportPla
     builder.Connect(lengths, cables.GetInputPort("rest_lengths"))
     wind = builder.AddNamedSystem("wind", TrajectorySource(
         wind_trajectory(transport.wind, scenario.duration)))
-    drag = add_drag(
-        builder, physics.uav_index + [physics.payload_index],
+    drag = builder.AddNamedSystem("drag", AerodynamicDrag(
+        physics.uav_index + [physics.payload_index],
         [transport.wind.uav_drag_area] * len(physics.uavs) + [transport.wind.payload_drag_area],
-        nq=nq, nv=nv, state=plant.get_state_output_port(), wind=wind.get_output_port())
+        nq=nq, nv=nv))
     disturbances = builder.AddNamedSystem("disturbances", Adder(2, nv))
     builder.Connect(plant.get_state_output_port(), cables.GetInputPort("state"))
+    builder.Connect(plant.get_state_output_port(), drag.GetInputPort("state"))
+    builder.Connect(wind.get_output_port(), drag.GetInputPort("wind"))
     builder.Connect(cables.GetOutputPort("generalized_forces"), disturbances.get_input_port(0))
-    builder.Connect(drag, disturbances.get_input_port(1))
+    builder.Connect(drag.GetOutputPort("generalized_forces"), disturbances.get_input_port(1))
     builder.Connect(disturbances.get_output_port(),
                     plant.get_applied_generalized_force_input_port())
     period = scenario.output.log_period

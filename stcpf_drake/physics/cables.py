@@ -37,20 +37,27 @@ class FloatingBodyIndex:
     q: int
     v: int          # into v, i.e. the state index is nq + v
 
-    def point(self, x: list, nq: int, p_B: tuple) -> tuple:
-        """World position and velocity of the body-fixed point p_B and the lever arm R p_B,
-        nine floats, from the plant's state `x` as a list of floats."""
+    def frame(self, x: list, nq: int) -> tuple:
+        """The body's rotation (9 floats, row after row), position, angular velocity and
+        velocity (world), from the plant's state `x` as a list of floats."""
         q, v = self.q, nq + self.v
         w, a, b, c = x[q], x[q + 1], x[q + 2], x[q + 3]
         s = 2.0 / (w * w + a * a + b * b + c * c)
-        px, py, pz = p_B
-        rx = (1 - s * (b * b + c * c)) * px + s * (a * b - w * c) * py + s * (a * c + w * b) * pz
-        ry = s * (a * b + w * c) * px + (1 - s * (a * a + c * c)) * py + s * (b * c - w * a) * pz
-        rz = s * (a * c - w * b) * px + s * (b * c + w * a) * py + (1 - s * (a * a + b * b)) * pz
-        wx, wy, wz = x[v], x[v + 1], x[v + 2]
-        return (x[q + 4] + rx, x[q + 5] + ry, x[q + 6] + rz,
-                x[v + 3] + wy * rz - wz * ry, x[v + 4] + wz * rx - wx * rz,
-                x[v + 5] + wx * ry - wy * rx, rx, ry, rz)
+        return ((1 - s * (b * b + c * c), s * (a * b - w * c), s * (a * c + w * b),
+                 s * (a * b + w * c), 1 - s * (a * a + c * c), s * (b * c - w * a),
+                 s * (a * c - w * b), s * (b * c + w * a), 1 - s * (a * a + b * b)),
+                x[q + 4:q + 7], x[v:v + 3], x[v + 3:v + 6])
+
+
+def attachment(frame: tuple, p: tuple) -> tuple:
+    """World position and velocity of the body-fixed point p and its lever arm R p, nine
+    floats, from the body's `frame` (FloatingBodyIndex.frame)."""
+    R, o, w, v = frame
+    rx = R[0] * p[0] + R[1] * p[1] + R[2] * p[2]
+    ry = R[3] * p[0] + R[4] * p[1] + R[5] * p[2]
+    rz = R[6] * p[0] + R[7] * p[1] + R[8] * p[2]
+    return (o[0] + rx, o[1] + ry, o[2] + rz, v[0] + w[1] * rz - w[2] * ry,
+            v[1] + w[2] * rx - w[0] * rz, v[2] + w[0] * ry - w[1] * rx, rx, ry, rz)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -108,6 +115,8 @@ class CableSystem(LeafSystem):
         super().__init__()
         self._cables, self._rope, self._faults = cables, rope, faults
         self._nq, self._nv, self._n = nq, nv, len(cables)
+        self._bodies = {body for c in cables for body in (c.uav, c.payload)}
+        self._breaks = bool(breaks)
         self._state = self.DeclareVectorInputPort("state", nq + nv)
         self._lengths = self.DeclareVectorInputPort("rest_lengths", self._n)
         self._taut = self.DeclareDiscreteState(self._n * segments)
@@ -124,12 +133,14 @@ class CableSystem(LeafSystem):
 
     def _ends(self, x: list) -> list[tuple]:
         """Per cable: the UAV's attachment and the payload's, each nine floats
-        (position, velocity, lever arm; see FloatingBodyIndex.point)."""
-        nq = self._nq
-        return [(c.uav.point(x, nq, c.p_uav), c.payload.point(x, nq, c.p_payload))
+        (position, velocity, lever arm; see `attachment`)."""
+        frames = {body: body.frame(x, self._nq) for body in self._bodies}
+        return [(attachment(frames[c.uav], c.p_uav), attachment(frames[c.payload], c.p_payload))
                 for c in self._cables]
 
     def _whole(self, context) -> list[bool]:
+        if not self._breaks:
+            return [True] * self._n
         return [math.isnan(b) for b in context.get_discrete_state(self._broken).value()]
 
     def _break(self, context, state, i, stop):
@@ -187,11 +198,6 @@ class CableSystem(LeafSystem):
         return EventStatus.ReachedTermination(self, what)
 
 
-# Per cable in the massless cables' cache: d, d', unit vector UAV->payload, both lever arms,
-# and both attachment points (world).
-MASSLESS = 17
-
-
 class TensionOnlyCables(CableSystem):
     """One massless rope per UAV: tension T = max(0, k (d - L) + c d') while taut (d > L),
     0 while slack, with k = EA / L and c = eta / L for the rest length L; it pulls the two
@@ -209,95 +215,84 @@ class TensionOnlyCables(CableSystem):
         super().__init__(cables, rope, faults, nq=nq, nv=nv, segments=1, breaks=breaks,
                          stop_on_break=stop_on_break)
         n = self._n
-        self._kinematics = self.DeclareCacheEntry(
-            "kinematics", ValueProducer(allocate=lambda: AbstractValue.Make([]),
-                                        calc=self._calc_kinematics),
-            {self._state.ticket()})
-        self.DeclareVectorOutputPort("generalized_forces", nv, self._calc_forces)
-        self.DeclareVectorOutputPort("tensions", 2 * n, self._calc_tensions)
+        self._cache = self.DeclareCacheEntry(
+            "cables", ValueProducer(allocate=lambda: AbstractValue.Make(()), calc=self._evaluate),
+            {self._state.ticket(), self._lengths.ticket(), self.all_state_ticket()})
+        self.DeclareVectorOutputPort("generalized_forces", nv, lambda context, output:
+                                     output.SetFromVector(self._cache.Eval(context)[4]))
+        self.DeclareVectorOutputPort("tensions", 2 * n, lambda context, output:
+                                     output.SetFromVector(2 * self._cache.Eval(context)[3]))
         self.DeclareVectorOutputPort("stretch", n, self._calc_stretch)
         self.DeclareVectorOutputPort("chain", 6 * n, self._calc_chain,
                                      prerequisites_of_calc={self._state.ticket()})
         self.DeclareInitializationUnrestrictedUpdateEvent(self._update_modes)
-        self._witnesses = []
         if period > 0.0:
             self.DeclarePeriodicUnrestrictedUpdateEvent(period, 0.0, self._update)
         else:
             self.DeclarePerStepUnrestrictedUpdateEvent(self._check_step)
-            self._witnesses = [
-                self.MakeWitnessFunction(
-                    f"cable {i + 1} taut/slack", WitnessFunctionDirection.kCrossesZero,
-                    lambda context, i=i: self._kinematics.Eval(context)[MASSLESS * i]
-                    - self._lengths.Eval(context)[i],
-                    UnrestrictedUpdateEvent(lambda context, event, state:
-                                            self._update_modes(context, state)))
-                for i in range(n)]
 
-    def _calc_kinematics(self, context, value):
-        out = []
-        for a, b in self._ends(self._state.Eval(context).tolist()):
+    def _evaluate(self, context, value):
+        """Everything a plant step needs, once: the state (a list), per cable its row (d,
+        d', the unit vector UAV -> payload, both lever arms, both attachment points), the
+        rest lengths, the tensions and the generalized forces."""
+        x = self._state.Eval(context).tolist()
+        L = self._lengths.Eval(context).tolist()
+        taut = context.get_discrete_state(self._taut).value().tolist()
+        stiffness, damping = self._rope.axial_stiffness, self._rope.damping
+        rows, tensions, tau = [], [], [0.0] * self._nv
+        for cable, (a, b), length, mode, whole in zip(self._cables, self._ends(x), L, taut,
+                                                      self._whole(context)):
             dx, dy, dz = b[0] - a[0], b[1] - a[1], b[2] - a[2]
             d = math.sqrt(dx * dx + dy * dy + dz * dz)
-            ux, uy, uz = dx / d, dy / d, dz / d
-            d_dot = ux * (b[3] - a[3]) + uy * (b[4] - a[4]) + uz * (b[5] - a[5])
-            out += (d, d_dot, ux, uy, uz, a[6], a[7], a[8], b[6], b[7], b[8],
-                    a[0], a[1], a[2], b[0], b[1], b[2])
-        value.set_value(out)
-
-    def _tensions(self, context) -> tuple[list, list[float]]:
-        k = self._kinematics.Eval(context)
-        taut = context.get_discrete_state(self._taut).value().tolist()
-        rope = self._rope
-        out = []
-        for i, (L, whole) in enumerate(zip(self._lengths.Eval(context).tolist(),
-                                           self._whole(context))):
-            d, d_dot = k[MASSLESS * i], k[MASSLESS * i + 1]
+            u = (dx / d, dy / d, dz / d)
+            d_dot = u[0] * (b[3] - a[3]) + u[1] * (b[4] - a[4]) + u[2] * (b[5] - a[5])
+            rows.append((d, d_dot, u, a, b))
             t = 0.0
-            if whole and taut[i] > 0.5 and d > L:
-                t = max(0.0, (rope.axial_stiffness * (d - L) + rope.damping * d_dot) / L)
-            out.append(t)
-        return k, out
-
-    def _calc_forces(self, context, output):
-        tau = [0.0] * self._nv
-        k, tensions = self._tensions(context)
-        for i, (cable, t) in enumerate(zip(self._cables, tensions)):
-            if t == 0.0:
-                continue
-            row = k[MASSLESS * i:MASSLESS * (i + 1)]
-            f = (t * row[2], t * row[3], t * row[4])      # on the UAV, toward the payload
-            add_wrench(tau, cable.uav, row[5:8], f)
-            add_wrench(tau, cable.payload, row[8:11], (-f[0], -f[1], -f[2]))
-        output.SetFromVector(tau)
-
-    def _calc_tensions(self, context, output):
-        tensions = self._tensions(context)[1]
-        output.SetFromVector(tensions + tensions)
+            if whole and mode > 0.5 and d > length:
+                t = max(0.0, (stiffness * (d - length) + damping * d_dot) / length)
+            tensions.append(t)
+            if t > 0.0:
+                f = (t * u[0], t * u[1], t * u[2])      # on the UAV, toward the payload
+                add_wrench(tau, cable.uav, a[6:9], f)
+                add_wrench(tau, cable.payload, b[6:9], (-f[0], -f[1], -f[2]))
+        value.set_value((x, rows, L, tensions, tau))
 
     def _calc_stretch(self, context, output):
-        k = self._kinematics.Eval(context)
-        output.SetFromVector([k[MASSLESS * i] - L
-                              for i, L in enumerate(self._lengths.Eval(context).tolist())])
+        _, rows, L, _, _ = self._cache.Eval(context)
+        output.SetFromVector([row[0] - length for row, length in zip(rows, L)])
 
     def _calc_chain(self, context, output):
-        k = self._kinematics.Eval(context)
-        output.SetFromVector([v for i in range(self._n)
-                              for v in k[MASSLESS * i + 11:MASSLESS * (i + 1)]])
+        rows = self._cache.Eval(context)[1]
+        output.SetFromVector([v for row in rows for v in row[3][0:3] + row[4][0:3]])
 
     def _update_modes(self, context, state):
-        k = self._kinematics.Eval(context)
-        self._record_modes(context, state, [
-            float(k[MASSLESS * i] > L) for i, L in enumerate(self._lengths.Eval(context).tolist())])
+        _, rows, L, _, _ = self._cache.Eval(context)
+        self._record_modes(context, state, [float(row[0] > length)
+                                            for row, length in zip(rows, L)])
 
     def _check_step(self, context, state):
-        k = self._kinematics.Eval(context)
-        strains = [k[MASSLESS * i] / L - 1.0
-                   for i, L in enumerate(self._lengths.Eval(context).tolist())]
-        return self._check(context, self._state.Eval(context).tolist(), strains)
+        x, rows, L, _, _ = self._cache.Eval(context)
+        return self._check(context, x, [row[0] / length - 1.0 for row, length in zip(rows, L)])
 
     def _update(self, context, state):
         self._update_modes(context, state)
         return self._check_step(context, state)
+
+
+class WitnessedTensionOnlyCables(TensionOnlyCables):
+    """TensionOnlyCables for a continuous plant: a witness on d - L switches each cable's
+    mode, so the integrator never steps across the kink."""
+
+    def __init__(self, cables: list[Cable], rope: Rope, faults: Faults, **kwargs):
+        super().__init__(cables, rope, faults, period=0.0, **kwargs)
+        self._witnesses = [
+            self.MakeWitnessFunction(
+                f"cable {i + 1} taut/slack", WitnessFunctionDirection.kCrossesZero,
+                lambda context, i=i: self._cache.Eval(context)[1][i][0]
+                - self._cache.Eval(context)[2][i],
+                UnrestrictedUpdateEvent(lambda context, event, state:
+                                        self._update_modes(context, state)))
+            for i in range(self._n)]
 
     def DoGetWitnessFunctions(self, context):
         return self._witnesses
