@@ -151,8 +151,9 @@ class CableSystem(LeafSystem):
                 "(faults.on_cable_break: stop)")
         return EventStatus.Succeeded()
 
-    def _record_modes(self, context, state, taut: list[float]):
-        """Stores the segments' modes and counts their switches."""
+    def _record_modes(self, context, values, taut: list[float]):
+        """Stores the segments' modes and counts their switches into the DiscreteValues
+        `values`."""
         before = context.get_discrete_state(self._taut).value()
         up = down = 0
         for old, new in zip(before, taut):
@@ -160,9 +161,9 @@ class CableSystem(LeafSystem):
                 up, down = up + (new > 0.5), down + (new < 0.5)
         if not (up or down):
             return
-        state.get_mutable_discrete_state(self._taut).SetFromVector(taut)
+        values.get_mutable_vector(self._taut).SetFromVector(taut)
         if context.get_time() > 0.0:
-            counts = state.get_mutable_discrete_state(self._transitions)
+            counts = values.get_mutable_vector(self._transitions)
             counts.SetAtIndex(0, counts.GetAtIndex(0) + down)
             counts.SetAtIndex(1, counts.GetAtIndex(1) + up)
             counts.SetAtIndex(2, context.get_time())
@@ -267,8 +268,8 @@ class TensionOnlyCables(CableSystem):
 
     def _update_modes(self, context, state):
         _, rows, L, _, _ = self._cache.Eval(context)
-        self._record_modes(context, state, [float(row[0] > length)
-                                            for row, length in zip(rows, L)])
+        self._record_modes(context, state.get_mutable_discrete_state(),
+                           [float(row[0] > length) for row, length in zip(rows, L)])
 
     def _check_step(self, context, state):
         x, rows, L, _, _ = self._cache.Eval(context)
@@ -299,13 +300,14 @@ class WitnessedTensionOnlyCables(TensionOnlyCables):
 
 
 class BeadChains:
-    """n point-mass beads per cable (mass density * L / n each) between two prescribed
-    ends, joined by n + 1 tension-only spring-dampers of rest length L / (n + 1): a piece of
-    length l pulls with T = max(0, (EA (d - l) + eta d') / l) while d > l. The beads of all
-    cables are advanced together by one linearly implicit (backward) Euler step,
-    (M + h C + h^2 K) dv = h (f + h K v), the Jacobians of the taut pieces only (Baraff and
-    Witkin 1998), so the stiff chain is stable at any step; a bead stays above the ground
-    (z >= 0)."""
+    """n point-mass beads per cable between two prescribed ends, joined by n + 1 tension-only
+    spring-dampers of rest length l = L / (n + 1): a piece pulls with
+    T = max(0, (EA (d - l) + eta d') / l) while d > l. The rope's mass is lumped at the
+    nodes, density * l at each bead and half that at each end (which the bodies there
+    carry). The beads of all cables are advanced together by one linearly implicit
+    (backward) Euler step, (M + h C + h^2 K) dv = h (f + h K v), the Jacobians of the taut
+    pieces only (Baraff and Witkin 1998), so the stiff chain is stable at any step; a bead
+    stays above the ground (z >= 0)."""
 
     def __init__(self, cables: int, beads: int, rope: Rope, gravity: float = GRAVITY):
         self.cables, self.beads, self.rope, self.gravity = cables, beads, rope, gravity
@@ -329,8 +331,8 @@ class BeadChains:
         return d, u, tension, taut, rest
 
     def step(self, ends, end_velocities, x, v, L, h, attached):
-        """The beads' positions and velocities after a step h, the ends held at `ends`
-        ((N, 2, 3): UAV, payload) moving at `end_velocities`; x, v (N, n, 3); L (N,)."""
+        """The beads' positions and velocities after a step h, the ends at `ends` ((N, 2, 3):
+        UAV, payload) moving at `end_velocities` through the step; x, v (N, n, 3); L (N,)."""
         N, n = self.cables, self.beads
         nodes = np.concatenate([ends[:, :1], x, ends[:, 1:]], axis=1)
         velocities = np.concatenate([end_velocities[:, :1], v, end_velocities[:, 1:]], axis=1)
@@ -339,7 +341,7 @@ class BeadChains:
         pull = tension[..., None] * u
         force[:, :-1] += pull
         force[:, 1:] -= pull
-        mass = self.rope.density * L / n
+        mass = self.rope.density * L / (n + 1)
         f = force[:, 1:-1]
         f[..., 2] -= mass[:, None] * self.gravity
         # Jacobians of the taut pieces: K = k ((1 - l/d)(I - u u') + u u'), C = c u u'.
@@ -349,8 +351,7 @@ class BeadChains:
         eye = np.eye(3)
         K = k[..., None, None] * ((1.0 - rest / d)[..., None, None] * (eye - uu) + uu)
         G = h * c[..., None, None] * uu + h * h * K
-        still = np.concatenate([np.zeros((N, 1, 3)), v, np.zeros((N, 1, 3))], axis=1)
-        w = np.einsum("...ij,...j->...i", K, still[:, 1:] - still[:, :-1])
+        w = np.einsum("...ij,...j->...i", K, velocities[:, 1:] - velocities[:, :-1])
         rhs = np.zeros((N, n + 2, 3))
         rhs[:, :-1] += w
         rhs[:, 1:] -= w
@@ -369,6 +370,16 @@ class BeadChains:
             x1[..., 2][below] = 0.0
             v1[..., 2][below] = np.maximum(v1[..., 2][below], 0.0)
         return x1, v1
+
+    def end_forces(self, u, tension, L):
+        """The rope's pull on the body at each end, (N, 3) at the UAVs and at the payload: the
+        end piece's tension plus half a piece's weight."""
+        half = (0.5 * self.rope.density * L / (self.beads + 1) * self.gravity)[:, None]
+        top = tension[:, :1] * u[:, 0]
+        bottom = -tension[:, -1:] * u[:, -1]
+        top[:, 2] -= half[:, 0]
+        bottom[:, 2] -= half[:, 0]
+        return top, bottom
 
     def relax(self, ends, x, L, h=0.05, steps=4000, tolerance=1e-10):
         """The chains at rest between fixed ends, from the guess x: implicit steps with the
@@ -398,11 +409,12 @@ class BeadCables(CableSystem):
     """Each cable a chain of `beads` point masses (BeadChains), its positions and velocities
     in discrete state, advanced every plant step `period`.
 
-    The chain is stepped implicitly with its ends where the plant has them at the start of
-    the step, and the plant is given the pull of the end pieces on the stepped beads: in the
-    limit of a massless rope the beads sit at their static balance and the forces are the
-    massless cable's. Slack and taut are tracked per piece; `tensions` gives each cable's
-    tension at the UAV and at the payload."""
+    The chain is stepped implicitly with its ends moving as the plant has them at the start
+    of the step, and the plant is given the pull of the end pieces at the step's end, the
+    very impulse the beads received (momentum is conserved). That is implicit in the pull
+    on the bodies too: it damps the end pieces by about EA / l * h more than a massless
+    cable's explicit pull. Slack and taut are tracked per piece; `tensions` gives each
+    cable's tension at the UAV and at the payload."""
 
     def __init__(self, cables: list[Cable], rope: Rope, faults: Faults, *, nq: int, nv: int,
                  beads: int, period: float, initial: np.ndarray,
@@ -417,13 +429,16 @@ class BeadCables(CableSystem):
         self._advanced = self.DeclareCacheEntry(
             "advanced", ValueProducer(allocate=lambda: AbstractValue.Make(()),
                                       calc=self._advance),
-            {self._state.ticket(), self._lengths.ticket(), self.all_state_ticket()})
+            {self._state.ticket(), self._lengths.ticket(),
+             self.discrete_state_ticket(self._beads), self.discrete_state_ticket(self._broken)})
         self.DeclareVectorOutputPort("generalized_forces", nv, self._calc_forces)
         self.DeclareVectorOutputPort("tensions", 2 * n, self._calc_tensions)
         self.DeclareVectorOutputPort("stretch", n, self._calc_stretch)
         self.DeclareVectorOutputPort("chain", 3 * (beads + 2) * n, self._calc_chain,
                                      prerequisites_of_calc={self._state.ticket(),
                                                             self.all_state_ticket()})
+        # An unrestricted update, as the plant's own step is (its output ports are sampled):
+        # both are computed from the same Context, so the plant gets this step's pull.
         self.DeclarePeriodicUnrestrictedUpdateEvent(period, 0.0, self._update)
 
     def _split(self, context):
@@ -443,29 +458,29 @@ class BeadCables(CableSystem):
         beads, beads_dot = self._split(context)
         attached = np.array(self._whole(context))
         x1, v1 = self.chains.step(p, p_dot, beads, beads_dot, L, self._h, attached)
+        p = p + self._h * p_dot           # the ends at the step's end, as the beads were stepped
         nodes = np.concatenate([p[:, :1], x1, p[:, 1:]], axis=1)
         velocities = np.concatenate([p_dot[:, :1], v1, p_dot[:, 1:]], axis=1)
         d, u, tension, taut, rest = self.chains.pieces(nodes, velocities, L, attached)
-        value.set_value((x, ends, x1, v1, nodes, d, u, tension, taut, rest, L))
+        top, bottom = self.chains.end_forces(u, tension, L)
+        top[~attached] = 0.0
+        value.set_value((x, ends, x1, v1, nodes, d, u, tension, taut, rest, L, top, bottom))
 
     def _calc_forces(self, context, output):
-        _, ends, _, _, _, _, u, tension, _, _, _ = self._advanced.Eval(context)
+        _, ends, _, _, _, _, _, _, _, _, _, top, bottom = self._advanced.Eval(context)
         tau = [0.0] * self._nv
-        top, bottom = tension[:, 0].tolist(), tension[:, -1].tolist()
-        u_top, u_bottom = u[:, 0].tolist(), u[:, -1].tolist()
-        for cable, (a, b), t, s, e, f in zip(self._cables, ends, top, bottom, u_top, u_bottom):
-            if t != 0.0:
-                add_wrench(tau, cable.uav, a[6:9], (t * e[0], t * e[1], t * e[2]))
-            if s != 0.0:
-                add_wrench(tau, cable.payload, b[6:9], (-s * f[0], -s * f[1], -s * f[2]))
+        for cable, (a, b), f, g in zip(self._cables, ends, top.tolist(), bottom.tolist()):
+            add_wrench(tau, cable.uav, a[6:9], f)
+            add_wrench(tau, cable.payload, b[6:9], g)
         output.SetFromVector(tau)
 
     def _calc_tensions(self, context, output):
-        tension = self._advanced.Eval(context)[7]
-        output.SetFromVector(np.concatenate([tension[:, 0], tension[:, -1]]))
+        top, bottom = self._advanced.Eval(context)[11:13]
+        output.SetFromVector(np.concatenate([np.linalg.norm(top, axis=1),
+                                             np.linalg.norm(bottom, axis=1)]))
 
     def _calc_stretch(self, context, output):
-        _, _, _, _, _, d, _, _, _, _, L = self._advanced.Eval(context)
+        _, _, _, _, _, d, _, _, _, _, L, _, _ = self._advanced.Eval(context)
         output.SetFromVector(d.sum(axis=1) - L)
 
     def _calc_chain(self, context, output):
@@ -475,8 +490,54 @@ class BeadCables(CableSystem):
         output.SetFromVector(np.concatenate([ends[:, :1], beads, ends[:, 1:]], axis=1).ravel())
 
     def _update(self, context, state):
-        x, _, x1, v1, _, d, _, _, taut, rest, _ = self._advanced.Eval(context)
-        state.get_mutable_discrete_state(self._beads).SetFromVector(
+        values = state.get_mutable_discrete_state()
+        x, _, x1, v1, _, d, _, _, taut, rest, _, _, _ = self._advanced.Eval(context)
+        values.get_mutable_vector(self._beads).SetFromVector(
             np.concatenate([x1.ravel(), v1.ravel()]))
-        self._record_modes(context, state, taut.astype(float).ravel().tolist())
+        self._record_modes(context, values, taut.astype(float).ravel().tolist())
         return self._check(context, x, (d / rest - 1.0).max(axis=1).tolist())
+
+
+def coupling_radius(rope: Rope, length: float, beads: int, mass: float, h: float) -> float:
+    """The spectral radius of one plant step of a payload of `mass` hanging on a taut cable
+    from a fixed point, linearised along the cable: the payload stepped as the plant steps it
+    (semi-implicit Euler), the beads as BeadCables steps them and the pull at the step's
+    end; a massless cable (no beads) pulls as TensionOnlyCables, from the step's start.
+    Above 1 the coupling is unstable."""
+    n = beads
+    k = rope.axial_stiffness * (n + 1) / length
+    c = rope.damping * (n + 1) / length
+    size = 2 * n + 2
+    T = np.zeros((size, size))
+    if n:
+        K = 2.0 * k * np.eye(n) - k * (np.eye(n, k=1) + np.eye(n, k=-1))
+        inverse = np.linalg.inv(rope.density * length / (n + 1) * np.eye(n) + h * c / k * K
+                                + h * h * K)
+    for j in range(size):
+        s = np.zeros(size)
+        s[j] = 1.0
+        x, v, xp, vp = s[:n], s[n:2 * n], s[2 * n], s[2 * n + 1]
+        ahead = xp + h * vp               # the payload at the step's end
+        if n:
+            f = -K @ x - c / k * (K @ v)
+            f[-1] += k * xp + c * vp
+            drift = -(K @ v)
+            drift[-1] += k * vp
+            v1 = v + inverse @ (h * (f + h * drift))
+            x1 = x + h * v1
+            pull = k * (x1[-1] - ahead) + c * (v1[-1] - vp)
+        else:
+            x1 = v1 = x
+            pull = -k * xp - c * vp
+        vp1 = vp + h * pull / mass
+        T[:, j] = np.concatenate([x1, v1, [xp + h * vp1, vp1]])
+    return float(np.max(np.abs(np.linalg.eigvals(T))))
+
+
+def largest_stable_step(rope: Rope, length: float, beads: int, mass: float) -> float:
+    """The largest plant step at which coupling_radius stays at or below 1 (bisection)."""
+    lo, hi = 0.0, 1.0
+    for _ in range(40):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if coupling_radius(rope, length, beads, mass, mid) <= 1.0 else (lo, mid)
+    return lo

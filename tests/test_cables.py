@@ -1,0 +1,201 @@
+"""Cables with mass (chains of beads) and reeled cables, against the elastic catenary, the
+wave speed sqrt(T / rho), the massless cable, the geometry of a reel and static balances."""
+import math
+
+import numpy as np
+import pytest
+from scipy.optimize import fsolve
+
+from stcpf_drake import load_scenario, simulate
+from stcpf_drake.physics import GRAVITY, BeadChains, Rope
+from stcpf_drake.scenario import ScenarioError
+
+EA = 2.0e9 * math.pi * 0.004 ** 2 / 4.0          # the default 4 mm rope, N
+
+
+def elastic_catenary(span, rise, length, w, ea):
+    """Irvine's elastic catenary from A = (0, 0) to B = (span, rise), unstretched `length`,
+    weight w per unstretched metre: the horizontal tension H, the vertical tension V_A at A
+    (V(s) = V_A + w s along the rope), the tensions at both ends and the lowest height."""
+    def ends(unknowns):
+        H, V = unknowns
+        s, top = length, V + w * length
+        x = H * s / ea + H / w * (math.asinh(top / H) - math.asinh(V / H))
+        z = (V * s + w * s * s / 2) / ea + H / w * (math.hypot(1, top / H) - math.hypot(1, V / H))
+        return [x - span, z - rise]
+    H, V = fsolve(ends, [w * length, -w * length / 2], xtol=1e-13)
+    lowest = 0.0
+    s = min(max(-V / w, 0.0), length)                # where V(s) = 0
+    lowest = (V * s + w * s * s / 2) / ea + H / w * (1.0 - math.hypot(1, V / H))
+    return H, V, math.hypot(H, V), math.hypot(H, V + w * length), lowest
+
+
+def hanging_chain(beads, length=12.0, span=10.0, rise=2.0, density=0.5):
+    """A chain of beads between fixed ends 10 m above the ground, at rest: its tensions at
+    both ends and its lowest point (from the lower end's height)."""
+    rope = Rope(EA, 50.0, density, 0.15)
+    chains = BeadChains(1, beads, rope)
+    ends = np.array([[[0.0, 0.0, 10.0], [span, 0.0, 10.0 + rise]]])
+    L = np.array([length])
+    x = chains.relax(ends, chains.straight(ends, L), L)
+    nodes = np.concatenate([ends[:, :1], x, ends[:, 1:]], axis=1)
+    _, u, tension, _, _ = chains.pieces(nodes, np.zeros_like(nodes), L, np.array([True]))
+    top, bottom = chains.end_forces(u, tension, L)
+    ends_tension = np.linalg.norm(np.concatenate([top, bottom]), axis=1)
+    return chains, ends, x, ends_tension, nodes[0, :, 2].min() - 10.0
+
+
+def test_a_bead_cable_between_two_points_settles_to_the_elastic_catenary():
+    """Sag and both end tensions within 5 %, 0.5 % and 0.1 % for 4, 16 and 64 beads."""
+    H, V, top, bottom, lowest = elastic_catenary(10.0, 2.0, 12.0, 0.5 * GRAVITY, EA)
+    errors = []
+    for beads, tolerance in ((4, 0.05), (16, 0.005), (64, 0.001)):
+        _, _, _, tension, low = hanging_chain(beads)
+        error = max(abs(tension[0] - top) / top, abs(tension[-1] - bottom) / bottom,
+                    abs(low - lowest) / abs(lowest))
+        assert error < tolerance, (beads, error)
+        errors.append(error)
+    assert errors[0] > errors[1] > errors[2]
+
+
+def test_the_chain_at_rest_stays_at_rest_when_stepped():
+    chains, ends, x, _, _ = hanging_chain(16)
+    v = np.zeros_like(x)
+    for _ in range(100):
+        x1, v = chains.step(ends, np.zeros_like(ends), x, v, np.array([12.0]), 0.01,
+                            np.array([True]))
+    assert np.max(np.abs(x1 - x)) < 1e-6
+
+
+def test_a_transverse_pulse_travels_a_taut_cable_at_sqrt_tension_over_density():
+    rho, L, strain, beads, h = 0.01, 10.0, 1e-3, 100, 2e-4
+    rope = Rope(EA, 0.0, rho, 0.15)
+    chains = BeadChains(1, beads, rope, gravity=0.0)
+    span = L * (1 + strain)
+    ends = np.array([[[0.0, 0.0, 0.0], [span, 0.0, 0.0]]])
+    s = np.arange(1, beads + 1) / (beads + 1) * span
+    x = np.zeros((1, beads, 3))
+    x[0, :, 0] = s
+    x[0, :, 1] = 0.01 * np.exp(-((s - 2.0) / 0.3) ** 2)     # a 1 cm bump at 2 m
+    v = np.zeros_like(x)
+    at, probe = None, int(np.argmin(np.abs(s - 7.0)))
+    peak = 0.0
+    for k in range(1, 2000):
+        x, v = chains.step(ends, np.zeros_like(ends), x, v, np.array([L]), h, np.array([True]))
+        if x[0, probe, 1] > peak:
+            peak, at = x[0, probe, 1], k * h
+    tension = EA * strain
+    expected = math.sqrt(tension / (rho / (1 + strain)))      # per stretched metre
+    assert peak > 0.003                                        # half the bump went right
+    assert (7.0 - 2.0) / at == pytest.approx(expected, rel=0.05)
+
+
+HOVER = """
+duration: 6.0
+team: {start_times: [5.0, 5.5], edges: [[1, 2]]}
+output: {log_period: 0.02, compare_continuous: false}
+transport:
+  formation: [[0.0, 0.5, 0.0], [0.0, -0.5, 0.0]]
+  payload: {start: hanging, point_mass: true}
+  path: {start_altitude: 20.0}
+  wind: {mean: [0.0, 0.0, 0.0], gust_intensity: 0.0}
+"""
+
+
+def test_a_bead_cable_holding_a_payload_matches_the_catenary_and_the_balances():
+    """Two UAVs hold a hanging payload on 10 m of 0.1 kg/m rope (8 beads): each rope's end
+    tensions are those of the elastic catenary between its ends (within 2 %), the ropes carry
+    the payload's weight, and each UAV's thrust is its weight plus its rope's pull."""
+    scenario = load_scenario("paper_experiment", data=HOVER + """
+  cable: {model: beads, segments: 8, density: 0.1, length: 10.0}
+""")
+    run = simulate(scenario)
+    p = run.physics
+    keep = p["t"] > 4.0
+    chain = p["chain"][..., keep].mean(axis=-1)             # (N, nodes, 3)
+    w = 0.1 * GRAVITY
+    for i in range(2):
+        top, bottom = chain[i, 0], chain[i, -1]
+        H, V, t_top, t_bottom, _ = elastic_catenary(
+            math.hypot(*(top - bottom)[:2]), top[2] - bottom[2], 10.0, w, EA)
+        assert p["tension_payload"][i, keep].mean() == pytest.approx(t_top, rel=0.02)
+        assert p["tension"][i, keep].mean() == pytest.approx(t_bottom, rel=0.02)
+    up = chain[:, -2] - chain[:, -1]                         # payload -> its nearest bead
+    up /= np.linalg.norm(up, axis=1, keepdims=True)
+    lift = (p["tension_payload"][:, keep].mean(axis=1) * up[:, 2]).sum()
+    assert lift == pytest.approx(scenario.transport.payload.mass * GRAVITY, rel=0.01)
+    down = chain[:, 1] - chain[:, 0]                         # UAV -> its nearest bead
+    down /= np.linalg.norm(down, axis=1, keepdims=True)
+    pull = p["tension"][:, keep].mean(axis=1)[:, None] * down
+    weight = np.array([0.0, 0.0, scenario.transport.quadrotor.mass * GRAVITY])
+    needed = np.linalg.norm(weight - pull, axis=1)
+    thrust = p["rotor_thrusts"].sum(axis=1)
+    assert thrust[:, p["t_uav"] > 4.0].mean(axis=1) == pytest.approx(needed, rel=0.01)
+
+
+def test_a_light_bead_cable_flies_the_massless_cables_payload():
+    """The first 25 s of paper_experiment with the starts moved to 1-3 s (the payload lifts
+    off and is carried): 8 beads of 0.1 g/m keep the payload within 5 cm of its path on
+    massless cables."""
+    short = ("duration: 25.0\nteam: {start_times: [1.0, 2.0, 3.0]}\n"
+             "output: {figures: false, compare_continuous: false}\n")
+    massless = simulate(load_scenario("paper_experiment", data=short))
+    light = simulate(load_scenario("paper_experiment", data=short + """
+transport: {cable: {model: beads, segments: 8, density: 1.0e-4}}
+"""))
+    assert massless.status == light.status == "completed"
+    lifted = massless.physics["payload_position"][2] > 0.3
+    assert lifted.any()
+    difference = np.abs(light.physics["payload_position"] - massless.physics["payload_position"])
+    assert difference.max() < 0.05
+
+
+@pytest.mark.parametrize("model", ["massless", "beads"])
+def test_reeling_in_2_m_lifts_the_hanging_payload_by_2_m(model):
+    """Reeled in from 10 to 8 m at 0.2 m/s, nearly vertical cables (UAVs 1 m apart) lift the
+    payload by the geometry's 2.003 m within the cable's stretch; each cable then carries
+    half the payload's weight."""
+    scenario = load_scenario("paper_experiment", data=HOVER.replace("duration: 6.0",
+                                                                    "duration: 16.0")
+                             .replace("[5.0, 5.5]", "[15.0, 15.5]") + f"""
+  cable: {{model: {model}, segments: 4, length: !Reel {{start: 10.0, rate: -0.2, begin: 2.0,
+           end: 12.0}}}}
+""")
+    run = simulate(scenario)
+    p = run.physics
+    below = p["uav_position"].mean(axis=0)[2] - scenario.transport.quadrotor.attachment \
+        - p["payload_position"][2]
+    before, after = below[p["t"] < 1.9].mean(), below[p["t"] > 14.0].mean()
+    horizontal = 0.5
+    lift = math.sqrt(10.0 ** 2 - horizontal ** 2) - math.sqrt(8.0 ** 2 - horizontal ** 2)
+    weight = scenario.transport.payload.mass * GRAVITY
+    stretch = weight / 2 * 10.0 / EA
+    assert before - after == pytest.approx(lift, abs=stretch)
+    np.testing.assert_allclose(p["rest_length"][:, -1], 8.0)
+    cos = math.sqrt(8.0 ** 2 - horizontal ** 2) / 8.0
+    assert p["tension_payload"][:, p["t"] > 14.0].mean(axis=1) == pytest.approx(
+        weight / 2 / cos, rel=0.01)
+
+
+@pytest.mark.parametrize("yaml, key", [
+    ("transport: {cable: {length: [[0.0, 14.0], [20.0, -1.0]]}}", "longer than 0"),
+    ("transport: {cable: {length: [[0.0, 14.0], [20.0, 16.0]]}}", "more than the rope's 14"),
+    ("transport: {cable: {length: !Reel {start: 14.0, rate: -0.1}}}", "-2 m at t = 160"),
+    ("transport: {cable: {length: [[5.0, 14.0], [1.0, 13.0]]}}", "increasing order"),
+    ("transport: {cable: {length: [[5.0]]}}", r"transport.cable.length\[0\]"),
+    ("transport: {cable: {length: [[0.0, 14.0], [20.0, 1.0]]}}", "plant step of at most 0.006"),
+    ("transport: {cable: {model: beads, segments: 0}}", "transport.cable.segments"),
+    ("transport: {cable: {model: beads, density: -1.0}}", "transport.cable.density"),
+    ("transport: {cable: {model: chain}}", "transport.cable.model"),
+    ("transport: {cable: {model: beads}, plant: {time_step: 0.0}}", "needs a discrete plant"),
+    ("transport: {cable: {model: beads, density: 2.0}}", "kg of rope"),
+])
+def test_a_bad_cable_is_refused_naming_the_key(yaml, key):
+    with pytest.raises(ScenarioError, match=key):
+        load_scenario("paper_experiment", data=yaml)
+
+
+def test_a_longer_rope_lets_the_winch_pay_out():
+    scenario = load_scenario("paper_experiment", data="transport: {cable: {length: "
+                             "[[0.0, 14.0], [20.0, 16.0]], rope_length: 16.0}}")
+    assert scenario.transport.cable.initial_length == 14.0
