@@ -8,7 +8,7 @@ import pytest
 from stcpf_drake import load_scenario, simulate
 from stcpf_drake.builder import build_diagram
 from stcpf_drake.cli import EXIT_STOPPED, main
-from stcpf_drake.mission import MissionPath
+from stcpf_drake.mission import MissionPath, desired_path
 from stcpf_drake.physics import (GRAVITY, cable_stiffness, payload_attachments,
                                  quaternion_to_rotation)
 from stcpf_drake.scenario import ScenarioError
@@ -179,11 +179,15 @@ def test_mission_reference_matches_the_printed_formulas():
     integral = p[:, :1] + np.concatenate(
         [np.zeros((3, 1)), np.cumsum(0.5 * (d[:, 1:] + d[:, :-1]) * np.diff(g), axis=1)], axis=1)
     np.testing.assert_allclose(p, integral, atol=1e-6)
-    for gamma in (0.0, 7.3, 12.0, 18.2, 50.0, 101.5, 110.0):   # the scalar fast path
-        np.testing.assert_allclose(path.position(gamma), path.position(np.array([gamma]))[:, 0],
+    system = desired_path(path, [1.0, -2.0, 0.5])            # the C++ system, in closed form
+    context = system.CreateDefaultContext()
+    for gamma in (0.0, 7.3, 12.0, 18.2, 50.0, 101.5, 110.0):
+        system.get_input_port().FixValue(context, [gamma])
+        out = system.get_output_port().Eval(context)
+        np.testing.assert_allclose(out[:3], path.position(np.array([gamma]))[:, 0]
+                                   + [1.0, -2.0, 0.5], atol=1e-12)
+        np.testing.assert_allclose(out[3:], path.derivative(np.array([gamma]))[:, 0],
                                    atol=1e-12)
-        np.testing.assert_allclose(path.derivative(gamma),
-                                   path.derivative(np.array([gamma]))[:, 0], atol=1e-12)
     exact = MissionPath(ramp="raised_cosine")
     assert exact.horizontal.speed(19.999999) == pytest.approx(2.0, abs=1e-9)
     assert path.horizontal.speed(19.999999) == pytest.approx(1.9991, abs=1e-4)
@@ -285,3 +289,55 @@ def test_two_durations_give_the_same_flight_over_the_shorter_one():
         np.testing.assert_array_equal(p[key], q[key][..., keep], err_msg=key)
     for a, b in zip(runs[0].broadcasts, runs[1].broadcasts):
         np.testing.assert_array_equal(a, b[:len(a)])
+
+
+def reference_tracker(model, x, command, integral, *, dt=0.01, kv=2.5, ki=0.6, tilt=30.0,
+                      frequency=12.0, damping=0.9):
+    """The inner loop written with numpy matrices, as a second implementation."""
+    R = quaternion_to_rotation(x[0:4])
+    omega = R.T @ x[7:10]
+    error = x[10:13] - command
+    integral = np.clip(integral + error * dt, -10.0, 10.0)
+    a = -kv * error - ki * integral
+    a[2] = max(a[2] + GRAVITY, 0.3 * GRAVITY)
+    horizontal = np.hypot(a[0], a[1])
+    limit = np.tan(np.radians(tilt)) * a[2]
+    if horizontal > limit:
+        a[:2] *= limit / horizontal
+    force = model.mass * a
+    b3 = force / np.linalg.norm(force)
+    b2 = np.cross(b3, [1.0, 0.0, 0.0])
+    b2 /= np.linalg.norm(b2)
+    R_d = np.column_stack([np.cross(b2, b3), b2, b3])
+    E = R_d.T @ R - R.T @ R_d
+    e_R = 0.5 * np.array([E[2, 1], E[0, 2], E[1, 0]])
+    J = model.inertia
+    moment = J @ (-frequency ** 2 * e_R - 2 * damping * frequency * omega) \
+        + np.cross(omega, J @ omega)
+    wrench = np.concatenate([[force @ R[:, 2]], moment])
+    rotors = np.clip(np.linalg.inv(model.allocation) @ wrench, 0.0, model.max_rotor_thrust)
+    return rotors, integral
+
+
+def test_the_velocity_tracker_on_floats_matches_the_numpy_law():
+    from stcpf_drake.control import VelocityTracker
+    from stcpf_drake.physics import QuadrotorModel
+    model = QuadrotorModel.from_config(load_scenario("paper_experiment").transport.quadrotor)
+    tracker = VelocityTracker(model, period=0.01, velocity_gain=2.5, integral_gain=0.6,
+                              max_tilt_deg=30.0, attitude_frequency=12.0, attitude_damping=0.9)
+    context = tracker.CreateDefaultContext()
+    values = tracker.CreateDefaultContext().get_mutable_discrete_state()
+    rng = np.random.default_rng(3)
+    for _ in range(50):
+        q = rng.normal(size=4)
+        x = np.concatenate([q / np.linalg.norm(q), rng.normal(size=3), rng.normal(size=3),
+                            3 * rng.normal(size=3)])
+        command, integral = 3 * rng.normal(size=3), rng.normal(size=3)
+        tracker.GetInputPort("velocity_command").FixValue(context, command)
+        tracker.GetInputPort("uav_state").FixValue(context, x)
+        context.SetDiscreteState(np.concatenate([np.zeros(4), integral]))
+        tracker._update(context, values)
+        rotors, expected = reference_tracker(model, x, command, integral)
+        out = values.get_vector(0).value().ravel()
+        np.testing.assert_allclose(out[:4], rotors, rtol=1e-12, atol=1e-9)
+        np.testing.assert_allclose(out[4:], expected, rtol=1e-12, atol=1e-12)

@@ -332,7 +332,8 @@ class BeadChains:
 
     def step(self, ends, end_velocities, x, v, L, h, attached):
         """The beads' positions and velocities after a step h, the ends at `ends` ((N, 2, 3):
-        UAV, payload) moving at `end_velocities` through the step; x, v (N, n, 3); L (N,)."""
+        UAV, payload) moving at `end_velocities` through the step, x, v (N, n, 3), L (N,);
+        and the rope's pull on the body at each end, (N, 3) at the UAVs and at the payload."""
         N, n = self.cables, self.beads
         nodes = np.concatenate([ends[:, :1], x, ends[:, 1:]], axis=1)
         velocities = np.concatenate([end_velocities[:, :1], v, end_velocities[:, 1:]], axis=1)
@@ -365,21 +366,22 @@ class BeadChains:
         dv = np.linalg.solve(A, b.reshape(N, 3 * n, 1)).reshape(N, n, 3)
         v1 = v + dv
         x1 = x + h * v1
+        # The end pieces' pull on the bodies: minus the impulse they gave the beads in this
+        # linear step (so momentum is conserved), plus half a piece's weight.
+        half = (0.5 * mass * self.gravity)[:, None]
+        moved = np.einsum("...ij,...j->...i", K[:, [0, -1]], h * (v1[:, [0, -1]]
+                                                                  - end_velocities))
+        damped = np.einsum("...ij,...j->...i", c[:, [0, -1], None, None] * uu[:, [0, -1]],
+                           dv[:, [0, -1]])
+        top = pull[:, 0] + moved[:, 0] + damped[:, 0]
+        bottom = -pull[:, -1] + moved[:, 1] + damped[:, 1]
+        top[:, 2] -= half[:, 0]
+        bottom[:, 2] -= half[:, 0]
         below = x1[..., 2] < 0.0
         if below.any():
             x1[..., 2][below] = 0.0
             v1[..., 2][below] = np.maximum(v1[..., 2][below], 0.0)
-        return x1, v1
-
-    def end_forces(self, u, tension, L):
-        """The rope's pull on the body at each end, (N, 3) at the UAVs and at the payload: the
-        end piece's tension plus half a piece's weight."""
-        half = (0.5 * self.rope.density * L / (self.beads + 1) * self.gravity)[:, None]
-        top = tension[:, :1] * u[:, 0]
-        bottom = -tension[:, -1:] * u[:, -1]
-        top[:, 2] -= half[:, 0]
-        bottom[:, 2] -= half[:, 0]
-        return top, bottom
+        return x1, v1, top, bottom
 
     def relax(self, ends, x, L, h=0.05, steps=4000, tolerance=1e-10):
         """The chains at rest between fixed ends, from the guess x: implicit steps with the
@@ -387,7 +389,7 @@ class BeadChains:
         still, zero = np.zeros_like(ends), np.zeros_like(x)
         attached = np.ones(self.cables, dtype=bool)
         for _ in range(steps):
-            x1, _ = self.step(ends, still, x, zero, L, h, attached)
+            x1 = self.step(ends, still, x, zero, L, h, attached)[0]
             done = np.max(np.abs(x1 - x)) < tolerance
             x = x1
             if done:
@@ -410,9 +412,9 @@ class BeadCables(CableSystem):
     in discrete state, advanced every plant step `period`.
 
     The chain is stepped implicitly with its ends moving as the plant has them at the start
-    of the step, and the plant is given the pull of the end pieces at the step's end, the
-    very impulse the beads received (momentum is conserved). That is implicit in the pull
-    on the bodies too: it damps the end pieces by about EA / l * h more than a massless
+    of the step, and the plant is given the end pieces' pull of that linear step, the very
+    impulse the beads received (momentum is conserved). That is implicit in the pull on
+    the bodies too: it damps the end pieces by about EA / l * h more than a massless
     cable's explicit pull. Slack and taut are tracked per piece; `tensions` gives each
     cable's tension at the UAV and at the payload."""
 
@@ -457,12 +459,11 @@ class BeadCables(CableSystem):
         L = self._lengths.Eval(context)
         beads, beads_dot = self._split(context)
         attached = np.array(self._whole(context))
-        x1, v1 = self.chains.step(p, p_dot, beads, beads_dot, L, self._h, attached)
+        x1, v1, top, bottom = self.chains.step(p, p_dot, beads, beads_dot, L, self._h, attached)
         p = p + self._h * p_dot           # the ends at the step's end, as the beads were stepped
         nodes = np.concatenate([p[:, :1], x1, p[:, 1:]], axis=1)
         velocities = np.concatenate([p_dot[:, :1], v1, p_dot[:, 1:]], axis=1)
         d, u, tension, taut, rest = self.chains.pieces(nodes, velocities, L, attached)
-        top, bottom = self.chains.end_forces(u, tension, L)
         top[~attached] = 0.0
         value.set_value((x, ends, x1, v1, nodes, d, u, tension, taut, rest, L, top, bottom))
 
