@@ -16,7 +16,7 @@ and for a transport scenario also
                    thrusts, cable tensions and stretch, payload pose (see collect_physics)
 - cable_events.csv one row per slack/taut switch: time, cable, taut
 - table1.md        Table I: broadcasts per UAV against 10 Hz continuous broadcasting
-- fig7_path_derivative.png ... fig13_formation_error.png
+- fig7_path_derivative.png ... fig13_formation_error.png, fig14_cables.png
 - replay.html      the Meshcat replay (with transport.meshcat: true)
 
 and on a lossy network, packets.csv: every packet on every link, sent, lost or delivered,
@@ -185,7 +185,8 @@ def write_results(out_dir: str | Path, outcome: Outcome) -> Path:
                        ("fig9_10_consensus.png", lambda: tp.figure_consensus(run)),
                        ("fig11_mu.png", lambda: tp.figure_mu(run)),
                        ("fig12_broadcasts.png", lambda: plots.figure_broadcasts(run)),
-                       ("fig13_formation_error.png", lambda: tp.figure_errors(run))]
+                       ("fig13_formation_error.png", lambda: tp.figure_errors(run)),
+                       ("fig14_cables.png", lambda: tp.figure_cables(run))]
         _save_figures(out, figures)
     # Written last: a summary.json present means the rest is complete.
     _atomic_write(out / "summary.json", (json.dumps(outcome.summary, indent=2) + "\n").encode())

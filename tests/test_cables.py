@@ -201,3 +201,37 @@ def test_a_longer_rope_lets_the_winch_pay_out():
     scenario = load_scenario("paper_experiment", data="transport: {cable: {length: "
                              "[[0.0, 14.0], [20.0, 16.0]], rope_length: 16.0}}")
     assert scenario.transport.cable.initial_length == 14.0
+
+
+def test_a_users_winch_drives_the_rest_lengths():
+    from pydrake.systems.framework import DiagramBuilder
+    from pydrake.systems.primitives import ConstantVectorSource
+    from stcpf_drake.physics.assembly import add_physics
+    scenario = load_scenario("paper_experiment")
+    builder = DiagramBuilder()
+
+    def winch(builder, plant, cables):
+        return builder.AddSystem(ConstantVectorSource([13.0, 12.0, 11.0])).get_output_port()
+    add_physics(builder, scenario, winch=winch)
+    diagram = builder.Build()
+    context = diagram.CreateDefaultContext()
+    cables = diagram.GetSubsystemByName("cables")
+    sub = cables.GetMyContextFromRoot(context)
+    ours = cables.GetOutputPort("stretch").Eval(sub)
+    nodes = cables.GetOutputPort("chain").Eval(sub).reshape(3, 2, 3)
+    d = np.linalg.norm(nodes[:, 1] - nodes[:, 0], axis=1)
+    np.testing.assert_allclose(ours, d - [13.0, 12.0, 11.0], atol=1e-12)
+
+
+def test_the_replay_draws_every_piece_of_a_bead_cable(tmp_path):
+    from stcpf_drake.results import run_scenario
+    scenario = load_scenario("paper_experiment", data="""
+duration: 1.0
+team: {start_times: [0.5, 0.6, 0.7]}
+output: {compare_continuous: false, figures: false}
+transport: {meshcat: true, cable: {model: beads, segments: 3}}
+""")
+    outcome = run_scenario(scenario, tmp_path)
+    assert outcome.summary["status"] == "completed"
+    html = (tmp_path / "replay.html").read_text()
+    assert "piece4" in html and "cable3" in html

@@ -8,6 +8,9 @@ from stcpf_drake import load_scenario
 from stcpf_drake.results import run_scenario
 
 
+pytestmark = pytest.mark.slow
+
+
 @pytest.fixture(scope="module")
 def experiment(tmp_path_factory):
     out = tmp_path_factory.mktemp("experiment")
@@ -29,6 +32,21 @@ def test_it_follows_the_path_in_formation(experiment):
     tr = experiment[0].summary["transport"]
     assert max(tr["path_following_error_m"]["rms"]) < 0.5
     assert max(tr["formation_error_m"]["rms"]) < 0.2
+
+
+def test_the_readme_figures_of_section_v(experiment):
+    """The README's table of `stcpf-drake run paper_experiment`, to its printed digits."""
+    outcome, _ = experiment
+    tr = outcome.summary["transport"]
+    assert outcome.summary["broadcasts"] == [59, 73, 33]
+    assert outcome.summary["broadcasts_by_check"]["control_tick"] == [63, 74, 41]
+    assert tr["lift_off_time_s"] == pytest.approx(54.8, abs=0.05)
+    assert max(tr["finish_time_s"]) == pytest.approx(152.3, abs=0.05)
+    assert max(tr["path_following_error_m"]["max"]) == pytest.approx(0.73, abs=0.005)
+    assert max(tr["path_following_error_m"]["rms"]) == pytest.approx(0.16, abs=0.005)
+    np.testing.assert_allclose(tr["formation_error_m"]["max"], [0.31, 0.20, 0.20], atol=0.005)
+    np.testing.assert_allclose(tr["formation_error_m"]["rms"], [0.05, 0.05, 0.04], atol=0.005)
+    assert tr["cable_tension_max_N"] == pytest.approx(40.0, abs=0.5)
 
 
 def test_broadcasts_are_cut_by_more_than_90_percent(experiment):

@@ -102,3 +102,34 @@ def figure_errors(run: Run):
     axes[0].legend()
     fig.tight_layout()
     return fig
+
+
+def figure_cables(run: Run):
+    """The cables: each one's tension at the UAV and at the payload and its rest length over
+    time, and the chain of each (its beads, for a bead cable) seen from the side at six
+    instants."""
+    p = run.physics
+    t = p["t"]
+    fig, axes = plt.subplots(1, 3, figsize=(14, 4))
+    for i in range(run.n):
+        axes[0].plot(t, p["tension"][i], color=f"C{i}", label=f"cable {i + 1} at the UAV")
+        axes[0].plot(t, p["tension_payload"][i], "--", color=f"C{i}", lw=0.8)
+        axes[1].plot(t, p["rest_length"][i], color=f"C{i}")
+    chain = p["chain"]
+    for k in np.linspace(0, len(t) - 1, 6).astype(int):
+        for i in range(run.n):
+            nodes = chain[i, :, :, k]
+            axes[2].plot(np.hypot(nodes[:, 0] - nodes[-1, 0], nodes[:, 1] - nodes[-1, 1]),
+                         nodes[:, 2] - nodes[-1, 2], ".-", color=f"C{i}", lw=0.8, ms=3)
+    axes[0].set_ylabel("tension (N; dashed: at the payload)")
+    axes[1].set_ylabel("rest length L(t) (m)")
+    axes[2].set_xlabel("horizontal distance from the payload's attachment (m)")
+    axes[2].set_ylabel("height above it (m)")
+    axes[2].set_title("the cables at six instants")
+    for ax in axes[:2]:
+        ax.set_xlabel("absolute mission time t (s)")
+    for ax in axes:
+        ax.grid(alpha=0.3)
+    axes[0].legend(fontsize=7)
+    fig.tight_layout()
+    return fig

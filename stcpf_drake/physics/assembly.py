@@ -38,14 +38,17 @@ def _cables(physics: TransportPlant, scenario):
                       period=transport.plant.time_step, initial=initial, **common)
 
 
-def add_physics(builder: DiagramBuilder, scenario, meshcat=None) -> TransportPlant:
+def add_physics(builder: DiagramBuilder, scenario, meshcat=None, winch=None) -> TransportPlant:
     """The plant, the cables and their rest lengths, the wind and its drag, the loggers of
-    the physics and, given a Meshcat, its replay."""
+    the physics and, given a Meshcat, its replay. The rest lengths come from the scenario's
+    schedule, or from `winch(builder, plant, cables)`, which adds a user's own systems and
+    returns the output port (N lengths) that drives the cables' `rest_lengths`."""
     physics = add_transport_plant(builder, scenario)
     plant, transport = physics.plant, scenario.transport
     nq, nv = plant.num_positions(), plant.num_velocities()
     cables = builder.AddNamedSystem("cables", _cables(physics, scenario))
-    lengths = add_rest_lengths(builder, transport.cable, len(physics.uavs), scenario.duration)
+    lengths = add_rest_lengths(builder, transport.cable, len(physics.uavs), scenario.duration) \
+        if winch is None else winch(builder, plant, cables)
     builder.Connect(lengths, cables.GetInputPort("rest_lengths"))
     wind = builder.AddNamedSystem("wind", TrajectorySource(
         wind_trajectory(transport.wind, scenario.duration)))
