@@ -312,71 +312,67 @@ class BeadChains:
     def __init__(self, cables: int, beads: int, rope: Rope, gravity: float = GRAVITY):
         self.cables, self.beads, self.rope, self.gravity = cables, beads, rope, gravity
         n = beads
-        self._diagonal = (np.arange(n), np.arange(n))
-        self._upper = (np.arange(n - 1), np.arange(1, n))
+        # incidence[s, i, j] = D[s, i] D[s, j], D (n + 1, n) the pieces' difference operator
+        # on the beads (the ends are not unknowns): the assembly of the block Laplacian.
+        D = np.eye(n + 1, n, k=-1) - np.eye(n + 1, n)
+        self._incidence = D[:, :, None] * D[:, None, :]
+        self._eye = np.eye(3)
 
-    def pieces(self, nodes, velocities, L, attached):
-        """Lengths d, unit vectors u (node k -> k + 1) and tensions of every piece, from the
-        (N, n + 2, 3) node positions and velocities; `attached` (N,) False cuts the piece at
-        the UAV."""
+    @staticmethod
+    def lengths(nodes):
+        """The length of every piece, (N, n + 1), from the (N, n + 2, 3) node positions."""
         delta = nodes[:, 1:] - nodes[:, :-1]
-        d = np.sqrt(np.einsum("...i,...i->...", delta, delta))
-        u = delta / d[..., None]
-        rest = (L / (self.beads + 1))[:, None]
-        d_dot = np.einsum("...i,...i->...", u, velocities[:, 1:] - velocities[:, :-1])
-        taut = d > rest
-        taut[:, 0] &= attached
-        tension = np.where(taut, np.maximum(
-            0.0, (self.rope.axial_stiffness * (d - rest) + self.rope.damping * d_dot) / rest), 0.0)
-        return d, u, tension, taut, rest
+        return np.sqrt((delta * delta).sum(axis=-1))
 
     def step(self, ends, end_velocities, x, v, L, h, attached):
         """The beads' positions and velocities after a step h, the ends at `ends` ((N, 2, 3):
         UAV, payload) moving at `end_velocities` through the step, x, v (N, n, 3), L (N,);
-        and the rope's pull on the body at each end, (N, 3) at the UAVs and at the payload."""
+        and the rope's pull on the body at each end, (N, 3) at the UAVs and at the payload.
+        `attached` (N,) False cuts the piece at the UAV."""
         N, n = self.cables, self.beads
         nodes = np.concatenate([ends[:, :1], x, ends[:, 1:]], axis=1)
         velocities = np.concatenate([end_velocities[:, :1], v, end_velocities[:, 1:]], axis=1)
-        d, u, tension, taut, rest = self.pieces(nodes, velocities, L, attached)
-        force = np.zeros((N, n + 2, 3))
-        pull = tension[..., None] * u
-        force[:, :-1] += pull
-        force[:, 1:] -= pull
+        delta = nodes[:, 1:] - nodes[:, :-1]
+        d = np.sqrt((delta * delta).sum(axis=-1))
+        u = delta / d[..., None]
+        closing = velocities[:, 1:] - velocities[:, :-1]
+        d_dot = (u * closing).sum(axis=-1)
+        rest = (L / (n + 1))[:, None]
+        taut = d > rest
+        taut[:, 0] &= attached
+        k = taut * (self.rope.axial_stiffness / rest)
+        c = taut * (self.rope.damping / rest)
+        pull = (np.maximum(0.0, k * (d - rest) + c * d_dot))[..., None] * u
         mass = self.rope.density * L / (n + 1)
-        f = force[:, 1:-1]
+        f = pull[:, 1:] - pull[:, :-1]                  # on bead i: pieces i + 1 and i
         f[..., 2] -= mass[:, None] * self.gravity
-        # Jacobians of the taut pieces: K = k ((1 - l/d)(I - u u') + u u'), C = c u u'.
-        uu = u[..., :, None] * u[..., None, :]
-        k = np.where(taut, self.rope.axial_stiffness / rest, 0.0)
-        c = np.where(taut, self.rope.damping / rest, 0.0)
-        eye = np.eye(3)
-        K = k[..., None, None] * ((1.0 - rest / d)[..., None, None] * (eye - uu) + uu)
-        G = h * c[..., None, None] * uu + h * h * K
-        w = np.einsum("...ij,...j->...i", K, velocities[:, 1:] - velocities[:, :-1])
-        rhs = np.zeros((N, n + 2, 3))
-        rhs[:, :-1] += w
-        rhs[:, 1:] -= w
-        b = h * f + h * h * rhs[:, 1:-1]
-        A = np.zeros((N, n, n, 3, 3))
-        A[:, self._diagonal[0], self._diagonal[1]] = (mass[:, None, None, None] * eye
-                                                     + G[:, :-1] + G[:, 1:])
-        A[:, self._upper[0], self._upper[1]] = -G[:, 1:-1]
-        A[:, self._upper[1], self._upper[0]] = -G[:, 1:-1]
-        A = A.transpose(0, 1, 3, 2, 4).reshape(N, 3 * n, 3 * n)
+        # The taut pieces' Jacobians, K = alpha I + beta u u' (alpha = k (1 - l/d),
+        # beta = k l/d) and C = c u u'; h C + h^2 K = gamma I + delta u u'.
+        alpha = k * (1.0 - rest / d)
+        beta = k * rest / d
+        w = alpha[..., None] * closing + (beta * d_dot)[..., None] * u       # K (v_k+1 - v_k)
+        b = h * f + h * h * (w[:, 1:] - w[:, :-1])
+        G = (h * h * alpha)[..., None, None] * self._eye \
+            + (h * c + h * h * beta)[..., None, None] * (u[..., :, None] * u[..., None, :])
+        A = np.tensordot(G, self._incidence, axes=([1], [0]))       # (N, 3, 3, n, n)
+        A = A.transpose(0, 3, 1, 4, 2).reshape(N, 3 * n, 3 * n)
+        A[:, range(3 * n), range(3 * n)] += np.repeat(mass, 3 * n).reshape(N, 3 * n)
         dv = np.linalg.solve(A, b.reshape(N, 3 * n, 1)).reshape(N, n, 3)
         v1 = v + dv
         x1 = x + h * v1
         # The end pieces' pull on the bodies: minus the impulse they gave the beads in this
         # linear step (so momentum is conserved), plus half a piece's weight.
-        half = (0.5 * mass * self.gravity)[:, None]
-        moved = np.einsum("...ij,...j->...i", K[:, [0, -1]], h * (v1[:, [0, -1]]
-                                                                  - end_velocities))
-        damped = np.einsum("...ij,...j->...i", c[:, [0, -1], None, None] * uu[:, [0, -1]],
-                           dv[:, [0, -1]])
-        top = pull[:, 0] + moved[:, 0] + damped[:, 0]
-        bottom = -pull[:, -1] + moved[:, 1] + damped[:, 1]
-        top[:, 2] -= half[:, 0]
-        bottom[:, 2] -= half[:, 0]
+        ends_ = [0, -1]
+        r = h * (v1[:, ends_] - end_velocities)
+        ue = u[:, ends_]
+        change = alpha[:, ends_, None] * r + (beta[:, ends_] * (ue * r).sum(axis=-1)
+                                              + c[:, ends_] * (ue * dv[:, ends_]).sum(axis=-1)
+                                              )[..., None] * ue
+        top = pull[:, 0] + change[:, 0]
+        bottom = change[:, 1] - pull[:, -1]
+        half = 0.5 * mass * self.gravity
+        top[:, 2] -= half
+        bottom[:, 2] -= half
         below = x1[..., 2] < 0.0
         if below.any():
             x1[..., 2][below] = 0.0
@@ -450,8 +446,9 @@ class BeadCables(CableSystem):
         return value[:half].reshape(shape), value[half:].reshape(shape)
 
     def _advance(self, context, value):
-        """Everything one plant step needs, cached: the stepped beads, the nodes, the pieces
-        (lengths, unit vectors, tensions, modes) and the ends' lever arms."""
+        """Everything one plant step needs, cached: the plant's state (a list), the ends, the
+        stepped beads and velocities, the pieces' lengths after the step and their rest
+        length, L, and the pull on the bodies at both ends."""
         x = self._state.Eval(context).tolist()
         ends = self._ends(x)
         p = np.array([[a[0:3], b[0:3]] for a, b in ends])
@@ -460,15 +457,13 @@ class BeadCables(CableSystem):
         beads, beads_dot = self._split(context)
         attached = np.array(self._whole(context))
         x1, v1, top, bottom = self.chains.step(p, p_dot, beads, beads_dot, L, self._h, attached)
-        p = p + self._h * p_dot           # the ends at the step's end, as the beads were stepped
-        nodes = np.concatenate([p[:, :1], x1, p[:, 1:]], axis=1)
-        velocities = np.concatenate([p_dot[:, :1], v1, p_dot[:, 1:]], axis=1)
-        d, u, tension, taut, rest = self.chains.pieces(nodes, velocities, L, attached)
         top[~attached] = 0.0
-        value.set_value((x, ends, x1, v1, nodes, d, u, tension, taut, rest, L, top, bottom))
+        p = p + self._h * p_dot           # the ends at the step's end, as the beads were stepped
+        d = self.chains.lengths(np.concatenate([p[:, :1], x1, p[:, 1:]], axis=1))
+        value.set_value((x, ends, x1, v1, d, L / (self.chains.beads + 1), L, top, bottom))
 
     def _calc_forces(self, context, output):
-        _, ends, _, _, _, _, _, _, _, _, _, top, bottom = self._advanced.Eval(context)
+        _, ends, _, _, _, _, _, top, bottom = self._advanced.Eval(context)
         tau = [0.0] * self._nv
         for cable, (a, b), f, g in zip(self._cables, ends, top.tolist(), bottom.tolist()):
             add_wrench(tau, cable.uav, a[6:9], f)
@@ -476,12 +471,12 @@ class BeadCables(CableSystem):
         output.SetFromVector(tau)
 
     def _calc_tensions(self, context, output):
-        top, bottom = self._advanced.Eval(context)[11:13]
+        top, bottom = self._advanced.Eval(context)[7:9]
         output.SetFromVector(np.concatenate([np.linalg.norm(top, axis=1),
                                              np.linalg.norm(bottom, axis=1)]))
 
     def _calc_stretch(self, context, output):
-        _, _, _, _, _, d, _, _, _, _, L, _, _ = self._advanced.Eval(context)
+        d, _, L = self._advanced.Eval(context)[4:7]
         output.SetFromVector(d.sum(axis=1) - L)
 
     def _calc_chain(self, context, output):
@@ -492,11 +487,11 @@ class BeadCables(CableSystem):
 
     def _update(self, context, state):
         values = state.get_mutable_discrete_state()
-        x, _, x1, v1, _, d, _, _, taut, rest, _, _, _ = self._advanced.Eval(context)
+        x, _, x1, v1, d, rest, _, _, _ = self._advanced.Eval(context)
         values.get_mutable_vector(self._beads).SetFromVector(
             np.concatenate([x1.ravel(), v1.ravel()]))
-        self._record_modes(context, values, taut.astype(float).ravel().tolist())
-        return self._check(context, x, (d / rest - 1.0).max(axis=1).tolist())
+        self._record_modes(context, values, (d > rest[:, None]).astype(float).ravel().tolist())
+        return self._check(context, x, (d / rest[:, None] - 1.0).max(axis=1).tolist())
 
 
 def coupling_radius(rope: Rope, length: float, beads: int, mass: float, h: float) -> float:
