@@ -7,7 +7,9 @@ of every repeat interleaved so that a shared machine's noise falls on all alike)
   no Python system, its rotors driven by a C++ hover law (constant thrust m g / 4);
 - the physics and control side alone: the plant with the cables, the drag, the path
   followers, the velocity trackers, the desired paths and the loggers, each UAV's gamma
-  from a C++ source (t - t_start) instead of the coordination;
+  from a C++ source (t - t_start) instead of the coordination; and the same with gamma from
+  the coordination's mission clocks at a constant rate (the clocks integrated at every
+  plant step, under the scenario's Simulator settings);
 - paper_experiment (160 s) and transport_six (140 s) with massless cables, and
   paper_experiment with 8-bead cables: each as wall time, real-time factor and ratio to
   the floor; the coordination's share is paper_experiment less the physics and control;
@@ -34,13 +36,15 @@ from pathlib import Path
 
 import numpy as np
 from pydrake.multibody.plant import ExternallyAppliedSpatialForceMultiplexer, Propeller
-from pydrake.systems.analysis import Simulator
+from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
 from pydrake.systems.framework import DiagramBuilder
-from pydrake.systems.primitives import ConstantVectorSource, TrajectorySource, VectorLogSink
+from pydrake.systems.primitives import (ConstantVectorSource, Demultiplexer, MatrixGain,
+                                       TrajectorySource, VectorLogSink)
 from pydrake.trajectories import PiecewisePolynomial
 
 from stcpf_drake import load_scenario, simulate
 from stcpf_drake.control.flight import add_flight
+from stcpf_drake.coordination import mission_clock
 from stcpf_drake.physics import GRAVITY, add_transport_plant
 from stcpf_drake.physics.assembly import add_physics
 from stcpf_drake.results import other_check, write_results, run_scenario
@@ -73,21 +77,31 @@ def floor_diagram(scenario):
     return builder.Build()
 
 
-def physics_and_control_diagram(scenario):
+def physics_and_control_diagram(scenario, clocks=False):
     """The transport's physics and flight systems, each gamma_i = max(0, t - t_start) from
-    a C++ TrajectorySource: the whole Diagram less the coordination."""
+    a C++ TrajectorySource: the whole Diagram less the coordination. With `clocks`, gamma_i
+    comes from the coordination's own mission clock (a C++ SymbolicVectorSystem, eq. 2) at
+    a constant rate instead, integrated by the Simulator at every plant step."""
     builder = DiagramBuilder()
     physics = add_physics(builder, scenario)
     plant, end = physics.plant, scenario.duration
     forces = []
     for uav, start in enumerate(scenario.team.start_times, start=1):
         sub = DiagramBuilder()
-        gamma = sub.AddSystem(TrajectorySource(PiecewisePolynomial.FirstOrderHold(
-            [0.0, start, end], [[0.0, 0.0, end - start]])))
         rate = sub.AddSystem(TrajectorySource(PiecewisePolynomial.ZeroOrderHold(
             [0.0, start, end], [[0.0, 1.0, 1.0]])))
-        telemetry = add_flight(sub, scenario, physics, uav, gamma.get_output_port(),
-                               rate.get_output_port())
+        if clocks:
+            clock = sub.AddSystem(mission_clock())
+            coefficients = sub.AddSystem(MatrixGain(np.array([[1.0], [0.0], [0.0]])))
+            sub.Connect(rate.get_output_port(), coefficients.get_input_port())
+            sub.Connect(coefficients.get_output_port(), clock.get_input_port())
+            split = sub.AddSystem(Demultiplexer(2))
+            sub.Connect(clock.get_output_port(), split.get_input_port())
+            gamma = split.get_output_port(0)
+        else:
+            gamma = sub.AddSystem(TrajectorySource(PiecewisePolynomial.FirstOrderHold(
+                [0.0, start, end], [[0.0, 0.0, end - start]]))).get_output_port()
+        telemetry = add_flight(sub, scenario, physics, uav, gamma, rate.get_output_port())
         for name, port in telemetry.items():
             log = sub.AddSystem(VectorLogSink(port.size(), scenario.output.log_period))
             sub.Connect(port, log.get_input_port())
@@ -103,8 +117,12 @@ def physics_and_control_diagram(scenario):
     return builder.Build()
 
 
-def time_diagram(diagram, duration: float) -> float:
+def time_diagram(diagram, duration: float, scenario=None) -> float:
+    """Wall time of AdvanceTo(duration); with a scenario, its Simulator settings."""
     simulator = Simulator(diagram)
+    if scenario is not None:
+        ApplySimulatorConfig(scenario.simulator, simulator)
+        simulator.get_mutable_context().SetAccuracy(scenario.simulator.accuracy)
     simulator.Initialize()
     start = time.perf_counter()
     simulator.AdvanceTo(duration)
@@ -122,7 +140,9 @@ def main():
     cases = {
         "floor": (paper.duration, lambda: time_diagram(floor_diagram(paper), paper.duration)),
         "physics_and_control": (paper.duration, lambda: time_diagram(
-            physics_and_control_diagram(paper), paper.duration)),
+            physics_and_control_diagram(paper), paper.duration, paper)),
+        "physics_and_control_with_clocks": (paper.duration, lambda: time_diagram(
+            physics_and_control_diagram(paper, clocks=True), paper.duration, paper)),
         "paper_experiment": (paper.duration, lambda: simulate(paper).wall_time),
         "transport_six": (six.duration, lambda: simulate(six).wall_time),
         "paper_experiment_8_beads": (beads.duration, lambda: simulate(beads).wall_time),
@@ -143,6 +163,9 @@ def main():
     runs = results["runs"]
     results["coordination_share_s"] = (runs["paper_experiment"]["wall_time_s_median"]
                                        - runs["physics_and_control"]["wall_time_s_median"])
+    results["coordination_share_clocks_s"] = (
+        runs["physics_and_control_with_clocks"]["wall_time_s_median"]
+        - runs["physics_and_control"]["wall_time_s_median"])
 
     run = simulate(paper)
     stats = run.statistics
@@ -186,7 +209,9 @@ def main():
               f"wall, {r['realtime_factor']:5.1f}x real time, {r['ratio_to_floor']:4.2f}x the "
               "floor (per simulated second)")
     print(f"coordination's share of paper_experiment: {results['coordination_share_s']:.2f} s "
-          "(paper_experiment less the physics and control side)")
+          "(paper_experiment less the physics and control side), of which "
+          f"{results['coordination_share_clocks_s']:.2f} s integrating the clocks at every "
+          "plant step (the physics and control with the mission clocks)")
     after = results["after_the_flight_s"]
     print(f"after the flight: the coordination again with the other trigger check "
           f"{after['coordination_with_the_other_check']:.2f} s; files and figures "

@@ -40,13 +40,15 @@ def test_the_readme_figures_of_section_v(experiment):
     tr = outcome.summary["transport"]
     assert outcome.summary["broadcasts"] == [59, 73, 33]
     assert outcome.summary["broadcasts_by_check"]["control_tick"] == [63, 74, 41]
-    assert tr["lift_off_time_s"] == pytest.approx(54.8, abs=0.05)
-    assert max(tr["finish_time_s"]) == pytest.approx(152.3, abs=0.05)
-    assert max(tr["path_following_error_m"]["max"]) == pytest.approx(0.73, abs=0.005)
-    assert max(tr["path_following_error_m"]["rms"]) == pytest.approx(0.16, abs=0.005)
-    np.testing.assert_allclose(tr["formation_error_m"]["max"], [0.31, 0.20, 0.20], atol=0.005)
-    np.testing.assert_allclose(tr["formation_error_m"]["rms"], [0.05, 0.05, 0.04], atol=0.005)
-    assert tr["cable_tension_max_N"] == pytest.approx(40.0, abs=0.5)
+    assert tr["lift_off_time_s"] == pytest.approx(54.65, abs=0.01)
+    assert max(tr["finish_time_s"]) == pytest.approx(152.25, abs=0.01)
+    np.testing.assert_allclose(tr["path_following_error_m"]["max"], [0.74, 0.76, 0.73],
+                               atol=0.005)
+    np.testing.assert_allclose(tr["path_following_error_m"]["rms"], [0.16, 0.17, 0.16],
+                               atol=0.005)
+    np.testing.assert_allclose(tr["formation_error_m"]["max"], [0.17, 0.19, 0.16], atol=0.005)
+    np.testing.assert_allclose(tr["formation_error_m"]["rms"], [0.04, 0.055, 0.04], atol=0.005)
+    assert tr["cable_tension_max_N"] == pytest.approx(23.7, abs=0.05)
 
 
 def test_broadcasts_are_cut_by_more_than_90_percent(experiment):
@@ -61,10 +63,16 @@ def test_broadcasts_are_cut_by_more_than_90_percent(experiment):
 
 
 def test_six_uavs_lift_a_payload_sized_to_the_team(tmp_path):
-    scenario = load_scenario("transport_six", overrides={"duration": "20.0",
-                                                         "output.figures": "false"})
+    """The README's figures of `stcpf-drake run transport_six` (140 s)."""
+    scenario = load_scenario("transport_six", overrides={"output.figures": "false"})
     assert len(scenario.transport.formation) == 6
     outcome = run_scenario(scenario, tmp_path)
     tr = outcome.summary["transport"]
     assert outcome.summary["status"] == "completed"
-    assert tr["lift_off_time_s"] is not None and tr["cable_tension_min_N"] >= 0.0
+    assert outcome.summary["broadcasts"] == [75, 79, 70, 84, 71, 60]
+    assert tr["lift_off_time_s"] == pytest.approx(11.8, abs=0.01)
+    assert max(tr["finish_time_s"]) == pytest.approx(108.85, abs=0.01)
+    assert max(tr["path_following_error_m"]["max"]) == pytest.approx(0.68, abs=0.005)
+    assert max(tr["formation_error_m"]["max"]) == pytest.approx(0.23, abs=0.005)
+    assert tr["cable_tension_min_N"] >= 0.0
+    assert tr["cable_tension_max_N"] == pytest.approx(41.1, abs=0.05)
