@@ -154,15 +154,15 @@ def _add_telemetry(builder: DiagramBuilder, scenario: Scenario, members: list[Di
     builder.Connect(telemetry.get_output_port(), log.get_input_port())
 
 
-def build_diagram(scenario: Scenario, meshcat=None) -> Diagram:
+def build_diagram(scenario: Scenario, meshcat=None, winch=None) -> Diagram:
     """The Diagram of a scenario: `uav1`..`uavN`, the `network` and, with `transport`,
-    the physics (and its Meshcat replay if a Meshcat is given)."""
+    the physics (and its Meshcat replay if a Meshcat is given; `winch`: see add_physics)."""
     validate(scenario)
     graph = scenario.graph()
     builder = DiagramBuilder()
     physics = None
     if scenario.transport is not None:
-        physics = add_physics(builder, scenario, meshcat)
+        physics = add_physics(builder, scenario, meshcat, winch)
     network = builder.AddNamedSystem("network", make_network(scenario, graph))
     forces, members = [], []
     for uav in range(1, graph.n + 1):

@@ -153,11 +153,13 @@ def _run_loop(advance, context, duration, foresight, lead, chunk):
 
 
 def simulate(scenario: Scenario, *, hints: bool = True,
-             progress: Callable[[float, float], None] | None = None, meshcat=None) -> Run:
+             progress: Callable[[float, float], None] | None = None, meshcat=None,
+             winch=None) -> Run:
     """Runs a scenario. `progress(t, duration)` is called as the run advances; given a
-    Meshcat (and a transport scenario), the flight is recorded there for replay."""
+    Meshcat (and a transport scenario), the flight is recorded there for replay; `winch`
+    drives the cables' rest lengths (see physics.assembly.add_physics)."""
     validate(scenario)
-    diagram = build_diagram(scenario, meshcat)
+    diagram = build_diagram(scenario, meshcat, winch)
     visualizer = diagram.GetSubsystemByName("meshcat_visualizer") \
         if diagram.HasSubsystemNamed("meshcat_visualizer") else None
     simulator = Simulator(diagram)
