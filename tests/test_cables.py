@@ -204,23 +204,37 @@ def test_a_longer_rope_lets_the_winch_pay_out():
 
 
 def test_a_users_winch_drives_the_rest_lengths():
-    from pydrake.systems.framework import DiagramBuilder
-    from pydrake.systems.primitives import ConstantVectorSource
-    from stcpf_drake.physics.assembly import add_physics
-    scenario = load_scenario("paper_experiment")
-    builder = DiagramBuilder()
+    """A winch system of the user's (a discrete controller reeling in at 0.1 m/s while the
+    ropes pull less than 50 N, reading the cables' tensions) drives the cables'
+    `rest_lengths` through simulate(..., winch=...)."""
+    from pydrake.systems.framework import LeafSystem
+
+    class Winch(LeafSystem):
+        def __init__(self):
+            super().__init__()
+            self.tensions = self.DeclareVectorInputPort("tensions", 4)
+            self.length = self.DeclareDiscreteState([10.0, 10.0])
+            self.DeclareStateOutputPort("lengths", self.length)
+            self.DeclarePeriodicDiscreteUpdateEvent(0.01, 0.0, self.update)
+
+        def update(self, context, values):
+            if self.tensions.Eval(context).max() < 50.0:
+                values.set_value(self.length,
+                                 context.get_discrete_state(self.length).value() - 0.001)
 
     def winch(builder, plant, cables):
-        return builder.AddSystem(ConstantVectorSource([13.0, 12.0, 11.0])).get_output_port()
-    add_physics(builder, scenario, winch=winch)
-    diagram = builder.Build()
-    context = diagram.CreateDefaultContext()
-    cables = diagram.GetSubsystemByName("cables")
-    sub = cables.GetMyContextFromRoot(context)
-    ours = cables.GetOutputPort("stretch").Eval(sub)
-    nodes = cables.GetOutputPort("chain").Eval(sub).reshape(3, 2, 3)
-    d = np.linalg.norm(nodes[:, 1] - nodes[:, 0], axis=1)
-    np.testing.assert_allclose(ours, d - [13.0, 12.0, 11.0], atol=1e-12)
+        system = builder.AddSystem(Winch())
+        builder.Connect(cables.GetOutputPort("tensions"), system.tensions)
+        return system.get_output_port()
+    scenario = load_scenario("paper_experiment", data=HOVER.replace("duration: 6.0",
+                                                                    "duration: 3.0")
+                             .replace("[5.0, 5.5]", "[2.5, 2.8]") + """
+  cable: {length: 10.0}
+""")
+    run = simulate(scenario, winch=winch)
+    assert run.status == "completed"
+    expected = np.tile(10.0 - 0.1 * run.physics["t"], (2, 1))
+    np.testing.assert_allclose(run.physics["rest_length"], expected, atol=1.5e-3)
 
 
 def test_the_replay_draws_every_piece_of_a_bead_cable(tmp_path):

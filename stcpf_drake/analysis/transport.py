@@ -80,6 +80,8 @@ def transport_summary(run: Run) -> dict:
         "payload_final_position": [float(v) for v in p["payload_position"][:, -1]],
         "cable_tension_min_N": float(tension.min()),
         "cable_tension_max_N": float(tension.max()),
+        "cable_tension_at_payload_min_N": float(p["tension_payload"].min()),
+        "cable_tension_at_payload_max_N": float(p["tension_payload"].max()),
         "cable_events": int(len(p["cable_events"])),
         "cable_breaks": [{"cable": i + 1, "time_s": float(t)}
                          for i, t in enumerate(p["cable_broken_at"]) if not np.isnan(t)],
