@@ -16,7 +16,7 @@ and for a transport scenario also
                    thrusts, cable tensions and stretch, payload pose (see collect_physics)
 - cable_events.csv one row per slack/taut switch: time, cable, taut
 - table1.md        Table I: broadcasts per UAV against 10 Hz continuous broadcasting
-- fig7_path_derivative.png ... fig13_formation_error.png
+- fig7_path_derivative.png ... fig13_formation_error.png, fig14_cables.png
 - replay.html      the Meshcat replay (with transport.meshcat: true)
 
 and on a lossy network, packets.csv: every packet on every link, sent, lost or delivered,
@@ -49,7 +49,8 @@ from .simulation import Run, simulate
 
 COORDINATION_FIGURES = ("fig4_gamma.png", "fig5_broadcasts.png")
 TRANSPORT_FIGURES = ("fig7_path_derivative.png", "fig8_path_3d.png", "fig9_10_consensus.png",
-                     "fig11_mu.png", "fig12_broadcasts.png", "fig13_formation_error.png")
+                     "fig11_mu.png", "fig12_broadcasts.png", "fig13_formation_error.png",
+                     "fig14_cables.png")
 # Every name the project writes into a results folder; nothing else is ever removed.
 OUTPUT_FILES = ("events.csv", "summary.json", "timeseries.npz", "scenario.yaml", "physics.npz",
                 "cable_events.csv", "table1.md", "packets.csv", "replay.html") \
@@ -224,7 +225,7 @@ def table_one_markdown(summary: dict) -> str:
 
 def figures(outcome: Outcome) -> list[tuple[str, Callable]]:
     """(file name, function drawing the figure) for the figures of a run: Figs. 4-5, or
-    Figs. 7-13 for a transport run."""
+    Figs. 7-13 and the cables' Fig. 14 for a transport run."""
     from .analysis import plots, transport_plots as tp
     run = outcome.run
     if run.physics is None:
@@ -233,7 +234,8 @@ def figures(outcome: Outcome) -> list[tuple[str, Callable]]:
         return list(zip(COORDINATION_FIGURES, makers))
     makers = [lambda: tp.figure_path_derivative(run), lambda: tp.figure_path_3d(run),
               lambda: tp.figure_consensus(run), lambda: tp.figure_mu(run),
-              lambda: plots.figure_broadcasts(run), lambda: tp.figure_errors(run)]
+              lambda: plots.figure_broadcasts(run), lambda: tp.figure_errors(run),
+              lambda: tp.figure_cables(run)]
     return list(zip(TRANSPORT_FIGURES, makers))
 
 

@@ -187,20 +187,55 @@ class PayloadConfig:
 
 
 @dataclasses.dataclass
+class Reel:
+    """A cable reeled at a constant `rate` (m/s, < 0 reels in) from t = `begin` to `end` s,
+    `start` m long before."""
+
+    start: float = 14.0
+    rate: float = 0.0
+    begin: float = 0.0
+    end: float = math.inf
+
+
+CABLE_MODELS = ("massless", "beads")
+
+
+@dataclasses.dataclass
 class CableConfig:
     """A tension-only rope, one per UAV (`transport.cable`). The default is a 4 mm braided
-    nylon (polyamide) rope: E = 2 GPa effective, EA = 25 kN, so 1.8 kN/m over 14 m.
+    nylon (polyamide) rope: E = 2 GPa effective, EA = 25 kN, so 1.8 kN/m over 14 m, 10 g/m.
 
-    length, diameter: m; youngs_modulus: Pa.
-    damping_ratio: damping as a fraction of critical for the payload's share.
+    length: m, or a schedule: a list of [t, L] points (joined linearly, held before the
+      first and after the last) or a `!Reel {start, rate, begin, end}`.
+    rope_length: the rope the winch holds, m (null: the length at t = 0).
+    diameter: m; youngs_modulus: Pa.
+    damping_ratio: damping as a fraction of critical for the payload's share at the
+      initial length.
     breaking_strain: the strain (d - L) / L at which it breaks.
+    model: `massless` (one spring-damper) or `beads` (`segments` point-mass beads of
+      `density` kg/m in all, joined by segments + 1 tension-only spring-dampers with the
+      same EA and damping per unit length).
     """
 
-    length: float = 14.0
+    length: typing.Union[list[list[float]], float, int, Reel] = 14.0
     diameter: float = 0.004
     youngs_modulus: float = 2.0e9
     damping_ratio: float = 0.1
     breaking_strain: float = 0.15
+    model: str = "massless"
+    segments: int = 8
+    density: float = 0.010
+    rope_length: typing.Optional[float] = None
+
+    @property
+    def initial_length(self) -> float:
+        """The length at t = 0 (NaN for a schedule too malformed to tell)."""
+        if isinstance(self.length, Reel):
+            return self.length.start
+        if isinstance(self.length, list):
+            first = self.length[0] if self.length else None
+            return float(first[1]) if isinstance(first, list) and len(first) == 2 else math.nan
+        return float(self.length)
 
 
 @dataclasses.dataclass
@@ -279,6 +314,8 @@ class TransportConfig:
       CableConfig, PathConfig, ControlConfig and WindConfig.
     formation: the offsets r_i of eq. (1), one [x, y, z] per UAV, m.
     meshcat: record the flight and save replay.html.
+    replay_camera: `follow` (the camera follows the team through the flight) or `fixed`
+      (it keeps the start view).
     min_altitude: a UAV lower than this ends the run, m.
     """
 
@@ -522,7 +559,7 @@ def generate_team(scenario: Scenario) -> Scenario:
 def regular_polygon(n: int, transport) -> list[list[float]]:
     """n formation offsets on a circle whose chords to neighbours are 12 m, like the paper's
     triangle, capped so every cable can still lift the payload."""
-    radius = min(6.0 / math.sin(math.pi / n), 0.6 * transport.cable.length)
+    radius = min(6.0 / math.sin(math.pi / n), 0.6 * transport.cable.initial_length)
     return [[radius * math.sin(2 * math.pi * i / n), radius * math.cos(2 * math.pi * i / n), 0.0]
             for i in range(n)]
 

@@ -29,10 +29,25 @@ def fields_of(schema) -> dict[str, object] | None:
 
 def _optional(schema):
     args = typing.get_args(schema)
-    union = typing.get_origin(schema) in (typing.Union, types.UnionType)
-    if union and len(args) == 2 and args[1] is type(None):
+    if _is_union(schema) and len(args) == 2 and args[1] is type(None):
         return args[0]
     return None
+
+
+def _is_union(schema) -> bool:
+    return typing.get_origin(schema) in (typing.Union, types.UnionType)
+
+
+def _variants(schema):
+    """The alternatives of a Union that is not just Optional, or None."""
+    if _is_union(schema) and _optional(schema) is None:
+        return typing.get_args(schema)
+    return None
+
+
+def _tag(schema) -> str:
+    """How YAML names a dataclass alternative of a Union: `!Name {...}`."""
+    return f"!{schema.__name__}"
 
 
 def describe(schema, choices=None, plural: bool = False) -> str:
@@ -43,6 +58,11 @@ def describe(schema, choices=None, plural: bool = False) -> str:
     inner = _optional(schema)
     if inner is not None:
         return f"null or {describe(inner, plural=plural)}"
+    variants = _variants(schema)
+    if variants is not None:
+        return " or ".join(f"{_tag(v)} {describe(v, plural=plural)}" if fields_of(v) else
+                           describe(v, plural=plural) for v in variants if v is not int
+                           or float not in variants)
     if typing.get_origin(schema) is list:
         (item,) = typing.get_args(schema)
         return ("lists of " if plural else "a list of ") + describe(item, plural=True)
@@ -85,6 +105,18 @@ def schema_error(schema, data, path: str = "", choices=None) -> str | None:
         if error is not None and error.startswith(head):       # this value, not one inside
             error = head + "null or " + error[len(head):]
         return error
+    variants = _variants(schema)
+    if variants is not None:
+        for variant in variants:
+            tagged = fields_of(variant) is not None
+            if tagged and isinstance(data, dict) and data.get("_tag") == _tag(variant):
+                return schema_error(variant, data, path, choices)   # the one it names
+            if not tagged and schema_error(variant, data, path, choices) is None:
+                return None
+        lists = [v for v in variants if typing.get_origin(v) is list]
+        if isinstance(data, list) and len(lists) == 1:       # the list it meant to be
+            return schema_error(lists[0], data, path, choices)
+        return f"{where} = {_shown(data)}: expected {describe(schema)}"
     fields = fields_of(schema)
     if fields is not None:
         if not isinstance(data, dict):
@@ -93,6 +125,8 @@ def schema_error(schema, data, path: str = "", choices=None) -> str | None:
             return f"{where} = {_shown(data)}: expected {describe(schema)}{hint}"
         for key, value in data.items():
             at = f"{path}.{key}" if path else str(key)
+            if key == "_tag":               # a variant's YAML tag, checked by its Union
+                continue
             if key not in fields:
                 close = difflib.get_close_matches(str(key), fields, n=1)
                 hint = f"did you mean {close[0]!r}? " if close else ""

@@ -15,7 +15,8 @@ from stcpf_drake.analysis.compare import compare_runs, match_events
 from stcpf_drake.analysis.metrics import summary
 from stcpf_drake.analysis.transport import transport_summary
 from stcpf_drake.cli import EXIT_BAD_INPUT, EXIT_STOPPED, main
-from stcpf_drake.results import OUTPUT_FILES, FolderError, prepare_folder
+from stcpf_drake.results import (COORDINATION_FIGURES, OUTPUT_FILES, TRANSPORT_FIGURES,
+                                 FolderError, prepare_folder)
 
 SHORT_TRANSPORT = {"duration": "4.0", "team.start_times": "[0.5, 1.0, 1.5]"}
 
@@ -124,7 +125,8 @@ def test_a_reloaded_transport_run_gives_the_same_transport_figures(tmp_path):
 def test_plot_redraws_the_same_figures_from_the_files(tmp_path, capsys, scenario, overrides):
     run_scenario(load_scenario(scenario, overrides=overrides), tmp_path)
     pngs = {p.name: p.read_bytes() for p in tmp_path.glob("*.png")}
-    assert len(pngs) == (2 if scenario == "paper_simulation" else 6)
+    assert len(pngs) == len(COORDINATION_FIGURES if scenario == "paper_simulation"
+                            else TRANSPORT_FIGURES)
     for name in pngs:
         (tmp_path / name).unlink()
     assert main(["plot", str(tmp_path)]) == 0

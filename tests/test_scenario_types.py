@@ -143,8 +143,14 @@ def leaves(schema, prefix=""):
     is allowed) for every scalar field of the schema, through optionals and lists."""
     for name, kind in fields_of(schema).items():
         path = f"{prefix}{name}"
+        optional = typing.get_origin(kind) is typing.Union and \
+            typing.get_args(kind)[-1] is type(None)
         if typing.get_origin(kind) is typing.Union:
             kind = typing.get_args(kind)[0]
+        if optional and kind in (float, int):
+            yield path, "abc", path, "'abc'", ("null or a number" if kind is float
+                                               else "null or a whole number",)
+            continue
         if typing.get_origin(kind) is list:
             (item,) = typing.get_args(kind)
             if typing.get_origin(item) is list:            # a list of lists of numbers

@@ -32,21 +32,26 @@ def wind_trajectory(config, duration: float, dt: float = 0.05) -> PiecewisePolyn
 
 class AerodynamicDrag(LeafSystem):
     """F = drag_area * |w - v| (w - v) at each body's origin, from the wind `wind` and the
-    plant's `state`; output `generalized_forces`."""
+    plant's `state`; output `generalized_forces`. On Python floats: a C++
+    SymbolicVectorSystem of the same law measured no faster inside the transport's Diagram
+    (it must carry a dummy continuous state, see `symbolic_function`)."""
 
     def __init__(self, bodies: list[FloatingBodyIndex], drag_areas: list[float], *,
                  nq: int, nv: int):
         super().__init__()
-        self._bodies, self._areas, self._nq, self._nv = bodies, drag_areas, nq, nv
+        self._bodies = [(nq + body.v + 3, body.v + 3, area)
+                        for body, area in zip(bodies, drag_areas)]
+        self._nv = nv
         self._state = self.DeclareVectorInputPort("state", nq + nv)
         self._wind = self.DeclareVectorInputPort("wind", 3)
         self.DeclareVectorOutputPort("generalized_forces", nv, self._calc)
 
     def _calc(self, context, output):
-        x, w = self._state.Eval(context), self._wind.Eval(context)
-        tau = np.zeros(self._nv)
-        for body, area in zip(self._bodies, self._areas):
-            start = self._nq + body.v + 3
-            relative = w - x[start:start + 3]
-            tau[body.v + 3:body.v + 6] = area * np.linalg.norm(relative) * relative
+        x = self._state.Eval(context).tolist()
+        wx, wy, wz = self._wind.Eval(context).tolist()
+        tau = [0.0] * self._nv
+        for velocity, force, area in self._bodies:
+            rx, ry, rz = wx - x[velocity], wy - x[velocity + 1], wz - x[velocity + 2]
+            k = area * math.sqrt(rx * rx + ry * ry + rz * rz)
+            tau[force], tau[force + 1], tau[force + 2] = k * rx, k * ry, k * rz
         output.SetFromVector(tau)

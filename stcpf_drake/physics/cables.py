@@ -1,18 +1,23 @@
-"""Tension-only cables between the quadrotors and the payload."""
+"""Tension-only cables between the quadrotors and the payload: massless, or chains of beads.
+
+Both models read the plant's state and each cable's rest length L(t) (the `rest_lengths`
+input, so a winch can drive it) and give the plant the generalized forces of the ropes.
+The per-step arithmetic of the ends is on Python floats (3-vectors of numpy arrays cost
+more than they compute); the bead chains are advanced together with numpy.
+"""
 from __future__ import annotations
 
 import dataclasses
 import math
 
 import numpy as np
+from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import (EventStatus, LeafSystem, UnrestrictedUpdateEvent,
-                                       WitnessFunctionDirection)
+                                       ValueProducer, WitnessFunctionDirection)
 
+from .quadrotor import GRAVITY
 
-def cross(a, b) -> np.ndarray:
-    """a x b for 3-vectors (numpy's cross is slow on single vectors)."""
-    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2],
-                     a[0] * b[1] - a[1] * b[0]])
+EXPLODING_SPEED = 200.0
 
 
 def quaternion_to_rotation(q) -> np.ndarray:
@@ -32,94 +37,111 @@ class FloatingBodyIndex:
     q: int
     v: int          # into v, i.e. the state index is nq + v
 
-    def point(self, state: np.ndarray, nq: int, p_B: np.ndarray):
-        """World position and velocity of the body-fixed point p_B, and R p_B."""
-        r = quaternion_to_rotation(state[self.q:self.q + 4]) @ p_B
-        w, v = state[nq + self.v:nq + self.v + 3], state[nq + self.v + 3:nq + self.v + 6]
-        return state[self.q + 4:self.q + 7] + r, v + cross(w, r), r
+    def frame(self, x: list, nq: int) -> tuple:
+        """The body's rotation (9 floats, row after row), position, angular velocity and
+        velocity (world), from the plant's state `x` as a list of floats."""
+        q, v = self.q, nq + self.v
+        w, a, b, c = x[q], x[q + 1], x[q + 2], x[q + 3]
+        s = 2.0 / (w * w + a * a + b * b + c * c)
+        return ((1 - s * (b * b + c * c), s * (a * b - w * c), s * (a * c + w * b),
+                 s * (a * b + w * c), 1 - s * (a * a + c * c), s * (b * c - w * a),
+                 s * (a * c - w * b), s * (b * c + w * a), 1 - s * (a * a + b * b)),
+                x[q + 4:q + 7], x[v:v + 3], x[v + 3:v + 6])
+
+
+def attachment(frame: tuple, p: tuple) -> tuple:
+    """World position and velocity of the body-fixed point p and its lever arm R p, nine
+    floats, from the body's `frame` (FloatingBodyIndex.frame)."""
+    R, o, w, v = frame
+    rx = R[0] * p[0] + R[1] * p[1] + R[2] * p[2]
+    ry = R[3] * p[0] + R[4] * p[1] + R[5] * p[2]
+    rz = R[6] * p[0] + R[7] * p[1] + R[8] * p[2]
+    return (o[0] + rx, o[1] + ry, o[2] + rz, v[0] + w[1] * rz - w[2] * ry,
+            v[1] + w[2] * rx - w[0] * rz, v[2] + w[0] * ry - w[1] * rx, rx, ry, rz)
 
 
 @dataclasses.dataclass(frozen=True)
 class Cable:
     uav: FloatingBodyIndex
     payload: FloatingBodyIndex
-    p_uav: np.ndarray        # attachment in the UAV's frame
-    p_payload: np.ndarray    # attachment in the payload's frame
+    p_uav: tuple        # attachment in the UAV's frame
+    p_payload: tuple    # attachment in the payload's frame
 
 
-# Per cable in the `kinematics` output: d, d', unit vector UAV->payload, both lever arms,
-# and the UAV's attachment point (world).
-KINEMATICS = 14
+@dataclasses.dataclass(frozen=True)
+class Rope:
+    """The rope's material: EA (N), the damping per unit length eta (N s: a piece of length
+    l is a damper of eta / l), the linear density (kg/m) and the breaking strain."""
+
+    axial_stiffness: float
+    damping: float
+    density: float
+    breaking_strain: float
 
 
-class TensionOnlyCables(LeafSystem):
-    """One rope per UAV: tension T = max(0, k (d - L) + c d') while taut (d > L), 0 while
-    slack; it pulls the two attachment points together and never pushes.
+@dataclasses.dataclass(frozen=True)
+class Faults:
+    """What ends a run, checked at every plant step: a UAV below `min_altitude` (its height
+    at these state indices), a speed above EXPLODING_SPEED, a non-finite state."""
 
-    Input `state` (the plant's [q; v]); outputs `generalized_forces` (for the plant's
-    applied generalized force input), `tensions` (N), `stretch` (d - L, N), `taut` (the
-    mode of each cable) and `transitions` ([taut->slack count, slack->taut count, time
-    of the last switch]).
+    heights: tuple
+    min_altitude: float
 
-    The taut/slack mode is discrete state. With a continuous plant (`period` 0) a witness
-    on d - L switches it, so the integrator never steps across the kink; with a discrete
-    plant the mode is updated every plant step (`period`), the resolution the plant has.
-    """
 
-    def __init__(self, cables: list[Cable], *, nq: int, nv: int, length: float,
-                 stiffness: float, damping: float, period: float = 0.0,
-                 breaks: dict[int, float] | None = None, stop_on_break: bool = False):
+def add_wrench(tau: list, body: FloatingBodyIndex, r, f):
+    """Adds the force f applied at lever arm r (world) to the generalized forces tau."""
+    v = body.v
+    tau[v] += r[1] * f[2] - r[2] * f[1]
+    tau[v + 1] += r[2] * f[0] - r[0] * f[2]
+    tau[v + 2] += r[0] * f[1] - r[1] * f[0]
+    tau[v + 3] += f[0]
+    tau[v + 4] += f[1]
+    tau[v + 5] += f[2]
+
+
+class CableSystem(LeafSystem):
+    """What both cable models share: the `state` and `rest_lengths` inputs, the ends of
+    every cable, injected breaks, the fault checks and the slack/taut bookkeeping.
+
+    Outputs `generalized_forces` (for the plant's applied generalized force input),
+    `tensions` (2N: at the UAVs, then at the payload), `stretch` (N: rope length in use
+    minus L), `taut` (the mode of every segment), `transitions` ([taut->slack count,
+    slack->taut count, time of the last switch], over segments), `broken` (when each cable
+    broke, NaN while whole) and `chain` (the world positions of every cable's nodes, from
+    the UAV's attachment to the payload's, 3 per node)."""
+
+    def __init__(self, cables: list[Cable], rope: Rope, faults: Faults, *, nq: int, nv: int,
+                 segments: int, breaks: dict[int, float] | None, stop_on_break: bool):
         super().__init__()
-        self._cables, self._nq, self._nv = cables, nq, nv
-        self._L, self._k, self._c = length, stiffness, damping
-        n = len(cables)
+        self._cables, self._rope, self._faults = cables, rope, faults
+        self._nq, self._nv, self._n = nq, nv, len(cables)
+        self._bodies = {body for c in cables for body in (c.uav, c.payload)}
+        self._breaks = bool(breaks)
         self._state = self.DeclareVectorInputPort("state", nq + nv)
-        self._taut = self.DeclareDiscreteState(n)
+        self._lengths = self.DeclareVectorInputPort("rest_lengths", self._n)
+        self._taut = self.DeclareDiscreteState(self._n * segments)
         # Injected faults: broken[i] = the time cable i broke (NaN while whole).
-        self._broken = self.DeclareDiscreteState(np.full(n, np.nan))
-        self.DeclareStateOutputPort("broken", self._broken)
+        self._broken = self.DeclareDiscreteState(np.full(self._n, np.nan))
+        self._transitions = self.DeclareDiscreteState(np.array([0.0, 0.0, np.nan]))
+        for name, index in (("taut", self._taut), ("broken", self._broken),
+                            ("transitions", self._transitions)):
+            self.DeclareStateOutputPort(name, index)
         for i, at in (breaks or {}).items():
             self.DeclarePeriodicUnrestrictedUpdateEvent(
                 math.inf, at, lambda context, state, i=i: self._break(context, state, i,
                                                                         stop_on_break))
-        self._transitions = self.DeclareDiscreteState(np.array([0.0, 0.0, np.nan]))
-        self.DeclareStateOutputPort("taut", self._taut)
-        self.DeclareStateOutputPort("transitions", self._transitions)
-        self._kinematics = self.DeclareVectorOutputPort(
-            "kinematics", KINEMATICS * n, self._calc_kinematics,
-            prerequisites_of_calc={self._state.ticket()})
-        self.DeclareVectorOutputPort("generalized_forces", nv, self._calc_forces)
-        self.DeclareVectorOutputPort("tensions", n, self._calc_tensions)
-        self.DeclareVectorOutputPort(
-            "stretch", n, lambda context, output: output.SetFromVector(
-                self._kinematics.Eval(context)[0::KINEMATICS] - self._L))
-        self.DeclareInitializationUnrestrictedUpdateEvent(self._update_modes)
-        self._witnesses = []
-        if period > 0.0:
-            self.DeclarePeriodicUnrestrictedUpdateEvent(period, 0.0, self._update_modes)
-        else:
-            self._witnesses = [
-                self.MakeWitnessFunction(
-                    f"cable {i + 1} taut/slack", WitnessFunctionDirection.kCrossesZero,
-                    lambda context, i=i: self._kinematics.Eval(context)[KINEMATICS * i]
-                    - self._L,
-                    UnrestrictedUpdateEvent(lambda context, event, state:
-                                            self._update_modes(context, state)))
-                for i in range(n)]
 
-    def _calc_kinematics(self, context, output):
-        x = self._state.Eval(context)
-        out = np.empty(KINEMATICS * len(self._cables))
-        for i, cable in enumerate(self._cables):
-            p_a, v_a, r_a = cable.uav.point(x, self._nq, cable.p_uav)
-            p_b, v_b, r_b = cable.payload.point(x, self._nq, cable.p_payload)
-            delta = p_b - p_a
-            d = math.sqrt(delta @ delta)
-            row = out[KINEMATICS * i:KINEMATICS * (i + 1)]
-            row[2:5] = delta / d
-            row[0], row[1] = d, row[2:5] @ (v_b - v_a)
-            row[5:8], row[8:11], row[11:14] = r_a, r_b, p_a
-        output.SetFromVector(out)
+    def _ends(self, x: list) -> list[tuple]:
+        """Per cable: the UAV's attachment and the payload's, each nine floats
+        (position, velocity, lever arm; see `attachment`)."""
+        frames = {body: body.frame(x, self._nq) for body in self._bodies}
+        return [(attachment(frames[c.uav], c.p_uav), attachment(frames[c.payload], c.p_payload))
+                for c in self._cables]
+
+    def _whole(self, context) -> list[bool]:
+        if not self._breaks:
+            return [True] * self._n
+        return [math.isnan(b) for b in context.get_discrete_state(self._broken).value()]
 
     def _break(self, context, state, i, stop):
         state.get_mutable_discrete_state(self._broken).SetAtIndex(i, context.get_time())
@@ -129,43 +151,389 @@ class TensionOnlyCables(LeafSystem):
                 "(faults.on_cable_break: stop)")
         return EventStatus.Succeeded()
 
-    def _tensions(self, context) -> np.ndarray:
-        k = self._kinematics.Eval(context)
-        d, d_dot = k[0::KINEMATICS], k[1::KINEMATICS]
-        taut = context.get_discrete_state(self._taut).value() > 0.5
-        taut &= np.isnan(context.get_discrete_state(self._broken).value())
-        return np.where(taut & (d > self._L),
-                        np.maximum(0.0, self._k * (d - self._L) + self._c * d_dot), 0.0)
+    def _record_modes(self, context, values, taut: list[float]):
+        """Stores the segments' modes and counts their switches into the DiscreteValues
+        `values`."""
+        before = context.get_discrete_state(self._taut).value()
+        up = down = 0
+        for old, new in zip(before, taut):
+            if old != new:
+                up, down = up + (new > 0.5), down + (new < 0.5)
+        if not (up or down):
+            return
+        values.get_mutable_vector(self._taut).SetFromVector(taut)
+        if context.get_time() > 0.0:
+            counts = values.get_mutable_vector(self._transitions)
+            counts.SetAtIndex(0, counts.GetAtIndex(0) + down)
+            counts.SetAtIndex(1, counts.GetAtIndex(1) + up)
+            counts.SetAtIndex(2, context.get_time())
+
+    def _check(self, context, x: list, strains: list[float]):
+        """A ReachedTermination naming what, who and when, or Succeeded: the plant's state
+        finite and below EXPLODING_SPEED, every UAV above min_altitude, every whole cable
+        within its breaking strain (`strains`: the largest strain of each cable)."""
+        t = context.get_time()
+        what = None
+        speeds = x[self._nq:]
+        if not math.isfinite(sum(x)):
+            what = f"the plant state is not finite at t = {t:.3f} s"
+        elif max(speeds) > EXPLODING_SPEED or -min(speeds) > EXPLODING_SPEED:
+            what = (f"the plant state is exploding at t = {t:.3f} s: a speed above "
+                    f"{EXPLODING_SPEED:g} (m/s or rad/s)")
+        else:
+            limit = self._faults.min_altitude
+            for i, k in enumerate(self._faults.heights, start=1):
+                if x[k] < limit:
+                    what = (f"UAV {i} is at z = {x[k]:.3f} m, below transport.min_altitude = "
+                            f"{limit} m, at t = {t:.3f} s")
+                    break
+        if what is None:
+            strain = self._rope.breaking_strain
+            for i, (e, whole) in enumerate(zip(strains, self._whole(context)), start=1):
+                if whole and e > strain:
+                    what = (f"cable {i} is strained {e:.4f} (stretched {e * 100:.1f} %), "
+                            f"past its breaking strain {strain:g}, at t = {t:.3f} s")
+                    break
+        if what is None:
+            return EventStatus.Succeeded()
+        return EventStatus.ReachedTermination(self, what)
+
+
+class TensionOnlyCables(CableSystem):
+    """One massless rope per UAV: tension T = max(0, k (d - L) + c d') while taut (d > L),
+    0 while slack, with k = EA / L and c = eta / L for the rest length L; it pulls the two
+    attachment points together and never pushes. The tension is the same at both ends.
+
+    The taut/slack mode is discrete state. With a continuous plant (`period` 0) a witness
+    on d - L switches it, so the integrator never steps across the kink; with a discrete
+    plant the mode is updated every plant step (`period`), the resolution the plant has.
+    The faults are checked at the same update (every Simulator step with a continuous
+    plant)."""
+
+    def __init__(self, cables: list[Cable], rope: Rope, faults: Faults, *, nq: int, nv: int,
+                 period: float = 0.0, breaks: dict[int, float] | None = None,
+                 stop_on_break: bool = False):
+        super().__init__(cables, rope, faults, nq=nq, nv=nv, segments=1, breaks=breaks,
+                         stop_on_break=stop_on_break)
+        n = self._n
+        self._cache = self.DeclareCacheEntry(
+            "cables", ValueProducer(allocate=lambda: AbstractValue.Make(()), calc=self._evaluate),
+            {self._state.ticket(), self._lengths.ticket(), self.all_state_ticket()})
+        self.DeclareVectorOutputPort("generalized_forces", nv, lambda context, output:
+                                     output.SetFromVector(self._cache.Eval(context)[4]))
+        self.DeclareVectorOutputPort("tensions", 2 * n, lambda context, output:
+                                     output.SetFromVector(2 * self._cache.Eval(context)[3]))
+        self.DeclareVectorOutputPort("stretch", n, self._calc_stretch)
+        self.DeclareVectorOutputPort("chain", 6 * n, self._calc_chain,
+                                     prerequisites_of_calc={self._state.ticket()})
+        self.DeclareInitializationUnrestrictedUpdateEvent(self._update_modes)
+        if period > 0.0:
+            self.DeclarePeriodicUnrestrictedUpdateEvent(period, 0.0, self._update)
+        else:
+            self.DeclarePerStepUnrestrictedUpdateEvent(self._check_step)
+
+    def _evaluate(self, context, value):
+        """Everything a plant step needs, once: the state (a list), per cable its row (d,
+        d', the unit vector UAV -> payload, both lever arms, both attachment points), the
+        rest lengths, the tensions and the generalized forces."""
+        x = self._state.Eval(context).tolist()
+        L = self._lengths.Eval(context).tolist()
+        taut = context.get_discrete_state(self._taut).value().tolist()
+        stiffness, damping = self._rope.axial_stiffness, self._rope.damping
+        rows, tensions, tau = [], [], [0.0] * self._nv
+        for cable, (a, b), length, mode, whole in zip(self._cables, self._ends(x), L, taut,
+                                                      self._whole(context)):
+            dx, dy, dz = b[0] - a[0], b[1] - a[1], b[2] - a[2]
+            d = math.sqrt(dx * dx + dy * dy + dz * dz)
+            u = (dx / d, dy / d, dz / d)
+            d_dot = u[0] * (b[3] - a[3]) + u[1] * (b[4] - a[4]) + u[2] * (b[5] - a[5])
+            rows.append((d, d_dot, u, a, b))
+            t = 0.0
+            if whole and mode > 0.5 and d > length:
+                t = max(0.0, (stiffness * (d - length) + damping * d_dot) / length)
+            tensions.append(t)
+            if t > 0.0:
+                f = (t * u[0], t * u[1], t * u[2])      # on the UAV, toward the payload
+                add_wrench(tau, cable.uav, a[6:9], f)
+                add_wrench(tau, cable.payload, b[6:9], (-f[0], -f[1], -f[2]))
+        value.set_value((x, rows, L, tensions, tau))
+
+    def _calc_stretch(self, context, output):
+        _, rows, L, _, _ = self._cache.Eval(context)
+        output.SetFromVector([row[0] - length for row, length in zip(rows, L)])
+
+    def _calc_chain(self, context, output):
+        rows = self._cache.Eval(context)[1]
+        output.SetFromVector([v for row in rows for v in row[3][0:3] + row[4][0:3]])
 
     def _update_modes(self, context, state):
-        d = self._kinematics.Eval(context)[0::KINEMATICS]
-        taut = (d > self._L).astype(float)
-        before = context.get_discrete_state(self._taut).value()
-        changed = taut != before
-        if not changed.any():
-            return
-        state.get_mutable_discrete_state(self._taut).SetFromVector(taut)
-        if context.get_time() > 0.0:
-            counts = state.get_mutable_discrete_state(self._transitions)
-            counts.SetAtIndex(0, counts.GetAtIndex(0) + np.sum(changed & (taut == 0)))
-            counts.SetAtIndex(1, counts.GetAtIndex(1) + np.sum(changed & (taut == 1)))
-            counts.SetAtIndex(2, context.get_time())
+        _, rows, L, _, _ = self._cache.Eval(context)
+        self._record_modes(context, state.get_mutable_discrete_state(),
+                           [float(row[0] > length) for row, length in zip(rows, L)])
+
+    def _check_step(self, context, state):
+        x, rows, L, _, _ = self._cache.Eval(context)
+        return self._check(context, x, [row[0] / length - 1.0 for row, length in zip(rows, L)])
+
+    def _update(self, context, state):
+        self._update_modes(context, state)
+        return self._check_step(context, state)
+
+
+class WitnessedTensionOnlyCables(TensionOnlyCables):
+    """TensionOnlyCables for a continuous plant: a witness on d - L switches each cable's
+    mode, so the integrator never steps across the kink."""
+
+    def __init__(self, cables: list[Cable], rope: Rope, faults: Faults, **kwargs):
+        super().__init__(cables, rope, faults, period=0.0, **kwargs)
+        self._witnesses = [
+            self.MakeWitnessFunction(
+                f"cable {i + 1} taut/slack", WitnessFunctionDirection.kCrossesZero,
+                lambda context, i=i: self._cache.Eval(context)[1][i][0]
+                - self._cache.Eval(context)[2][i],
+                UnrestrictedUpdateEvent(lambda context, event, state:
+                                        self._update_modes(context, state)))
+            for i in range(self._n)]
 
     def DoGetWitnessFunctions(self, context):
         return self._witnesses
 
+
+class BeadChains:
+    """n point-mass beads per cable between two prescribed ends, joined by n + 1 tension-only
+    spring-dampers of rest length l = L / (n + 1): a piece pulls with
+    T = max(0, (EA (d - l) + eta d') / l) while d > l. The rope's mass is lumped at the
+    nodes, density * l at each bead and half that at each end (which the bodies there
+    carry). The beads of all cables are advanced together by one linearly implicit
+    (backward) Euler step, (M + h C + h^2 K) dv = h (f + h K v), the Jacobians of the taut
+    pieces only (Baraff and Witkin 1998), so the stiff chain is stable at any step; a bead
+    stays above the ground (z >= 0)."""
+
+    def __init__(self, cables: int, beads: int, rope: Rope, gravity: float = GRAVITY):
+        self.cables, self.beads, self.rope, self.gravity = cables, beads, rope, gravity
+        n = beads
+        # incidence[s, i, j] = D[s, i] D[s, j], D (n + 1, n) the pieces' difference operator
+        # on the beads (the ends are not unknowns): the assembly of the block Laplacian.
+        D = np.eye(n + 1, n, k=-1) - np.eye(n + 1, n)
+        self._incidence = D[:, :, None] * D[:, None, :]
+        self._eye = np.eye(3)
+
+    @staticmethod
+    def lengths(nodes):
+        """The length of every piece, (N, n + 1), from the (N, n + 2, 3) node positions."""
+        delta = nodes[:, 1:] - nodes[:, :-1]
+        return np.sqrt((delta * delta).sum(axis=-1))
+
+    def step(self, ends, end_velocities, x, v, L, h, attached):
+        """The beads' positions and velocities after a step h, the ends at `ends` ((N, 2, 3):
+        UAV, payload) moving at `end_velocities` through the step, x, v (N, n, 3), L (N,);
+        and the rope's pull on the body at each end, (N, 3) at the UAVs and at the payload.
+        `attached` (N,) False cuts the piece at the UAV."""
+        N, n = self.cables, self.beads
+        nodes = np.concatenate([ends[:, :1], x, ends[:, 1:]], axis=1)
+        velocities = np.concatenate([end_velocities[:, :1], v, end_velocities[:, 1:]], axis=1)
+        delta = nodes[:, 1:] - nodes[:, :-1]
+        d = np.sqrt((delta * delta).sum(axis=-1))
+        u = delta / d[..., None]
+        closing = velocities[:, 1:] - velocities[:, :-1]
+        d_dot = (u * closing).sum(axis=-1)
+        rest = (L / (n + 1))[:, None]
+        taut = d > rest
+        taut[:, 0] &= attached
+        k = taut * (self.rope.axial_stiffness / rest)
+        c = taut * (self.rope.damping / rest)
+        pull = (np.maximum(0.0, k * (d - rest) + c * d_dot))[..., None] * u
+        mass = self.rope.density * L / (n + 1)
+        f = pull[:, 1:] - pull[:, :-1]                  # on bead i: pieces i + 1 and i
+        f[..., 2] -= mass[:, None] * self.gravity
+        # The taut pieces' Jacobians, K = alpha I + beta u u' (alpha = k (1 - l/d),
+        # beta = k l/d) and C = c u u'; h C + h^2 K = gamma I + delta u u'.
+        alpha = k * (1.0 - rest / d)
+        beta = k * rest / d
+        w = alpha[..., None] * closing + (beta * d_dot)[..., None] * u       # K (v_k+1 - v_k)
+        b = h * f + h * h * (w[:, 1:] - w[:, :-1])
+        G = (h * h * alpha)[..., None, None] * self._eye \
+            + (h * c + h * h * beta)[..., None, None] * (u[..., :, None] * u[..., None, :])
+        A = np.tensordot(G, self._incidence, axes=([1], [0]))       # (N, 3, 3, n, n)
+        A = A.transpose(0, 3, 1, 4, 2).reshape(N, 3 * n, 3 * n)
+        A[:, range(3 * n), range(3 * n)] += np.repeat(mass, 3 * n).reshape(N, 3 * n)
+        dv = np.linalg.solve(A, b.reshape(N, 3 * n, 1)).reshape(N, n, 3)
+        v1 = v + dv
+        x1 = x + h * v1
+        # The end pieces' pull on the bodies: minus the impulse they gave the beads in this
+        # linear step (so momentum is conserved), plus half a piece's weight.
+        ends_ = [0, -1]
+        r = h * (v1[:, ends_] - end_velocities)
+        ue = u[:, ends_]
+        change = alpha[:, ends_, None] * r + (beta[:, ends_] * (ue * r).sum(axis=-1)
+                                              + c[:, ends_] * (ue * dv[:, ends_]).sum(axis=-1)
+                                              )[..., None] * ue
+        top = pull[:, 0] + change[:, 0]
+        bottom = change[:, 1] - pull[:, -1]
+        half = 0.5 * mass * self.gravity
+        top[:, 2] -= half
+        bottom[:, 2] -= half
+        below = x1[..., 2] < 0.0
+        if below.any():
+            x1[..., 2][below] = 0.0
+            v1[..., 2][below] = np.maximum(v1[..., 2][below], 0.0)
+        return x1, v1, top, bottom
+
+    def relax(self, ends, x, L, h=0.05, steps=4000, tolerance=1e-10):
+        """The chains at rest between fixed ends, from the guess x: implicit steps with the
+        velocity dropped after each (a damped Newton method on the static balance)."""
+        still, zero = np.zeros_like(ends), np.zeros_like(x)
+        attached = np.ones(self.cables, dtype=bool)
+        for _ in range(steps):
+            x1 = self.step(ends, still, x, zero, L, h, attached)[0]
+            done = np.max(np.abs(x1 - x)) < tolerance
+            x = x1
+            if done:
+                break
+        return x
+
+    def straight(self, ends, L):
+        """Beads evenly along the chords (a first guess for `relax`), sagged a little
+        where the chord is shorter than the rope so no piece starts compressed to nothing."""
+        s = np.arange(1, self.beads + 1) / (self.beads + 1)
+        x = ends[:, :1] + s[None, :, None] * (ends[:, 1:] - ends[:, :1])
+        chord = np.linalg.norm(ends[:, 1] - ends[:, 0], axis=-1)
+        slack = np.sqrt(np.maximum(L * L - chord * chord, 0.0)) / 2.0
+        x[..., 2] -= slack[:, None] * np.sin(np.pi * s)[None, :]
+        return x
+
+
+class BeadCables(CableSystem):
+    """Each cable a chain of `beads` point masses (BeadChains), its positions and velocities
+    in discrete state, advanced every plant step `period`.
+
+    The chain is stepped implicitly with its ends moving as the plant has them at the start
+    of the step, and the plant is given the end pieces' pull of that linear step, the very
+    impulse the beads received (momentum is conserved). That is implicit in the pull on
+    the bodies too: it adds a damping of about k h to a massless cable's explicit pull (k
+    the stiffness a body feels through the chain, EA / L for a light rope). Slack and taut are tracked per piece; `tensions` gives each
+    cable's tension at the UAV and at the payload."""
+
+    def __init__(self, cables: list[Cable], rope: Rope, faults: Faults, *, nq: int, nv: int,
+                 beads: int, period: float, initial: np.ndarray,
+                 breaks: dict[int, float] | None = None, stop_on_break: bool = False):
+        super().__init__(cables, rope, faults, nq=nq, nv=nv, segments=beads + 1,
+                         breaks=breaks, stop_on_break=stop_on_break)
+        n = self._n
+        self._h = period
+        self.chains = BeadChains(n, beads, rope)
+        self._beads = self.DeclareDiscreteState(
+            np.concatenate([np.ravel(initial), np.zeros(initial.size)]))
+        self._advanced = self.DeclareCacheEntry(
+            "advanced", ValueProducer(allocate=lambda: AbstractValue.Make(()),
+                                      calc=self._advance),
+            {self._state.ticket(), self._lengths.ticket(),
+             self.discrete_state_ticket(self._beads), self.discrete_state_ticket(self._broken)})
+        self.DeclareVectorOutputPort("generalized_forces", nv, self._calc_forces)
+        self.DeclareVectorOutputPort("tensions", 2 * n, self._calc_tensions)
+        self.DeclareVectorOutputPort("stretch", n, self._calc_stretch)
+        self.DeclareVectorOutputPort("chain", 3 * (beads + 2) * n, self._calc_chain,
+                                     prerequisites_of_calc={self._state.ticket(),
+                                                            self.all_state_ticket()})
+        # An unrestricted update, as the plant's own step is (its output ports are sampled):
+        # both are computed from the same Context, so the plant gets this step's pull.
+        self.DeclarePeriodicUnrestrictedUpdateEvent(period, 0.0, self._update)
+
+    def _split(self, context):
+        value = context.get_discrete_state(self._beads).value()
+        shape = (self._n, self.chains.beads, 3)
+        half = value.size // 2
+        return value[:half].reshape(shape), value[half:].reshape(shape)
+
+    def _advance(self, context, value):
+        """Everything one plant step needs, cached: the plant's state (a list), the ends, the
+        stepped beads and velocities, the pieces' lengths after the step and their rest
+        length, L, and the pull on the bodies at both ends."""
+        x = self._state.Eval(context).tolist()
+        ends = self._ends(x)
+        p = np.array([[a[0:3], b[0:3]] for a, b in ends])
+        p_dot = np.array([[a[3:6], b[3:6]] for a, b in ends])
+        L = self._lengths.Eval(context)
+        beads, beads_dot = self._split(context)
+        attached = np.array(self._whole(context))
+        x1, v1, top, bottom = self.chains.step(p, p_dot, beads, beads_dot, L, self._h, attached)
+        top[~attached] = 0.0
+        p = p + self._h * p_dot           # the ends at the step's end, as the beads were stepped
+        d = self.chains.lengths(np.concatenate([p[:, :1], x1, p[:, 1:]], axis=1))
+        value.set_value((x, ends, x1, v1, d, L / (self.chains.beads + 1), L, top, bottom))
+
     def _calc_forces(self, context, output):
-        tau = np.zeros(self._nv)
-        k = self._kinematics.Eval(context)
-        for i, (cable, t) in enumerate(zip(self._cables, self._tensions(context))):
-            if t == 0.0:
-                continue
-            row = k[KINEMATICS * i:KINEMATICS * (i + 1)]
-            f = t * row[2:5]                            # on the UAV, toward the payload
-            for body, r, force in ((cable.uav, row[5:8], f), (cable.payload, row[8:11], -f)):
-                tau[body.v:body.v + 3] += cross(r, force)
-                tau[body.v + 3:body.v + 6] += force
+        _, ends, _, _, _, _, _, top, bottom = self._advanced.Eval(context)
+        tau = [0.0] * self._nv
+        for cable, (a, b), f, g in zip(self._cables, ends, top.tolist(), bottom.tolist()):
+            add_wrench(tau, cable.uav, a[6:9], f)
+            add_wrench(tau, cable.payload, b[6:9], g)
         output.SetFromVector(tau)
 
     def _calc_tensions(self, context, output):
-        output.SetFromVector(self._tensions(context))
+        top, bottom = self._advanced.Eval(context)[7:9]
+        output.SetFromVector(np.concatenate([np.linalg.norm(top, axis=1),
+                                             np.linalg.norm(bottom, axis=1)]))
+
+    def _calc_stretch(self, context, output):
+        d, _, L = self._advanced.Eval(context)[4:7]
+        output.SetFromVector(d.sum(axis=1) - L)
+
+    def _calc_chain(self, context, output):
+        x = self._state.Eval(context).tolist()
+        beads, _ = self._split(context)
+        ends = np.array([[a[0:3], b[0:3]] for a, b in self._ends(x)])
+        output.SetFromVector(np.concatenate([ends[:, :1], beads, ends[:, 1:]], axis=1).ravel())
+
+    def _update(self, context, state):
+        values = state.get_mutable_discrete_state()
+        x, _, x1, v1, d, rest, _, _, _ = self._advanced.Eval(context)
+        values.get_mutable_vector(self._beads).SetFromVector(
+            np.concatenate([x1.ravel(), v1.ravel()]))
+        self._record_modes(context, values, (d > rest[:, None]).astype(float).ravel().tolist())
+        return self._check(context, x, (d / rest[:, None] - 1.0).max(axis=1).tolist())
+
+
+def coupling_radius(rope: Rope, length: float, beads: int, mass: float, h: float) -> float:
+    """The spectral radius of one plant step of a payload of `mass` hanging on a taut cable
+    from a fixed point, linearised along the cable: the payload stepped as the plant steps it
+    (semi-implicit Euler), the beads as BeadCables steps them and the pull at the step's
+    end; a massless cable (no beads) pulls as TensionOnlyCables, from the step's start.
+    Above 1 the coupling is unstable."""
+    n = beads
+    k = rope.axial_stiffness * (n + 1) / length
+    c = rope.damping * (n + 1) / length
+    size = 2 * n + 2
+    T = np.zeros((size, size))
+    if n:
+        K = 2.0 * k * np.eye(n) - k * (np.eye(n, k=1) + np.eye(n, k=-1))
+        inverse = np.linalg.inv(rope.density * length / (n + 1) * np.eye(n) + h * c / k * K
+                                + h * h * K)
+    for j in range(size):
+        s = np.zeros(size)
+        s[j] = 1.0
+        x, v, xp, vp = s[:n], s[n:2 * n], s[2 * n], s[2 * n + 1]
+        ahead = xp + h * vp               # the payload at the step's end
+        if n:
+            f = -K @ x - c / k * (K @ v)
+            f[-1] += k * xp + c * vp
+            drift = -(K @ v)
+            drift[-1] += k * vp
+            v1 = v + inverse @ (h * (f + h * drift))
+            x1 = x + h * v1
+            pull = k * (x1[-1] - ahead) + c * (v1[-1] - vp)
+        else:
+            x1 = v1 = x
+            pull = -k * xp - c * vp
+        vp1 = vp + h * pull / mass
+        T[:, j] = np.concatenate([x1, v1, [xp + h * vp1, vp1]])
+    return float(np.max(np.abs(np.linalg.eigvals(T))))
+
+
+def largest_stable_step(rope: Rope, length: float, beads: int, mass: float) -> float:
+    """The largest plant step at which coupling_radius stays at or below 1 (bisection)."""
+    lo, hi = 0.0, 1.0
+    for _ in range(40):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if coupling_radius(rope, length, beads, mass, mid) <= 1.0 else (lo, mid)
+    return lo
