@@ -1,196 +1,328 @@
-"""Builds the Drake Diagram of a scenario.
+"""Builds the Drake Diagram of a scenario and hands over what reading it needs.
 
-Top level: one sub-diagram per UAV (`uav1`, `uav2`, ...), the `network`
-between them, the `schedule` of the next self-triggered broadcast and the
-team's `telemetry` multiplexer feeding the `log`; with
-`transport`, also the MultibodyPlant `plant` and its `scene_graph`, the
-`cables`, the `drag` of the `wind`, and their sums.
-Inside `uav{i}`: `mission_clock` (eq. 2; `clock_state` splits its state into
-gamma_i and the drift D_i), `broadcaster` (eq. 5, or periodic, or continuous; it
-records its broadcasts in its state), `consensus` (eq. 4, and the start of eq. 2);
-with transport, the `desired_path` (eq. 1), the `path_follower` (outer loop),
-the `velocity_tracker` (inner loop) and the `rotors` (Drake's Propeller).
+The coordination systems of `coordination/` each hold a group of UAVs. Two layouts of the
+same Diagram (`team.layout`):
+
+- `per_uav`: one sub-diagram per UAV, `uav1`, `uav2`, ... (the paper's block diagram):
+  inside each, `mission_clock` (eq. 2), `broadcaster` (eq. 5, or periodic, or
+  continuous; it records its broadcasts in its state), `consensus` (eq. 4); with
+  `transport`, also the `desired_path` (eq. 1), the `path_follower` (outer loop), the
+  `velocity_tracker` (inner loop) and the `rotors` (Drake's Propeller);
+- `team`: one sub-diagram `team` holding the same three systems for the whole team.
+
+Top level: the `network` between the groups, the `schedule` of the next self-triggered
+broadcast, the team's `telemetry` bus feeding the `log`; with `transport`, also the
+MultibodyPlant `plant` and its `scene_graph`, the `cables`, the `drag` of the `wind`, and
+their sums.
 """
 from __future__ import annotations
 
+import dataclasses
 import math
 
+import numpy as np
 from pydrake.multibody.plant import ExternallyAppliedSpatialForceMultiplexer
 from pydrake.systems.framework import Diagram, DiagramBuilder
-from pydrake.systems.primitives import Demultiplexer, Multiplexer, VectorLogSink
+from pydrake.systems.primitives import VectorLogSink
 
 from .control.flight import FLIGHT_TELEMETRY, add_flight
 from .coordination import (ConsensusLaw, ContinuousBroadcaster, ControlTickBroadcaster,
-                           DynamicTriggeredBroadcaster,
-                           ExponentialThreshold, IdealNetwork, LossyNetwork, mission_clock,
-                           PeriodicBroadcaster, SelfTriggeredBroadcaster, SeybothThreshold,
-                           TriggerSchedule)
-from .coordination.packet import PACKET_SIZE
-from .graph import CommunicationGraph
+                           DynamicTriggeredBroadcaster, ExponentialThreshold, Group,
+                           IdealNetwork, LossyNetwork, MissionClocks, PeriodicTrigger,
+                           SeybothThreshold, ThresholdTrigger, TriggeredBroadcaster,
+                           TriggerSchedule, make_groups)
+from .coordination.broadcaster import OFFSET
+from .coordination.packet import COUNT, GAMMA_K, PACKET_SIZE, T_K, estimate
+from .coordination.consensus import mu_at
 from .physics import TransportPlant
-from .physics.assembly import add_physics
+from .physics.assembly import add_physics, collect_physics
 from .scenario import Scenario, validate
+from .telemetry import LogLayout, TelemetryBus
 
-# What the team's log holds of each UAV, in order.
-TELEMETRY = {"gamma": 1, "mu_affine": 2, "started": 1, "packet": PACKET_SIZE, "error": 1}
-
-
-def telemetry_fields(scenario: Scenario) -> dict[str, int]:
-    """The signals the team's log holds of each UAV, and their sizes, in order."""
-    fields = dict(TELEMETRY)
-    if scenario.coordination.protocol == "continuous":
-        del fields["error"]
-    if scenario.transport is not None:
-        fields.update(FLIGHT_TELEMETRY)
-    return fields
+# Teams larger than this run in the `team` layout under `team.layout: auto`: above it,
+# one system per role costs less than one per UAV (benchmarks/bench_scaling.py).
+AUTO_TEAM_SIZE = 8
+# What the team's log holds of each UAV's coordination, and the widths.
+TELEMETRY = {"gamma": 1, "mu_affine": 2, "started": 1, "packets": PACKET_SIZE, "error": 1}
+FIXED_STEP_SCHEMES = ("explicit_euler", "runge_kutta2", "semi_explicit_euler")
 
 
-def make_threshold(scenario: Scenario, l_ii: float):
-    """The threshold law of eq. (5) selected by coordination.trigger."""
+def isolation_window(scenario: Scenario) -> float:
+    """The witness isolation window of Drake's Simulator for this scenario, s: 0.01 *
+    accuracy, times max_step_size for an integrator run at a fixed step (as the Euler
+    schemes and RK2 always are)."""
+    sim = scenario.simulator
+    fixed = not sim.use_error_control or sim.integration_scheme in FIXED_STEP_SCHEMES
+    return 0.01 * sim.accuracy * (sim.max_step_size if fixed else 1.0)
+
+
+def layout_of(scenario: Scenario) -> str:
+    """The layout `team.layout` asks for, `auto` resolved by the team's size."""
+    layout = scenario.team.layout
+    if layout == "auto":
+        return "per_uav" if scenario.n <= AUTO_TEAM_SIZE or scenario.transport else "team"
+    return layout
+
+
+def make_threshold(scenario: Scenario, degrees):
+    """The threshold law of eq. (5) selected by coordination.trigger, for UAVs of the
+    given degrees l_ii."""
     tr = scenario.coordination.trigger
     if tr.law == "seyboth":
         return SeybothThreshold(tr.c0, tr.c1, tr.rate)
-    return ExponentialThreshold(tr.alpha, tr.beta, l_ii, restarting=tr.law == "restarting_clock")
+    return ExponentialThreshold(tr.alpha, tr.beta, np.asarray(degrees, dtype=float),
+                                restarting=tr.law == "restarting_clock")
 
 
-def make_broadcaster(scenario: Scenario, uav: int, l_ii: float):
+def team_threshold(scenario: Scenario):
+    """The threshold law of every UAV (rows = UAV ids - 1), or None where the protocol
+    has none."""
     c = scenario.coordination
-    t_start = scenario.team.start_times[uav - 1]
-    silent = min([f.at for f in scenario.faults.radio_failures if f.uav == uav],
-                 default=math.inf)
+    if c.protocol != "self_triggered" or c.trigger.law == "dynamic":
+        return None
+    return make_threshold(scenario, scenario.graph().degrees)
+
+
+def make_broadcaster(scenario: Scenario, group: Group):
+    c = scenario.coordination
+    silent = {}
+    for failure in scenario.faults.radio_failures:
+        if failure.uav in group.uavs:
+            row = group.rows(failure.uav)
+            silent[row] = min(silent.get(row, math.inf), failure.at)
     if c.protocol == "continuous":
-        return ContinuousBroadcaster(uav)
+        return ContinuousBroadcaster(group)
+    isolation = isolation_window(scenario)
     if c.protocol == "periodic":
-        return PeriodicBroadcaster(uav, t_start, c.period, silent_from=silent)
-    if c.trigger.law == "dynamic":
-        tr = c.trigger
+        return TriggeredBroadcaster(group, PeriodicTrigger(c.period), isolation=isolation,
+                                    horizon=scenario.duration, silent_from=silent)
+    tr = c.trigger
+    if tr.law == "dynamic":
         return DynamicTriggeredBroadcaster(
-            uav, t_start, int(l_ii), sigma=tr.sigma, theta=tr.theta, delta=tr.delta,
-            beta=tr.beta, eta0=tr.eta0, dwell=tr.dwell, silent_from=silent)
-    if c.trigger.check == "control_tick":
-        return ControlTickBroadcaster(uav, t_start, make_threshold(scenario, l_ii), c.trigger.tick,
-                                      silent_from=silent)
+            group, sigma=tr.sigma, theta=tr.theta, delta=tr.delta, beta=tr.beta,
+            eta0=tr.eta0, window=isolation, dwell=tr.dwell,
+            horizon=scenario.duration, silent_from=silent)
+    law = make_threshold(scenario, group.degrees)
+    if tr.check == "control_tick":
+        return ControlTickBroadcaster(group, law, tr.tick, silent_from=silent)
     ch = c.chattering
-    return SelfTriggeredBroadcaster(
-        uav, t_start, make_threshold(scenario, l_ii), dwell=c.trigger.dwell,
-        max_rate=ch.max_rate, window=ch.window, action=ch.action, chatter_dwell=ch.dwell,
-        horizon=scenario.duration, max_step=scenario.simulator.max_step_size, scheduled=True,
+    return TriggeredBroadcaster(
+        group, ThresholdTrigger(law), isolation=isolation, dwell=tr.dwell, max_rate=ch.max_rate,
+        window=ch.window, action=ch.action, chatter_dwell=ch.dwell, horizon=scenario.duration,
         silent_from=silent)
 
 
-def make_network(scenario: Scenario, graph: CommunicationGraph):
+def make_network(scenario: Scenario, groups: list[Group]):
     """The network of scenario.network: ideal, or with delay and loss."""
     net = scenario.network
     if net.model == "ideal":
-        return IdealNetwork(graph)
-    return LossyNetwork(graph, delay=net.delay, jitter=net.jitter, loss=net.loss,
-                        burst=net.burst, seed=net.seed)
+        return IdealNetwork(groups)
+    return LossyNetwork(scenario.graph(), groups, offset=OFFSET * isolation_window(scenario),
+                        delay=net.delay, jitter=net.jitter, loss=net.loss, burst=net.burst,
+                        seed=net.seed)
 
 
-def make_uav(scenario: Scenario, graph: CommunicationGraph, uav: int,
-             physics: TransportPlant | None = None) -> Diagram:
-    """The sub-diagram `uav{i}`: coordination (clock, broadcaster, consensus) and, with
-    physics, the path following and the rotors of UAV i.
+def make_group(scenario: Scenario, group: Group, physics: TransportPlant | None = None
+               ) -> Diagram:
+    """The sub-diagram of a group: its clocks, broadcaster and consensus law and, with
+    physics (a group of one), the path following and rotors of its UAV.
 
-    Inputs `inbox` (neighbours' packets) and, with physics, `uav_state` and
-    `body_poses`; outputs `packet`, `gamma`, `mu_affine`, the other `telemetry_fields`
-    and, with physics, `rotor_forces`.
+    Input `inbox` (the network's entries for the group), `team_next_broadcast` (triggered
+    broadcasters) and, with physics, `uav_state` and `body_poses`; outputs `packets`,
+    `next_broadcast`, the telemetry fields and, with physics, `rotor_forces`.
     """
     builder = DiagramBuilder()
-    neighbours = graph.neighbours(uav)
-    clock = builder.AddNamedSystem("mission_clock", mission_clock())
-    state = builder.AddNamedSystem("clock_state", Demultiplexer(2))   # gamma_i, D_i
-    broadcaster = builder.AddNamedSystem(
-        "broadcaster", make_broadcaster(scenario, uav, float(len(neighbours))))
-    consensus = builder.AddNamedSystem("consensus", ConsensusLaw(
-        scenario.coordination.k, len(neighbours), scenario.team.start_times[uav - 1]))
-    builder.Connect(consensus.GetOutputPort("rate_affine"), clock.get_input_port())
-    builder.Connect(clock.get_output_port(), state.get_input_port())
-    gamma = state.get_output_port(0)
-    builder.Connect(gamma, broadcaster.GetInputPort("gamma"))
-    if broadcaster.HasInputPort("drift"):
-        builder.Connect(state.get_output_port(1), broadcaster.GetInputPort("drift"))
+    clock = builder.AddNamedSystem("mission_clock", MissionClocks(
+        group, OFFSET * isolation_window(scenario)))
+    broadcaster = builder.AddNamedSystem("broadcaster", make_broadcaster(scenario, group))
+    consensus = builder.AddNamedSystem("consensus", ConsensusLaw(group, scenario.coordination.k))
+    mu = consensus.GetOutputPort("mu_affine")
+    builder.Connect(mu, clock.GetInputPort("mu_affine"))
+    builder.Connect(clock.GetOutputPort("gamma"), broadcaster.GetInputPort("gamma"))
     if broadcaster.HasInputPort("mu_affine"):
-        builder.Connect(consensus.GetOutputPort("mu_affine"),
-                        broadcaster.GetInputPort("mu_affine"))
-    builder.Connect(broadcaster.GetOutputPort("packet"), consensus.GetInputPort("own_packet"))
+        builder.Connect(mu, broadcaster.GetInputPort("mu_affine"))
+    builder.Connect(broadcaster.GetOutputPort("packets"), consensus.GetInputPort("own_packets"))
     inbox = builder.ExportInput(consensus.GetInputPort("inbox"), "inbox")
     if broadcaster.HasInputPort("inbox"):
         builder.ConnectInput(inbox, broadcaster.GetInputPort("inbox"))
     if broadcaster.HasInputPort("team_next_broadcast"):
         builder.ExportInput(broadcaster.GetInputPort("team_next_broadcast"),
                             "team_next_broadcast")
-        builder.ExportOutput(broadcaster.GetOutputPort("next_trigger"), "next_trigger")
-    sources = {"gamma": gamma, "started": consensus.GetOutputPort("started"),
-               "mu_affine": consensus.GetOutputPort("mu_affine"),
-               "packet": broadcaster.GetOutputPort("packet")}
+        builder.ExportOutput(broadcaster.GetOutputPort("next_broadcast"), "next_broadcast")
+    sources = {"gamma": clock.GetOutputPort("gamma"), "started": clock.GetOutputPort("started"),
+               "mu_affine": mu, "packets": broadcaster.GetOutputPort("packets")}
     if broadcaster.HasOutputPort("error"):
         sources["error"] = broadcaster.GetOutputPort("error")
-
     if physics is not None:
-        sources.update(add_flight(builder, scenario, physics, uav, gamma,
-                                  consensus.GetOutputPort("gamma_rate")))
-
-    for name in telemetry_fields(scenario):   # packet, gamma, mu_affine among them
-        builder.ExportOutput(sources[name], name)
+        sources.update(add_flight(builder, scenario, physics, int(group.uavs[0]),
+                                  clock.GetOutputPort("gamma"),
+                                  clock.GetOutputPort("gamma_rate")))
+    for name, port in sources.items():
+        builder.ExportOutput(port, name)
     diagram = builder.Build()
-    diagram.set_name(f"uav{uav}")
+    diagram.set_name(group.name)
     return diagram
 
 
-def _add_telemetry(builder: DiagramBuilder, scenario: Scenario, members: list[Diagram]):
-    """One `telemetry` multiplexer of every UAV's `telemetry_fields`, UAV after UAV, and
-    its `log` (every Simulator step, or every output.log_period s). One log for the team,
-    not one per UAV: a Context's cost to change time grows with its number of systems."""
-    fields = telemetry_fields(scenario)
-    telemetry = builder.AddNamedSystem(
-        "telemetry", Multiplexer(list(fields.values()) * len(members)))
-    for i, member in enumerate(members):
-        for k, name in enumerate(fields):
-            builder.Connect(member.GetOutputPort(name),
-                            telemetry.get_input_port(i * len(fields) + k))
-    log = builder.AddNamedSystem("log", VectorLogSink(
-        telemetry.get_output_port().size(), scenario.output.log_period))
-    builder.Connect(telemetry.get_output_port(), log.get_input_port())
+@dataclasses.dataclass
+class Built:
+    """A scenario's Diagram and what reading it needs: the layout and its groups (in UAV
+    order), the log's layout and each UAV's threshold law (None where the protocol has
+    none)."""
+
+    diagram: Diagram
+    scenario: Scenario
+    layout: str
+    groups: list[Group]
+    log_layout: LogLayout
+    threshold: object
+
+    def member(self, group: Group) -> Diagram:
+        return self.diagram.GetSubsystemByName(group.name)
+
+    def system(self, group: Group, name: str):
+        return self.member(group).GetSubsystemByName(name)
+
+    def hint_port(self):
+        """The output port a run loop can take its step hints from (the team's next
+        foreseen event), or None."""
+        if self.diagram.HasSubsystemNamed("schedule"):
+            return self.diagram.GetSubsystemByName("schedule").GetOutputPort("next_event")
+        network = self.diagram.GetSubsystemByName("network")
+        return network.GetOutputPort("next_delivery") if \
+            network.HasOutputPort("next_delivery") else None
+
+    def broadcasts(self, context) -> list[np.ndarray | None]:
+        """Per UAV, the (k, 2) rows (t_k, gamma_i(t_k)) of every broadcast so far; None
+        under continuous communication."""
+        out = []
+        for g in self.groups:
+            broadcaster = self.system(g, "broadcaster")
+            if not hasattr(broadcaster, "broadcasts"):
+                out += [None] * g.n
+                continue
+            out += broadcaster.broadcasts(broadcaster.GetMyContextFromRoot(context))
+        return out
+
+    def final_gamma(self, context) -> np.ndarray:
+        return np.concatenate([self.member(g).GetOutputPort("gamma").Eval(
+            self.member(g).GetMyContextFromRoot(context)) for g in self.groups])
+
+    def dwell_imposed(self, context) -> list[float | None]:
+        """Per UAV, when a chattering dwell was imposed (None: never)."""
+        out = []
+        for g in self.groups:
+            broadcaster = self.system(g, "broadcaster")
+            if not broadcaster.HasOutputPort("dwell_imposed_at"):
+                out += [None] * g.n
+                continue
+            since = broadcaster.GetOutputPort("dwell_imposed_at").Eval(
+                broadcaster.GetMyContextFromRoot(context))
+            out += [None if math.isnan(v) else float(v) for v in since]
+        return out
+
+    def _log(self, context):
+        return self.diagram.GetSubsystemByName("log").FindLog(context)
+
+    def series(self, context) -> dict[str, np.ndarray]:
+        """The logged signals of every UAV on the log's sample times "t": (N, T) arrays
+        gamma, mu, gamma_hat (the UAV's own broadcast estimate), error (e_i), threshold
+        (of eq. 5; NaN where the protocol has none or before the first packet), started."""
+        log = self._log(context)
+        t, data = np.asarray(log.sample_times()), log.data()
+        field = lambda name: self.log_layout.field(data, name)   # noqa: E731
+        packets = field("packets")
+        gamma_k, t_k, count = packets[:, GAMMA_K], packets[:, T_K], packets[:, COUNT]
+        mu = field("mu_affine")
+        out = {"t": t, "gamma": field("gamma")[:, 0], "started": field("started")[:, 0],
+               "mu": mu_at(np.moveaxis(mu, 1, -1), t),
+               "gamma_hat": estimate(gamma_k, t_k, count, t)}
+        out["error"] = field("error")[:, 0] if self.log_layout.has("error") \
+            else np.zeros_like(out["gamma"])
+        if self.threshold is not None:
+            rows = np.arange(self.scenario.n)[:, None]
+            out["threshold"] = np.where(count > 0, self.threshold(t, t_k, rows), np.nan)
+        else:
+            out["threshold"] = np.full_like(out["gamma"], np.nan)
+        return out
+
+    def physics(self, context) -> dict[str, np.ndarray] | None:
+        """The logged physics (`physics.assembly.collect_physics`) with, on the team log's
+        times "t_uav", each UAV's "desired_position", "velocity_command" (N, 3, T) and
+        "rotor_thrusts" (N, 4, T); None without transport."""
+        if self.scenario.transport is None:
+            return None
+        out = collect_physics(self.scenario, self.diagram, context)
+        log = self._log(context)
+        out["t_uav"] = np.asarray(log.sample_times())
+        for name in FLIGHT_TELEMETRY:
+            key = "desired_position" if name == "position" else name
+            out[key] = self.log_layout.field(log.data(), name)
+        return out
 
 
-def build_diagram(scenario: Scenario, meshcat=None, winch=None) -> Diagram:
-    """The Diagram of a scenario: `uav1`..`uavN`, the `network` and, with `transport`,
-    the physics (and its Meshcat replay if a Meshcat is given; `winch`: see add_physics)."""
+def build(scenario: Scenario, meshcat=None, winch=None) -> Built:
+    """The Diagram of a scenario (and, with `transport` and a Meshcat, its replay; `winch`
+    drives the cables' rest lengths, see physics.assembly.add_physics) with what reading
+    it needs."""
     validate(scenario)
-    graph = scenario.graph()
+    layout = layout_of(scenario)
+    groups = make_groups(scenario.graph(), scenario.team.start_times, layout)
     builder = DiagramBuilder()
-    physics = None
-    if scenario.transport is not None:
-        physics = add_physics(builder, scenario, meshcat, winch)
-    network = builder.AddNamedSystem("network", make_network(scenario, graph))
-    forces, members = [], []
-    for uav in range(1, graph.n + 1):
-        member = builder.AddSystem(make_uav(scenario, graph, uav, physics))
-        members.append(member)
-        builder.Connect(network.GetOutputPort(f"uav{uav}_inbox"), member.GetInputPort("inbox"))
-        builder.Connect(member.GetOutputPort("packet"), network.GetInputPort(f"uav{uav}_packet"))
-        if physics is not None:
-            plant = physics.plant
-            instance = plant.GetModelInstanceByName(f"uav{uav}")
+    physics = add_physics(builder, scenario, meshcat, winch) \
+        if scenario.transport is not None else None
+    network = builder.AddNamedSystem("network", make_network(scenario, groups))
+    members = [builder.AddSystem(make_group(scenario, g, physics)) for g in groups]
+    for g, member in zip(groups, members):
+        builder.Connect(network.GetOutputPort(f"{g.name}_inbox"), member.GetInputPort("inbox"))
+        builder.Connect(member.GetOutputPort("packets"),
+                        network.GetInputPort(f"{g.name}_packets"))
+    if members[0].HasInputPort("team_next_broadcast"):
+        deliveries = network.HasOutputPort("next_delivery")
+        schedule = builder.AddNamedSystem(
+            "schedule", TriggerSchedule([g.name for g in groups], deliveries=deliveries))
+        for g, member in zip(groups, members):
+            builder.Connect(member.GetOutputPort("next_broadcast"),
+                            schedule.GetInputPort(f"{g.name}_next_broadcast"))
+            builder.Connect(schedule.GetOutputPort("next_broadcast"),
+                            member.GetInputPort("team_next_broadcast"))
+        if deliveries:
+            builder.Connect(network.GetOutputPort("next_delivery"),
+                            schedule.GetInputPort("next_delivery"))
+    layout_log = LogLayout()
+    fields = dict(TELEMETRY)
+    if physics is not None:
+        fields.update(FLIGHT_TELEMETRY)
+    sources = []
+    for g, member in zip(groups, members):
+        for name, width in fields.items():
+            if member.HasOutputPort(name):
+                layout_log.add(g.name, name, g.n, width)
+                sources.append(member.GetOutputPort(name))
+    telemetry = builder.AddNamedSystem("telemetry", TelemetryBus(layout_log.signals))
+    for k, port in enumerate(sources):
+        builder.Connect(port, telemetry.get_input_port(k))
+    log = builder.AddNamedSystem("log", VectorLogSink(layout_log.size,
+                                                      scenario.output.log_period))
+    builder.Connect(telemetry.get_output_port(), log.get_input_port())
+    if physics is not None:
+        plant = physics.plant
+        mux = builder.AddNamedSystem("rotor_forces",
+                                     ExternallyAppliedSpatialForceMultiplexer(len(members)))
+        for k, (g, member) in enumerate(zip(groups, members)):
+            instance = plant.GetModelInstanceByName(g.name)
             builder.Connect(plant.get_state_output_port(instance),
                             member.GetInputPort("uav_state"))
             builder.Connect(plant.get_body_poses_output_port(), member.GetInputPort("body_poses"))
-            forces.append(member.GetOutputPort("rotor_forces"))
-    if members[0].HasInputPort("team_next_broadcast"):
-        schedule = builder.AddNamedSystem("schedule", TriggerSchedule(len(members)))
-        for uav, member in enumerate(members, start=1):
-            builder.Connect(member.GetOutputPort("next_trigger"),
-                            schedule.GetInputPort(f"uav{uav}_next_trigger"))
-            builder.Connect(schedule.GetOutputPort("next_broadcast"),
-                            member.GetInputPort("team_next_broadcast"))
-    _add_telemetry(builder, scenario, members)
-    if physics is not None:
-        mux = builder.AddNamedSystem("rotor_forces",
-                                     ExternallyAppliedSpatialForceMultiplexer(len(forces)))
-        for k, port in enumerate(forces):
-            builder.Connect(port, mux.get_input_port(k))
-        builder.Connect(mux.get_output_port(), physics.plant.get_applied_spatial_force_input_port())
+            builder.Connect(member.GetOutputPort("rotor_forces"), mux.get_input_port(k))
+        builder.Connect(mux.get_output_port(), plant.get_applied_spatial_force_input_port())
     diagram = builder.Build()
     diagram.set_name("stcpf_transport" if physics is not None else "stcpf_coordination")
-    return diagram
+    return Built(diagram, scenario, layout, groups, layout_log, team_threshold(scenario))
+
+
+def build_diagram(scenario: Scenario, meshcat=None, winch=None) -> Diagram:
+    """The Diagram of a scenario: its groups of UAVs, the `network` and, with
+    `transport`, the physics (and its Meshcat replay if a Meshcat is given; `winch`: see
+    physics.assembly.add_physics)."""
+    return build(scenario, meshcat, winch).diagram

@@ -13,17 +13,22 @@ from .scenario import Scenario, load_scenario, scenario_path
 
 def scenario_sources(name: str, scenario: Scenario, uav: int = 1) -> dict[str, str]:
     """name -> GraphViz source, Drake's system ids made stable: the scenario's Diagram (top
-    level, sub-diagrams collapsed) as `name`, and UAV `uav`'s, expanded, as name_uav<uav>."""
+    level, sub-diagrams collapsed) as `name`, and, expanded, UAV `uav`'s sub-diagram as
+    name_uav<uav> (team.layout per_uav) or the team's as name_inside (team)."""
     diagram = build_diagram(scenario)
+    inside, key = (("team", f"{name}_inside") if diagram.HasSubsystemNamed("team")
+                   else (f"uav{uav}", f"{name}_uav{uav}"))
     return {name: stable_ids(diagram.GetGraphvizString(max_depth=1)),
-            f"{name}_uav{uav}": stable_ids(
-                diagram.GetSubsystemByName(f"uav{uav}").GetGraphvizString())}
+            key: stable_ids(diagram.GetSubsystemByName(inside).GetGraphvizString())}
 
 
 def diagram_sources() -> dict[str, str]:
-    """The diagrams committed in diagrams/: the coordination of paper_simulation (and its
-    UAV 2) and the transport of paper_experiment (and its UAV 1)."""
+    """The diagrams committed in diagrams/: the coordination of paper_simulation in both
+    layouts (with its UAV 2, or the team's sub-diagram) and the transport of
+    paper_experiment (and its UAV 1)."""
+    team = load_scenario("paper_simulation", overrides={"team.layout": "team"})
     return scenario_sources("paper_simulation", load_scenario("paper_simulation"), uav=2) \
+        | scenario_sources("paper_simulation_team", team) \
         | scenario_sources("paper_experiment", load_scenario("paper_experiment"), uav=1)
 
 

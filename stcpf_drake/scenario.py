@@ -22,6 +22,9 @@ from .graph import GRAPH_KINDS, CommunicationGraph
 from .schema import schema_error
 
 PROTOCOLS = ("continuous", "periodic", "self_triggered")
+LAYOUTS = ("auto", "per_uav", "team")
+# Logging every Simulator step stores the whole team at every step: refused above this.
+MAX_TEAM_LOGGED_EVERY_STEP = 30
 LAWS = ("as_printed", "restarting_clock", "seyboth", "dynamic")
 CHECKS = ("witness", "control_tick")
 RAMPS = ("printed", "raised_cosine")
@@ -62,11 +65,16 @@ class TeamConfig:
     edges: the undirected communication graph as pairs of ids; it must be connected.
     generate: a GenerateConfig; when given, start_times and edges are generated from it
       (and replace any given).
+    layout: how the coordination systems are laid out in the Diagram: `per_uav` (one
+      sub-diagram per UAV, the paper's block diagram), `team` (one sub-diagram for the
+      whole team) or `auto` (per_uav up to builder.AUTO_TEAM_SIZE UAVs and for a
+      transport, team above).
     """
 
     start_times: list[float] = dataclasses.field(default_factory=lambda: [2.0, 4.0, 7.0])
     edges: list[list[int]] = dataclasses.field(default_factory=lambda: [[1, 2], [2, 3]])
     generate: typing.Optional[GenerateConfig] = None
+    layout: str = "auto"
 
 
 @dataclasses.dataclass
@@ -594,6 +602,15 @@ def validate(scenario: Scenario) -> Scenario:
         _check(t < scenario.duration, f"team.start_times[{i}]", t,
                f"UAV {i + 1} would start after the run ends (duration {scenario.duration})")
     scenario.graph()
+    _check(scenario.team.layout in LAYOUTS, "team.layout", scenario.team.layout,
+           f"allowed: {', '.join(LAYOUTS)}")
+    _check(scenario.team.layout != "team" or scenario.transport is None, "team.layout",
+           scenario.team.layout, "the team layout does not drive the transport's per-UAV "
+           "flight systems yet; use team.layout: per_uav (or auto) with a transport")
+    _check(scenario.output.log_period > 0 or scenario.n <= MAX_TEAM_LOGGED_EVERY_STEP,
+           "output.log_period", scenario.output.log_period,
+           f"0 logs all {scenario.n} UAVs at every Simulator step, which grows without "
+           f"bound for a team this large; set a period (e.g. output.log_period: 0.1)")
 
     c = scenario.coordination
     _check(c.protocol in PROTOCOLS, "coordination.protocol", c.protocol,

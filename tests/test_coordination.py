@@ -204,25 +204,25 @@ def test_dwell_law_keeps_every_interval_above_the_dwell():
 
 
 def test_active_witnesses_give_the_same_events_with_fewer_evaluations(monkeypatch):
-    """The schedule keeps a broadcaster's witness active only around its own turn: the
-    events are those of witnesses active all the time, for a fraction of the witness
-    evaluations, and the exact ones, hints or not (without hints events fire up to an
-    isolation window late, which the later events amplify)."""
-    from stcpf_drake.coordination import SelfTriggeredBroadcaster
+    """The schedule keeps a UAV's trigger watched only around its own turn: the events
+    are those of triggers watched all the time, for a fraction of the trigger evaluations,
+    and the exact ones, hints or not (without hints events fire up to an isolation window
+    late, which the later events amplify)."""
+    from stcpf_drake.coordination import TriggeredBroadcaster, broadcaster
     scenario = load_scenario("paper_simulation", data=(
         "duration: 12.0\nteam: {generate: {size: 8, graph: random_geometric, radius: 0.7, "
-        "seed: 4, start_spread: 3.0}}\noutput: {compare_continuous: false}"))
+        "seed: 4, start_spread: 3.0}, layout: per_uav}\noutput: {compare_continuous: false}"))
     calls = {"n": 0}
-    witness = SelfTriggeredBroadcaster._witness
+    witness = TriggeredBroadcaster._witness
 
     def counted(self, context):
         calls["n"] += 1
         return witness(self, context)
-    monkeypatch.setattr(SelfTriggeredBroadcaster, "_witness", counted)
+    monkeypatch.setattr(TriggeredBroadcaster, "_witness", counted)
     gated = simulate(scenario)
     gated_calls, calls["n"] = calls["n"], 0
     plain = simulate(scenario, hints=False)
-    monkeypatch.setattr(SelfTriggeredBroadcaster, "ACTIVE_MARGIN", np.inf)
+    monkeypatch.setattr(broadcaster, "ACTIVE_MARGIN", np.inf)
     calls["n"] = 0
     always = simulate(scenario)
     assert gated_calls < calls["n"] / 3
@@ -232,14 +232,15 @@ def test_active_witnesses_give_the_same_events_with_fewer_evaluations(monkeypatc
     assert_events_match(plain, exact, tol=1e-5)
 
 
-def test_a_foreseen_broadcast_that_never_fires_is_an_error(monkeypatch):
-    """A foresight stuck in the past (here forced to 2.5 s) stops the run with a message
-    instead of crawling on towards it."""
-    from stcpf_drake.coordination import SelfTriggeredBroadcaster
-    monkeypatch.setattr(SelfTriggeredBroadcaster, "_calc_next_trigger",
-                        lambda self, context, output: output.SetAtIndex(0, 2.5))
-    with pytest.raises(RuntimeError, match="foreseen at t = 2.500000000 s has not fired"):
-        simulate(load_scenario("paper_simulation"))
+def test_a_foreseen_broadcast_that_never_fires_ends_the_run_with_a_message(monkeypatch):
+    """A foresight stuck in the past (here forced to 2.5 s) ends the run as failed with a
+    message instead of crawling on towards it."""
+    from stcpf_drake.coordination.broadcaster import ForesightTable
+    monkeypatch.setattr(ForesightTable, "earliest", lambda self: 2.5)
+    run = simulate(load_scenario("paper_simulation"))
+    assert run.status == "failed"
+    assert "foreseen at t = 2.500000000 s has not happened" in run.message
+    assert run.t_end < 3.0 and len(run.series["t"]) > 1
 
 
 @pytest.mark.parametrize("scheme", ["runge_kutta2", "runge_kutta3", "runge_kutta5",

@@ -52,16 +52,8 @@ def test_notebooks_are_committed_without_outputs(name):
             assert cell.outputs == [] and cell.execution_count is None
 
 
-# At its default 30 s, the as_printed_dwell run of hybrid_events stops with a RuntimeError
-# at t = 28.137 s (a foreseen broadcast that does not fire), as `stcpf-drake run
-# as_printed_dwell` does: strict, so that the mark goes once the run completes.
-DWELL_CRASH = pytest.mark.xfail(strict=True, raises=AssertionError,
-                                reason="as_printed_dwell stops at t = 28.137 s")
-
-
 @pytest.mark.slow
-@pytest.mark.parametrize("name", [pytest.param(n, marks=DWELL_CRASH) if n == "hybrid_events"
-                                  else n for n in sorted(SHORT)])
+@pytest.mark.parametrize("name", sorted(SHORT))
 def test_notebook_runs_at_its_defaults_with_nbconvert(name, tmp_path):
     source = tmp_path / f"{name}.ipynb"
     shutil.copy(NOTEBOOKS / source.name, source)        # its results go beside it

@@ -1,140 +1,241 @@
-"""The Drake systems one at a time."""
+"""The Drake systems one at a time, on groups of one UAV and of several."""
+import copy
 import math
 
 import numpy as np
 import pytest
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
-from pydrake.systems.primitives import ConstantVectorSource, Demultiplexer
+from pydrake.systems.primitives import ConstantVectorSource
 
 from stcpf_drake import build_diagram, load_scenario
-from stcpf_drake.coordination import (ConsensusLaw, ExponentialThreshold, IdealNetwork,
-                                      SelfTriggeredBroadcaster, mission_clock)
+from stcpf_drake.builder import build
+from stcpf_drake.coordination import (BroadcastRecord, ConsensusLaw, ExponentialThreshold,
+                                      IdealNetwork, MissionClocks, ThresholdTrigger,
+                                      TriggeredBroadcaster, TriggerSchedule, make_groups)
+from stcpf_drake.coordination.triggers import march
 from stcpf_drake.graph import CommunicationGraph
 
-
-def add_clock(builder, rates, mu_affine, broadcaster):
-    """A mission clock driven by the output port `rates`, wired with `mu_affine` into
-    `broadcaster`; returns the clock and the splitter of its state."""
-    clock = builder.AddSystem(mission_clock())
-    state = builder.AddSystem(Demultiplexer(2))
-    builder.Connect(rates, clock.get_input_port())
-    builder.Connect(clock.get_output_port(), state.get_input_port())
-    builder.Connect(mu_affine, broadcaster.GetInputPort("mu_affine"))
-    for k, name in enumerate(("gamma", "drift")):
-        builder.Connect(state.get_output_port(k), broadcaster.GetInputPort(name))
-    return clock, state
+WINDOW = 1e-8
 
 
-def simulator_of(builder):
+def lone_uav(start: float):
+    """A group of one UAV with no neighbours."""
+    return make_groups(CommunicationGraph.from_edges(1, []), [start], "per_uav")[0]
+
+
+def clock_and_broadcaster(mu, threshold, start=0.0, gamma0=None):
+    """A UAV's clock and broadcaster under a constant mu (mu_affine = [mu, 0]), watched
+    as a team of one."""
+    group = lone_uav(start)
+    builder = DiagramBuilder()
+    mu_affine = builder.AddSystem(ConstantVectorSource([mu, 0.0]))
+    clock = builder.AddSystem(MissionClocks(group, WINDOW / 8))
+    broadcaster = builder.AddSystem(TriggeredBroadcaster(
+        group, ThresholdTrigger(threshold), isolation=WINDOW))
+    schedule = builder.AddSystem(TriggerSchedule(["uav1"]))
+    builder.Connect(mu_affine.get_output_port(), clock.GetInputPort("mu_affine"))
+    builder.Connect(mu_affine.get_output_port(), broadcaster.GetInputPort("mu_affine"))
+    builder.Connect(clock.GetOutputPort("gamma"), broadcaster.GetInputPort("gamma"))
+    builder.Connect(broadcaster.GetOutputPort("next_broadcast"),
+                    schedule.GetInputPort("uav1_next_broadcast"))
+    builder.Connect(schedule.GetOutputPort("next_broadcast"),
+                    broadcaster.GetInputPort("team_next_broadcast"))
     simulator = Simulator(builder.Build())
     context = simulator.get_mutable_context()
     context.SetAccuracy(1e-6)
-    return simulator, context
-
-
-def clock_and_broadcaster(mu, threshold, gamma0=0.0):
-    """A clock started at t = 0 and its broadcaster, under a constant mu."""
-    builder = DiagramBuilder()
-    rates = builder.AddSystem(ConstantVectorSource([1.0, mu, 0.0]))
-    mu_affine = builder.AddSystem(ConstantVectorSource([mu, 0.0]))
-    broadcaster = builder.AddSystem(SelfTriggeredBroadcaster(1, 0.0, threshold))
-    clock, _ = add_clock(builder, rates.get_output_port(), mu_affine.get_output_port(),
-                         broadcaster)
-    simulator, context = simulator_of(builder)
-    clock.GetMyMutableContextFromRoot(context).SetContinuousState([gamma0, 0.0])
-    return simulator, broadcaster
+    if gamma0 is not None:
+        simulator.Initialize()
+        clock.GetMyMutableContextFromRoot(context).SetContinuousState([gamma0])
+    return simulator, clock, broadcaster
 
 
 def test_trigger_times_match_the_analytic_crossing():
     """Constant mu: e = -mu tau after each broadcast, so every interval solves
-    |mu| tau = a exp(-beta tau / 2)."""
+    |mu| tau = a exp(-beta tau / 2); a plain AdvanceTo, no step hints."""
     mu, a, beta = -0.2, 0.5, 2.0
-    threshold = ExponentialThreshold(alpha=a, beta=beta, l_ii=1.0, restarting=True)
-    simulator, broadcaster = clock_and_broadcaster(mu, threshold)
+    threshold = ExponentialThreshold(alpha=a, beta=beta, l_ii=np.array([1.0]), restarting=True)
+    simulator, _, broadcaster = clock_and_broadcaster(mu, threshold)
     simulator.AdvanceTo(10.0)
-    events = broadcaster.broadcasts(broadcaster.GetMyContextFromRoot(simulator.get_context()))
+    events = broadcaster.broadcasts(broadcaster.GetMyContextFromRoot(simulator.get_context()))[0]
     lo, hi = 0.0, 10.0
     for _ in range(200):
         mid = 0.5 * (lo + hi)
         lo, hi = (mid, hi) if abs(mu) * mid < a * math.exp(-beta * mid / 2) else (lo, mid)
     tau = 0.5 * (lo + hi)
+    assert len(events) > 10
     np.testing.assert_allclose(np.diff(events[:, 0]), tau, atol=1e-9)
     np.testing.assert_allclose(events[:, 1], (1 + mu) * events[:, 0], atol=1e-9)
 
 
 def test_error_keeps_its_precision_when_gamma_is_large():
-    """gamma = 1e9: gamma-hat - gamma would carry errors of ulp(1e9) ~ 1e-7;
-    e_i formed from the drift D_i keeps full relative precision."""
+    """gamma = 1e9: gamma-hat - gamma would carry errors of ulp(1e9) ~ 1e-7; e_i, reset
+    at every broadcast and integrated from there, keeps full relative precision."""
     mu = 3e-9
-    threshold = ExponentialThreshold(alpha=1.0, beta=1e-3, l_ii=1.0, restarting=True)
-    simulator, broadcaster = clock_and_broadcaster(mu, threshold, gamma0=1e9)
+    threshold = ExponentialThreshold(alpha=1.0, beta=1e-3, l_ii=np.array([1.0]), restarting=True)
+    simulator, _, broadcaster = clock_and_broadcaster(mu, threshold, gamma0=1e9)
     simulator.AdvanceTo(2.5)
     sub = broadcaster.GetMyContextFromRoot(simulator.get_context())
     error = broadcaster.GetOutputPort("error").Eval(sub)[0]
     assert error == pytest.approx(-mu * 2.5, rel=1e-12)
 
 
+def test_a_threshold_of_1e_13_is_met_where_foreseen():
+    """Eq. (5) as printed at t ~ 28 s: a threshold of 4e-13 and |mu| = 1e-10. The error
+    is of the threshold's size, so its round-off relative to e_i, not to gamma_i,
+    decides: every broadcast lands where the foresight said, at the analytic crossing."""
+    mu = 1e-10
+    threshold = ExponentialThreshold(alpha=0.5, beta=2.0, l_ii=np.array([1.0]), restarting=False)
+    simulator, _, broadcaster = clock_and_broadcaster(mu, threshold, start=28.0)
+    simulator.AdvanceTo(28.2)
+    events = broadcaster.broadcasts(broadcaster.GetMyContextFromRoot(simulator.get_context()))[0]
+    assert len(events) > 5
+    for t_prev, t_next in zip(events[:-1, 0], events[1:, 0]):
+        # |mu| (t - t_prev) = 0.5 exp(-t) at t_next
+        assert abs(mu * (t_next - t_prev) - 0.5 * math.exp(-t_next)) < 1e-6 * 0.5 * math.exp(-t_next)
+
+
 def test_clock_waits_for_its_start_and_starts_exactly():
     """A lone UAV (no neighbours, so mu = 0): gamma holds at 0 until t_start = 1.3, then
-    runs at rate 1 from exactly there, and the first packet is (0, 1.3, 1)."""
-    builder = DiagramBuilder()
-    consensus = builder.AddSystem(ConsensusLaw(k=0.5, degree=0, t_start=1.3))
-    broadcaster = builder.AddSystem(SelfTriggeredBroadcaster(
-        1, 1.3, ExponentialThreshold(alpha=10.0, beta=0.1, l_ii=1.0, restarting=True)))
-    _, state = add_clock(builder, consensus.GetOutputPort("rate_affine"),
-                         consensus.GetOutputPort("mu_affine"), broadcaster)
-    builder.Connect(broadcaster.GetOutputPort("packet"), consensus.GetInputPort("own_packet"))
-    simulator, context = simulator_of(builder)
-    consensus.GetInputPort("inbox").FixValue(consensus.GetMyMutableContextFromRoot(context),
-                                             np.zeros(0))
-    gamma = state.get_output_port(0)
+    runs at rate 1 from exactly there, and the first packet is (0, 1.3, 1), under a
+    plain AdvanceTo (the start fires within an isolation window; gamma is filled in)."""
+    threshold = ExponentialThreshold(alpha=10.0, beta=0.1, l_ii=np.array([1.0]), restarting=True)
+    simulator, clock, broadcaster = clock_and_broadcaster(0.0, threshold, start=1.3)
+    context = simulator.get_mutable_context()
+    gamma = clock.GetOutputPort("gamma")
     simulator.AdvanceTo(1.0)
-    assert gamma.Eval(state.GetMyContextFromRoot(context))[0] == 0.0
-    assert consensus.GetOutputPort("started").Eval(
-        consensus.GetMyContextFromRoot(context))[0] == 0.0
+    assert gamma.Eval(clock.GetMyContextFromRoot(context))[0] == 0.0
+    assert clock.GetOutputPort("started").Eval(clock.GetMyContextFromRoot(context))[0] == 0.0
     simulator.AdvanceTo(3.0)
-    assert gamma.Eval(state.GetMyContextFromRoot(context))[0] == pytest.approx(1.7, abs=1e-12)
-    packet = broadcaster.GetOutputPort("packet").Eval(broadcaster.GetMyContextFromRoot(context))
+    assert gamma.Eval(clock.GetMyContextFromRoot(context))[0] == pytest.approx(1.7, abs=1e-12)
+    packet = broadcaster.GetOutputPort("packets").Eval(broadcaster.GetMyContextFromRoot(context))
     np.testing.assert_allclose(packet, [0.0, 1.3, 1.0])
 
 
-def test_ideal_network_delivers_the_neighbours_packets():
+def test_ideal_network_delivers_the_neighbours_packets_to_each_group():
     graph = CommunicationGraph.from_edges(3, [[1, 2], [2, 3]])
-    network = IdealNetwork(graph)
-    context = network.CreateDefaultContext()
-    for j in range(1, 4):
-        network.GetInputPort(f"uav{j}_packet").FixValue(context, [10.0 * j, j, 1.0])
-    np.testing.assert_array_equal(network.GetOutputPort("uav2_inbox").Eval(context),
-                                  [10.0, 1.0, 1.0, 30.0, 3.0, 1.0])
-    np.testing.assert_array_equal(network.GetOutputPort("uav3_inbox").Eval(context),
-                                  [20.0, 2.0, 1.0])
+    for layout in ("per_uav", "team"):
+        groups = make_groups(graph, [0.0, 0.0, 0.0], layout)
+        network = IdealNetwork(groups)
+        context = network.CreateDefaultContext()
+        packets = {j: [10.0 * j, j, 1.0] for j in (1, 2, 3)}
+        for g in groups:
+            network.GetInputPort(f"{g.name}_packets").FixValue(
+                context, np.concatenate([packets[j] for j in g.uavs]))
+        inbox = np.concatenate([network.GetOutputPort(f"{g.name}_inbox").Eval(context)
+                                for g in groups]).reshape(-1, 4)
+        # links in CSR order: 2->1, 1->2, 3->2, 2->3; the arrival is the packet's own t_k
+        np.testing.assert_array_equal(inbox[:, :3], [packets[2], packets[1], packets[3],
+                                                     packets[2]])
+        np.testing.assert_array_equal(inbox[:, 3], [2.0, 1.0, 3.0, 2.0])
+
+
+@pytest.mark.parametrize("layout", ["per_uav", "team"])
+def test_consensus_law_is_minus_k_l_gamma_hat(layout):
+    """mu = -k L gamma-hat (eq. 4) on a random graph, as a + b t, UAVs that have not sent
+    counting as gamma-hat = 0."""
+    rng = np.random.default_rng(3)
+    graph = CommunicationGraph.generate(7, "random_geometric", radius=0.8, seed=2)
+    groups = make_groups(graph, np.zeros(7), layout)
+    packets = np.column_stack([rng.uniform(0, 5, 7), rng.uniform(0, 3, 7),
+                               rng.integers(0, 3, 7)]).astype(float)
+    t, k = 4.2, 0.7
+    hat = np.where(packets[:, 2] > 0, packets[:, 0] + t - packets[:, 1], 0.0)
+    expected = -k * graph.laplacian @ hat
+    network = IdealNetwork(groups)
+    net_context = network.CreateDefaultContext()
+    for g in groups:
+        network.GetInputPort(f"{g.name}_packets").FixValue(net_context, packets[g.uavs - 1].reshape(-1))
+    got = []
+    for g in groups:
+        law = ConsensusLaw(g, k)
+        context = law.CreateDefaultContext()
+        law.GetInputPort("own_packets").FixValue(context, packets[g.uavs - 1].reshape(-1))
+        law.GetInputPort("inbox").FixValue(
+            context, network.GetOutputPort(f"{g.name}_inbox").Eval(net_context))
+        coefficients = law.GetOutputPort("mu_affine").Eval(context).reshape(-1, 2)
+        got.append(coefficients[:, 0] + coefficients[:, 1] * t)
+    np.testing.assert_allclose(np.concatenate(got), expected, atol=1e-12)
 
 
 def test_diagram_reads_like_the_paper():
     diagram = build_diagram(load_scenario("paper_simulation"))
     names = {s.get_name() for s in diagram.GetSystems()}
-    assert {"uav1", "uav2", "uav3", "network"} <= names
+    assert {"uav1", "uav2", "uav3", "network", "schedule", "telemetry", "log"} <= names
     uav = diagram.GetSubsystemByName("uav2")
-    assert {s.get_name() for s in uav.GetSystems()} >= {
-        "mission_clock", "clock_state", "broadcaster", "consensus"}
-    assert {"telemetry", "log"} <= names
+    assert {s.get_name() for s in uav.GetSystems()} == {"mission_clock", "broadcaster",
+                                                         "consensus"}
+    team = build_diagram(load_scenario("paper_simulation", overrides={"team.layout": "team"}))
+    assert {s.get_name() for s in team.GetSystems()} == {"team", "network", "schedule",
+                                                         "telemetry", "log"}
+    telemetry = team.GetSubsystemByName("telemetry")
+    assert telemetry.get_input_port(0).get_name() == "team_gamma"
+
+
+def test_auto_layout_follows_the_team_size():
+    from stcpf_drake.builder import AUTO_TEAM_SIZE
+    small = build(load_scenario("paper_simulation"))
+    large = build(load_scenario("paper_simulation", data=(
+        f"team: {{generate: {{size: {AUTO_TEAM_SIZE + 1}, graph: ring}}}}\n"
+        "output: {log_period: 0.1}")))
+    assert small.layout == "per_uav" and len(small.groups) == 3
+    assert large.layout == "team" and len(large.groups) == 1
 
 
 @pytest.mark.parametrize("smooth", [True, False])
-def test_foresight_lands_just_past_the_crossing(smooth):
-    """The refinement of `next_trigger`'s bracket, with Newton's method (smooth witness)
-    or regula falsi (a dwell's maximum), against scipy's root: never before it, and
-    at most 2e-13 relative after."""
+def test_foresight_march_lands_just_past_the_crossing(smooth):
+    """The march of the foresight, against scipy's root, for an error that grows (smooth)
+    or first shrinks through zero (a kink of |e_i|): never before it, at most 2e-13
+    relative after, and a lower bound at every step."""
     from scipy.optimize import brentq
-    from stcpf_drake.coordination.broadcaster import _just_past_root
+    form = (0.0, 0.5, 1.0, 10.0)              # threshold 0.5 exp(-(s - 10))
+    e, a, b = (0.01, -0.2, -0.01) if smooth else (0.05, 0.2, 0.0)
 
     def w(s):
-        return 0.5 * math.exp(-(s - 10.0)) - 0.2 * (s - 10.0) - 0.01 * (s - 10.0) ** 2
+        return 0.5 * math.exp(-(s - 10.0)) - abs(e - (s - 10.0) * (a + 0.5 * b * (s + 10.0)))
+    grid = np.linspace(10.0, 14.0, 40001)
+    first = grid[np.argmax([w(s) <= 0 for s in grid])]
+    root = brentq(w, first - 1e-4, first, xtol=1e-15, rtol=8.9e-16)
+    s, crossed = 10.0, False
+    while not crossed:
+        previous = s
+        s, crossed = march(form, s, 10.0, e, a, b, 100.0, 1)
+        assert previous <= root + 2e-13 * root
+    assert root <= s <= root + 2e-13 * root
+    assert w(s) <= 0.0
 
-    def slope(s):
-        return -0.5 * math.exp(-(s - 10.0)) - 0.2 - 0.02 * (s - 10.0)
-    root = brentq(w, 10.0, 14.0, xtol=1e-15, rtol=8.9e-16)
-    got = _just_past_root(w, root - 0.004, root + 0.006, slope if smooth else None)
-    assert root <= got <= root + 2e-13 * root
-    assert w(got) <= 0.0
+
+def test_a_fresh_context_is_a_fresh_run_and_a_clone_branches():
+    """The broadcast record is shared by the copies of a Context's state and read up to
+    each Context's own count: a fresh Context starts empty, and a cloned one that goes
+    on keeps its own history."""
+    built = build(load_scenario("paper_simulation", overrides={"duration": "10"}))
+    from stcpf_drake.simulation import advance, make_simulator
+    simulator = make_simulator(built)
+    simulator.Initialize()
+    advance(simulator, built, 5.0)
+    fork = simulator.get_context().Clone()
+    advance(simulator, built, 10.0)
+    first = built.broadcasts(simulator.get_context())
+    again = make_simulator(built)
+    again.reset_context(fork)
+    again.Initialize()
+    advance(again, built, 10.0)
+    for a, b in zip(first, built.broadcasts(again.get_context())):
+        np.testing.assert_allclose(a, b, rtol=0, atol=1e-12)
+    fresh = built.diagram.CreateDefaultContext()
+    assert all(len(b) == 0 for b in built.broadcasts(fresh))
+
+
+def test_record_forks_only_where_a_context_branched():
+    record = BroadcastRecord(2)
+    counts = np.zeros(2)
+    record = record.appended(0, counts, 1.0, 10.0)
+    counts[0] = 1
+    same = record.appended(1, counts, 2.0, 20.0)
+    assert same is record
+    stale = record.appended(0, np.zeros(2), 3.0, 30.0)   # a Context still at count 0
+    assert stale is not record
+    np.testing.assert_array_equal(stale.rows(0, 1), [[3.0, 30.0]])
+    np.testing.assert_array_equal(record.rows(0, 1), [[1.0, 10.0]])
+    assert copy.deepcopy(record) is record

@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..builder import make_network
+from ..coordination.network import burst_key, packet_fate
 from ..simulation import Run
 
 COLUMNS = ("sender", "receiver", "count", "t_sent", "lost", "delay", "arrival", "discarded")
@@ -16,7 +16,7 @@ def packet_log(run: Run) -> np.ndarray:
     ones the run used."""
     scenario = run.scenario
     graph = scenario.graph()
-    network = make_network(scenario, graph)
+    net = scenario.network
     rows = []
     for i in range(1, graph.n + 1):
         for j in graph.neighbours(i):
@@ -26,7 +26,8 @@ def packet_log(run: Run) -> np.ndarray:
                 if scenario.network.model == "ideal":
                     lost, delay = False, 0.0
                 else:
-                    lost, delay, chain = network.fate(j, i, count, chain)
+                    lost, delay, chain = packet_fate(net.seed, net.loss, net.delay, net.jitter,
+                                                     burst_key(net.burst), j, i, count, chain)
                 link.append([j, i, count, t_k, float(lost), delay,
                              np.inf if lost else t_k + delay, 0.0])
             for row in sorted(link, key=lambda r: r[6]):

@@ -1,20 +1,21 @@
-"""Coordination layer (Sections II-III): mission clocks, broadcasters, consensus, network."""
-from .broadcaster import (ContinuousBroadcaster, ControlTickBroadcaster,
-                          DynamicTriggeredBroadcaster, PeriodicBroadcaster, SampleAndHold,
-                          SelfTriggeredBroadcaster)
-from .clock import mission_clock
+"""Coordination layer (Sections II-III): mission clocks, broadcasters, consensus, network,
+each a Drake system over a group of UAVs (one UAV, or the whole team)."""
+from .broadcaster import (BroadcastRecord, ContinuousBroadcaster, ControlTickBroadcaster,
+                          DynamicTriggeredBroadcaster, MissedBroadcast, PeriodicTrigger,
+                          SampleAndHold, ThresholdTrigger, TriggeredBroadcaster)
+from .clock import MissionClocks
 from .consensus import ConsensusLaw, mu_at, mu_integral
+from .group import Group, TeamLinks, make_groups
+from .network import IdealNetwork, LossyNetwork
 from .packet import estimate
 from .schedule import TriggerSchedule
-from .network import IdealNetwork, LossyNetwork
-from .triggers import ExponentialThreshold, SeybothThreshold, zeno_bound
+from .triggers import ExponentialThreshold, SeybothThreshold, zeno_bound, zeno_condition
 
 __all__ = [
-    "ConsensusLaw", "ContinuousBroadcaster", "ControlTickBroadcaster",
-    "DynamicTriggeredBroadcaster", "ExponentialThreshold",
-    "mission_clock",
-    "PeriodicBroadcaster", "SampleAndHold",
-    "SelfTriggeredBroadcaster", "SeybothThreshold", "TriggerSchedule", "estimate", "IdealNetwork", "LossyNetwork",
-    "mu_at", "mu_integral",
-    "zeno_bound",
+    "BroadcastRecord", "ConsensusLaw", "ContinuousBroadcaster", "ControlTickBroadcaster",
+    "DynamicTriggeredBroadcaster", "ExponentialThreshold", "Group", "IdealNetwork",
+    "LossyNetwork", "MissedBroadcast", "MissionClocks", "PeriodicTrigger", "SampleAndHold",
+    "SeybothThreshold", "TeamLinks", "ThresholdTrigger", "TriggerSchedule",
+    "TriggeredBroadcaster", "estimate", "make_groups", "mu_at", "mu_integral", "zeno_bound",
+    "zeno_condition",
 ]

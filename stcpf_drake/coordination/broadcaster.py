@@ -1,6 +1,7 @@
-"""Broadcasters: what UAV i tells its neighbours, and when (eq. 5).
+"""Broadcasters: what each UAV of a group tells its neighbours, and when (eq. 5).
 
-Each holds the packet (gamma_i(t_k), t_k, k) of `packet.py` in discrete state.
+Each holds the packets (gamma_i(t_k), t_k, k) of `packet.py` of its group in discrete
+state and the errors e_i = gamma-hat_i - gamma_i in continuous state.
 """
 from __future__ import annotations
 
@@ -8,429 +9,653 @@ import math
 
 import numpy as np
 from pydrake.common.value import AbstractValue
-from pydrake.systems.framework import (EventStatus, LeafSystem, UnrestrictedUpdateEvent,
+from pydrake.systems.framework import (BasicVector, EventStatus, LeafSystem,
+                                       UnrestrictedUpdateEvent, ValueProducer,
                                        WitnessFunctionDirection)
 
-from .clock import declare_start_event
 from .consensus import mu_integral
-from .packet import COUNT, GAMMA_K, PACKET_SIZE, T_K, estimate
+from .group import Group
+from .packet import ARRIVAL, COUNT, ENTRY_SIZE, GAMMA_K, PACKET_SIZE, T_K, estimate
+from .triggers import LANDING, error_at, march
+
+ACTIVE_MARGIN = 1e-3     # s: a witness is watched this close to the team's next broadcast
+# A broadcast at an instant known in advance is watched as the witness
+# (instant + OFFSET * isolation window) - t: never zero at the instant itself, which may be
+# that of a timed event (a plant step, a log sample), where Drake's isolation of a witness
+# that reaches zero exactly at the end of an integration step fails.
+OFFSET = 0.125
+MARCH_STEPS = 200        # steps of a foresight's march before a touch counts as a crossing
+LATE = 2.0               # isolation windows after which an unsent crossing was missed
 
 
-def _foresight_grid(horizon: float, max_step: float) -> np.ndarray:
-    """Offsets ahead of now: every 10 ms up to 2 s, then growing by 1 % but by at most
-    `max_step`, up to `horizon` (at least 2 s)."""
-    far, s = [], 2.0
-    while s < horizon:
-        s = min(horizon, s + min(0.01 * s, max_step))
-        far.append(s)
-    return np.concatenate([np.linspace(0.0, 2.0, 201), far])
+class MissedBroadcast(RuntimeError):
+    """A trigger found already past without its broadcast: a crossing nobody watched."""
 
 
-def _just_past_root(f, lo: float, hi: float, slope=None) -> float:
-    """A time just past f's crossing in [lo, hi] (f(lo) > 0 >= f(hi)), 1e-13 relative past
-    it, so that the integrated witness is surely <= 0 there (it differs from this model of
-    it by round-off). Newton's method kept inside the bracket where f is smooth (`slope`
-    given), else regula falsi with the Illinois rule (f need not be smooth: a dwell makes
-    it a maximum); bisection where either stalls."""
-    scale = max(1.0, abs(hi))
-    tol = 1e-14 * scale
-    if slope is not None:
-        x = hi
-        for _ in range(30):
-            f_x = f(x)
-            if f_x > 0.0:
-                lo = x
-            else:
-                hi = x
-            d = slope(x)
-            step = x - f_x / d if d != 0.0 else 0.5 * (lo + hi)
-            if not lo <= step <= hi:
-                step = 0.5 * (lo + hi)
-            if abs(step - x) <= tol or hi - lo <= tol:
-                if step + tol < hi and f(step + tol) <= 0.0:
-                    hi = step + tol
-                return hi + 1e-13 * scale
-            x = step
-    f_lo, f_hi = f(lo), f(hi)
-    side = 0
-    for _ in range(100):
-        if hi - lo <= tol:
-            break
-        mid = hi - f_hi * (hi - lo) / (f_hi - f_lo) if f_lo != f_hi else 0.5 * (lo + hi)
-        if not lo < mid < hi:
-            mid = 0.5 * (lo + hi)
-        f_mid = f(mid)
-        if f_mid > 0.0:
-            lo, f_lo = mid, f_mid
-            if side == -1:
-                f_hi *= 0.5
-            side = -1
-        else:
-            hi, f_hi = mid, f_mid
-            if side == 1:
-                f_lo *= 0.5
-            side = 1
-    return hi + 1e-13 * scale
+class BroadcastRecord:
+    """Every broadcast (t_k, gamma_i(t_k)) of the UAVs of a group, row by row.
+
+    Drake deep-copies abstract state at every unrestricted update, which would make each
+    event's cost grow with the length of the run. So this record is an append-only store
+    that the copies of a Context's state share (its deep copy is itself), and the length
+    of row i that a Context sees is its own packet count k_i (discrete state). Appending
+    where another Context has already appended beyond its count forks a private copy, so
+    a fresh Context is a fresh run.
+    """
+
+    def __init__(self, n: int, capacity: int = 16):
+        self._data = [np.empty((capacity, 2)) for _ in range(n)]
+        self._length = [0] * n
+
+    def __deepcopy__(self, memo):
+        return self
+
+    def rows(self, i: int, count: int) -> np.ndarray:
+        """The (count, 2) broadcasts (t_k, gamma_k) of row i, as a copy."""
+        return self._data[i][:int(count)].copy()
+
+    def time(self, i: int, k: int) -> float:
+        """t_k of row i's broadcast number k (0-based)."""
+        return float(self._data[i][k, 0])
+
+    def appended(self, i: int, counts, t_k: float, gamma_k: float) -> "BroadcastRecord":
+        """This record (or a fork of it, for a Context that branched off) with one more
+        broadcast of row i; `counts` are the packet counts the Context has."""
+        count = int(counts[i])
+        record = self
+        if self._length[i] != count:
+            record = BroadcastRecord(0)
+            record._data = [d[:max(2 * int(c), 16)].copy() for d, c in zip(self._data, counts)]
+            record._length = [int(c) for c in counts]
+        data = record._data[i]
+        if count == len(data):
+            data = record._data[i] = np.concatenate([data, np.empty_like(data)])
+        data[count] = (t_k, gamma_k)
+        record._length[i] = count + 1
+        return record
 
 
 class SampleAndHold(LeafSystem):
-    """Holds the last packet of UAV i and the error e_i = gamma-hat_i - gamma_i.
-
-    e_i is formed from the clock's drift D_i = integral of mu_i (see `mission_clock`):
-    between broadcasts gamma-hat_i and gamma_i - D_i both grow at rate 1, so
-    e_i(t) = D_i(t_k) - D_i(t) (eq. 13: e_i(t_k) = 0, de_i/dt = -mu_i). D_i stays
-    small, so e_i keeps full relative precision however large gamma grows, and the
-    broadcaster needs no continuous state of its own. Subclasses decide when to
+    """Holds the last packet of each UAV i of a group and its error e_i (eq. 13):
+    e_i(t_k) = 0 and de_i/dt = -mu_i, e_i = gamma-hat_i - gamma_i, in continuous state.
+    e_i is reset at every broadcast, so it keeps full relative precision however large
+    gamma grows and however small the threshold it meets. Subclasses decide when to
     broadcast.
 
-    Inputs `gamma`, `drift`, `mu_affine`; outputs `packet` and `error`. Every broadcast
-    is also recorded, as a row (t_k, gamma_i(t_k)), in abstract state (`broadcasts`).
+    Inputs `gamma`, `mu_affine`; outputs `packets` and `error`. Every broadcast is also
+    recorded in abstract state (`broadcasts`). `silent_from`: {row: time} of injected
+    radio failures, after which that UAV sends nothing.
     """
 
-    def __init__(self, uav: int, silent_from: float = math.inf):
+    def __init__(self, group: Group, *, silent_from: dict | None = None,
+                 extra_states=np.zeros(0)):
         super().__init__()
-        self._uav = uav
-        self._gamma = self.DeclareVectorInputPort("gamma", 1)
-        self._drift = self.DeclareVectorInputPort("drift", 1)
-        self._mu = self.DeclareVectorInputPort("mu_affine", 2)
-        self._packet = self.DeclareDiscreteState(PACKET_SIZE)
-        self._drift_k = self.DeclareDiscreteState(1)       # D_i(t_k), not broadcast
-        self._record = self.DeclareAbstractState(AbstractValue.Make(np.zeros((0, 2))))
-        self.DeclareStateOutputPort("packet", self._packet)
+        n = self._n = group.n
+        self._group = group
+        self._gamma = self.DeclareVectorInputPort("gamma", n)
+        self._mu = self.DeclareVectorInputPort("mu_affine", 2 * n)
+        self.DeclareContinuousState(BasicVector(np.concatenate([np.zeros(n), extra_states])),
+                                    0, 0, n + len(extra_states))
+        self._packets = self.DeclareDiscreteState(PACKET_SIZE * n)
+        self._silent = self.DeclareDiscreteState(n)
+        self._record = self.DeclareAbstractState(AbstractValue.Make(BroadcastRecord(n)))
+        self.DeclareStateOutputPort("packets", self._packets)
         self.DeclareVectorOutputPort(
-            "error", 1, lambda context, output: output.SetAtIndex(0, self._error(context)),
-            prerequisites_of_calc={self._drift.ticket(), self.xd_ticket()})
-        # 1 once the radio has failed (an injected fault): nothing is sent from then on.
-        self._silent = self.DeclareDiscreteState(1)
-        self.DeclareStateOutputPort("silent", self._silent)
-        if math.isfinite(silent_from):
+            "error", n, lambda context, output: output.SetFromVector(self._errors(context)),
+            prerequisites_of_calc={self.xc_ticket()})
+        # de_i/dt = r0_i + r1_i t: changes with mu and the packets only
+        self._coefficients = self.DeclareCacheEntry(
+            "error rate coefficients", ValueProducer(
+                allocate=lambda: AbstractValue.Make(np.zeros((2, n))),
+                calc=lambda context, value: value.set_value(self._calc_coefficients(context))),
+            {self._mu.ticket(), self.discrete_state_ticket(self._packets)})
+        for row, at in (silent_from or {}).items():
             self.DeclarePeriodicUnrestrictedUpdateEvent(
-                math.inf, silent_from, lambda context, state: state.get_mutable_discrete_state(
-                    self._silent).SetAtIndex(0, 1.0))
+                math.inf, at, lambda context, state, row=row: state.get_mutable_discrete_state(
+                    self._silent).SetAtIndex(row, 1.0))
 
-    def broadcasts(self, context) -> np.ndarray:
-        """The (k, 2) rows (t_k, gamma_i(t_k)) of every broadcast so far, from this system's
-        `context`."""
-        return context.get_abstract_state(self._record).get_value()
+    def broadcasts(self, context) -> list[np.ndarray]:
+        """Per UAV of the group, the (k, 2) rows (t_k, gamma_i(t_k)) of every broadcast so
+        far, from this system's `context`."""
+        record = context.get_abstract_state(self._record).get_value()
+        counts = self._packet_table(context)[:, COUNT]
+        return [record.rows(i, c) for i, c in enumerate(counts)]
 
-    def _is_silent(self, context) -> bool:
-        return context.get_discrete_state(self._silent).GetAtIndex(0) > 0.0
+    def _packet_table(self, context) -> np.ndarray:
+        return context.get_discrete_state(self._packets).value().reshape(-1, PACKET_SIZE)
 
-    def _count(self, context) -> float:
-        return context.get_discrete_state(self._packet).GetAtIndex(COUNT)
+    def _errors(self, context) -> np.ndarray:
+        return context.get_continuous_state_vector().CopyToVector()[:self._n]
 
-    def _error(self, context) -> float:
-        """e_i = D_i(t_k) - D_i(t); 0 before the first packet."""
-        if not self._count(context):
-            return 0.0
-        return context.get_discrete_state(self._drift_k).GetAtIndex(0) \
-            - self._drift.Eval(context)[0]
+    def _silenced(self, context) -> np.ndarray:
+        return context.get_discrete_state(self._silent).value() > 0.0
 
-    def _broadcast(self, context, state, t_k=None):
-        """Sends the packet (gamma_i(t_k), t_k, k + 1), unless the radio has failed.
+    def _mu_rows(self, context) -> np.ndarray:
+        return self._mu.Eval(context).reshape(-1, 2)
 
-        t_k defaults to now. An earlier t_k (the instant the trigger condition
-        was met, inside the Simulator's isolation window) dates the packet
-        there, with gamma_i(t_k) and D_i(t_k) found back from now (mu_i is
-        affine over the window), so e_i now is -integral of mu_i from t_k.
-        """
-        if self._is_silent(context):
-            return
+    def _calc_coefficients(self, context) -> np.ndarray:
+        sent = self._packet_table(context)[:, COUNT] > 0.0
+        mu = self._mu_rows(context)
+        return -np.where(sent, mu.T, 0.0)
+
+    def DoCalcTimeDerivatives(self, context, derivatives):
+        r = self._coefficients.Eval(context)
+        derivatives.get_mutable_vector().SetFromVector(self._rates(context, r[0] + r[1] * context.get_time()))
+
+    def _rates(self, context, error_rates) -> np.ndarray:
+        """The continuous state's derivatives, given those of the errors."""
+        return error_rates
+
+    def _send(self, context, state, rows, t_k):
+        """Sends the packets (gamma_i(t_k), t_k, k + 1) of `rows` (not those whose radio has
+        failed) and resets their e_i; returns the rows that sent.
+
+        t_k may lie before now (the instant the trigger condition was met, inside the
+        Simulator's isolation window): the packet is dated there, with gamma_i(t_k) found
+        back from now (mu_i is affine over the window), so e_i now is -integral of mu_i
+        from t_k. A UAV's first packet is (0, t_start, 1) (t_1 = t_start, eq. 2)."""
+        rows = np.asarray(rows, dtype=int)
+        rows = rows[~self._silenced(context)[rows]]
+        if not len(rows):
+            return rows
         t = context.get_time()
-        t_k = t if t_k is None else t_k
-        back = mu_integral(self._mu.Eval(context), t_k, t)
-        gamma_k = self._gamma.Eval(context)[0] - (t - t_k) - back
-        state.get_mutable_discrete_state(self._packet).SetFromVector(
-            [gamma_k, t_k, self._count(context) + 1.0])
-        state.get_mutable_discrete_state(self._drift_k).SetAtIndex(
-            0, self._drift.Eval(context)[0] - back)
-        state.get_mutable_abstract_state(self._record).set_value(
-            np.vstack([self.broadcasts(context), [t_k, gamma_k]]))
+        t_k = np.broadcast_to(np.asarray(t_k, dtype=float), rows.shape)
+        mu = self._mu_rows(context)[rows]
+        back = mu_integral(mu[:, 0], mu[:, 1], t_k, t)
+        table = self._packet_table(context)
+        first = table[rows, COUNT] == 0.0
+        gamma_k = np.where(first, 0.0, self._gamma.Eval(context)[rows] - (t - t_k) - back)
+        packets = state.get_mutable_discrete_state(self._packets).get_mutable_value()
+        errors = state.get_mutable_continuous_state().get_mutable_vector()
+        record = context.get_abstract_state(self._record).get_value()
+        counts = table[:, COUNT].copy()
+        for row, when, value, drift in zip(rows, t_k, gamma_k, back):
+            packets[PACKET_SIZE * row:PACKET_SIZE * (row + 1)] = (value, when, counts[row] + 1)
+            errors.SetAtIndex(int(row), -drift)
+            record = record.appended(int(row), counts, when, value)
+            counts[row] += 1
+        state.get_mutable_abstract_state(self._record).set_value(record)
+        return rows
 
 
-class SelfTriggeredBroadcaster(SampleAndHold):
-    """Broadcasts at t_start (a timed event), then whenever |e_i| reaches the
-    threshold, eq. (5).
+class ForesightTable:
+    """The foreseen broadcast of every UAV of a group: a cache value that Drake keeps
+    between recomputations, updated row by row.
 
-    The trigger is a witness w = threshold(t, t_k) - |e_i|, taken as
-    max(w, t_k + dwell - t) when a dwell is in force, so that no two
-    broadcasts are closer than the dwell. The Simulator isolates the crossing
-    to within its window (0.01 * accuracy seconds) and fires late; the packet
-    is dated at the root of w's tangent there, which is second-order accurate.
+    Between two events every mu_i is fixed, so a foresight made from the state now holds
+    until the packet, the dwell, the radio or mu_i of that row change (its `key`); only
+    then is the row foreseen again. A row's `time` is either exact (`exact`) or a lower
+    bound (a point of its march so far); rows are marched on only while they could be
+    among the group's earliest, within ACTIVE_MARGIN, so an event that changes mu_i of
+    many rows costs one step of the march for each, not a whole foresight.
 
-    Self-triggered means UAV i can foresee its next broadcast from its own
-    state: between packets mu_i is affine in t, so e_i is quadratic. The
-    output `next_trigger` is the first time at which w crosses zero if mu_i
-    stays as it is (inf if none before `horizon`), or t_start before the first
-    broadcast; a run loop can use it to end a Simulator step right at the
-    crossing. The witness still decides. The foresight lies 1e-13 relative past
-    the crossing: the Simulator fires the event there, and since until then
-    eq. (4) runs on the previous packet, firing late by d costs an error of
+    Two kinds of exact foresight: a crossing of the law's witness (`dated` NaN; the
+    broadcast is dated at its tangent's root when it fires, and `time` lands just past
+    it), and a broadcast whose instant is known in advance (`dated`: t_start, the period,
+    the end of a dwell the condition already meets, the arrival that made the dynamic
+    law's condition hold). The latter is watched as the witness `time - t`, which cannot
+    be missed by a step that ends past it.
+    """
+
+    def __init__(self, n: int):
+        self.key = np.full((6, n), np.nan)
+        self.time = np.full(n, np.inf)
+        self.dated = np.full(n, np.nan)
+        self.exact = np.ones(n, dtype=bool)
+        self.march = [None] * n        # (form, t, e, a, b) of a row being marched
+
+    def earliest(self) -> float:
+        return float(np.min(self.time[self.exact], initial=np.inf))
+
+    def set(self, row: int, time: float, dated: float = np.nan, exact: bool = True,
+            march_state=None):
+        self.time[row], self.dated[row], self.exact[row] = time, dated, exact
+        self.march[row] = march_state
+
+    def refine(self, horizon: float):
+        """Marches every row that is not exact and could be within ACTIVE_MARGIN of the
+        earliest exact one until it is exact or too late to matter."""
+        while True:
+            limit = self.earliest() + ACTIVE_MARGIN
+            behind = np.flatnonzero(~self.exact & (self.time <= limit))
+            if not len(behind):
+                return
+            for row in behind:
+                form, t, e, a, b = self.march[row]
+                self.time[row], _ = march(form, self.time[row], t, e, a, b, horizon,
+                                          MARCH_STEPS)
+                self.exact[row] = True   # a touch still creeping after MARCH_STEPS counts
+
+
+class TriggeredBroadcaster(SampleAndHold):
+    """Broadcasts at t_start, then whenever its trigger fires: eq. (5) for a threshold
+    law (|e_i| reaches the threshold), or every `period` s (the periodic baseline).
+
+    The trigger of UAV i is a witness w_i = threshold(t, t_k) - |e_i|, taken as
+    max(w_i, t_k + dwell - t) when a dwell is in force, so that no two broadcasts of one
+    UAV are closer than the dwell. A broadcast whose instant is known in advance (t_start,
+    the period, the end of a dwell the condition already meets) is watched as the witness
+    (that instant - t). The group has one witness, the least w_i over the UAVs that are
+    due; the Simulator isolates its crossing to within its window (0.01 * accuracy
+    seconds) and fires late, and every UAV whose w_i <= 0 then broadcasts, its packet
+    dated at the root of w_i's tangent (second-order accurate) or at the instant known.
+
+    Self-triggered means UAV i can foresee its next broadcast from its own state: between
+    packets mu_i is affine in t, so e_i is quadratic, and `triggers.march` finds the first
+    crossing without stepping over one. The output `next_broadcast` is the group's
+    earliest foreseen broadcast; a run loop can end a Simulator step right there. It lies
+    LANDING (relative) past a crossing: the Simulator fires the event there, and since
+    until then eq. (4) runs on the previous packet, firing late by d costs an error of
     about k l_ii threshold d in gamma_i (the packet itself is back-dated).
 
-    The foresight samples w every 10 ms over the next 2 s and then at least
-    every `max_step` s (never more coarsely than the Simulator's own steps) up
-    to the horizon, and refines the first bracket.
+    Active witness: given the team's earliest foreseen broadcast (input
+    `team_next_broadcast`), the group's witness is active only while its own earliest is
+    within ACTIVE_MARGIN of it, and covers only its UAVs that are. Between two events the
+    foresights are exact, so the next event is the earliest foreseen one; after it Drake
+    asks every system for its active witnesses again.
 
-    Active witness: with `scheduled`, given the team's earliest foreseen
-    broadcast (input `team_next_broadcast`, from `TriggerSchedule`), the witness
-    is active only while UAV i's own foresight is within ACTIVE_MARGIN of it.
-    Between two events every mu_j is fixed, so every foresight is exact until
-    the next event, and the next event is the earliest foreseen one; after it
-    Drake asks every system for its active witnesses again. So each witness is
-    watched around its own turn, not at both ends of every step of the team.
-
-    Chattering guard: if UAV i sends more than max_rate * window packets
-    within `window` seconds, the run stops with a message naming the UAV, the
-    time and the rate (action "stop"), or from then on a dwell of
-    `chatter_dwell` is imposed and its start recorded (action "dwell").
+    Chattering guard: if UAV i sends more than max_rate * window packets within
+    `window` seconds, the run stops with a message naming the UAV, the time and the rate
+    (action "stop"), or from then on a dwell of `chatter_dwell` is imposed on that UAV and
+    its start recorded (action "dwell"; output `dwell_imposed_at`, NaN while none).
     """
 
-    ACTIVE_MARGIN = 1e-3     # s, far above any isolation window
-
-    def __init__(self, uav: int, t_start: float, threshold, *, dwell: float = 0.0,
+    def __init__(self, group: Group, law, *, isolation: float, dwell: float = 0.0,
                  max_rate: float = 100.0, window: float = 0.5, action: str = "stop",
                  chatter_dwell: float = 0.01, horizon: float = math.inf,
-                 max_step: float = 0.1, scheduled: bool = False,
-                 silent_from: float = math.inf):
-        super().__init__(uav, silent_from)
-        self._t_start = float(t_start)
-        ahead = _foresight_grid(min(horizon, 1e4), max_step)
-        self._ahead_parts = (ahead[:201], ahead[200:])
-        self._team_next = self.DeclareVectorInputPort("team_next_broadcast", 1) \
-            if scheduled else None
-        self._threshold = threshold
-        self._burst = max(1, math.ceil(max_rate * window))
+                 silent_from: dict | None = None, extra_states=np.zeros(0)):
+        super().__init__(group, silent_from=silent_from, extra_states=extra_states)
+        n = group.n
+        self._law = law
+        self._isolation = isolation
+        self._offset = OFFSET * isolation
+        self._starts = np.asarray(group.start_times, dtype=float)
+        self._horizon = float(horizon)
+        self._burst = max(1, math.ceil(max_rate * window)) if math.isfinite(max_rate) \
+            else math.inf
         self._max_rate, self._window = max_rate, window
         self._action, self._chatter_dwell = action, chatter_dwell
-        self._may_dwell = dwell > 0.0 or action == "dwell"
-        # [dwell in force (s), time a chattering dwell was imposed (NaN: never)]
-        self._guard = self.DeclareDiscreteState(np.array([dwell, np.nan]))
-        # The times of the last burst + 1 broadcasts, broadcast k at (k - 1) mod size.
-        self._recent = self.DeclareDiscreteState(np.full(self._burst + 1, -np.inf))
-        self.DeclareStateOutputPort("guard", self._guard)
-        # The crossing time is constant along the flow while the packet, the dwell, the radio
+        self._team_next = self.DeclareVectorInputPort("team_next_broadcast", 1)
+        # [dwell in force (s) per row, time a chattering dwell was imposed (NaN: never)]
+        self._guard = self.DeclareDiscreteState(np.concatenate([np.full(n, dwell),
+                                                                np.full(n, np.nan)]))
+        self.DeclareVectorOutputPort(
+            "dwell_imposed_at", n, lambda context, output: output.SetFromVector(
+                context.get_discrete_state(self._guard).value()[n:]),
+            prerequisites_of_calc={self.discrete_state_ticket(self._guard)})
+        # A foresight is constant along the flow while the packet, the dwell, the radio
         # and mu_i stay as they are, so Drake may cache it on those alone.
-        self._next = self.DeclareVectorOutputPort(
-            "next_trigger", 1, self._calc_next_trigger,
-            prerequisites_of_calc={self.discrete_state_ticket(self._packet),
-                                   self.discrete_state_ticket(self._guard),
-                                   self.discrete_state_ticket(self._silent),
-                                   self._mu.ticket()})
-        declare_start_event(self, self._t_start, self._broadcast)
+        self._foresight = self.DeclareCacheEntry(
+            "foresight", ValueProducer(allocate=lambda: AbstractValue.Make(ForesightTable(n)),
+                                       calc=self._calc_foresight),
+            {self.discrete_state_ticket(self._packets), self.discrete_state_ticket(self._guard),
+             self.discrete_state_ticket(self._silent), self._mu.ticket()}
+            | self._declare_law_inputs())
+        self.DeclareVectorOutputPort(
+            "next_broadcast", 1, lambda context, output: output.SetAtIndex(
+                0, self._foresight.Eval(context).earliest()),
+            prerequisites_of_calc={self._foresight.ticket()})
+        # The UAVs that are due, and the time before which none of them can broadcast.
+        self._watch = self.DeclareCacheEntry(
+            "watch", ValueProducer(allocate=lambda: AbstractValue.Make((np.zeros(0, int), 0.0)),
+                                   calc=lambda context, value: value.set_value(
+                                       self._calc_watch(context))),
+            {self._foresight.ticket(), self._team_next.ticket()} | self._watch_prerequisites())
         self._trigger = self.MakeWitnessFunction(
             "eq. (5) trigger", WitnessFunctionDirection.kPositiveThenNonPositive,
             self._witness, UnrestrictedUpdateEvent(self._on_trigger))
+        self.DeclareInitializationUnrestrictedUpdateEvent(self._start_at_zero)
 
-    def _dwell(self, context) -> float:
-        return context.get_discrete_state(self._guard).GetAtIndex(0)
+    def _start_at_zero(self, context, state):
+        """At initialization, the first packets of the UAVs that have started and sent
+        nothing (t_1 = t_start): those that start at t = 0."""
+        rows = np.flatnonzero((self._starts <= context.get_time())
+                              & (self._packet_table(context)[:, COUNT] == 0.0))
+        if len(rows):
+            self._send(context, state, rows, self._starts[rows])
 
-    def _gap(self, s, t_k, e, dwell):
-        """The witness at time(s) s for error(s) e: threshold - |e|, or t_k + dwell - s where
-        a dwell is in force and that is larger. Floats or numpy arrays."""
-        w = self._threshold(s, t_k) - abs(e)
-        return np.maximum(w, t_k + dwell - s) if dwell > 0.0 else w
+    def _declare_law_inputs(self) -> set:
+        """Declares the inputs the law needs besides the UAV's own state, and returns what
+        its foresight depends on beyond the packet, the dwell, the radio and mu_i."""
+        return set()
 
-    def _slope(self, s, t_k, e, a, b):
-        """dw/ds of threshold - |e| at time s, for e_i = e there and mu_i = a + b t."""
-        return self._threshold.rate(s, t_k) + math.copysign(1.0, e) * (a + b * s)
+    def _dwells(self, context) -> np.ndarray:
+        return context.get_discrete_state(self._guard).value()[:self._n]
 
-    def _witness(self, context):
-        return self._gap(context.get_time(),
-                         context.get_discrete_state(self._packet).GetAtIndex(T_K),
-                         self._error(context), self._dwell(context))
+    # -- the witness w_i and the instant it crossed zero --------------------------------
 
-    def _crossing_time(self, context) -> float:
-        """Where w crossed zero: the root of its tangent at the current time."""
+    def _gaps(self, context, rows) -> np.ndarray:
+        """w_i at now for `rows`, which are due (so foreseen exactly); max(w_i, t_k +
+        dwell - t) holds for every row, since t_k - t <= 0 where there is no dwell."""
         t = context.get_time()
-        t_k = context.get_discrete_state(self._packet).GetAtIndex(T_K)
-        e = self._error(context)
-        w = self._gap(t, t_k, e, 0.0)
-        dwell = self._dwell(context)
-        if dwell > 0.0 and t_k + dwell - t >= w:
-            return t_k + dwell
-        slope = self._slope(t, t_k, e, *self._mu.Eval(context))
-        return min(t, max(t_k, t - w / slope)) if slope < 0.0 else t
+        foresight = self._foresight.Eval(context)
+        w = foresight.time[rows] - t
+        crossing = np.isnan(foresight.dated[rows])
+        if crossing.any():
+            rows = rows[crossing]
+            t_k = self._packet_table(context)[rows, T_K]
+            w[crossing] = np.maximum(self._law_gap(context, rows, t, t_k),
+                                     t_k + self._dwells(context)[rows] - t)
+        return w
 
-    def _calc_next_trigger(self, context, output):
+    def _law_gap(self, context, rows, t, t_k) -> np.ndarray:
+        return self._law.gap(t, t_k, self._errors(context)[rows], rows)
+
+    def _crossings(self, context, rows) -> np.ndarray:
+        """Where each of `rows`' witness crossed zero, at most now: the instant known in
+        advance, or the law's own dating (the root of w_i's tangent), not before the end
+        of a dwell."""
         t = context.get_time()
-        if self._is_silent(context):          # never
-            output.SetAtIndex(0, np.inf)
-            return
-        if not self._count(context):          # the timed first broadcast
-            output.SetAtIndex(0, self._t_start)
-            return
-        t_k = context.get_discrete_state(self._packet).GetAtIndex(T_K)
-        e_now = self._error(context)
-        a, b = self._mu.Eval(context)
-        dwell = self._dwell(context)
+        out = np.array(self._foresight.Eval(context).dated[rows])
+        crossing = np.isnan(out)
+        if crossing.any():
+            rows = rows[crossing]
+            out[crossing] = self._crossings_now(context, rows, t,
+                                                self._packet_table(context)[rows, T_K])
+        return np.minimum(out, t)
 
-        def error(s):  # the quadratic e_i(s) = e_i(t) - integral of mu_i from t
-            return e_now - (s - t) * (a + 0.5 * b * (s + t))
+    def _law_crossing(self, context, rows, t, t_k) -> np.ndarray:
+        mu = self._mu_rows(context)[rows]
+        return self._law.crossing(t, t_k, self._errors(context)[rows], mu[:, 0], mu[:, 1], rows)
 
-        def witness(s):
-            return self._gap(s, t_k, error(s), dwell)
+    # -- foresight ------------------------------------------------------------------------
 
-        def slope(s):  # away from a dwell
-            return self._slope(s, t_k, error(s), a, b)
+    def _keys(self, context) -> np.ndarray:
+        """What each row's foresight depends on besides the flow: (6, n)."""
+        table = self._packet_table(context)
+        return np.vstack([table[:, T_K], table[:, COUNT], self._dwells(context),
+                          context.get_discrete_state(self._silent).value(),
+                          self._mu_rows(context).T])
 
-        if witness(t) <= 0.0:
-            # w is continuous and every crossing fires a broadcast, so this means one was
-            # missed: say so rather than crawl on towards it.
-            raise RuntimeError(
-                f"UAV {self._uav}: the eq. (5) trigger is past at t = {t:.9f} s without a "
-                f"broadcast (|e_i| = {abs(e_now):.3g}, threshold "
-                f"{self._threshold(t, t_k):.3g}); lower simulator.max_step_size")
+    def _calc_foresight(self, context, value):
+        foresight = value.get_mutable_value()
+        keys = self._keys(context)
+        changed = np.flatnonzero((keys != foresight.key).any(axis=0))
+        if len(changed):
+            foresight.key[:, changed] = keys[:, changed]
+            self._foresee(context, foresight, changed)
+        foresight.refine(self._horizon)
 
-        for part in self._ahead_parts:   # the next 2 s first: most crossings are there
-            s = t + part
-            crossed = np.flatnonzero(witness(s[1:]) <= 0.0)
-            if len(crossed):
-                output.SetAtIndex(0, _just_past_root(
-                    witness, float(s[crossed[0]]), float(s[crossed[0] + 1]),
-                    None if self._may_dwell else slope))
-                return
-        output.SetAtIndex(0, np.inf)
+    def _foresee(self, context, foresight, rows):
+        """Starts the foresight of `rows` afresh from now.
+
+        A row whose condition holds already (a crossing within the last isolation window
+        whose event went to another UAV first, or an arrival that made the dynamic law's
+        condition true) is due now: sent `offset` later, dated where its witness crossed.
+        One whose crossing is older than LATE windows was missed: an error."""
+        t = context.get_time()
+        table = self._packet_table(context)[rows]
+        t_k, started = table[:, T_K], table[:, COUNT] > 0.0
+        silent = self._silenced(context)[rows]
+        expiry = t_k + self._dwells(context)[rows]
+        pending = started & ~silent & (expiry > t)
+        live = started & ~silent & ~pending
+        holds = np.zeros(len(rows), dtype=bool)
+        holds[live] = self._law_gap(context, rows[live], t, t_k[live]) <= 0.0
+        met = np.zeros(len(rows), dtype=bool)
+        met[pending] = self._met_at(context, rows[pending], expiry[pending], t_k[pending])
+        dated = np.full(len(rows), np.nan)
+        if holds.any():
+            dated[holds] = self._crossings_now(context, rows[holds], t, t_k[holds])
+            late = np.flatnonzero(holds & (dated < t - LATE * self._isolation))
+            if len(late):
+                row = rows[late[0]]
+                raise MissedBroadcast(
+                    f"UAV {self._group.uavs[row]}: its trigger crossed at t = "
+                    f"{dated[late[0]]:.9f} s and was found still unsent at t = {t:.9f} s")
+        for k, row in enumerate(rows):
+            if silent[k]:
+                foresight.set(row, np.inf)
+            elif not started[k]:
+                foresight.set(row, max(self._starts[row], t) + self._offset,
+                              dated=self._starts[row])
+            elif met[k]:                 # met already: sent when the dwell ends
+                foresight.set(row, expiry[k] + self._offset, dated=expiry[k])
+            elif holds[k]:
+                foresight.set(row, t + self._offset, dated=dated[k])
+            else:
+                time, instant, exact, state = self._law_foresee(
+                    context, row, t, t_k[k], max(t, expiry[k]))
+                foresight.set(row, time if np.isnan(instant) else time + self._offset,
+                              instant, exact, state)
+
+    def _met_at(self, context, rows, when, t_k) -> np.ndarray:
+        """Whether the law's condition holds at the later times `when` (a dwell's end) for
+        `rows`, foreseen from now."""
+        t = context.get_time()
+        mu, e = self._mu_rows(context)[rows], self._errors(context)[rows]
+        return np.array([self._law.gap_at(s, t, tk, ek, a, b, row) <= 0.0 for s, tk, ek, (a, b), row
+                         in zip(when, t_k, e, mu, rows)], dtype=bool)
+
+    def _crossings_now(self, context, rows, t, t_k) -> np.ndarray:
+        """Where the witness of `rows`, whose condition holds now, crossed zero."""
+        return np.maximum(self._law_crossing(context, rows, t, t_k),
+                          t_k + self._dwells(context)[rows])
+
+    def _law_foresee(self, context, row, t, t_k, begin):
+        mu = self._mu_rows(context)[row]
+        return self._law.foresee(row, t, t_k, self._errors(context)[row], mu[0], mu[1], begin,
+                                 self._horizon)
+
+    # -- events ---------------------------------------------------------------------------
+
+    def _watch_prerequisites(self) -> set:
+        return set()
+
+    def _calc_watch(self, context):
+        """(the rows that are due, the time before which none of them can broadcast)."""
+        foresight = self._foresight.Eval(context)
+        limit = self._team_next.Eval(context)[0] + ACTIVE_MARGIN
+        rows = np.flatnonzero(foresight.exact & (foresight.time <= limit))
+        start = float(np.min(foresight.time[rows])) - self._isolation if len(rows) else np.inf
+        return rows, start
+
+    def _due(self, context) -> np.ndarray:
+        return self._watch.Eval(context)[0]
+
+    def _witness(self, context) -> float:
+        """min of w_i over the UAVs that are due; before any of them can cross (their
+        foresights are exact), the time left until then, which spares evaluating them
+        all along the steps that lead up to a broadcast."""
+        rows, start = self._watch.Eval(context)
+        if not len(rows):
+            return 1.0
+        ahead = start - context.get_time()
+        return ahead if ahead > 0.0 else float(np.min(self._gaps(context, rows)))
 
     def _on_trigger(self, context, event, state):
-        if self._is_silent(context):
+        rows = self._due(context)
+        rows = rows[self._gaps(context, rows) <= 0.0]
+        if not len(rows):
             return EventStatus.DidNothing()
-        t = self._crossing_time(context)
-        previous = context.get_discrete_state(self._packet).GetAtIndex(T_K)
-        self._broadcast(context, state, t_k=t)
-        count = int(self._count(context)) + 1
-        recent = state.get_mutable_discrete_state(self._recent)
-        size = self._burst + 1
-        recent.SetAtIndex((count - 1) % size, t)
-        span = t - recent.GetAtIndex(count % size)   # back to the broadcast `burst` before
-        if span >= self._window:
-            return EventStatus.Succeeded()
-        guard = state.get_mutable_discrete_state(self._guard)
-        if self._action == "dwell":
-            if math.isnan(guard.GetAtIndex(1)):
-                guard.SetAtIndex(0, max(guard.GetAtIndex(0), self._chatter_dwell))
-                guard.SetAtIndex(1, t)
-            return EventStatus.Succeeded()
-        rate = self._burst / span if span > 0 else math.inf
-        return EventStatus.ReachedTermination(
-            self,
-            f"UAV {self._uav} is chattering: {self._burst + 1} broadcasts within {span:.3g} s "
-            f"up to t = {t:.6f} s ({rate:.0f} per second, above "
-            f"coordination.chattering.max_rate = {self._max_rate:g}); the threshold there "
-            f"is {self._threshold(t, previous):.3g}. Set coordination.chattering.action: "
-            "dwell to go on under a minimum inter-event time, or choose a Zeno-free law "
-            "(restarting_clock).")
+        sent = self._send(context, state, rows, self._crossings(context, rows))
+        return self._guard_against_chattering(context, state, sent)
+
+    def _guard_against_chattering(self, context, state, rows):
+        record = state.get_mutable_abstract_state(self._record).get_value()
+        table = state.get_mutable_discrete_state(self._packets).value().reshape(-1, PACKET_SIZE)
+        guard = state.get_mutable_discrete_state(self._guard).get_mutable_value()
+        for row in rows:
+            count = int(table[row, COUNT])
+            if not count > self._burst:
+                continue
+            t = record.time(row, count - 1)
+            span = t - record.time(row, count - 1 - self._burst)
+            if span >= self._window:
+                continue
+            if self._action == "dwell":
+                if math.isnan(guard[self._n + row]):
+                    guard[row] = max(guard[row], self._chatter_dwell)
+                    guard[self._n + row] = t
+                continue
+            rate = self._burst / span if span > 0 else math.inf
+            previous = record.time(row, count - 2)
+            return EventStatus.ReachedTermination(
+                self,
+                f"UAV {self._group.uavs[row]} is chattering: {self._burst + 1} broadcasts within "
+                f"{span:.3g} s up to t = {t:.6f} s ({rate:.0f} per second, above "
+                f"coordination.chattering.max_rate = {self._max_rate:g}); the threshold there "
+                f"is {float(self._law.threshold(t, previous, row)):.3g}. Set "
+                "coordination.chattering.action: dwell to go on under a minimum inter-event "
+                "time, or choose a Zeno-free law (restarting_clock).")
+        return EventStatus.Succeeded()
+
+    def _active(self, context) -> bool:
+        return self._foresight.Eval(context).earliest() <= \
+            self._team_next.Eval(context)[0] + ACTIVE_MARGIN
 
     def DoGetWitnessFunctions(self, context):
-        # Asked of every UAV after every event: the cheap test first.
-        if self._team_next is not None and self._next.Eval(context)[0] > \
-                self._team_next.Eval(context)[0] + self.ACTIVE_MARGIN:
-            return []
-        if not self._count(context) or self._is_silent(context):
-            return []
-        return [self._trigger]
+        # Asked of every group after every event.
+        return [self._trigger] if self._active(context) else []
 
 
-class DynamicTriggeredBroadcaster(SampleAndHold):
+class ThresholdTrigger:
+    """Eq. (5) and its kin: broadcast when |e_i| reaches `threshold` (triggers.py)."""
+
+    def __init__(self, threshold):
+        self.threshold = threshold
+
+    def gap(self, t, t_k, e, rows):
+        return self.threshold(t, t_k, rows) - np.abs(e)
+
+    def gap_at(self, s, t, t_k, e, a, b, row) -> float:
+        """w of one row at a later time s, from e_i(t) = e and mu_i = a + b t."""
+        return float(self.threshold(s, t_k, row)) - abs(error_at(s, t, e, a, b))
+
+    def crossing(self, t, t_k, e, a, b, rows):
+        """The root of w's tangent at t, within [t_k, t]."""
+        w = self.gap(t, t_k, e, rows)
+        slope = self.threshold.rate(t, t_k, rows) + np.sign(e) * (a + b * t)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            root = np.where(slope < 0.0, t - w / slope, t)
+        return np.clip(root, t_k, t)
+
+    def foresee(self, row, t, t_k, e, a, b, begin, horizon):
+        """(time, dated, exact, march state) of one row: one step of the march from
+        `begin`."""
+        state = (self.threshold.form(t_k, row), float(t), float(e), float(a), float(b))
+        s, crossed = march(state[0], float(begin), *state[1:], horizon, 1)
+        return s, np.nan, crossed, state
+
+
+class PeriodicTrigger:
+    """Broadcast every `period` s from t_start on (the 10 Hz baseline)."""
+
+    def __init__(self, period: float):
+        self.period = float(period)
+
+    def threshold(self, t, t_k, rows=slice(None)):
+        return np.full(np.shape(t), np.nan)
+
+    def gap(self, t, t_k, e, rows):
+        return t_k + self.period - t
+
+    def gap_at(self, s, t, t_k, e, a, b, row) -> float:
+        return t_k + self.period - s
+
+    def crossing(self, t, t_k, e, a, b, rows):
+        return t_k + self.period
+
+    def foresee(self, row, t, t_k, e, a, b, begin, horizon):
+        due = t_k + self.period
+        return (due if due <= horizon else math.inf), due, True, None
+
+
+class DynamicTriggeredBroadcaster(TriggeredBroadcaster):
     """A dynamic event-triggered law after Yi, Liu, Dimarogonas and Johansson (2019):
     an internal variable eta_i >= 0, in continuous state, follows
         d eta_i / dt = -beta eta_i + delta (sigma q_i - e_i^2),
     q_i = 1/4 sum_{j in N_i} (gamma-hat_i - gamma-hat_j)^2 from the packets UAV i holds,
     and UAV i broadcasts when theta (e_i^2 - sigma q_i) reaches eta_i (witness
-    w = eta_i + theta (sigma q_i - e_i^2)). Zeno-free for beta > 0, delta in [0, 1],
+    w_i = eta_i + theta (sigma q_i - e_i^2)). Zeno-free for beta > 0, delta in [0, 1],
     theta > (1 - delta) / beta and eta_i(0) > 0. Extra input `inbox`; output `eta`.
 
+    The law's own crossings are not foreseen, so its witness is watched at every step.
     A neighbour's packet can make the condition true at once (q_i jumps down), which no
-    witness sees (w is already <= 0 when the step starts); a per-step check sends then, and
-    `next_trigger` (now, in that case; inf otherwise) lets the run loop start that step
-    at once.
+    witness sees (w_i is already <= 0 when the next step starts); the foresight made
+    after that arrival sees it, and UAV i broadcasts one isolation `window` later, its
+    packet dated at the arrival, the instant its condition became true.
     """
 
-    def __init__(self, uav: int, t_start: float, degree: int, *, sigma: float, theta: float,
-                 delta: float, beta: float, eta0: float, dwell: float = 0.0,
-                 silent_from: float = math.inf):
-        super().__init__(uav, silent_from)
-        self.DeclareContinuousState(1)
+    def __init__(self, group: Group, *, sigma: float, theta: float, delta: float,
+                 beta: float, eta0: float, window: float, dwell: float = 0.0,
+                 horizon: float = math.inf, silent_from: dict | None = None):
+        self._inbox_size = ENTRY_SIZE * group.n_links
         self._sigma, self._theta, self._delta, self._beta = sigma, theta, delta, beta
-        self._degree, self._dwell = degree, dwell
-        self._inbox = self.DeclareVectorInputPort("inbox", PACKET_SIZE * degree)
+        self._eta0 = eta0
+        self._link_row = np.asarray(group.link_row)
+        super().__init__(group, None, isolation=window, dwell=dwell, max_rate=math.inf,
+                         window=1.0, horizon=horizon, silent_from=silent_from,
+                         extra_states=np.full(group.n, float(eta0)))
         self.DeclareVectorOutputPort(
-            "eta", 1, lambda context, output: output.SetAtIndex(
-                0, context.get_continuous_state_vector().GetAtIndex(0)),
+            "eta", group.n, lambda context, output: output.SetFromVector(self._eta(context)),
             prerequisites_of_calc={self.xc_ticket()})
-        self.DeclareInitializationUnrestrictedUpdateEvent(
-            lambda context, state: state.get_mutable_continuous_state()
-            .get_mutable_vector().SetAtIndex(0, eta0))
-        declare_start_event(self, float(t_start), self._broadcast)
-        self._trigger = self.MakeWitnessFunction(
-            "dynamic trigger", WitnessFunctionDirection.kPositiveThenNonPositive,
-            self._witness, UnrestrictedUpdateEvent(
-                lambda context, event, state: self._broadcast(context, state)))
-        self.DeclarePerStepUnrestrictedUpdateEvent(self._catch_jump)
-        self.DeclareVectorOutputPort(
-            "next_trigger", 1, lambda context, output: output.SetAtIndex(
-                0, context.get_time() if self._violated(context) else np.inf))
 
-    def _violated(self, context) -> bool:
-        return bool(self._count(context)) and not self._is_silent(context) \
-            and self._witness(context) <= 0.0
+    def _declare_law_inputs(self) -> set:
+        self._inbox = self.DeclareVectorInputPort("inbox", self._inbox_size)
+        return {self._inbox.ticket()}
 
-    def _catch_jump(self, context, state):
-        if self._violated(context):
-            self._broadcast(context, state)
+    def _eta(self, context) -> np.ndarray:
+        return context.get_continuous_state_vector().CopyToVector()[self._n:]
 
-    def _q(self, context) -> float:
-        """1/4 sum_j (gamma-hat_i - gamma-hat_j)^2 over the neighbours' packets held."""
+    def _q_and_arrival(self, context):
+        """q_i of every row now, and the arrival of each row's newest inbox packet."""
         t = context.get_time()
-        own = context.get_discrete_state(self._packet).value()
-        inbox = self._inbox.Eval(context)
-        mine = estimate(own[GAMMA_K], own[T_K], own[COUNT], t)
-        total = 0.0
-        for j in range(0, PACKET_SIZE * self._degree, PACKET_SIZE):
-            total += (mine - estimate(inbox[j + GAMMA_K], inbox[j + T_K], inbox[j + COUNT], t)) ** 2
-        return 0.25 * total
+        own = self._packet_table(context)
+        inbox = self._inbox.Eval(context).reshape(-1, ENTRY_SIZE)
+        mine = estimate(own[:, GAMMA_K], own[:, T_K], own[:, COUNT], t)[self._link_row]
+        theirs = estimate(inbox[:, GAMMA_K], inbox[:, T_K], inbox[:, COUNT], t)
+        q = 0.25 * np.bincount(self._link_row, (mine - theirs) ** 2, self._n)
+        arrival = np.full(self._n, -np.inf)
+        heard = inbox[:, COUNT] > 0.0
+        np.maximum.at(arrival, self._link_row[heard], inbox[heard, ARRIVAL])
+        return q, arrival
 
-    def _witness(self, context):
-        e, eta = self._error(context), context.get_continuous_state_vector().GetAtIndex(0)
-        w = eta + self._theta * (self._sigma * self._q(context) - e * e)
-        if self._dwell > 0.0:
-            t_k = context.get_discrete_state(self._packet).GetAtIndex(T_K)
-            return max(w, t_k + self._dwell - context.get_time())
-        return w
+    def _law_gap(self, context, rows, t, t_k) -> np.ndarray:
+        q, _ = self._q_and_arrival(context)
+        e = self._errors(context)[rows]
+        return self._eta(context)[rows] + self._theta * (self._sigma * q[rows] - e * e)
 
-    def DoCalcTimeDerivatives(self, context, derivatives):
-        rate = 0.0
-        if self._count(context):
-            e, eta = self._error(context), context.get_continuous_state_vector().GetAtIndex(0)
-            rate = -self._beta * eta + self._delta * (self._sigma * self._q(context) - e * e)
-        derivatives.get_mutable_vector().SetAtIndex(0, rate)
+    def _law_crossing(self, context, rows, t, t_k):
+        """The root of the witness's tangent (dq_i/dt = 0 between packets once the
+        neighbours have sent, de_i/dt = -mu_i), not before the arrival of the newest
+        packet: one that made the condition hold at once dates the broadcast."""
+        q, arrival = self._q_and_arrival(context)
+        e, eta = self._errors(context)[rows], self._eta(context)[rows]
+        mu = self._mu_rows(context)[rows]
+        w = self._law_gap(context, rows, t, t_k)
+        slope = -self._beta * eta + self._delta * (self._sigma * q[rows] - e * e) \
+            + 2.0 * self._theta * e * (mu[:, 0] + mu[:, 1] * t)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            root = np.where(slope < 0.0, t - w / slope, t)
+        return np.clip(root, np.maximum(t_k, arrival[rows]), t)
 
-    def DoGetWitnessFunctions(self, context):
-        return [self._trigger] if self._count(context) and not self._is_silent(context) else []
+    def _law_foresee(self, context, row, t, t_k, begin):
+        return np.inf, np.nan, True, None         # its own crossings are watched, not foreseen
 
+    def _met_at(self, context, rows, when, t_k) -> np.ndarray:
+        return np.zeros(len(rows), dtype=bool)   # eta_i's future is not foreseen
 
-class PeriodicBroadcaster(SampleAndHold):
-    """Broadcasts every `period` seconds from t_start on (the 10 Hz baseline)."""
+    def _active(self, context) -> bool:
+        return bool(np.any(self._live(context))) or super()._active(context)
 
-    def __init__(self, uav: int, t_start: float, period: float, silent_from: float = math.inf):
-        super().__init__(uav, silent_from)
-        self.DeclarePeriodicUnrestrictedUpdateEvent(
-            period, float(t_start), lambda context, state: self._broadcast(context, state))
+    def _live(self, context) -> np.ndarray:
+        return (self._packet_table(context)[:, COUNT] > 0.0) & ~self._silenced(context)
 
+    def _watch_prerequisites(self) -> set:
+        return {self.discrete_state_ticket(self._packets), self.discrete_state_ticket(self._silent)}
 
-class ContinuousBroadcaster(LeafSystem):
-    """Continuous communication, eq. (3): the packet (gamma_i(t), t, 1) is
-    fresh at every instant, so gamma-hat_i = gamma_i and eq. (4) becomes eq. (3)."""
+    def _calc_watch(self, context):
+        """Every UAV that has sent and can send is watched, from now."""
+        rows, _ = super()._calc_watch(context)
+        return np.union1d(np.flatnonzero(self._live(context)), rows).astype(int), -np.inf
 
-    def __init__(self, uav: int):
-        super().__init__()
-        self._gamma = self.DeclareVectorInputPort("gamma", 1)
-        self.DeclareVectorOutputPort(
-            "packet", PACKET_SIZE, self._calc_packet,
-            prerequisites_of_calc={self.time_ticket(), self._gamma.ticket()})
-
-    def _calc_packet(self, context, output):
-        output.SetFromVector([self._gamma.Eval(context)[0], context.get_time(), 1.0])
+    def _rates(self, context, error_rates) -> np.ndarray:
+        q, _ = self._q_and_arrival(context)
+        e, eta = self._errors(context), self._eta(context)
+        sent = self._packet_table(context)[:, COUNT] > 0.0
+        return np.concatenate([error_rates, np.where(
+            sent, -self._beta * eta + self._delta * (self._sigma * q - e * e), 0.0)])
 
 
 class ControlTickBroadcaster(SampleAndHold):
@@ -438,18 +663,34 @@ class ControlTickBroadcaster(SampleAndHold):
     `tick` seconds UAV i broadcasts if it has started and sent nothing yet, or if |e_i|
     has reached threshold(t, t_k)."""
 
-    def __init__(self, uav: int, t_start: float, threshold, tick: float,
-                 silent_from: float = math.inf):
-        super().__init__(uav, silent_from)
-        self._t_start, self._threshold = float(t_start), threshold
+    def __init__(self, group: Group, threshold, tick: float, silent_from: dict | None = None):
+        super().__init__(group, silent_from=silent_from)
+        self._starts, self._threshold = np.asarray(group.start_times, dtype=float), threshold
         self.DeclarePeriodicUnrestrictedUpdateEvent(tick, 0.0, self._check)
 
     def _check(self, context, state):
         t = context.get_time()
-        if not self._count(context):
-            if t >= self._t_start - 1e-9:
-                self._broadcast(context, state)
-            return
-        t_k = context.get_discrete_state(self._packet).GetAtIndex(T_K)
-        if abs(self._error(context)) >= self._threshold(t, t_k):
-            self._broadcast(context, state)
+        table = self._packet_table(context)
+        rows = np.arange(self._n)
+        waiting = table[:, COUNT] == 0.0
+        due = np.where(waiting, t >= self._starts - 1e-9, np.abs(self._errors(context))
+                       >= self._threshold(t, table[:, T_K], rows))
+        self._send(context, state, rows[due], t)
+
+
+class ContinuousBroadcaster(LeafSystem):
+    """Continuous communication, eq. (3): the packet (gamma_i(t), t, 1) is fresh at every
+    instant, so gamma-hat_i = gamma_i and eq. (4) becomes eq. (3)."""
+
+    def __init__(self, group: Group):
+        super().__init__()
+        self._gamma = self.DeclareVectorInputPort("gamma", group.n)
+        self.DeclareVectorOutputPort(
+            "packets", PACKET_SIZE * group.n, self._calc_packets,
+            prerequisites_of_calc={self.time_ticket(), self._gamma.ticket()})
+
+    def _calc_packets(self, context, output):
+        gamma = self._gamma.Eval(context)
+        t = context.get_time()
+        output.SetFromVector(np.column_stack([gamma, np.full_like(gamma, t),
+                                              np.ones_like(gamma)]).reshape(-1))

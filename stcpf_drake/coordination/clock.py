@@ -1,40 +1,85 @@
-"""The local mission time gamma_i of one UAV, eq. (2)."""
+"""The local mission times gamma_i of a group of UAVs, eq. (2)."""
 from __future__ import annotations
 
-import math
+import numpy as np
+from pydrake.common.value import AbstractValue
+from pydrake.systems.framework import (LeafSystem, UnrestrictedUpdateEvent, ValueProducer,
+                                       WitnessFunctionDirection)
 
-from pydrake.symbolic import MakeVectorVariable, Variable
-from pydrake.systems.framework import LeafSystem
-from pydrake.systems.primitives import SymbolicVectorSystem
+from .consensus import mu_integral
+from .group import Group
 
 
-def declare_start_event(system: LeafSystem, t_start: float, callback):
-    """Calls `callback(context, state)` once, at t = t_start exactly, or at
-    initialization if t_start is 0 (when the mission of UAV i begins, t_1^i = t_start^i).
+class MissionClocks(LeafSystem):
+    """gamma_i, eq. (2): d gamma_i/dt = 0 before t_start_i, 1 + mu_i after, for every UAV
+    of a group. Input `mu_affine` (mu_i = a_i + b_i t, from the consensus law); outputs
+    `gamma`, `started` and `gamma_rate` (d gamma_i/dt now).
 
-    Drake's Python LeafSystem has no one-shot timed event; a periodic event with an
-    infinite period fires once, at its offset, and the Simulator steps there exactly.
+    Continuous state gamma; discrete state `started`, switched by a witness on the
+    group's next start, t_start - t, so the integrator never steps over the kink of
+    eq. (2). The witness fires up to one isolation window after t_start; the start then
+    fills in gamma_i = integral of (1 + mu_i) from t_start, so the clock is exact
+    whichever way the Simulator is driven. A start at t = 0 is an initialization event.
+    The integrand is affine in t between packets, so every step of a second-order (or
+    higher) scheme is exact.
     """
-    if t_start > 0.0:
-        system.DeclarePeriodicUnrestrictedUpdateEvent(math.inf, t_start, callback)
-    else:
-        system.DeclareInitializationUnrestrictedUpdateEvent(callback)
 
+    def __init__(self, group: Group, offset: float):
+        super().__init__()
+        self._starts = np.asarray(group.start_times, dtype=float)
+        self._offset = float(offset)
+        n = group.n
+        self._mu = self.DeclareVectorInputPort("mu_affine", 2 * n)
+        gamma = self.DeclareContinuousState(n)
+        self._started = self.DeclareDiscreteState(n)
+        self.DeclareStateOutputPort("gamma", gamma)
+        self.DeclareStateOutputPort("started", self._started)
+        # d gamma_i/dt = r0_i + r1_i t: changes with mu and the starts only
+        self._coefficients = self.DeclareCacheEntry(
+            "rate coefficients", ValueProducer(
+                allocate=lambda: AbstractValue.Make(np.zeros((2, n))),
+                calc=lambda context, value: value.set_value(self._calc_coefficients(context))),
+            {self._mu.ticket(), self.discrete_state_ticket(self._started)})
+        self.DeclareVectorOutputPort(
+            "gamma_rate", n, lambda context, output: output.SetFromVector(self._rate(context)),
+            prerequisites_of_calc={self.time_ticket(), self._coefficients.ticket()})
+        self.DeclareInitializationUnrestrictedUpdateEvent(self._start)
+        self._start_witness = self.MakeWitnessFunction(
+            "eq. (2) start", WitnessFunctionDirection.kPositiveThenNonPositive,
+            self._time_to_start, UnrestrictedUpdateEvent(
+                lambda context, event, state: self._start(context, state)))
 
-def mission_clock() -> SymbolicVectorSystem:
-    """gamma_i, eq. (2): d gamma_i/dt = 0 before t_start, 1 + mu_i after.
+    def _waiting(self, context) -> np.ndarray:
+        return context.get_discrete_state(self._started).value() == 0.0
 
-    Drake's C++ SymbolicVectorSystem with state x = [gamma_i, D_i] and input
-    r = `rate_affine` = started * [1, a, b] (from the consensus law, which holds the
-    start mode; mu_i = a + b t):
-        d gamma_i/dt = r0 + r1 + r2 t,   d D_i/dt = r1 + r2 t  (= mu_i once started),
-    output x. D_i = integral of mu_i since t_start is the drift of gamma_i from
-    t - t_start: it stays small however large gamma_i grows, so the broadcaster forms
-    e_i from it at full precision. The integrand is affine in t between packets, so the
-    integrator's steps are exact (RK2 and RK3 alike) and no Python runs at its stages.
-    The output is x alone, so gamma_i does not feed through from mu_i (the continuous
-    protocol closes the loop through it).
-    """
-    t, x, r = Variable("t"), MakeVectorVariable(2, "x"), MakeVectorVariable(3, "r")
-    return SymbolicVectorSystem(time=t, state=x, input=r,
-                                dynamics=[r[0] + r[1] + r[2] * t, r[1] + r[2] * t], output=x)
+    def _calc_coefficients(self, context) -> np.ndarray:
+        mu = self._mu.Eval(context).reshape(-1, 2)
+        started = context.get_discrete_state(self._started).value()
+        return np.array([started * (1.0 + mu[:, 0]), started * mu[:, 1]])
+
+    def _rate(self, context) -> np.ndarray:
+        r = self._coefficients.Eval(context)
+        return r[0] + r[1] * context.get_time()
+
+    def _time_to_start(self, context) -> float:
+        return float(np.min(self._starts[self._waiting(context)])) + self._offset \
+            - context.get_time()
+
+    def _start(self, context, state):
+        t = context.get_time()
+        due = np.flatnonzero(self._waiting(context) & (self._starts <= t))
+        if not len(due):
+            return
+        mu = self._mu.Eval(context).reshape(-1, 2)[due]
+        started = state.get_mutable_discrete_state(self._started).get_mutable_value()
+        started[due] = 1.0
+        gamma = state.get_mutable_continuous_state().get_mutable_vector()
+        starts = self._starts[due]
+        for row, value in zip(due, (t - starts) + mu_integral(mu[:, 0], mu[:, 1], starts, t)):
+            gamma.SetAtIndex(int(row), value)
+
+    def DoCalcTimeDerivatives(self, context, derivatives):
+        derivatives.get_mutable_vector().SetFromVector(self._rate(context))
+
+    def DoGetWitnessFunctions(self, context):
+        return [self._start_witness] if self._waiting(context).any() else []

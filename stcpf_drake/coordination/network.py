@@ -1,39 +1,114 @@
-"""The communication network between the broadcasters and the consensus laws."""
+"""The communication network between the broadcasters and the consensus laws.
+
+The network takes each group's `{group}_packets` and gives each group its
+`{group}_inbox`: for every link j -> i into the group (the team's CSR order, see
+`group.py`), the packet i holds from j and the time it arrived.
+"""
 from __future__ import annotations
 
 import functools
 
 import numpy as np
-from pydrake.systems.framework import (LeafSystem, UnrestrictedUpdateEvent,
+from pydrake.common.value import AbstractValue
+from pydrake.systems.framework import (EventStatus, LeafSystem, UnrestrictedUpdateEvent,
                                        WitnessFunctionDirection)
 
-from ..graph import CommunicationGraph
-from .packet import PACKET_SIZE
+from .group import Group, TeamLinks
+from .packet import COUNT, ENTRY_SIZE, PACKET_SIZE, T_K
+
+
+class _Senders:
+    """Where each UAV's packet comes in: the input port of its group and its row there."""
+
+    def __init__(self, system: LeafSystem, groups: list[Group]):
+        self.ports = [system.DeclareVectorInputPort(f"{g.name}_packets", PACKET_SIZE * g.n)
+                      for g in groups]
+        self.port_of = np.concatenate([np.full(g.n, k) for k, g in enumerate(groups)])
+        self.row_of = np.concatenate([np.arange(g.n) for g in groups])
+
+    def tickets(self, uavs) -> set:
+        return {self.ports[k].ticket() for k in set(self.port_of[np.asarray(uavs) - 1])}
+
+    def packets(self, context, uavs=None) -> np.ndarray:
+        """(len(uavs), 3) packets of the given 1-based ids (all UAVs if None)."""
+        if len(self.ports) == 1:
+            table = self.ports[0].Eval(context).reshape(-1, PACKET_SIZE)
+            return table if uavs is None else table[np.asarray(uavs) - 1]
+        ids = np.arange(1, len(self.port_of) + 1) if uavs is None else np.asarray(uavs)
+        return np.array([self.ports[self.port_of[j - 1]].Eval(context).reshape(
+            -1, PACKET_SIZE)[self.row_of[j - 1]] for j in ids]).reshape(-1, PACKET_SIZE)
 
 
 class IdealNetwork(LeafSystem):
     """The ideal network of the paper: every packet arrives at once, none is lost.
 
-    Inputs `uav{j}_packet`; outputs `uav{i}_inbox`, the packets of UAV i's
-    neighbours in increasing id order. Each inbox depends on its senders'
-    packets only, so Drake recomputes it when a packet changes.
+    Each inbox depends on its senders' packets only, so Drake recomputes it when one of
+    them changes; an entry's arrival time is the packet's own t_k.
     """
 
-    def __init__(self, graph: CommunicationGraph):
+    def __init__(self, groups: list[Group]):
         super().__init__()
-        senders = [self.DeclareVectorInputPort(f"uav{j}_packet", PACKET_SIZE)
-                   for j in range(1, graph.n + 1)]
-        for i in range(1, graph.n + 1):
-            ports = [senders[j - 1] for j in graph.neighbours(i)]
+        self._senders = _Senders(self, groups)
+        for g in groups:
             self.DeclareVectorOutputPort(
-                f"uav{i}_inbox", PACKET_SIZE * len(ports),
-                lambda context, output, ports=ports: output.SetFromVector(
-                    np.concatenate([port.Eval(context) for port in ports])),
-                prerequisites_of_calc={port.ticket() for port in ports})
+                f"{g.name}_inbox", ENTRY_SIZE * g.n_links,
+                lambda context, output, g=g: output.SetFromVector(self._inbox(context, g)),
+                prerequisites_of_calc=self._senders.tickets(g.link_sender) or
+                {self.nothing_ticket()})
+
+    def _inbox(self, context, group: Group) -> np.ndarray:
+        packets = self._senders.packets(context, group.link_sender)
+        return np.column_stack([packets, packets[:, T_K]]).reshape(-1)
 
 
-PENDING = 8                     # packets in flight per link, at most
-SLOT = 4                        # deliver time, gamma_k, t_k, count
+class InFlight:
+    """The packets on their way, as rows (arrival, link, gamma_k, t_k, k) by arrival.
+
+    Immutable, so that the deep copies Drake makes of abstract state at every
+    unrestricted update cost nothing however many packets are in flight: each change
+    makes a new one."""
+
+    def __init__(self, rows: np.ndarray | None = None):
+        self.rows = np.zeros((0, 5)) if rows is None else rows
+
+    def __deepcopy__(self, memo):
+        return self
+
+    def next_arrival(self) -> float:
+        return float(self.rows[0, 0]) if len(self.rows) else np.inf
+
+    def with_sent(self, rows: np.ndarray) -> "InFlight":
+        merged = np.concatenate([self.rows, rows])
+        return InFlight(merged[np.argsort(merged[:, 0], kind="stable")])
+
+    def split(self, t: float) -> tuple[np.ndarray, "InFlight"]:
+        """The rows arrived by t (in arrival order), and what is still in flight."""
+        k = int(np.searchsorted(self.rows[:, 0], t, side="right"))
+        return self.rows[:k], (self if k == 0 else InFlight(self.rows[k:]))
+
+
+def burst_key(burst) -> tuple | None:
+    """A scenario's network.burst as packet_fate takes it."""
+    return None if burst is None else (burst.p_good_to_bad, burst.p_bad_to_good,
+                                       burst.loss_good, burst.loss_bad)
+
+
+@functools.lru_cache(maxsize=65536)
+def packet_fate(seed: int, loss: float, delay: float, jitter: float, burst, sender: int,
+                receiver: int, count: int, chain: int):
+    """(lost, delay, chain state after) of packet `count` from `sender` to `receiver` on a
+    lossy network: a pure function of the seed, the link and the count, given the link's
+    Gilbert-Elliott state before it (0 good, 1 bad); `burst`: None (independent loss) or
+    (p_good_to_bad, p_bad_to_good, loss_good, loss_bad), see `burst_key`."""
+    u = np.random.default_rng([seed, sender, receiver, count]).random(3)
+    if burst is None:
+        after, p_loss = 0, loss
+    else:
+        good_to_bad, bad_to_good, loss_good, loss_bad = burst
+        after = (1 if u[0] < good_to_bad else 0) if chain == 0 else \
+            (0 if u[0] < bad_to_good else 1)
+        p_loss = loss_bad if after else loss_good
+    return bool(u[1] < p_loss), delay + jitter * u[2], after
 
 
 class LossyNetwork(LeafSystem):
@@ -48,121 +123,120 @@ class LossyNetwork(LeafSystem):
     one is discarded. It extrapolates with the packet's own time stamp,
     gamma-hat_j(t) = gamma_j(t_k) + (t - t_k), which needs no clock correction.
 
-    State per link: the packet held, the last count seen, the Gilbert-Elliott state and up
-    to PENDING packets in flight. A per-step update records what was sent and commits what
-    arrived; a witness on the next arrival ends a step there (output `next_delivery`,
-    for the run loop's step hints). With no delay and no loss the inboxes are exactly the
-    ideal network's.
+    State per link: the entry held, the last count sent on it and the Gilbert-Elliott
+    state; and every packet in flight, however many (abstract state). A per-step update
+    records what was sent since the last step and delivers what has arrived; a witness
+    on the next arrival ends a step there (output `next_delivery`, for the run loop's step
+    hints). With neither delay nor jitter a packet that is not lost is in the inbox at
+    once, as on the ideal network.
     """
 
-    def __init__(self, graph: CommunicationGraph, *, delay: float = 0.0, jitter: float = 0.0,
-                 loss: float = 0.0, burst=None, seed: int = 0):
+    def __init__(self, graph, groups: list[Group], *, offset: float, delay: float = 0.0,
+                 jitter: float = 0.0, loss: float = 0.0, burst=None, seed: int = 0):
         super().__init__()
+        self._offset = float(offset)
         self._delay, self._jitter, self._loss, self._burst, self._seed = \
-            delay, jitter, loss, burst, seed
-        self._senders = [self.DeclareVectorInputPort(f"uav{j}_packet", PACKET_SIZE)
-                         for j in range(1, graph.n + 1)]
-        self._links = [(j, i) for i in range(1, graph.n + 1) for j in graph.neighbours(i)]
-        n_links = len(self._links)
-        self._held = self.DeclareDiscreteState(PACKET_SIZE * n_links)
+            delay, jitter, loss, burst_key(burst), seed
+        self._instant = delay == 0.0 and jitter == 0.0
+        self._senders = _Senders(self, groups)
+        links = TeamLinks.of(graph)
+        self._link_sender, self._link_receiver = links.sender, links.receiver
+        n_links = len(links)
+        self._held = self.DeclareDiscreteState(np.zeros(ENTRY_SIZE * n_links))
         self._seen = self.DeclareDiscreteState(n_links)
         self._chain = self.DeclareDiscreteState(n_links)
-        self._pending = self.DeclareDiscreteState(np.tile(
-            np.array([np.inf, 0.0, 0.0, 0.0]), PENDING * n_links))
-        for i in range(1, graph.n + 1):
-            links = [k for k, (_, r) in enumerate(self._links) if r == i]
+        self._flight = self.DeclareAbstractState(AbstractValue.Make(InFlight()))
+        state = {self.discrete_state_ticket(self._held), self.discrete_state_ticket(self._seen),
+                 self.discrete_state_ticket(self._chain), self.abstract_state_ticket(self._flight)}
+        everyone = {port.ticket() for port in self._senders.ports}
+        for g in groups:
             self.DeclareVectorOutputPort(
-                f"uav{i}_inbox", PACKET_SIZE * len(links),
-                lambda context, output, links=links: output.SetFromVector(np.concatenate(
-                    [self._received(context, k) for k in links]) if links else []))
-        self.DeclareVectorOutputPort(
+                f"{g.name}_inbox", ENTRY_SIZE * g.n_links,
+                lambda context, output, g=g: output.SetFromVector(
+                    self._entries(context)[g.links].reshape(-1)),
+                prerequisites_of_calc=state | everyone)
+        # Watched `offset` after the arrival itself, which may be the instant of a timed
+        # event (see broadcaster.OFFSET).
+        next_delivery = self.DeclareVectorOutputPort(
             "next_delivery", 1, lambda context, output: output.SetAtIndex(
-                0, self._next_delivery(context)))
+                0, self._next_delivery(context) + self._offset),
+            prerequisites_of_calc=state | everyone)
         self.DeclarePerStepUnrestrictedUpdateEvent(self._update)
         self._arrival = self.MakeWitnessFunction(
             "packet arrival", WitnessFunctionDirection.kPositiveThenNonPositive,
-            lambda context: min(self._next_delivery(context) - context.get_time(), 1e9),
+            lambda context: min(next_delivery.Eval(context)[0] - context.get_time(), 1e9),
             UnrestrictedUpdateEvent(lambda context, event, state: self._update(context, state)))
 
-    @functools.lru_cache(maxsize=65536)
     def fate(self, sender: int, receiver: int, count: int, chain: int):
         """(lost, delay, chain state after) of packet `count` from `sender` to `receiver`,
-        given the link's Gilbert-Elliott state before it."""
-        u = np.random.default_rng([self._seed, sender, receiver, count]).random(3)
-        if self._burst is None:
-            after, p_loss = 0, self._loss
-        else:
-            b = self._burst
-            after = (1 if u[0] < b.p_good_to_bad else 0) if chain == 0 else \
-                (0 if u[0] < b.p_bad_to_good else 1)
-            p_loss = b.loss_bad if after else b.loss_good
-        return bool(u[1] < p_loss), self._delay + self._jitter * u[2], after
+        given the link's Gilbert-Elliott state before it (`packet_fate`)."""
+        return packet_fate(self._seed, self._loss, self._delay, self._jitter, self._burst,
+                           sender, receiver, count, chain)
 
-    def _current(self, context, k):
-        """The sender's packet on link k if it is newer than anything recorded, with its
-        arrival time (inf if lost)."""
-        j, i = self._links[k]
-        packet = self._senders[j - 1].Eval(context)
-        if packet[2] <= context.get_discrete_state(self._seen).GetAtIndex(k):
-            return None
-        chain = int(context.get_discrete_state(self._chain).GetAtIndex(k))
-        lost, delay, _ = self.fate(j, i, int(packet[2]), chain)
-        return packet, (np.inf if lost else packet[1] + delay)
+    def _unrecorded(self, context):
+        """The links whose sender has a packet the network has not recorded, their
+        packets, and each one's (lost, delay, chain after)."""
+        packets = self._senders.packets(context)[self._link_sender - 1]
+        seen = context.get_discrete_state(self._seen).value()
+        links = np.flatnonzero(packets[:, COUNT] > seen)
+        if np.any(packets[links, COUNT] > seen[links] + 1):
+            raise RuntimeError("the network missed a packet: a UAV broadcast twice between "
+                               "two Simulator steps")
+        chain = context.get_discrete_state(self._chain).value()
+        fates = [self.fate(int(self._link_sender[k]), int(self._link_receiver[k]),
+                           int(packets[k, COUNT]), int(chain[k])) for k in links]
+        return links, packets[links], fates
 
-    def _slots(self, context, k):
-        pending = context.get_discrete_state(self._pending).value()
-        return pending[SLOT * PENDING * k:SLOT * PENDING * (k + 1)].reshape(PENDING, SLOT)
-
-    def _received(self, context, k) -> np.ndarray:
-        t = context.get_time()
-        best = context.get_discrete_state(self._held).value()[PACKET_SIZE * k:PACKET_SIZE * (k + 1)]
-        for slot in self._slots(context, k):
-            if slot[0] <= t and slot[3] > best[2]:
-                best = slot[1:]
-        current = self._current(context, k)
-        if current is not None and current[1] <= t and current[0][2] > best[2]:
-            best = current[0]
-        return np.array(best)
+    def _entries(self, context) -> np.ndarray:
+        """The inbox entries (gamma_k, t_k, k, arrival) of every link."""
+        entries = context.get_discrete_state(self._held).value().reshape(-1, ENTRY_SIZE)
+        if not self._instant:
+            return entries
+        links, packets, fates = self._unrecorded(context)
+        fresh = [m for m, fate in enumerate(fates) if not fate[0]]
+        if not fresh:
+            return entries
+        entries = entries.copy()
+        entries[links[fresh], :PACKET_SIZE] = packets[fresh]
+        entries[links[fresh], PACKET_SIZE] = packets[fresh, T_K]
+        return entries
 
     def _next_delivery(self, context) -> float:
-        t, soonest = context.get_time(), np.inf
-        for k in range(len(self._links)):
-            times = self._slots(context, k)[:, 0]
-            later = times[times > t]
-            if len(later):
-                soonest = min(soonest, later.min())
-            current = self._current(context, k)
-            if current is not None and current[1] > t:
-                soonest = min(soonest, current[1])
-        return soonest
+        soonest = context.get_abstract_state(self._flight).get_value().next_arrival()
+        if self._instant:
+            return soonest
+        _, packets, fates = self._unrecorded(context)
+        arrivals = [p[T_K] + fate[1] for p, fate in zip(packets, fates) if not fate[0]]
+        return min([soonest] + arrivals)
 
     def _update(self, context, state):
+        """Records the packets sent since the last step and delivers what has arrived; does
+        nothing (and so leaves the state, and every output computed from it, as it is)
+        at the steps where there is neither."""
         t = context.get_time()
-        held = state.get_mutable_discrete_state(self._held)
-        seen = state.get_mutable_discrete_state(self._seen)
-        chain = state.get_mutable_discrete_state(self._chain)
-        pending = state.get_mutable_discrete_state(self._pending)
-        slots_all = pending.value().copy().reshape(-1, PENDING, SLOT)
-        for k, (j, i) in enumerate(self._links):
-            slots = slots_all[k]
-            packet = self._senders[j - 1].Eval(context)
-            if packet[2] > seen.GetAtIndex(k):
-                lost, delay, after = self.fate(j, i, int(packet[2]), int(chain.GetAtIndex(k)))
-                seen.SetAtIndex(k, packet[2])
-                chain.SetAtIndex(k, after)
-                if not lost:
-                    free = int(np.argmax(slots[:, 0])) if np.isinf(slots[:, 0]).any() \
-                        else int(np.argmin(slots[:, 3]))
-                    slots[free] = [packet[1] + delay, *packet]
-            box = held.value()[PACKET_SIZE * k:PACKET_SIZE * (k + 1)].copy()
-            for slot in slots:
-                if slot[0] <= t:
-                    if slot[3] > box[2]:
-                        box = slot[1:].copy()
-                    slot[:] = [np.inf, 0.0, 0.0, 0.0]
-            for m in range(PACKET_SIZE):
-                held.SetAtIndex(PACKET_SIZE * k + m, box[m])
-        pending.SetFromVector(slots_all.reshape(-1))
+        links, packets, fates = self._unrecorded(context)
+        flight = context.get_abstract_state(self._flight).get_value()
+        if not len(links) and flight.next_arrival() > t:
+            return EventStatus.DidNothing()
+        if len(links):
+            seen = state.get_mutable_discrete_state(self._seen).get_mutable_value()
+            chain = state.get_mutable_discrete_state(self._chain).get_mutable_value()
+            seen[links] = packets[:, COUNT]
+            chain[links] = [fate[2] for fate in fates]
+            sent = [(p[T_K] + fate[1], k, *p) for k, p, fate in zip(links, packets, fates)
+                    if not fate[0]]
+            if sent:
+                flight = flight.with_sent(np.array(sent, dtype=float))
+        arrived, flight = flight.split(t)
+        if len(arrived):
+            held = state.get_mutable_discrete_state(self._held).get_mutable_value().reshape(
+                -1, ENTRY_SIZE)
+            for arrival, link, gamma_k, t_k, count in arrived:
+                k = int(link)
+                if count > held[k, COUNT]:
+                    held[k] = (gamma_k, t_k, count, arrival)
+        state.get_mutable_abstract_state(self._flight).set_value(flight)
+        return EventStatus.Succeeded()
 
     def DoGetWitnessFunctions(self, context):
         return [self._arrival]

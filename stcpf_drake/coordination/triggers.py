@@ -1,10 +1,11 @@
-"""Triggering thresholds for the sample-and-hold broadcaster, eq. (5) and eq. (14).
+"""Triggering laws of the broadcaster, eq. (5) and beside it, and the Zeno bound (14).
 
-A law maps the absolute time t and the time t_k of the last broadcast to the
-threshold that |e_i| must reach before UAV i broadcasts again (`__call__`)
-and to its time derivative (`rate`). Every law works on floats and on numpy
-arrays alike, so the broadcaster's witness and the analysis of a logged run
-share one definition.
+A threshold law gives, for rows of a group, the threshold that |e_i| must reach before
+UAV i broadcasts again (`__call__`, from the absolute time t and the time t_k of its last
+broadcast) and its first two time derivatives. Laws work on floats and numpy arrays
+alike, so the broadcaster's witness, its foresight and the analysis of a logged run share
+one definition. Every threshold here is convex and non-increasing in t, which is what the
+foresight's bound (`first_crossing`) relies on.
 """
 from __future__ import annotations
 
@@ -14,31 +15,39 @@ import math
 import numpy as np
 
 
-def _exp(x):
-    return math.exp(x) if isinstance(x, float) else np.exp(x)
-
-
 @dataclasses.dataclass(frozen=True)
 class ExponentialThreshold:
     """Eq. (5): alpha / sqrt(l_ii) * exp(-beta s / 2), where the clock s is the
     absolute time t as printed (`restarting=False`, law "as_printed"), or
-    t - t_k, restarted at every broadcast as in eq. (14) (law "restarting_clock")."""
+    t - t_k, restarted at every broadcast as in eq. (14) (law "restarting_clock").
+    `l_ii`: the degree of each row of the group."""
 
     alpha: float
     beta: float
-    l_ii: float
+    l_ii: np.ndarray
     restarting: bool
 
     @property
     def name(self) -> str:
         return "restarting_clock" if self.restarting else "as_printed"
 
-    def __call__(self, t, t_k):
-        s = t - t_k if self.restarting else t
-        return self.alpha / math.sqrt(self.l_ii) * _exp(-0.5 * self.beta * s)
+    def __post_init__(self):
+        object.__setattr__(self, "_scale", self.alpha / np.sqrt(np.asarray(self.l_ii, dtype=float)))
 
-    def rate(self, t, t_k):
-        return -0.5 * self.beta * self(t, t_k)
+    def __call__(self, t, t_k, rows=slice(None)):
+        """The threshold at t for packets sent at t_k; `rows` pick the degrees of an
+        array of them (one UAV's own l_ii needs none)."""
+        s = t - t_k if self.restarting else t
+        scale = self._scale if np.ndim(self._scale) == 0 else self._scale[rows]
+        return scale * np.exp(-0.5 * self.beta * s)
+
+    def rate(self, t, t_k, rows=slice(None)):
+        return -0.5 * self.beta * self(t, t_k, rows)
+
+    def form(self, t_k: float, row: int) -> tuple[float, float, float, float]:
+        """(c0, A, c, o) of the threshold c0 + A exp(-c (t - o)) of one row."""
+        scale = self._scale if np.ndim(self._scale) == 0 else self._scale[row]
+        return 0.0, float(scale), 0.5 * self.beta, float(t_k) if self.restarting else 0.0
 
 
 @dataclasses.dataclass(frozen=True)
@@ -51,11 +60,58 @@ class SeybothThreshold:
     decay: float
     name = "seyboth"
 
-    def __call__(self, t, t_k):
-        return self.c0 + self.c1 * _exp(-self.decay * t)
+    def __call__(self, t, t_k, rows=slice(None)):
+        return self.c0 + self.c1 * np.exp(-self.decay * np.asarray(t, dtype=float))
 
-    def rate(self, t, t_k):
-        return -self.decay * self.c1 * _exp(-self.decay * t)
+    def rate(self, t, t_k, rows=slice(None)):
+        return -self.decay * self.c1 * np.exp(-self.decay * np.asarray(t, dtype=float))
+
+    def form(self, t_k: float, row: int) -> tuple[float, float, float, float]:
+        """(c0, A, c, o) of the threshold c0 + A exp(-c (t - o))."""
+        return float(self.c0), float(self.c1), float(self.decay), 0.0
+
+
+LANDING = 1e-13   # how far past a crossing a foresight lands, relative to max(1, t)
+
+
+def error_at(s, t, e, a, b):
+    """e_i(s) from e_i(t) = e while mu_i = a + b t: de_i/dt = -mu_i (eq. 13)."""
+    return e - (s - t) * (a + 0.5 * b * (s + t))
+
+
+def march(form, s, t, e, a, b, horizon, steps):
+    """Up to `steps` steps towards the first crossing, at or after s, of
+    threshold - |e_i| (one row, floats): e_i(t) = e, mu_i = a + b t, the threshold
+    c0 + A exp(-c (s - o)) with form = (c0, A, c, o). Returns (s, crossed): crossed is
+    True when s lands LANDING (relative) past the crossing, or is inf (none before
+    `horizon`); else no crossing lies before s, a lower bound to go on from.
+
+    The steps cannot pass a crossing. With sigma the sign of e_i at s, e_i quadratic and
+    the threshold convex, w(s + h) >= w(s) - P h - Q h^2, P = sigma de_i/ds - dthr/ds,
+    Q = |b| / 2, while |e_i| + sigma (de_i/ds) h >= 0 (up to where e_i would reach zero);
+    each step goes to the first root of that bound, or to that zero. Near a crossing the
+    steps converge as Newton's would; where one falls below round-off the march moves
+    LANDING on and stops there if w <= 0 (past a mere touch of zero it goes on)."""
+    c0, big_a, c, o = form
+    q = 0.5 * abs(b)
+    for _ in range(steps):
+        if s > horizon:
+            return math.inf, True
+        ex = big_a * math.exp(-c * (s - o))
+        err = e - (s - t) * (a + 0.5 * b * (s + t))
+        slope = -(a + b * s)                                # de_i/ds
+        w = c0 + ex - abs(err)
+        landing = LANDING * max(1.0, abs(s))
+        if w <= 0.0:
+            return s + landing, True
+        directed = slope if err > 0.0 or (err == 0.0 and slope >= 0.0) else -slope
+        p = directed + c * ex
+        disc = math.sqrt(p * p + 4.0 * q * w)
+        h = 2.0 * w / (p + disc) if p + disc > 0.0 else math.inf
+        if directed < 0.0:
+            h = min(h, abs(err) / -directed)
+        s += max(h, landing)
+    return s, False
 
 
 def zeno_bound(*, k: float, alpha: float, beta: float, l_ii: float, n: int,

@@ -1,9 +1,10 @@
-"""The transport's physics in a Diagram: the plant, the cables, the wind and its drag,
-their loggers, the replay, the fault monitor, and the reading of the logged physics."""
+"""The transport's physics in a Diagram: the plant, the cables (which also watch for the
+transport's faults), the wind and its drag, their loggers, the replay, and the reading of
+the logged physics."""
 from __future__ import annotations
 
 import numpy as np
-from pydrake.systems.framework import Diagram, DiagramBuilder, EventStatus
+from pydrake.systems.framework import Diagram, DiagramBuilder
 from pydrake.systems.primitives import Adder, TrajectorySource, VectorLogSink
 
 from .aero import AerodynamicDrag, wind_trajectory
@@ -129,14 +130,3 @@ def collect_physics(scenario, diagram: Diagram, context) -> dict[str, np.ndarray
     out["cable_broken_at"] = np.array(cables.GetOutputPort("broken").Eval(
         cables.GetMyContextFromRoot(context)))
     return out
-
-
-def fault_monitor(scenario, diagram: Diagram, faults: list[str]):
-    """The Simulator monitor of a transport run. The faults (a UAV below
-    transport.min_altitude, a cable past its breaking strain, a non-finite or exploding
-    plant state) are checked by the cables at every plant step, where the plant's state is
-    at hand (`CableSystem._check`), and end the run with what, who and when; the monitor
-    has nothing left to check."""
-    def monitor(root_context):
-        return EventStatus.Succeeded()
-    return monitor
