@@ -32,11 +32,13 @@ def threshold_function(law, alpha=0.5, beta=2.0, c0=0.0, c1=0.5, rate=0.5):
     raise ValueError(law)
 
 
-def solve(start_times, edges, k, duration, thr, grid=1e-3, dwell=0.0, delay=0.0):
+def solve(start_times, edges, k, duration, thr, grid=1e-3, dwell=0.0, delay=0.0,
+          period=None):
     """Returns (events, gamma_final): events[i] is the list of (t, gamma) of UAV i+1.
 
     With `delay` > 0 a packet sent at t_k reaches each neighbour at t_k + delay; the
-    sender uses its own packet at once.
+    sender uses its own packet at once. With `period`, every UAV broadcasts every
+    `period` s from its start instead (thr is then ignored).
     """
     n = len(start_times)
     lap = laplacian(n, edges)
@@ -89,6 +91,11 @@ def solve(start_times, edges, k, duration, thr, grid=1e-3, dwell=0.0, delay=0.0)
         for i in range(n):
             if not started[i]:
                 continue
+            if period is not None:
+                due = t_k[i] + period - t
+                if due < best_tau:
+                    best_tau, best = due, i
+                continue
             taus = np.arange(0.0, horizon + grid, grid)
             taus[-1] = min(taus[-1], horizon)
             e = err[i] - m[i] * taus - 0.5 * b[i] * taus ** 2
@@ -131,3 +138,89 @@ if __name__ == "__main__":
     ev, g = solve([2.0, 4.0, 7.0], [(1, 2), (2, 3)], 0.5, 30.0,
                   threshold_function("restarting_clock"))
     print([len(e) for e in ev], np.round(g, 4))
+
+
+def solve_dynamic(start_times, edges, k, duration, *, sigma, theta, delta, beta, eta0,
+                  dwell=0.0):
+    """Events of the dynamic triggering law of Yi, Liu, Dimarogonas and Johansson (2019):
+    eta_i' = -beta eta_i + delta (sigma q_i - e_i^2) and UAV i broadcasts when
+    eta_i + theta (sigma q_i - e_i^2) reaches 0 (not sooner than `dwell` after its last
+    broadcast), q_i = 1/4 sum_j (gamma-hat_i - gamma-hat_j)^2. Integrated with scipy's
+    solve_ivp (DOP853, tight tolerances) from event to event; after every broadcast, every
+    UAV whose condition then holds broadcasts at the same instant. Returns (events,
+    gamma_final) as `solve`."""
+    from scipy.integrate import solve_ivp
+
+    n = len(start_times)
+    lap = laplacian(n, edges)
+    deg = np.diag(lap).copy()
+    neighbours = [[j for j in range(n) if lap[i, j] < 0] for i in range(n)]
+    g_k, t_k = np.zeros(n), np.zeros(n)
+    sent = np.zeros(n, dtype=bool)
+    started = np.zeros(n, dtype=bool)
+    x = np.concatenate([np.zeros(2 * n), np.full(n, float(eta0))])     # gamma, e, eta
+    events = [[] for _ in range(n)]
+
+    def hats(t):
+        return np.where(sent, g_k + (t - t_k), 0.0)
+
+    def mu_q(t):
+        h = hats(t)
+        mu = -k * (lap @ h)
+        q = np.array([0.25 * sum((h[i] - h[j]) ** 2 for j in neighbours[i]) for i in range(n)])
+        return mu, q
+
+    def rhs(t, y):
+        mu, q = mu_q(t)
+        e, eta = y[n:2 * n], y[2 * n:]
+        return np.concatenate([started * (1 + mu), -(sent * mu),
+                               sent * (-beta * eta + delta * (sigma * q - e * e))])
+
+    def condition(i, t, y):
+        _, q = mu_q(t)
+        w = y[2 * n + i] + theta * (sigma * q[i] - y[n + i] ** 2)
+        return max(w, t_k[i] + dwell - t) if dwell > 0 else w
+
+    def broadcast(i, t):
+        g_k[i], t_k[i], sent[i] = x[i], t, True
+        x[n + i] = 0.0
+        events[i].append((t, x[i]))
+
+    def cascade(t):
+        while True:
+            due = [i for i in range(n) if started[i] and sent[i] and condition(i, t, x) <= 0]
+            if not due:
+                return
+            for i in due:
+                broadcast(i, t)
+
+    t = 0.0
+    for i in range(n):
+        if start_times[i] <= 0.0:
+            started[i] = True
+            broadcast(i, 0.0)
+    cascade(0.0)
+    while t < duration:
+        pending = [s for s in start_times if s > t]
+        stop = min([duration] + pending)
+        watched = [i for i in range(n) if started[i] and sent[i]]
+        triggers = []
+        for i in watched:
+            def w(s, y, i=i):
+                return condition(i, s, y)
+            w.terminal, w.direction = True, -1
+            triggers.append(w)
+        sol = solve_ivp(rhs, (t, stop), x, method="DOP853", rtol=1e-13, atol=1e-15,
+                        events=triggers or None)
+        fired = [i for i, times in zip(watched, sol.t_events or []) if len(times)]
+        x = sol.y[:, -1].copy()
+        t = sol.t[-1]
+        if fired:
+            for i in fired:
+                broadcast(i, t)
+        for i in range(n):
+            if not started[i] and start_times[i] <= t + 1e-15:
+                started[i] = True
+                broadcast(i, t)
+        cascade(t)
+    return events, x[:n]

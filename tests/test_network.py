@@ -80,3 +80,43 @@ def test_a_lossy_run_is_compared_with_the_continuous_protocol_on_the_ideal_netwo
     assert outcome.reference.scenario.coordination.protocol == "continuous"
     assert "continuous_reference" in outcome.summary
     assert (tmp_path / "fig4_gamma.png").exists()
+
+
+@pytest.mark.parametrize("protocol, in_flight", [("periodic", 1), ("periodic", 10),
+                                                 ("periodic", 50), ("self_triggered", 1),
+                                                 ("self_triggered", 10),
+                                                 ("self_triggered", 50)])
+def test_any_number_of_packets_in_flight_matches_an_independent_delayed_solution(
+        protocol, in_flight):
+    """A fixed delay of `in_flight` periods (periodic, 0.02 s) or of `in_flight` times the
+    mean interval between one UAV's broadcasts (self-triggered, a small alpha so that they
+    come often): every packet on every link arrives, however many are on their way, and the
+    events and the final gamma are those of an exact delayed solution."""
+    if protocol == "periodic":
+        extra, thr, period = "coordination: {protocol: periodic, period: 0.02}", None, 0.02
+        delay = in_flight * 0.02
+    else:
+        extra, period = "coordination: {trigger: {alpha: 0.02, beta: 0.5}}", None
+        thr = threshold_function("restarting_clock", alpha=0.02, beta=0.5)
+        delay = in_flight * 0.055           # the mean interval of this team's broadcasts
+    scenario = load_scenario("paper_simulation", data=(
+        f"duration: 12.0\n{extra}\noutput: {{compare_continuous: false}}\n"
+        f"network: {{model: lossy, delay: {delay}}}"))
+    run = simulate(scenario)
+    assert run.status == "completed", run.message
+    exact, gamma = solve([2.0, 4.0, 7.0], [(1, 2), (2, 3)], 0.5, 12.0, thr, delay=delay,
+                         period=period)
+    for got, want in zip(run.broadcasts, exact):
+        want = np.array(want)
+        want = want[want[:, 0] < 12.0 - 1e-12]
+        assert len(got) == len(want)
+        np.testing.assert_allclose(got, want, atol=1e-7)
+    np.testing.assert_allclose(run.final_gamma, gamma, atol=1e-7)
+    log = packet_log(run)
+    deliveries = np.sort(log[:, 6])
+    sent = np.sort(log[:, 3])
+    most = max(np.searchsorted(sent, t, side="right") - np.searchsorted(deliveries, t,
+                                                                           side="right")
+               for t in sent)
+    links = len(scenario.graph().edges) * 2
+    assert most / links >= 0.8 * in_flight        # that many were on their way at once

@@ -191,3 +191,32 @@ def test_a_run_without_visualisation_opens_no_port():
     before = listening_sockets()
     simulate(load_scenario("paper_experiment", data=HANGING))
     assert listening_sockets() == before
+
+
+def test_an_error_inside_a_run_is_a_failed_run_with_everything_saved(tmp_path, capsys,
+                                                                      monkeypatch):
+    """Any system raising in the middle of a run (here the consensus law, at t > 5 s):
+    status `failed` with the message, exit 3, no traceback, and the broadcasts and the log
+    up to then saved."""
+    from stcpf_drake.coordination import ConsensusLaw
+    calc = ConsensusLaw._calc_mu_affine
+
+    def failing(self, context, output):
+        if context.get_time() > 5.0:
+            raise ValueError("a fault injected into the consensus law")
+        calc(self, context, output)
+    monkeypatch.setattr(ConsensusLaw, "_calc_mu_affine", failing)
+    run = simulate(load_scenario("paper_simulation"))
+    assert run.status == "failed" and "a fault injected into the consensus law" in run.message
+    assert 5.0 < run.t_end < 6.0 and run.series["t"][-1] <= run.t_end
+    assert sum(len(b) for b in run.broadcasts) > 3
+    out = tmp_path / "failed"
+    assert main(["run", "paper_simulation", "--out", str(out)]) == 3
+    err = capsys.readouterr().err
+    assert "Traceback" not in err and "a fault injected into the consensus law" in err
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["status"] == "failed" and "injected" in summary["reason"]
+    with open(out / "events.csv") as f:
+        assert len(list(csv.DictReader(f))) == sum(summary["broadcasts"]) > 3
+    series = np.load(out / "timeseries.npz")
+    assert 5.0 < series["t"][-1] < 6.0

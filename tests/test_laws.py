@@ -1,0 +1,126 @@
+"""Every triggering law's events against an independent solution, on random teams and in
+both layouts: the exact event-driven solution of exact_reference.solve for the threshold
+laws and periodic broadcasting, and a solve_ivp one for the dynamic law."""
+import numpy as np
+import pytest
+
+from exact_reference import solve, solve_dynamic, threshold_function
+from stcpf_drake import load_scenario, simulate
+
+
+def random_connected_edges(rng, n):
+    order = rng.permutation(n) + 1
+    edges = {tuple(sorted((int(order[i]), int(order[rng.integers(0, i)])))) for i in range(1, n)}
+    for _ in range(rng.integers(0, n)):
+        i, j = rng.choice(n, 2, replace=False) + 1
+        edges.add((int(min(i, j)), int(max(i, j))))
+    return [list(e) for e in sorted(edges)]
+
+
+def random_team(seed, law, duration=12.0, extra=""):
+    rng = np.random.default_rng(seed)
+    n = int(rng.integers(3, 9))
+    starts = np.round(np.sort(rng.uniform(0.0, 5.0, n)), 3).tolist()
+    return load_scenario(None, data=(
+        f"duration: {duration}\nteam: {{start_times: {starts}, "
+        f"edges: {random_connected_edges(rng, n)}}}\n"
+        f"coordination: {{k: {rng.uniform(0.2, 1.5):.3f}, period: {rng.uniform(0.05, 0.3):.3f}, "
+        f"trigger: {{law: {law}, alpha: {rng.uniform(0.2, 1.0):.3f}, "
+        f"beta: {rng.uniform(0.5, 3.0):.3f}, c0: {rng.uniform(0.005, 0.05):.3f}, "
+        f"c1: {rng.uniform(0.1, 0.8):.3f}, rate: {rng.uniform(0.1, 1.0):.3f}}}}}\n"
+        "output: {compare_continuous: false}\n" + extra))
+
+
+def reference(scenario):
+    c, tr = scenario.coordination, scenario.coordination.trigger
+    if c.protocol == "periodic":
+        return solve(scenario.team.start_times, scenario.team.edges, c.k, scenario.duration,
+                     None, period=c.period)
+    thr = threshold_function(tr.law, alpha=tr.alpha, beta=tr.beta, c0=tr.c0, c1=tr.c1,
+                             rate=tr.rate)
+    return solve(scenario.team.start_times, scenario.team.edges, c.k, scenario.duration, thr,
+                 dwell=tr.dwell)
+
+
+def assert_same_events(run, events, gamma, tol):
+    """Broadcasts and final gamma alike; a broadcast due exactly at the end of the run is
+    not part of it (Drake leaves an event due at the boundary pending)."""
+    for i, (got, want) in enumerate(zip(run.broadcasts, events), start=1):
+        want = np.array(want).reshape(-1, 2)
+        want = want[want[:, 0] < run.scenario.duration - 1e-12]
+        assert len(got) == len(want), f"UAV {i}: {len(got)} broadcasts, reference {len(want)}"
+        np.testing.assert_allclose(got, want, atol=tol, rtol=0, err_msg=f"UAV {i}")
+    np.testing.assert_allclose(run.final_gamma, gamma, atol=tol)
+
+
+# (law, overrides, tolerance): within 1e-10 s at first; late events amplify round-off (1e-10
+# in a packet moves events seconds later by up to ~1e-8). A broadcast held back by a dwell
+# is applied an eighth of an isolation window after its instant (broadcaster.OFFSET), which
+# the neighbours' consensus feels: about 1e-10 in gamma an event, within 1e-6 s by 12 s.
+CASES = [("restarting_clock", {}, 1e-7), ("seyboth", {}, 1e-7),
+         ("as_printed", {"coordination.trigger.dwell": "0.05"}, 1e-6),
+         ("restarting_clock", {"coordination.trigger.dwell": "0.3"}, 1e-6),
+         ("restarting_clock", {"coordination.protocol": "periodic"}, 1e-7)]
+
+
+@pytest.mark.parametrize("layout", ["per_uav", "team"])
+@pytest.mark.parametrize("case", range(len(CASES)))
+def test_each_law_matches_the_exact_solution_on_random_teams(case, layout):
+    law, extra, tol = CASES[case]
+    for seed in (case, case + 10):
+        scenario = load_scenario(None, data=random_team(seed, law).to_yaml(),
+                                 overrides={**extra, "team.layout": layout})
+        assert scenario.n == random_team(seed, law).n
+        run = simulate(scenario)
+        assert run.status == "completed", run.message
+        assert_same_events(run, *reference(scenario), tol=tol)
+
+
+def dynamic_reference(scenario):
+    tr = scenario.coordination.trigger
+    return solve_dynamic(scenario.team.start_times, scenario.team.edges, scenario.coordination.k,
+                         scenario.duration, sigma=tr.sigma, theta=tr.theta, delta=tr.delta,
+                         beta=tr.beta, eta0=tr.eta0, dwell=tr.dwell)
+
+
+# eta_i is integrated numerically: its events are as accurate as the integrator allows.
+DYNAMIC = "simulator: {integration_scheme: runge_kutta5, accuracy: 1.0e-10}\n"
+
+
+@pytest.mark.parametrize("layout", ["per_uav", "team"])
+def test_dynamic_law_matches_an_independent_solution_and_fires_with_its_neighbour(layout):
+    """Yi et al. 2019 on the paper's team: 35 / 21 / 29 broadcasts, as a solve_ivp solution
+    of the same law gives; at 8.341 s UAV 2's packet makes UAV 3's condition hold at once,
+    and UAV 3 broadcasts at that same instant."""
+    scenario = load_scenario("paper_simulation", data=(
+        "coordination: {trigger: {law: dynamic}}\noutput: {compare_continuous: false}\n"
+        + DYNAMIC), overrides={"team.layout": layout})
+    events, _ = dynamic_reference(scenario)
+    assert [len(e) for e in events] == [35, 21, 29]
+    scenario.duration = 12.0       # the reference's counts above are for the whole 30 s
+    run = simulate(scenario)
+    uav2, uav3 = run.broadcasts[1][:, 0], run.broadcasts[2][:, 0]
+    together = [t for t in uav2 if 8.3 < t < 8.4]
+    assert len(together) == 1 and np.any(uav3 == together[0])
+    want = [t for t, _ in events[2] if 8.3 < t < 8.4]
+    assert abs(together[0] - want[0]) < 1e-7
+    for got, ref in zip(run.broadcasts, events):
+        ref = np.array(ref)[:, 0]
+        ref = ref[ref < 12.0]
+        assert len(got) == len(ref)
+        np.testing.assert_allclose(got[:, 0], ref, atol=1e-6)
+
+
+@pytest.mark.parametrize("seed", range(2))
+def test_dynamic_law_matches_an_independent_solution_on_random_teams(seed):
+    base = random_team(seed, "dynamic", duration=8.0)
+    scenario = load_scenario(None, data=base.to_yaml(), overrides={
+        "team.layout": "team", "simulator.integration_scheme": "runge_kutta5",
+        "simulator.accuracy": "1.0e-10"})
+    assert scenario.n == base.n
+    run = simulate(scenario)
+    events, gamma = dynamic_reference(scenario)
+    assert [len(b) for b in run.broadcasts] == [len(e) for e in events]
+    for got, want in zip(run.broadcasts, events):
+        np.testing.assert_allclose(got[:, 0], np.array(want)[:, 0], atol=1e-6)
+    np.testing.assert_allclose(run.final_gamma, gamma, atol=1e-6)

@@ -1,0 +1,88 @@
+"""The two layouts of the same Diagram, one sub-diagram per UAV or one for the team,
+give the same events; and both give the exact solution's."""
+import numpy as np
+import pytest
+
+from exact_reference import solve, threshold_function
+from stcpf_drake import ScenarioError, load_scenario, simulate
+
+
+def team(seed: int, size: int, extra: dict | None = None, duration: float = 10.0):
+    rng = np.random.default_rng(seed)
+    return load_scenario("paper_simulation", data=(
+        f"duration: {duration}\nteam: {{generate: {{size: {size}, graph: random_geometric, "
+        f"radius: {rng.uniform(0.45, 0.6):.3f}, seed: {seed}, "
+        f"start_spread: {min(4.0, duration - 1.0)}}}}}\n"
+        "output: {compare_continuous: false, log_period: 0.1}\n"), overrides=extra)
+
+
+def both(scenario):
+    runs = {}
+    for layout in ("per_uav", "team"):
+        variant = load_scenario(None, data=scenario.to_yaml(),
+                                overrides={"team.layout": layout})
+        assert variant.n == scenario.n and variant.team.layout == layout
+        runs[layout] = simulate(variant)
+        assert runs[layout].status == "completed", runs[layout].message
+    return runs["per_uav"], runs["team"]
+
+
+def assert_same(a, b, tol=1e-9):
+    for i, (x, y) in enumerate(zip(a.broadcasts, b.broadcasts), start=1):
+        assert len(x) == len(y), f"UAV {i}: {len(x)} against {len(y)} broadcasts"
+        np.testing.assert_allclose(x, y, atol=tol, rtol=0, err_msg=f"UAV {i}")
+    np.testing.assert_allclose(a.final_gamma, b.final_gamma, atol=tol)
+
+
+VARIANTS = {
+    "ideal": {},
+    "lossy": {"network.model": "lossy", "network.delay": "0.1", "network.jitter": "0.05",
+              "network.loss": "0.2", "network.seed": "3"},
+    "dwell": {"coordination.trigger.law": "as_printed", "coordination.trigger.dwell": "0.05"},
+    "dynamic": {"coordination.trigger.law": "dynamic"},
+}
+
+
+@pytest.mark.parametrize("variant", sorted(VARIANTS))
+@pytest.mark.parametrize("size, seed", [(8, 1), (14, 2), (30, 3)])
+def test_both_layouts_give_the_same_events(variant, size, seed):
+    if variant == "dynamic" and size > 14:
+        pytest.skip("the dynamic law's witnesses are watched at every step: slow at 30")
+    per_uav, team_layout = both(team(seed, size, VARIANTS[variant],
+                                     duration=5.0 if size < 30 else 3.0))
+    assert_same(per_uav, team_layout)
+
+
+@pytest.mark.parametrize("size, seed", [(5, 4), (9, 5), (12, 6)])
+def test_both_layouts_give_the_exact_events(size, seed):
+    scenario = team(seed, size)
+    tr = scenario.coordination.trigger
+    events, gamma = solve(scenario.team.start_times, scenario.team.edges,
+                          scenario.coordination.k, scenario.duration,
+                          threshold_function(tr.law, alpha=tr.alpha, beta=tr.beta))
+    for run in both(scenario):
+        for got, want in zip(run.broadcasts, events):
+            want = np.array(want)
+            assert len(got) == len(want)
+            np.testing.assert_allclose(got, want, atol=1e-9, rtol=0)
+        np.testing.assert_allclose(run.final_gamma, gamma, atol=1e-9)
+
+
+@pytest.mark.slow
+def test_a_hundred_uavs_broadcast_alike_in_both_layouts():
+    """A ring of 100 UAVs over 10 s: the same broadcast counts in both layouts."""
+    scenario = load_scenario("paper_simulation", data=(
+        "duration: 10.0\nteam: {generate: {size: 100, graph: ring, seed: 25}}\n"
+        "output: {compare_continuous: false, log_period: 0.1}\n"
+        "simulator: {integration_scheme: runge_kutta2}"))
+    per_uav, team_layout = both(scenario)
+    assert [len(b) for b in per_uav.broadcasts] == [len(b) for b in team_layout.broadcasts]
+
+
+def test_what_a_layout_cannot_do_is_refused():
+    with pytest.raises(ScenarioError, match="team.layout"):
+        load_scenario("paper_experiment", overrides={"team.layout": "team"})
+    with pytest.raises(ScenarioError, match="team.layout"):
+        load_scenario("paper_simulation", overrides={"team.layout": "teams"})
+    with pytest.raises(ScenarioError, match="output.log_period"):
+        load_scenario("paper_simulation", data="team: {generate: {size: 200, graph: ring}}")
