@@ -16,7 +16,7 @@ from pydrake.systems.framework import (BasicVector, EventStatus, LeafSystem,
 from .consensus import mu_integral
 from .group import Group
 from .packet import ARRIVAL, COUNT, ENTRY_SIZE, GAMMA_K, PACKET_SIZE, T_K, estimate
-from .triggers import LANDING, error_at, march
+from .triggers import LANDING, error_at, march, threshold_and_rate
 
 ACTIVE_MARGIN = 1e-3     # s: a witness is watched this close to the team's next broadcast
 # A broadcast at an instant known in advance is watched as the witness
@@ -154,25 +154,23 @@ class SampleAndHold(LeafSystem):
         Simulator's isolation window): the packet is dated there, with gamma_i(t_k) found
         back from now (mu_i is affine over the window), so e_i now is -integral of mu_i
         from t_k. A UAV's first packet is (0, t_start, 1) (t_1 = t_start, eq. 2)."""
-        rows = np.asarray(rows, dtype=int)
-        rows = rows[~self._silenced(context)[rows]]
-        if not len(rows):
+        silent = context.get_discrete_state(self._silent).value()
+        rows = [int(row) for row in rows if not silent[row]]
+        if not rows:
             return rows
         t = context.get_time()
-        t_k = np.broadcast_to(np.asarray(t_k, dtype=float), rows.shape)
-        mu = self._mu_rows(context)[rows]
-        back = mu_integral(mu[:, 0], mu[:, 1], t_k, t)
-        table = self._packet_table(context)
-        first = table[rows, COUNT] == 0.0
-        gamma_k = np.where(first, 0.0, self._gamma.Eval(context)[rows] - (t - t_k) - back)
+        mu, gamma = self._mu.Eval(context), self._gamma.Eval(context)
+        table = context.get_discrete_state(self._packets).value()
+        counts = table[COUNT::PACKET_SIZE].copy()
         packets = state.get_mutable_discrete_state(self._packets).get_mutable_value()
         errors = state.get_mutable_continuous_state().get_mutable_vector()
         record = context.get_abstract_state(self._record).get_value()
-        counts = table[:, COUNT].copy()
-        for row, when, value, drift in zip(rows, t_k, gamma_k, back):
+        for row, when in zip(rows, np.broadcast_to(t_k, (len(rows),)).tolist()):
+            back = mu_integral(mu[2 * row], mu[2 * row + 1], when, t)
+            value = 0.0 if counts[row] == 0.0 else gamma[row] - (t - when) - back
             packets[PACKET_SIZE * row:PACKET_SIZE * (row + 1)] = (value, when, counts[row] + 1)
-            errors.SetAtIndex(int(row), -drift)
-            record = record.appended(int(row), counts, when, value)
+            errors.SetAtIndex(row, -back)
+            record = record.appended(row, counts, when, value)
             counts[row] += 1
         state.get_mutable_abstract_state(self._record).set_value(record)
         return rows
@@ -203,9 +201,10 @@ class ForesightTable:
         self.dated = np.full(n, np.nan)
         self.exact = np.ones(n, dtype=bool)
         self.march = [None] * n        # (form, t, e, a, b) of a row being marched
+        self.soonest = np.inf          # the earliest exact time, once refined
 
     def earliest(self) -> float:
-        return float(np.min(self.time[self.exact], initial=np.inf))
+        return self.soonest
 
     def set(self, row: int, time: float, dated: float = np.nan, exact: bool = True,
             march_state=None):
@@ -216,8 +215,8 @@ class ForesightTable:
         """Marches every row that is not exact and could be within ACTIVE_MARGIN of the
         earliest exact one until it is exact or too late to matter."""
         while True:
-            limit = self.earliest() + ACTIVE_MARGIN
-            behind = np.flatnonzero(~self.exact & (self.time <= limit))
+            self.soonest = float(np.min(self.time, where=self.exact, initial=np.inf))
+            behind = np.flatnonzero(~self.exact & (self.time <= self.soonest + ACTIVE_MARGIN))
             if not len(behind):
                 return
             for row in behind:
@@ -324,39 +323,45 @@ class TriggeredBroadcaster(SampleAndHold):
 
     # -- the witness w_i and the instant it crossed zero --------------------------------
 
-    def _gaps(self, context, rows) -> np.ndarray:
-        """w_i at now for `rows`, which are due (so foreseen exactly); max(w_i, t_k +
-        dwell - t) holds for every row, since t_k - t <= 0 where there is no dwell."""
-        t = context.get_time()
-        foresight = self._foresight.Eval(context)
-        w = foresight.time[rows] - t
-        crossing = np.isnan(foresight.dated[rows])
-        if crossing.any():
-            rows = rows[crossing]
-            t_k = self._packet_table(context)[rows, T_K]
-            w[crossing] = np.maximum(self._law_gap(context, rows, t, t_k),
-                                     t_k + self._dwells(context)[rows] - t)
-        return w
-
-    def _law_gap(self, context, rows, t, t_k) -> np.ndarray:
-        return self._law.gap(t, t_k, self._errors(context)[rows], rows)
+    def _gaps(self, context) -> list[float]:
+        """w_i now for the UAVs that are due (so foreseen exactly), in `Watch.gaps`'s
+        order."""
+        return self._watch.Eval(context).gaps(context.get_time(), self._errors(context))
 
     def _crossings(self, context, rows) -> np.ndarray:
         """Where each of `rows`' witness crossed zero, at most now: the instant known in
         advance, or the law's own dating (the root of w_i's tangent), not before the end
         of a dwell."""
         t = context.get_time()
-        out = np.array(self._foresight.Eval(context).dated[rows])
-        crossing = np.isnan(out)
-        if crossing.any():
-            rows = rows[crossing]
-            out[crossing] = self._crossings_now(context, rows, t,
-                                                self._packet_table(context)[rows, T_K])
-        return np.minimum(out, t)
+        dated = self._foresight.Eval(context).dated
+        table = context.get_discrete_state(self._packets).value()
+        dwells = self._dwells(context)
+        errors, mu = self._errors(context), self._mu.Eval(context)
+        out = []
+        for row in rows.tolist():
+            when = dated[row]
+            if when != when:                      # NaN: a crossing of the law's witness
+                t_k = table[PACKET_SIZE * row + T_K]
+                when = max(self._crossing_row(context, row, t, t_k, errors[row], mu[2 * row],
+                                              mu[2 * row + 1]), t_k + dwells[row])
+            out.append(min(when, t))
+        return np.array(out)
 
-    def _law_crossing(self, context, rows, t, t_k) -> np.ndarray:
-        mu = self._mu_rows(context)[rows]
-        return self._law.crossing(t, t_k, self._errors(context)[rows], mu[:, 0], mu[:, 1], rows)
+    # The law's witness of one row, from e_i = e now (and mu_i = a + b t): its value, where
+    # it crossed zero (the root of its tangent), whether it holds at a later time, and the
+    # foresight of its next crossing. The dynamic law has its own.
+
+    def _gap_row(self, context, row, t, t_k, e) -> float:
+        return self._law.gap_row(row, t, t_k, e)
+
+    def _crossing_row(self, context, row, t, t_k, e, a, b) -> float:
+        return self._law.crossing_row(row, t, t_k, e, a, b)
+
+    def _met_at_row(self, context, row, when, t, t_k, e, a, b) -> bool:
+        return self._law.gap_row(row, when, t_k, error_at(when, t, e, a, b)) <= 0.0
+
+    def _law_foresee(self, context, row, t, t_k, e, a, b, begin):
+        return self._law.foresee(row, t, t_k, e, a, b, begin, self._horizon)
 
     # -- foresight ------------------------------------------------------------------------
 
@@ -384,88 +389,70 @@ class TriggeredBroadcaster(SampleAndHold):
         condition true) is due now: sent `offset` later, dated where its witness crossed.
         One whose crossing is older than LATE windows was missed: an error."""
         t = context.get_time()
-        table = self._packet_table(context)[rows]
-        t_k, started = table[:, T_K], table[:, COUNT] > 0.0
-        silent = self._silenced(context)[rows]
-        expiry = t_k + self._dwells(context)[rows]
-        pending = started & ~silent & (expiry > t)
-        live = started & ~silent & ~pending
-        holds = np.zeros(len(rows), dtype=bool)
-        holds[live] = self._law_gap(context, rows[live], t, t_k[live]) <= 0.0
-        met = np.zeros(len(rows), dtype=bool)
-        met[pending] = self._met_at(context, rows[pending], expiry[pending], t_k[pending])
-        dated = np.full(len(rows), np.nan)
-        if holds.any():
-            dated[holds] = self._crossings_now(context, rows[holds], t, t_k[holds])
-            late = np.flatnonzero(holds & (dated < t - LATE * self._isolation))
-            if len(late):
-                row = rows[late[0]]
-                raise MissedBroadcast(
-                    f"UAV {self._group.uavs[row]}: its trigger crossed at t = "
-                    f"{dated[late[0]]:.9f} s and was found still unsent at t = {t:.9f} s")
-        for k, row in enumerate(rows):
-            if silent[k]:
+        table = context.get_discrete_state(self._packets).value()
+        silent = context.get_discrete_state(self._silent).value()
+        dwells, errors, mu = self._dwells(context), self._errors(context), self._mu.Eval(context)
+        for row in rows.tolist():
+            if silent[row]:
                 foresight.set(row, np.inf)
-            elif not started[k]:
-                foresight.set(row, max(self._starts[row], t) + self._offset,
-                              dated=self._starts[row])
-            elif met[k]:                 # met already: sent when the dwell ends
-                foresight.set(row, expiry[k] + self._offset, dated=expiry[k])
-            elif holds[k]:
-                foresight.set(row, t + self._offset, dated=dated[k])
-            else:
-                time, instant, exact, state = self._law_foresee(
-                    context, row, t, t_k[k], max(t, expiry[k]))
-                foresight.set(row, time if np.isnan(instant) else time + self._offset,
-                              instant, exact, state)
-
-    def _met_at(self, context, rows, when, t_k) -> np.ndarray:
-        """Whether the law's condition holds at the later times `when` (a dwell's end) for
-        `rows`, foreseen from now."""
-        t = context.get_time()
-        mu, e = self._mu_rows(context)[rows], self._errors(context)[rows]
-        return np.array([self._law.gap_at(s, t, tk, ek, a, b, row) <= 0.0 for s, tk, ek, (a, b), row
-                         in zip(when, t_k, e, mu, rows)], dtype=bool)
-
-    def _crossings_now(self, context, rows, t, t_k) -> np.ndarray:
-        """Where the witness of `rows`, whose condition holds now, crossed zero."""
-        return np.maximum(self._law_crossing(context, rows, t, t_k),
-                          t_k + self._dwells(context)[rows])
-
-    def _law_foresee(self, context, row, t, t_k, begin):
-        mu = self._mu_rows(context)[row]
-        return self._law.foresee(row, t, t_k, self._errors(context)[row], mu[0], mu[1], begin,
-                                 self._horizon)
+                continue
+            if table[PACKET_SIZE * row + COUNT] == 0.0:
+                start = self._starts[row]
+                foresight.set(row, max(start, t) + self._offset, dated=start)
+                continue
+            t_k, e = table[PACKET_SIZE * row + T_K], errors[row]
+            a, b = mu[2 * row], mu[2 * row + 1]
+            expiry = t_k + dwells[row]
+            if expiry > t:
+                if self._met_at_row(context, row, expiry, t, t_k, e, a, b):
+                    foresight.set(row, expiry + self._offset, dated=expiry)   # at its end
+                    continue
+            elif self._gap_row(context, row, t, t_k, e) <= 0.0:               # holds now
+                dated = max(self._crossing_row(context, row, t, t_k, e, a, b), expiry)
+                if dated < t - LATE * self._isolation:
+                    raise MissedBroadcast(
+                        f"UAV {self._group.uavs[row]}: its trigger crossed at t = "
+                        f"{dated:.9f} s and was found still unsent at t = {t:.9f} s")
+                foresight.set(row, t + self._offset, dated=dated)
+                continue
+            time, instant, exact, state = self._law_foresee(context, row, t, t_k, e, a, b,
+                                                            max(t, expiry))
+            foresight.set(row, time if instant != instant else time + self._offset,
+                          instant, exact, state)
 
     # -- events ---------------------------------------------------------------------------
 
     def _watch_prerequisites(self) -> set:
-        return set()
+        return {self.discrete_state_ticket(self._packets), self.discrete_state_ticket(self._guard)}
 
-    def _calc_watch(self, context):
-        """(the rows that are due, the time before which none of them can broadcast)."""
+    def _law_forms(self, t_k, rows):
+        """The law's threshold c0 + A exp(-c (t - o)) as (c0, A, c, o), one form per row."""
+        return [self._law.threshold.form(tk, row) for tk, row in zip(t_k.tolist(), rows.tolist())]
+
+    def _calc_watch(self, context) -> "Watch":
         foresight = self._foresight.Eval(context)
         limit = self._team_next.Eval(context)[0] + ACTIVE_MARGIN
         rows = np.flatnonzero(foresight.exact & (foresight.time <= limit))
-        start = float(np.min(foresight.time[rows])) - self._isolation if len(rows) else np.inf
-        return rows, start
+        table = self._packet_table(context)
+        return Watch(rows, foresight.time[rows], foresight.dated[rows], table[rows, T_K],
+                     self._dwells(context)[rows], self._isolation, self._law_forms)
 
     def _due(self, context) -> np.ndarray:
-        return self._watch.Eval(context)[0]
+        return self._watch.Eval(context).rows
 
     def _witness(self, context) -> float:
         """min of w_i over the UAVs that are due; before any of them can cross (their
         foresights are exact), the time left until then, which spares evaluating them
         all along the steps that lead up to a broadcast."""
-        rows, start = self._watch.Eval(context)
-        if not len(rows):
+        watch = self._watch.Eval(context)
+        if not len(watch.rows):
             return 1.0
-        ahead = start - context.get_time()
-        return ahead if ahead > 0.0 else float(np.min(self._gaps(context, rows)))
+        t = context.get_time()
+        ahead = watch.start - t
+        return ahead if ahead > 0.0 else min(watch.gaps(t, self._errors(context)))
 
     def _on_trigger(self, context, event, state):
-        rows = self._due(context)
-        rows = rows[self._gaps(context, rows) <= 0.0]
+        rows = self._watch.Eval(context).order[np.array(self._gaps(context)) <= 0.0]
         if not len(rows):
             return EventStatus.DidNothing()
         sent = self._send(context, state, rows, self._crossings(context, rows))
@@ -501,12 +488,40 @@ class TriggeredBroadcaster(SampleAndHold):
         return EventStatus.Succeeded()
 
     def _active(self, context) -> bool:
-        return self._foresight.Eval(context).earliest() <= \
+        return self._foresight.Eval(context).soonest <= \
             self._team_next.Eval(context)[0] + ACTIVE_MARGIN
 
     def DoGetWitnessFunctions(self, context):
         # Asked of every group after every event.
         return [self._trigger] if self._active(context) else []
+
+
+class Watch:
+    """The UAVs of a group that are due (`rows`), as the witness needs them: the time
+    before which none of them can broadcast (`start`), the foreseen times of those watched
+    at an instant known in advance (`timed`, as `time - t`), and of the others, which
+    cross the law's witness (`crossing`), each (row, the threshold's form, the end of its
+    dwell). Plain floats: a witness is evaluated many times an event, for a few UAVs."""
+
+    def __init__(self, rows, time, dated, t_k, dwell, isolation, forms):
+        self.rows = rows
+        self.start = float(time.min()) - isolation if len(rows) else np.inf
+        known = ~np.isnan(dated)
+        self.timed = time[known].tolist()
+        crossing = np.flatnonzero(~known)
+        self.crossing_rows = rows[crossing]
+        self.order = np.concatenate([rows[known], self.crossing_rows])   # as `gaps` gives
+        self.crossing = list(zip(self.crossing_rows.tolist(),
+                                 forms(t_k[crossing], self.crossing_rows),
+                                 (t_k + dwell)[crossing].tolist())) if len(crossing) else []
+
+    def gaps(self, t, errors) -> list[float]:
+        """w_i at t of every row that is due, timed ones first, then those that cross;
+        `errors`: the group's e_i now."""
+        out = [time - t for time in self.timed]
+        for row, form, end in self.crossing:
+            out.append(max(threshold_and_rate(form, t)[0] - abs(errors[row]), end - t))
+        return out
 
 
 class ThresholdTrigger:
@@ -515,20 +530,16 @@ class ThresholdTrigger:
     def __init__(self, threshold):
         self.threshold = threshold
 
-    def gap(self, t, t_k, e, rows):
-        return self.threshold(t, t_k, rows) - np.abs(e)
+    def gap_row(self, row, t, t_k, e) -> float:
+        """threshold - |e_i| of one row at t."""
+        return threshold_and_rate(self.threshold.form(t_k, row), t)[0] - abs(e)
 
-    def gap_at(self, s, t, t_k, e, a, b, row) -> float:
-        """w of one row at a later time s, from e_i(t) = e and mu_i = a + b t."""
-        return float(self.threshold(s, t_k, row)) - abs(error_at(s, t, e, a, b))
-
-    def crossing(self, t, t_k, e, a, b, rows):
-        """The root of w's tangent at t, within [t_k, t]."""
-        w = self.gap(t, t_k, e, rows)
-        slope = self.threshold.rate(t, t_k, rows) + np.sign(e) * (a + b * t)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            root = np.where(slope < 0.0, t - w / slope, t)
-        return np.clip(root, t_k, t)
+    def crossing_row(self, row, t, t_k, e, a, b) -> float:
+        """The root of w's tangent at t, within [t_k, t] (de_i/dt = -(a + b t))."""
+        thr, rate = threshold_and_rate(self.threshold.form(t_k, row), t)
+        w = thr - abs(e)
+        slope = rate + math.copysign(1.0, e) * (a + b * t)
+        return min(max(t - w / slope, t_k), t) if slope < 0.0 else t
 
     def foresee(self, row, t, t_k, e, a, b, begin, horizon):
         """(time, dated, exact, march state) of one row: one step of the march from
@@ -539,7 +550,8 @@ class ThresholdTrigger:
 
 
 class PeriodicTrigger:
-    """Broadcast every `period` s from t_start on (the 10 Hz baseline)."""
+    """Broadcast every `period` s from t_start on (the 10 Hz baseline): every broadcast is
+    at an instant known in advance, so none crosses a law's witness."""
 
     def __init__(self, period: float):
         self.period = float(period)
@@ -547,13 +559,10 @@ class PeriodicTrigger:
     def threshold(self, t, t_k, rows=slice(None)):
         return np.full(np.shape(t), np.nan)
 
-    def gap(self, t, t_k, e, rows):
+    def gap_row(self, row, t, t_k, e) -> float:
         return t_k + self.period - t
 
-    def gap_at(self, s, t, t_k, e, a, b, row) -> float:
-        return t_k + self.period - s
-
-    def crossing(self, t, t_k, e, a, b, rows):
+    def crossing_row(self, row, t, t_k, e, a, b) -> float:
         return t_k + self.period
 
     def foresee(self, row, t, t_k, e, a, b, begin, horizon):
@@ -616,25 +625,26 @@ class DynamicTriggeredBroadcaster(TriggeredBroadcaster):
         e = self._errors(context)[rows]
         return self._eta(context)[rows] + self._theta * (self._sigma * q[rows] - e * e)
 
-    def _law_crossing(self, context, rows, t, t_k):
+    def _gap_row(self, context, row, t, t_k, e) -> float:
+        return float(self._law_gap(context, np.array([row]), t, np.array([t_k]))[0])
+
+    def _crossing_row(self, context, row, t, t_k, e, a, b) -> float:
         """The root of the witness's tangent (dq_i/dt = 0 between packets once the
         neighbours have sent, de_i/dt = -mu_i), not before the arrival of the newest
         packet: one that made the condition hold at once dates the broadcast."""
         q, arrival = self._q_and_arrival(context)
-        e, eta = self._errors(context)[rows], self._eta(context)[rows]
-        mu = self._mu_rows(context)[rows]
-        w = self._law_gap(context, rows, t, t_k)
-        slope = -self._beta * eta + self._delta * (self._sigma * q[rows] - e * e) \
-            + 2.0 * self._theta * e * (mu[:, 0] + mu[:, 1] * t)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            root = np.where(slope < 0.0, t - w / slope, t)
-        return np.clip(root, np.maximum(t_k, arrival[rows]), t)
+        eta = self._eta(context)[row]
+        w = eta + self._theta * (self._sigma * q[row] - e * e)
+        slope = -self._beta * eta + self._delta * (self._sigma * q[row] - e * e) \
+            + 2.0 * self._theta * e * (a + b * t)
+        root = t - w / slope if slope < 0.0 else t
+        return min(max(root, t_k, arrival[row]), t)
 
-    def _law_foresee(self, context, row, t, t_k, begin):
+    def _law_foresee(self, context, row, t, t_k, e, a, b, begin):
         return np.inf, np.nan, True, None         # its own crossings are watched, not foreseen
 
-    def _met_at(self, context, rows, when, t_k) -> np.ndarray:
-        return np.zeros(len(rows), dtype=bool)   # eta_i's future is not foreseen
+    def _met_at_row(self, context, row, when, t, t_k, e, a, b) -> bool:
+        return False                              # eta_i's future is not foreseen
 
     def _active(self, context) -> bool:
         return bool(np.any(self._live(context))) or super()._active(context)
@@ -643,12 +653,34 @@ class DynamicTriggeredBroadcaster(TriggeredBroadcaster):
         return (self._packet_table(context)[:, COUNT] > 0.0) & ~self._silenced(context)
 
     def _watch_prerequisites(self) -> set:
-        return {self.discrete_state_ticket(self._packets), self.discrete_state_ticket(self._silent)}
+        return super()._watch_prerequisites() | {self.discrete_state_ticket(self._silent)}
 
-    def _calc_watch(self, context):
+    def _calc_watch(self, context) -> "Watch":
         """Every UAV that has sent and can send is watched, from now."""
-        rows, _ = super()._calc_watch(context)
-        return np.union1d(np.flatnonzero(self._live(context)), rows).astype(int), -np.inf
+        foresight = self._foresight.Eval(context)
+        due = np.flatnonzero(foresight.exact & (foresight.time <= self._team_next.Eval(
+            context)[0] + ACTIVE_MARGIN))
+        rows = np.union1d(np.flatnonzero(self._live(context)), due).astype(int)
+        watch = Watch(rows, foresight.time[rows], foresight.dated[rows],
+                      self._packet_table(context)[rows, T_K], self._dwells(context)[rows],
+                      self._isolation, lambda t_k, rows: [None] * len(rows))
+        watch.start = -np.inf
+        return watch
+
+    def _gaps(self, context) -> list[float]:
+        """Timed rows as `Watch.gaps`; the others by the law's witness (a dwell included)."""
+        watch = self._watch.Eval(context)
+        t = context.get_time()
+        rows = watch.crossing_rows
+        t_k = self._packet_table(context)[rows, T_K]
+        crossing = np.maximum(self._law_gap(context, rows, t, t_k),
+                              t_k + self._dwells(context)[rows] - t)
+        return [time - t for time in watch.timed] + crossing.tolist()
+
+    def _witness(self, context) -> float:
+        gaps = self._gaps(context)
+        return min(gaps) if gaps else 1.0
+
 
     def _rates(self, context, error_rates) -> np.ndarray:
         q, _ = self._q_and_arrival(context)

@@ -43,6 +43,13 @@ class MissionClocks(LeafSystem):
         self.DeclareVectorOutputPort(
             "gamma_rate", n, lambda context, output: output.SetFromVector(self._rate(context)),
             prerequisites_of_calc={self.time_ticket(), self._coefficients.ticket()})
+        # the next start of a UAV still waiting (inf: all have started)
+        self._next_start = self.DeclareCacheEntry(
+            "next start", ValueProducer(
+                allocate=lambda: AbstractValue.Make(0.0),
+                calc=lambda context, value: value.set_value(float(np.min(
+                    self._starts, where=self._waiting(context), initial=np.inf)))),
+            {self.discrete_state_ticket(self._started)})
         self.DeclareInitializationUnrestrictedUpdateEvent(self._start)
         self._start_witness = self.MakeWitnessFunction(
             "eq. (2) start", WitnessFunctionDirection.kPositiveThenNonPositive,
@@ -62,8 +69,7 @@ class MissionClocks(LeafSystem):
         return r[0] + r[1] * context.get_time()
 
     def _time_to_start(self, context) -> float:
-        return float(np.min(self._starts[self._waiting(context)])) + self._offset \
-            - context.get_time()
+        return self._next_start.Eval(context) + self._offset - context.get_time()
 
     def _start(self, context, state):
         t = context.get_time()
@@ -82,4 +88,4 @@ class MissionClocks(LeafSystem):
         derivatives.get_mutable_vector().SetFromVector(self._rate(context))
 
     def DoGetWitnessFunctions(self, context):
-        return [self._start_witness] if self._waiting(context).any() else []
+        return [self._start_witness] if self._next_start.Eval(context) < np.inf else []

@@ -47,13 +47,14 @@ class ConsensusLaw(LeafSystem):
             prerequisites_of_calc={self._own.ticket(), self._inbox.ticket()})
 
     def _calc_mu_affine(self, context, output):
-        own = self._own.Eval(context).reshape(-1, PACKET_SIZE)
-        inbox = self._inbox.Eval(context).reshape(-1, ENTRY_SIZE)
+        own = self._own.Eval(context)
+        inbox = self._inbox.Eval(context)
         # gamma-hat_j(t) = sent_j ((gamma_k - t_k) + t): collect intercepts and slopes.
-        sent = own[:, COUNT] > 0.0
-        heard = inbox[:, COUNT] > 0.0
-        intercept = self._degree * np.where(sent, own[:, GAMMA_K] - own[:, T_K], 0.0) \
-            - np.bincount(self._row, np.where(heard, inbox[:, GAMMA_K] - inbox[:, T_K], 0.0),
-                          self._n)
-        slope = self._degree * sent - np.bincount(self._row, heard, self._n)
-        output.SetFromVector(-self._k * np.column_stack([intercept, slope]).reshape(-1))
+        sent = own[COUNT::PACKET_SIZE] > 0.0
+        heard = inbox[COUNT::ENTRY_SIZE] > 0.0
+        offsets = (inbox[GAMMA_K::ENTRY_SIZE] - inbox[T_K::ENTRY_SIZE]) * heard
+        mu = np.empty(2 * self._n)
+        mu[0::2] = self._degree * (own[GAMMA_K::PACKET_SIZE] - own[T_K::PACKET_SIZE]) * sent \
+            - np.bincount(self._row, offsets, self._n)
+        mu[1::2] = self._degree * sent - np.bincount(self._row, heard, self._n)
+        output.SetFromVector(-self._k * mu)

@@ -50,13 +50,19 @@ class IdealNetwork(LeafSystem):
         super().__init__()
         self._senders = _Senders(self, groups)
         for g in groups:
+            # entry (gamma_k, t_k, k, t_k) of each link from its sender's packet
+            take = (PACKET_SIZE * (g.link_sender - 1)[:, None]
+                    + np.array([0, 1, 2, T_K])).reshape(-1)
             self.DeclareVectorOutputPort(
                 f"{g.name}_inbox", ENTRY_SIZE * g.n_links,
-                lambda context, output, g=g: output.SetFromVector(self._inbox(context, g)),
+                lambda context, output, g=g, take=take: output.SetFromVector(
+                    self._inbox(context, g, take)),
                 prerequisites_of_calc=self._senders.tickets(g.link_sender) or
                 {self.nothing_ticket()})
 
-    def _inbox(self, context, group: Group) -> np.ndarray:
+    def _inbox(self, context, group: Group, take: np.ndarray) -> np.ndarray:
+        if len(self._senders.ports) == 1:             # the team's packets, all in one
+            return self._senders.ports[0].Eval(context)[take]
         packets = self._senders.packets(context, group.link_sender)
         return np.column_stack([packets, packets[:, T_K]]).reshape(-1)
 

@@ -50,6 +50,7 @@ class ExponentialThreshold:
         return 0.0, float(scale), 0.5 * self.beta, float(t_k) if self.restarting else 0.0
 
 
+
 @dataclasses.dataclass(frozen=True)
 class SeybothThreshold:
     """Seyboth et al. 2013 (ref. [18]): c0 + c1 * exp(-decay t), t absolute
@@ -71,7 +72,15 @@ class SeybothThreshold:
         return float(self.c0), float(self.c1), float(self.decay), 0.0
 
 
+
 LANDING = 1e-13   # how far past a crossing a foresight lands, relative to max(1, t)
+
+
+def threshold_and_rate(form, s) -> tuple[float, float]:
+    """The threshold c0 + A exp(-c (s - o)) of form = (c0, A, c, o) at s, and its rate."""
+    c0, big_a, c, o = form
+    ex = big_a * math.exp(-c * (s - o))
+    return c0 + ex, -c * ex
 
 
 def error_at(s, t, e, a, b):
