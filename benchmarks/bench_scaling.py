@@ -1,137 +1,118 @@
-"""Benchmarks of large teams and sweeps.
+"""Benchmark of the coordination layer on large teams, in both layouts.
 
-Prints and rewrites results/scaling.json:
-- the coordination alone for N UAVs on a random geometric graph (radius about the
-  connectivity threshold, starts spread over 5 s; RK2 at a fixed step, exact for the
-  clocks, and the team's log at 10 Hz, as in the bundled `scaling` study): wall time,
-  broadcasts, broadcasts per wall second and the cost per broadcast, for N in --sizes,
-  with the mean neighbourhood size and the cost ratios to the smallest team;
-- the cost of one change of time on each Diagram (`SetTime`, in microseconds), and the
-  Simulator steps and eq. (5) witness evaluations per broadcast;
-- a 64-point sweep (paper_simulation over 8 alpha x 8 beta) with 1 and 2 workers.
+For ring and random geometric teams of N = 3, 10, 30, 100, 300 and 1000 UAVs (the
+coordination alone, paper_simulation's law, starts spread over 5 s, RK2 at a fixed step,
+which is exact for the clocks, and the team's log at 10 Hz, as in the bundled `scaling`
+study), it prints and rewrites results/scaling.json: wall time of the Simulator's run,
+broadcasts, broadcasts per wall second, microseconds per broadcast, Simulator steps per
+broadcast and the run's peak memory (each case runs in a process of its own), in the
+`team` layout; and the `per_uav` layout beside it up to N = 100, with the ratio of their
+costs per broadcast. Random geometric graphs have a radius of 1.6 sqrt(ln(N + 1) / N), about
+the connectivity threshold (the first connected seed from 3 on); the 1000-UAV one runs a
+shorter duration (--short), and so do the per_uav runs of 100 UAVs: the table says so.
 
-    python benchmarks/bench_scaling.py [--sizes 3 10 30 100] [--duration 60]
+    python benchmarks/bench_scaling.py [--sizes 3 10 30 100 300 1000] [--duration 60]
 """
 from __future__ import annotations
 
 import argparse
 import json
 import math
-import tempfile
-import time
+import platform
+import resource
+import subprocess
+import sys
+from importlib.metadata import version
 from pathlib import Path
 
-from stcpf_drake import ScenarioError, build_diagram, load_scenario, simulate
-from stcpf_drake.coordination import SelfTriggeredBroadcaster
-from stcpf_drake.sweep import run_sweep
-
 HERE = Path(__file__).resolve().parent
-SWEEP = """
-base: paper_simulation
-overrides: {output.compare_continuous: false}
-grid:
-  coordination.trigger.alpha: [0.2, 0.3, 0.4, 0.5, 0.6, 0.8, 1.0, 1.2]
-  coordination.trigger.beta: [0.5, 1.0, 1.5, 2.0, 2.5, 3.0, 3.5, 4.0]
-"""
 
 
-def team(n: int, duration: float):
-    """n UAVs on a random geometric graph of radius 1.6 sqrt(ln(n + 1) / n) (about the
-    connectivity threshold), the first connected seed from 3 on."""
+def team(n: int, graph: str, duration: float, layout: str):
+    from stcpf_drake import ScenarioError, load_scenario
     radius = min(1.5, 1.6 * math.sqrt(math.log(n + 1) / n))
     for seed in range(3, 100):
         try:
             return load_scenario("paper_simulation", data=(
-                f"duration: {duration}\nteam: {{generate: {{size: {n}, graph: random_geometric, "
-                f"radius: {radius}, seed: {seed}, start_spread: 5.0}}}}\n"
+                f"duration: {duration}\nteam: {{layout: {layout}, generate: {{size: {n}, "
+                f"graph: {graph}, radius: {radius}, seed: {seed}, start_spread: 5.0}}}}\n"
                 "output: {compare_continuous: false, log_period: 0.1}\n"
                 "simulator: {integration_scheme: runge_kutta2}"))
         except ScenarioError:
-            continue
+            if graph != "random_geometric":
+                raise
     raise RuntimeError(f"no connected random geometric graph of {n} UAVs")
 
 
-def set_time_cost(scenario, calls: int = 200, repeats: int = 5) -> float:
-    """Microseconds per Context.SetTime on the scenario's Diagram (best of `repeats`): every
-    step and integrator stage changes time, and the change reaches every system's context,
-    so this is the part of an event's cost that grows with N whatever the neighbourhood."""
-    context = build_diagram(scenario).CreateDefaultContext()
-    best = math.inf
-    for _ in range(repeats):
-        start = time.perf_counter()
-        for k in range(calls):
-            context.SetTime(1.0 + 1e-3 * k)
-        best = min(best, (time.perf_counter() - start) / calls)
-    return 1e6 * best
+def one(n: int, graph: str, duration: float, layout: str) -> dict:
+    """Runs one case in this process and returns its figures."""
+    from stcpf_drake import simulate
+    scenario = team(n, graph, duration, layout)
+    run = simulate(scenario)
+    events = sum(len(b) for b in run.broadcasts)
+    return {"n": n, "graph": graph, "layout": layout, "duration_s": duration,
+            "mean_degree": 2 * len(scenario.team.edges) / n, "status": run.status,
+            "wall_time_s": run.wall_time, "broadcasts": events,
+            "broadcasts_per_wall_s": events / run.wall_time,
+            "us_per_broadcast": 1e6 * run.wall_time / events,
+            "steps_per_broadcast": run.statistics["simulator_steps"] / events,
+            "peak_memory_mib": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024}
 
 
-class WitnessCount:
-    """Counts the evaluations of the eq. (5) witnesses while in force."""
-
-    def __init__(self):
-        self.calls = 0
-        self._original = SelfTriggeredBroadcaster._witness
-
-    def __enter__(self):
-        original = self._original
-
-        def counted(broadcaster, context):
-            self.calls += 1
-            return original(broadcaster, context)
-        SelfTriggeredBroadcaster._witness = counted
-        return self
-
-    def __exit__(self, *exc):
-        SelfTriggeredBroadcaster._witness = self._original
+def measure(n: int, graph: str, duration: float, layout: str) -> dict:
+    """`one` in a fresh process, so that its peak memory is its own."""
+    done = subprocess.run([sys.executable, __file__, "--one", str(n), graph, str(duration),
+                           layout], capture_output=True, text=True, check=True)
+    return json.loads(done.stdout.strip().splitlines()[-1])
 
 
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--sizes", type=int, nargs="+", default=[3, 10, 30, 100])
+    parser.add_argument("--sizes", type=int, nargs="+", default=[3, 10, 30, 100, 300, 1000])
     parser.add_argument("--duration", type=float, default=60.0)
+    parser.add_argument("--short", type=float, default=10.0,
+                        help="duration of the 1000-UAV random geometric team and of the "
+                             "per_uav runs of 100 UAVs")
+    parser.add_argument("--one", nargs=4, help=argparse.SUPPRESS)
     args = parser.parse_args()
-    results = {"duration_s": args.duration, "teams": []}
-    for n in args.sizes:
-        scenario = team(n, args.duration)
-        set_time_us = set_time_cost(scenario)
-        with WitnessCount() as witnesses:
-            start = time.perf_counter()
-            run = simulate(scenario)
-            wall = time.perf_counter() - start
-        events = sum(len(b) for b in run.broadcasts)
-        degree = 2 * len(scenario.team.edges) / n
-        row = {"n": n, "mean_degree": degree, "wall_time_s": wall, "broadcasts": events,
-               "broadcasts_per_wall_s": events / wall, "ms_per_broadcast": 1000 * wall / events,
-               "status": run.status, "set_time_us": set_time_us,
-               "witness_evaluations_per_broadcast": witnesses.calls / events,
-               "simulator_steps": run.statistics["simulator_steps"],
-               "derivative_evaluations": run.statistics["derivative_evaluations"]}
-        results["teams"].append(row)
-        print(f"N = {n:3d} (mean degree {degree:.1f}): {wall:7.2f} s wall for {args.duration:g} s, "
-              f"{events} broadcasts, {row['broadcasts_per_wall_s']:.0f} per wall s, "
-              f"{row['ms_per_broadcast']:.2f} ms per broadcast, "
-              f"{row['simulator_steps'] / events:.1f} Simulator steps and "
-              f"{witnesses.calls / events:.1f} witness evaluations per broadcast, "
-              f"SetTime {set_time_us:.0f} us", flush=True)
-    with tempfile.TemporaryDirectory() as folder:
-        path = Path(folder) / "sweep.yaml"
-        path.write_text(SWEEP)
-        sweeps = {}
-        for workers in (1, 2):
-            start = time.perf_counter()
-            run_sweep(path, Path(folder) / f"w{workers}", workers=workers,
-                      stream=open("/dev/null", "w"))
-            sweeps[workers] = time.perf_counter() - start
-    results["sweep_64"] = {"workers_1_s": sweeps[1], "workers_2_s": sweeps[2],
-                           "speedup": sweeps[1] / sweeps[2]}
-    print(f"64-point sweep: {sweeps[1]:.1f} s with 1 worker, {sweeps[2]:.1f} s with 2 "
-          f"({sweeps[1] / sweeps[2]:.2f}x)")
-    first, last = results["teams"][0], results["teams"][-1]
-    print(f"cost per broadcast grows {last['ms_per_broadcast'] / first['ms_per_broadcast']:.1f}x "
-          f"from N = {first['n']} to N = {last['n']}; the mean degree grows "
-          f"{last['mean_degree'] / first['mean_degree']:.1f}x")
+    if args.one:
+        n, graph, duration, layout = args.one
+        print(json.dumps(one(int(n), graph, float(duration), layout)))
+        return
+    rows = []
+    header = (f"{'graph':>16} {'N':>5} {'layout':>8} {'sim s':>6} {'wall s':>8} "
+              f"{'broadcasts':>10} {'per wall s':>10} {'us each':>8} {'steps each':>10} "
+              f"{'peak MiB':>8} {'per_uav / team':>14}")
+    print(header)
+    for graph in ("ring", "random_geometric"):
+        for n in args.sizes:
+            short = graph == "random_geometric" and n >= 1000
+            duration = args.short if short else args.duration
+            cases = [measure(n, graph, duration, "team")]
+            if n <= 100:
+                cases.append(measure(n, graph, args.short if n >= 100 else args.duration,
+                                     "per_uav"))
+            ratio = cases[1]["us_per_broadcast"] / cases[0]["us_per_broadcast"] \
+                if len(cases) > 1 else None
+            cases[0]["per_uav_over_team"] = ratio
+            for case in cases:
+                rows.append(case)
+                shown = f"{ratio:.2f}" if case is cases[0] and ratio else ""
+                print(f"{graph:>16} {n:5d} {case['layout']:>8} {case['duration_s']:6g} "
+                      f"{case['wall_time_s']:8.2f} {case['broadcasts']:10d} "
+                      f"{case['broadcasts_per_wall_s']:10.0f} {case['us_per_broadcast']:8.0f} "
+                      f"{case['steps_per_broadcast']:10.2f} {case['peak_memory_mib']:8.0f} "
+                      f"{shown:>14}", flush=True)
+    team_rows = [r for r in rows if r["layout"] == "team"]
+    costs = [r["us_per_broadcast"] for r in team_rows]
+    spread = max(costs) / min(costs)
+    print(f"team layout: the cost per broadcast spans {min(costs):.0f} to {max(costs):.0f} us "
+          f"({spread:.2f}x) over sizes and graphs")
     out = HERE / "results" / "scaling.json"
-    out.write_text(json.dumps(results, indent=2) + "\n")
+    out.write_text(json.dumps({
+        "machine": f"{platform.machine()}, {platform.python_version()}",
+        "drake": version("drake"), "duration_s": args.duration, "short_s": args.short,
+        "cases": rows, "team_cost_spread": spread}, indent=2) + "\n")
     print(f"wrote {out.relative_to(HERE.parent)}")
 
 
