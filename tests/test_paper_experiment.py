@@ -75,7 +75,7 @@ def test_table_one_pairs_each_uav_with_the_paper_row_of_its_own_duration(experim
 
 
 @pytest.mark.parametrize("name, overrides", [
-    ("paper_simulation", {"transport.meshcat": "true"}),     # the Section IV team
+    ("paper_simulation", {}),                                 # the Section IV team
     ("paper_experiment", {"duration": "60"}),                # not the whole experiment
     ("paper_experiment", {"team.start_times": "[37.4, 43.5, 49.8]"}),
     ("transport_six", {})])
