@@ -39,9 +39,11 @@ from .physics.assembly import add_physics, collect_physics
 from .scenario import Scenario, validate
 from .telemetry import LogLayout, TelemetryBus
 
-# Teams larger than this run in the `team` layout under `team.layout: auto`: above it,
-# one system per role costs less than one per UAV (benchmarks/bench_scaling.py).
-AUTO_TEAM_SIZE = 8
+# Teams larger than this run in the `team` layout under `team.layout: auto`. The team
+# layout costs less at every size measured (about 3x less a broadcast at N = 3 and 4x at
+# N = 10, benchmarks/bench_scaling.py), so `auto` keeps one sub-diagram per UAV only for
+# teams of the paper's size, whose block diagram (Fig. 1) it draws.
+AUTO_TEAM_SIZE = 3
 # What the team's log holds of each UAV's coordination, and the widths.
 TELEMETRY = {"gamma": 1, "mu_affine": 2, "started": 1, "packets": PACKET_SIZE, "error": 1}
 FIXED_STEP_SCHEMES = ("explicit_euler", "runge_kutta2", "semi_explicit_euler")

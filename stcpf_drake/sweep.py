@@ -18,6 +18,8 @@ A sweep file:
     grid:                              # every combination (or `random`, below)
       network.delay: [0.0, 0.1, 0.3]
       network.loss: [0.0, 0.25, 0.5]
+    # or a list of such grids, whose points are taken in turn:
+    # grid: [{team.generate.size: [3, 10]}, {team.generate.size: [1000], duration: [5.0]}]
     random: {samples: 20, seed: 0, keys: {coordination.k: [0.2, 2.0]}}   # uniform ranges
     workers: 2
     engine: local                      # local | dask
@@ -137,12 +139,16 @@ def load_sweep(path: str | Path) -> dict:
 def points(sweep: dict) -> list[dict[str, object]]:
     """The overlays of a sweep: every grid combination, or the random sample."""
     if "grid" in sweep:
-        grid = sweep["grid"]
-        if not isinstance(grid, dict) or not grid or not all(
-                isinstance(v, list) and v for v in grid.values()):
-            raise ScenarioError("grid: a mapping of scenario keys to non-empty lists of values")
-        keys = list(grid)
-        return [dict(zip(keys, combo)) for combo in itertools.product(*grid.values())]
+        grids = sweep["grid"] if isinstance(sweep["grid"], list) else [sweep["grid"]]
+        out = []
+        for grid in grids:
+            if not isinstance(grid, dict) or not grid or not all(
+                    isinstance(v, list) and v for v in grid.values()):
+                raise ScenarioError("grid: a mapping of scenario keys to non-empty lists of "
+                                    "values, or a list of such mappings (their points in turn)")
+            keys = list(grid)
+            out += [dict(zip(keys, combo)) for combo in itertools.product(*grid.values())]
+        return out
     r = sweep["random"]
     if not isinstance(r, dict) or not isinstance(r.get("keys"), dict):
         raise ScenarioError("random: {samples: N, seed: S, keys: {key: [low, high]}}")
@@ -233,7 +239,7 @@ def table_text(path: str | Path, table: str | Path) -> str:
         if row is None:
             continue
         spread = row["max_disagreement"]
-        lines.append([str(overlay[k]) for k in keys] + [
+        lines.append([str(overlay.get(k, "")) for k in keys] + [
             row["status"], _counts(row), f"{float(spread):.3g}" if spread else "",
             f"{float(row['wall_time_s']):.1f}" if row["wall_time_s"] else ""])
     return aligned(header, lines)

@@ -76,12 +76,27 @@ def test_random_sweeps_are_seeded(tmp_path):
     assert all(0.2 <= p["coordination.k"] <= 2.0 for p in first)
 
 
+def test_a_list_of_grids_takes_each_grid_points_in_turn(tmp_path):
+    path = tmp_path / "s.yaml"
+    path.write_text("base: paper_simulation\noverrides: {output.compare_continuous: false}\n"
+                    "grid:\n  - {duration: [8.0, 9.0], coordination.k: [0.5]}\n"
+                    "  - {duration: [10.0]}\nworkers: 1\n")
+    assert points(load_sweep(path)) == [{"duration": 8.0, "coordination.k": 0.5},
+                                        {"duration": 9.0, "coordination.k": 0.5},
+                                        {"duration": 10.0}]
+    got = rows(run_sweep(path, tmp_path / "out"))
+    assert [(r["duration"], r["coordination.k"]) for r in got] == [
+        ("8.0", "0.5"), ("9.0", "0.5"), ("10.0", "")]
+    assert all(r["status"] == "completed" for r in got)
+
+
 @pytest.mark.parametrize("text, words", [
     ("base: paper_simulation\n", "exactly one of"),
     ("grid: {duration: [1.0]}\n", "base"),
     ("base: paper_simulation\ngrid: {duration: [1.0]}\nengin: dask\n", "unknown keys"),
     ("base: paper_simulation\ngrid: {coordination.k: [-1.0]}\n", "coordination.k"),
     ("base: paper_simulation\ngrid: {coordination.k: []}\n", "non-empty"),
+    ("base: paper_simulation\ngrid: [{duration: [5.0]}, [1.0]]\n", "list of such mappings"),
 ])
 def test_bad_sweeps_are_refused_before_anything_runs(tmp_path, text, words):
     path = tmp_path / "bad.yaml"
