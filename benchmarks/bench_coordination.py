@@ -1,10 +1,12 @@
-"""Benchmark of the coordination layer on the Section IV simulation.
+"""Benchmark of the coordination layer on the Section IV team.
 
-Prints and rewrites results/coordination.json: the median wall time of
-`paper_simulation` (the Simulator's run, and with building the Diagram and
-collecting the logs; with and without step hints), broadcasts per second of
-simulated time and of wall time, and the largest event-time error against the
-exact event-driven solution of tests/exact_reference.py.
+Prints and rewrites results/coordination.json: for `paper_simulation` and `seyboth`
+(its 700 broadcasts; at most 3 repeats), the median wall time (the Simulator's run, and
+with building the Diagram and collecting the logs) with and without step hints (without
+them, `simulate(hints=False)`, a bare `Simulator.AdvanceTo` dates each event by the
+witness isolation alone), broadcasts per second of simulated time and of wall time, and
+the largest event-time error against the exact event-driven solution of
+tests/exact_reference.py.
 
     python benchmarks/bench_coordination.py [--repeats 7]
 """
@@ -33,7 +35,8 @@ def event_time_error(run) -> float:
     s = run.scenario
     tr = s.coordination.trigger
     exact, _ = solve(s.team.start_times, s.team.edges, s.coordination.k, s.duration,
-                     threshold_function(tr.law, alpha=tr.alpha, beta=tr.beta))
+                     threshold_function(tr.law, alpha=tr.alpha, beta=tr.beta, c0=tr.c0,
+                                        c1=tr.c1, rate=tr.rate))
     worst = 0.0
     for got, want in zip(run.broadcasts, exact):
         want = np.array(want)
@@ -43,18 +46,13 @@ def event_time_error(run) -> float:
     return worst
 
 
-def main():
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--repeats", type=int, default=7)
-    args = parser.parse_args()
-    scenario = load_scenario("paper_simulation")
+def measure(name: str, repeats: int) -> dict:
+    scenario = load_scenario(name)
     simulate(scenario)                                   # warm-up (imports, first calls)
-    results = {"scenario": "paper_simulation", "repeats": args.repeats,
-               "machine": f"{platform.machine()}, {platform.python_version()}",
-               "drake": version("drake")}
+    results = {"repeats": repeats}
     for label, hints in (("hints", True), ("no_hints", False)):
         runs, totals = [], []
-        for _ in range(args.repeats):
+        for _ in range(repeats):
             start = time.perf_counter()
             runs.append(simulate(scenario, hints=hints))
             totals.append(time.perf_counter() - start)
@@ -73,21 +71,31 @@ def main():
             "derivative_evaluations": run.statistics["derivative_evaluations"],
             "simulator_steps": run.statistics["simulator_steps"],
         }
-    results["speedup_from_hints"] = (results["no_hints"]["wall_time_s_median"]
-                                     / results["hints"]["wall_time_s_median"])
-    out = HERE / "results" / "coordination.json"
-    out.write_text(json.dumps(results, indent=2) + "\n")
-    for label in ("hints", "no_hints"):
         r = results[label]
-        print(f"paper_simulation ({label}): median {r['wall_time_s_median']:.3f} s wall "
+        print(f"{name} ({label}): median {r['wall_time_s_median']:.3f} s wall "
               f"(min {r['wall_time_s_min']:.3f}, max {r['wall_time_s_max']:.3f}, "
-              f"{args.repeats} runs; {r['with_build_s_median']:.3f} s with building the "
+              f"{repeats} runs; {r['with_build_s_median']:.3f} s with building the "
               f"Diagram); broadcasts {r['broadcasts']}, "
               f"{r['broadcasts_per_simulated_s']:.2f} per simulated s, "
               f"{r['broadcasts_per_wall_s']:.0f} per wall s; "
               f"max event-time error {r['max_event_time_error_s']:.1e} s; "
-              f"{r['derivative_evaluations']} derivative evaluations")
-    print(f"step hints speed the run up {results['speedup_from_hints']:.1f}x")
+              f"{r['derivative_evaluations']} derivative evaluations", flush=True)
+    results["speedup_from_hints"] = (results["no_hints"]["wall_time_s_median"]
+                                     / results["hints"]["wall_time_s_median"])
+    print(f"{name}: step hints speed the run up {results['speedup_from_hints']:.1f}x")
+    return results
+
+
+def main():
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--repeats", type=int, default=7)
+    args = parser.parse_args()
+    results = {"machine": f"{platform.machine()}, {platform.python_version()}",
+               "drake": version("drake"),
+               "paper_simulation": measure("paper_simulation", args.repeats),
+               "seyboth": measure("seyboth", min(args.repeats, 3))}
+    out = HERE / "results" / "coordination.json"
+    out.write_text(json.dumps(results, indent=2) + "\n")
     print(f"wrote {out.relative_to(HERE.parent)}")
 
 

@@ -6,12 +6,12 @@ A few lines from a notebook:
     run = simulate(load_scenario("paper_simulation"))
     run.broadcasts[0]        # (t_k, gamma(t_k)) of UAV 1
 """
-from .builder import build_diagram
+from .builder import Built, build, build_diagram
 from .provenance import __version__
 from .results import load_outcome, load_run, run_scenario
 from .scenario import Scenario, ScenarioError, bundled_scenarios, load_scenario
-from .simulation import Run, simulate
+from .simulation import Run, advance, make_simulator, simulate
 
-__all__ = ["Run", "Scenario", "ScenarioError", "__version__", "build_diagram",
-           "bundled_scenarios", "load_outcome", "load_run", "load_scenario", "run_scenario",
-           "simulate"]
+__all__ = ["Built", "Run", "Scenario", "ScenarioError", "__version__", "advance", "build",
+           "build_diagram", "bundled_scenarios", "load_outcome", "load_run", "load_scenario",
+           "make_simulator", "run_scenario", "simulate"]

@@ -224,3 +224,14 @@ def solve_dynamic(start_times, edges, k, duration, *, sigma, theta, delta, beta,
                 broadcast(i, t)
         cascade(t)
     return events, x[:n]
+
+
+def random_connected_edges(rng, n):
+    """The edges of a random connected graph of n UAVs: a random tree and up to n extra
+    edges."""
+    order = rng.permutation(n) + 1
+    edges = {tuple(sorted((int(order[i]), int(order[rng.integers(0, i)])))) for i in range(1, n)}
+    for _ in range(rng.integers(0, n)):
+        i, j = rng.choice(n, 2, replace=False) + 1
+        edges.add((int(min(i, j)), int(max(i, j))))
+    return [list(e) for e in sorted(edges)]

@@ -61,11 +61,15 @@ def test_a_transport_run_shows_no_drake_warning_about_deformable_contact(tmp_pat
 def test_diagrams_of_a_scenario_of_ones_own(tmp_path, capsys):
     mine = tmp_path / "mine.yaml"
     mine.write_text("team: {start_times: [0.0, 1.0, 2.0, 3.0], "
-                    "edges: [[1, 2], [2, 3], [3, 4]]}\n")
+                    "edges: [[1, 2], [2, 3], [3, 4]], layout: per_uav}\n")
     assert main(["diagrams", str(mine), "--out", str(tmp_path / "d")]) == 0
     top = (tmp_path / "d" / "mine.dot").read_text()
     assert "uav4" in top and "uav5" not in top
     assert (tmp_path / "d" / "mine_uav1.dot").read_text().startswith("digraph")
+    mine.write_text(mine.read_text().replace("layout: per_uav", "layout: auto"))
+    assert main(["diagrams", str(mine), "--out", str(tmp_path / "t")]) == 0   # 4 UAVs: team
+    assert "uav1" not in (tmp_path / "t" / "mine.dot").read_text()
+    assert (tmp_path / "t" / "mine_inside.dot").read_text().startswith("digraph")
     assert main(["diagrams", "no_such", "--out", str(tmp_path / "e")]) == EXIT_BAD_INPUT
     assert "bundled" in capsys.readouterr().err
 

@@ -3,7 +3,7 @@ import numpy as np
 import pytest
 from scipy.linalg import expm
 
-from exact_reference import laplacian, solve, threshold_function
+from exact_reference import laplacian, random_connected_edges, solve, threshold_function
 from stcpf_drake import load_scenario, simulate
 from stcpf_drake.analysis import lyapunov, tau_inf
 from stcpf_drake.simulation import isolation_window
@@ -46,15 +46,6 @@ def test_paper_events_match_exact_solution(paper_run):
     events, gamma = reference_of(paper_run.scenario)
     assert_events_match(paper_run, events)
     np.testing.assert_allclose(paper_run.final_gamma, gamma, atol=1e-6)
-
-
-def random_connected_edges(rng, n):
-    order = rng.permutation(n) + 1
-    edges = {tuple(sorted((int(order[i]), int(order[rng.integers(0, i)])))) for i in range(1, n)}
-    for _ in range(rng.integers(0, n)):
-        i, j = rng.choice(n, 2, replace=False) + 1
-        edges.add((int(min(i, j)), int(max(i, j))))
-    return [list(e) for e in sorted(edges)]
 
 
 @pytest.mark.parametrize("seed", range(6))

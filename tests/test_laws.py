@@ -4,17 +4,8 @@ laws and periodic broadcasting, and a solve_ivp one for the dynamic law."""
 import numpy as np
 import pytest
 
-from exact_reference import solve, solve_dynamic, threshold_function
+from exact_reference import random_connected_edges, solve, solve_dynamic, threshold_function
 from stcpf_drake import load_scenario, simulate
-
-
-def random_connected_edges(rng, n):
-    order = rng.permutation(n) + 1
-    edges = {tuple(sorted((int(order[i]), int(order[rng.integers(0, i)])))) for i in range(1, n)}
-    for _ in range(rng.integers(0, n)):
-        i, j = rng.choice(n, 2, replace=False) + 1
-        edges.add((int(min(i, j)), int(max(i, j))))
-    return [list(e) for e in sorted(edges)]
 
 
 def random_team(seed, law, duration=12.0, extra=""):

@@ -68,18 +68,29 @@ def test_the_delay_loss_study(tmp_path):
 
 @pytest.mark.slow
 def test_the_scaling_study(tmp_path):
-    # The 100-UAV random geometric team (about 11 500 broadcasts) would take the exact
-    # solution over ten minutes: it is checked for its status and counts only.
-    points_ = study("scaling", tmp_path, lambda o: None if (
-        o["team.generate.size"], o["team.generate.graph"]) == (100, "random_geometric") else 0.0)
-    assert {(o["team.generate.size"], o["team.generate.graph"]) for o, *_ in points_} == {
-        (n, g) for n in (3, 10, 30, 100) for g in ("ring", "random_geometric")}
+    # The exact solution takes minutes from about 10 000 broadcasts on (the 100-UAV random
+    # geometric team) and longer with the team: above that the study's points are checked
+    # for their status and counts, and every random geometric team (mean degree about 29,
+    # rho2(L) far above the ring's) for coming closer to consensus than the ring of its size.
+    def exact_up_to_100(o):
+        n, graph = o["team.generate.size"], o["team.generate.graph"]
+        return 0.0 if n < 100 or (n == 100 and graph == "ring") else None
+    points_ = study("scaling", tmp_path, exact_up_to_100)
+    assert sorted((o["team.generate.size"], o["team.generate.graph"]) for o, *_ in points_) \
+        == sorted((n, g) for n in (3, 10, 30, 100, 300, 1000) for g in ("ring", "random_geometric"))
     for overlay, scenario, row, reference in points_:
         assert row["status"] == "completed", row
         counts = per_uav(row)
         assert len(counts) == overlay["team.generate.size"] and min(counts) >= 1
+        if scenario.team.generate.graph == "random_geometric":
+            degree = 2 * len(scenario.team.edges) / scenario.n
+            assert scenario.n < 100 or 25 < degree < 35, (overlay, degree)   # about 29
         if reference is None:
             continue
         want, gamma = reference
         assert counts == want, overlay
         assert float(row["final_gamma_mean"]) == pytest.approx(gamma.mean(), abs=1e-6)
+    spread = {(o["team.generate.size"], o["team.generate.graph"]): float(row["max_disagreement"])
+              for o, _, row, _ in points_}
+    for n in (10, 30, 100, 300, 1000):
+        assert spread[n, "random_geometric"] < spread[n, "ring"], (n, spread)

@@ -8,7 +8,7 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource
 
-from stcpf_drake import build_diagram, load_scenario
+from stcpf_drake import build_diagram, load_scenario, simulate
 from stcpf_drake.builder import build
 from stcpf_drake.coordination import (BroadcastRecord, ConsensusLaw, ExponentialThreshold,
                                       IdealNetwork, MissionClocks, ThresholdTrigger,
@@ -239,3 +239,29 @@ def test_record_forks_only_where_a_context_branched():
     np.testing.assert_array_equal(stale.rows(0, 1), [[3.0, 30.0]])
     np.testing.assert_array_equal(record.rows(0, 1), [[1.0, 10.0]])
     assert copy.deepcopy(record) is record
+
+
+@pytest.mark.parametrize("layout", ["per_uav", "team"])
+def test_a_simulator_of_your_own_gives_what_simulate_gives(layout):
+    """The Drake user's way: `build`, `make_simulator`, `advance` and the Built's
+    accessors give `simulate`'s events and log exactly; a bare `AdvanceTo` gives the same
+    broadcasts, each dated by the witness isolation alone."""
+    from stcpf_drake.simulation import advance, make_simulator
+    scenario = load_scenario("paper_simulation", overrides={"team.layout": layout})
+    reference = simulate(scenario)
+    built = build(scenario)
+    simulator = make_simulator(built)
+    simulator.Initialize()
+    assert advance(simulator, built, scenario.duration).succeeded()
+    context = simulator.get_context()
+    for mine, theirs in zip(built.broadcasts(context), reference.broadcasts):
+        np.testing.assert_array_equal(mine, theirs)
+    np.testing.assert_array_equal(built.final_gamma(context), reference.final_gamma)
+    np.testing.assert_array_equal(built.series(context)["gamma"], reference.series["gamma"])
+    if layout == "per_uav":
+        bare = make_simulator(built)
+        bare.Initialize()
+        bare.AdvanceTo(scenario.duration)
+        for mine, theirs in zip(built.broadcasts(bare.get_context()), reference.broadcasts):
+            assert mine.shape == theirs.shape
+            np.testing.assert_allclose(mine[:, 0], theirs[:, 0], rtol=0, atol=1e-6)

@@ -2,9 +2,10 @@
 # RK2 at a fixed step is exact for the clocks (their integrand is affine in t between
 # packets) and cheaper than RK3; the team's log is sampled at 10 Hz, not every step.
 # Seed 25 makes every random geometric graph connected; its radius shrinks with the team
-# (0.35, 0.2, 0.1 for 100, 300 and 1000 UAVs) so that the mean degree stays about 29.
+# (0.35, 0.2, 0.1 for 100, 300 and 1000 UAVs) so that the mean degree stays about 29;
+# the 1000-UAV one runs 6 s (about 28 000 broadcasts), the others 20 s.
 # Above 3 UAVs the team runs in the `team` layout (team.layout: auto).
-description: "3 to 1000 UAVs on ring and random geometric graphs, 20 s (12 runs)"
+description: "3 to 1000 UAVs on ring and random geometric graphs, 20 s (6 s for the largest; 12 runs)"
 base: paper_simulation
 overrides: {duration: 20.0, output.compare_continuous: false, output.log_period: 0.1,
             simulator.integration_scheme: runge_kutta2, team.generate.seed: 25}
@@ -16,6 +17,9 @@ grid:
     team.generate.graph: [ring, random_geometric]
     team.generate.radius: [0.2]
   - team.generate.size: [1000]
-    team.generate.graph: [ring, random_geometric]
+    team.generate.graph: [ring]
+  - team.generate.size: [1000]
+    team.generate.graph: [random_geometric]
     team.generate.radius: [0.1]
+    duration: [6.0]
 workers: 2
