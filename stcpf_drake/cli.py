@@ -1,4 +1,5 @@
-"""The command line: `stcpf-drake run | sweep | studies | scenarios | plot | compare | diagrams`.
+"""The command line: `stcpf-drake run | sweep | studies | scenarios | plot | compare | diagrams
+| onboard | launch`.
 
 Exit codes: 0 done; 2 bad input (a scenario, a sweep file, a folder: nothing ran);
 3 a run stopped or failed, or some points of a sweep failed; 130 interrupted (Ctrl-C or
@@ -7,6 +8,7 @@ SIGTERM: what was finished is saved).
 from __future__ import annotations
 
 import argparse
+import math
 import shlex
 import signal
 import sys
@@ -124,6 +126,88 @@ def _run(args) -> int:
     return 0
 
 
+def _link(args):
+    from .onboard.process import Link
+    from .onboard.wire import read_key
+    if not (math.isfinite(args.clock_tolerance) and args.clock_tolerance >= 0):
+        raise ScenarioError(f"--clock-tolerance {args.clock_tolerance}: expected a number "
+                            ">= 0 (wall seconds)")
+    return Link(url=args.lcm_url, channel=args.channel,
+                key=read_key(args.key_file) if args.key_file else None,
+                tolerance=args.clock_tolerance)
+
+
+def _onboard_folder(args, scenario_name: str) -> Path:
+    return Path(args.out) if args.out else \
+        Path("results") / f"{scenario_path(scenario_name).stem}_onboard"
+
+
+def _onboard(args) -> int:
+    from .onboard.process import run_onboard
+    from .onboard.wire import DROP_REASONS
+    scenario = load_scenario(args.scenario, overrides=_overrides(args.set))
+    out = Path(args.out) if args.out else _onboard_folder(args, args.scenario) / f"uav{args.uav}"
+    link = _link(args)
+    progress = None if args.quiet else Progress()
+    signal.signal(signal.SIGTERM, _interrupt)      # a kill stops the run like Ctrl-C
+    try:
+        done = run_onboard(scenario, args.uav, out, epoch=time.time() if args.t0 is None
+                           else args.t0, rate=args.rate, link=link, progress=progress,
+                           command=args.command_line, force=args.force)
+    finally:
+        if progress is not None:
+            progress.close()
+        signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    s = done.summary
+    if not args.quiet:
+        lat = s["latency_s"]
+        print(f"UAV {args.uav} {s['status']}: joined at t = {s['joined_at']:.3f} s, "
+              f"{s['broadcasts'][0]} broadcasts, gamma = {s['final_gamma'][0]:.4f} at "
+              f"t = {s['sim_time_s']:.3f} s; {lat['count']} packets taken"
+              + (f", latency median {1e3 * lat['median']:.2f} ms, max {1e3 * lat['max']:.2f} ms"
+                 if lat["count"] else ""))
+        dropped = {k: v for k, v in s["verdicts"].items() if v and k in DROP_REASONS}
+        if dropped:
+            print("dropped: " + ", ".join(f"{v} {k}" for k, v in dropped.items()))
+        print(f"results in {out}/")
+    if s["status"] != "completed":
+        print(f"{s['status']}: {s['reason']}", file=sys.stderr)
+        return EXIT_INTERRUPTED if s["status"] == "interrupted" else EXIT_STOPPED
+    return 0
+
+
+def _launch(args) -> int:
+    from .onboard.launch import launch
+    out = _onboard_folder(args, args.scenario)
+    link = _link(args)
+    signal.signal(signal.SIGTERM, _interrupt)      # a kill stops the team like Ctrl-C
+    try:
+        outcome = launch(args.scenario, out, overrides=_overrides(args.set), rate=args.rate,
+                         link=link, key_file=args.key_file, lead=args.lead_in,
+                         command=args.command_line, force=args.force)
+    finally:
+        signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    s = outcome.summary
+    _print_summary(s)
+    onboard = s["onboard"]
+    lat, skew = onboard["latency_s"], onboard["clock_skew_s"]["max_abs"]
+    if lat["count"]:
+        print(f"latency over {lat['count']} packets: median {1e3 * lat['median']:.2f} ms, "
+              f"max {1e3 * lat['max']:.2f} ms" + ("" if skew is None else
+                                                 f"; clock skew at most {1e6 * skew:.0f} µs"))
+    dropped = {k: v for k, v in onboard["dropped"].items() if v}
+    if dropped:
+        print("dropped: " + ", ".join(f"{v} {k}" for k, v in dropped.items()))
+    for uav in onboard["uavs"]:
+        if uav["status"] != "completed":
+            print(f"UAV {uav['uav']} {uav['status']} at t = {uav['at']:.3f} s: {uav['reason']}",
+                  file=sys.stderr)
+    print(f"results in {out}/ (each UAV's own in {out}/uav<i>/)")
+    if s["status"] != "completed":
+        return EXIT_INTERRUPTED if s["status"] == "interrupted" else EXIT_STOPPED
+    return 0
+
+
 def _sweep(args) -> int:
     from .sweep import FAILED, METRICS, read_table, run_sweep, sweep_path, table_text
     out = Path(args.out) if args.out else Path("results") / "sweeps" / sweep_path(args.sweep).stem
@@ -196,6 +280,25 @@ def _positive_int(text: str) -> int:
     return value
 
 
+def _add_link_options(command):
+    from .onboard.process import DEFAULT_CHANNEL, DEFAULT_URL
+    command.add_argument("--rate", type=float, default=1.0,
+                         help="mission seconds per wall second (default 1: real time)")
+    command.add_argument("--lcm-url", default=DEFAULT_URL,
+                         help=f"the LCM URL (default {DEFAULT_URL}: multicast on this host)")
+    command.add_argument("--channel", default=DEFAULT_CHANNEL,
+                         help=f"the team's LCM channel (default {DEFAULT_CHANNEL})")
+    command.add_argument("--key-file", help="a file holding the team's shared key: packets "
+                                            "are signed (HMAC-SHA256) and unsigned ones dropped")
+    command.add_argument("--clock-tolerance", type=float, default=0.05, metavar="S",
+                         help="how far (wall s) a packet's t_k may lie ahead of this "
+                              "host's clock (default 0.05)")
+    command.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                         help="override a scenario key")
+    command.add_argument("--force", action="store_true",
+                         help="replace files of this package's names that no summary lists")
+
+
 def _parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="stcpf-drake",
@@ -254,6 +357,41 @@ def _parser() -> argparse.ArgumentParser:
     compare.add_argument("a", help="a results folder")
     compare.add_argument("b", help="another results folder")
     compare.set_defaults(handler=_compare)
+    onboard = commands.add_parser(
+        "onboard", help="run one UAV's coordination in real time, its packets on LCM",
+        description="Runs the clock, broadcaster and consensus of UAV I alone, in real time "
+                    "from the wall-clock epoch --t0, publishing each broadcast on LCM and "
+                    "taking its neighbours' packets from there. Writes events.csv and "
+                    "packets.csv as things happen, and timeseries.npz, scenario.yaml and "
+                    "summary.json.",
+        epilog="Ctrl-C or SIGTERM stops the UAV and saves its folder (exit 130).")
+    onboard.add_argument("scenario", help="a bundled scenario name or a YAML file")
+    onboard.add_argument("--uav", type=int, required=True, metavar="I",
+                         help="the UAV this process is (1-based)")
+    _add_link_options(onboard)
+    onboard.add_argument("--t0", type=float,
+                         help="the wall-clock time of the mission's t = 0, s since the Unix "
+                              "epoch (default: now); the same for every UAV of the team")
+    onboard.add_argument("--out", help="results folder (default: "
+                                       "results/<scenario>_onboard/uav<I>)")
+    onboard.add_argument("--quiet", action="store_true", help="no progress, no summary lines")
+    onboard.set_defaults(handler=_onboard)
+    launch = commands.add_parser(
+        "launch", help="run a team as one onboard process per UAV on this machine",
+        description="Starts one `onboard` process per UAV with a shared epoch, shows their "
+                    "progress from the team's channel, and merges their folders into the "
+                    "usual results (events.csv, timeseries.npz, summary.json, the figures), "
+                    "with each UAV's status, the network's latency and the clocks' skew.",
+        epilog="A process that dies is that UAV's radio failure: the others go on. Ctrl-C or "
+               "SIGTERM stops every process and merges what they saved (exit 130).")
+    launch.add_argument("scenario", nargs="?", default="paper_simulation",
+                        help="a bundled scenario name or a YAML file (default: paper_simulation)")
+    _add_link_options(launch)
+    launch.add_argument("--lead-in", type=float, metavar="S",
+                        help="wall seconds from the launch to the mission's t = 0 (default: "
+                             "2 + 0.5 N, time for the processes to start)")
+    launch.add_argument("--out", help="results folder (default: results/<scenario>_onboard)")
+    launch.set_defaults(handler=_launch)
     diagrams = commands.add_parser(
         "diagrams", help="export the GraphViz diagrams",
         description="Without a scenario: the diagrams of paper_simulation and "
@@ -274,13 +412,14 @@ def main(argv: list[str] | None = None) -> int:
     args = _parser().parse_args(argv)
     args.command_line = shlex.join(["stcpf-drake"] + argv)
     from .results import FolderError
+    from .onboard.wire import KeyFileError
     try:
         return args.handler(args)
     except ScenarioError as error:
         print(f"stcpf-drake: bad {'sweep' if args.command == 'sweep' else 'scenario'}: {error}",
               file=sys.stderr)
         return EXIT_BAD_INPUT
-    except FolderError as error:
+    except (FolderError, KeyFileError) as error:
         print(f"stcpf-drake: {error}", file=sys.stderr)
         return EXIT_BAD_INPUT
     except KeyboardInterrupt:

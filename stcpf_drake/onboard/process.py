@@ -1,0 +1,321 @@
+"""One UAV's coordination as its own process, advanced in real time, its packets on LCM.
+
+`build_onboard` makes the Diagram of UAV i alone: the same sub-diagram `uav{i}` that a
+simulation holds (`builder.make_group`: eq. 2's clock, the broadcaster, eq. 4's law), its
+own next broadcast fed back through a `TriggerSchedule` of one, the `radio_in`
+(`PacketReceiver`) in place of the network, the `radio_out` (`PacketPublisher`) and the
+log. `run_onboard` advances it with `simulation.advance` in step with the wall clock:
+the mission's t = 0 is the wall-clock `epoch`, and t = (wall - epoch) * rate. The loop
+never advances the Simulator past the mission's time now, so nothing is computed or sent
+before its time; it waits in `DrakeLcm.HandleSubscriptions` until the next foreseen
+broadcast (the step hints of a simulation), a checkpoint, or a datagram, which is then
+taken at the mission time it arrived. (Drake's `set_target_realtime_rate` would pace the
+Simulator by sleeping at the start of each step, and nothing could be heard meanwhile.)
+
+A process started after its UAV's start time joins the mission then, as a late
+`team.start_times` entry would: its start becomes the time it joined.
+"""
+from __future__ import annotations
+
+import copy
+import dataclasses
+import io
+import math
+import os
+import time
+from pathlib import Path
+from typing import Callable
+
+import numpy as np
+from pydrake.common.yaml import yaml_load
+from pydrake.lcm import DrakeLcm
+from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.primitives import VectorLogSink
+
+from ..builder import TELEMETRY, Built, isolation_window, make_group, make_threshold
+from ..coordination import TriggerSchedule, make_groups
+from ..provenance import provenance
+from ..results import _atomic_write, _write_summary, prepare_folder
+from ..scenario import Scenario, ScenarioError, validate
+from ..simulation import advance, make_simulator
+from ..telemetry import LogLayout, TelemetryBus
+from .radio import LOG_COLUMNS, VERDICTS, MissionClock, PacketPublisher, PacketReceiver, Tape
+from .wire import Wire
+
+DEFAULT_URL = "udpm://239.255.76.67:7667?ttl=0"
+DEFAULT_CHANNEL = "STCPF_PACKETS"
+# The log of an onboard run: periodic, so that the processes of a team sample at the
+# same mission times (`output.log_period`, or this when the scenario logs every step).
+LOG_PERIOD = 0.05
+CHECKPOINT = 1.0      # wall s between two saves of the log while the mission runs
+TICK = 0.05           # wall s: the loop wakes at least this often (signals, files)
+CATCH_UP = 0.01       # wall s before a wake: advance to now, so little is left at the wake
+SPIN = 1.5e-3         # wall s before a wake: poll instead of sleeping
+EVENT_COLUMNS = "uav,time,gamma"
+
+
+@dataclasses.dataclass(frozen=True)
+class Link:
+    """Where UAV i's packets travel: the LCM URL and channel, the key (None: unsigned)
+    and how far (wall s) a packet's t_k may lie ahead of the receiver's clock."""
+
+    url: str = DEFAULT_URL
+    channel: str = DEFAULT_CHANNEL
+    key: bytes | None = None
+    tolerance: float = 0.05
+
+
+def check_onboard(scenario: Scenario, uav: int) -> Scenario:
+    """Refuses what cannot run onboard, naming the key; returns the scenario."""
+    validate(scenario)
+    if not 1 <= uav <= scenario.n:
+        raise ScenarioError(f"--uav {uav}: the team has UAVs 1 to {scenario.n}")
+    if scenario.coordination.protocol == "continuous":
+        raise ScenarioError("coordination.protocol = 'continuous': its packets are continuous "
+                            "in time and cannot go on a radio; run periodic or "
+                            "self_triggered onboard")
+    if scenario.transport is not None:
+        raise ScenarioError("transport: an onboard process runs the coordination alone (the "
+                            "vehicle is the real one); remove the transport section")
+    return scenario
+
+
+def joined(scenario: Scenario, uav: int, t_join: float) -> Scenario:
+    """The scenario as UAV `uav` runs it when its process joins at mission time t_join:
+    its start no earlier than that, and a periodic log."""
+    out = copy.deepcopy(scenario)
+    starts = list(out.team.start_times)
+    starts[uav - 1] = max(starts[uav - 1], t_join)
+    out.team.start_times = starts
+    if out.output.log_period == 0.0:
+        out.output.log_period = LOG_PERIOD
+    if starts[uav - 1] >= out.duration:
+        raise ScenarioError(f"--t0: the mission ends at t = {out.duration:g} s and this "
+                            f"process joins at t = {t_join:.3f} s")
+    return validate(out)
+
+
+def build_onboard(scenario: Scenario, uav: int, *, wire: Wire, lcm, link: Link,
+                  clock: MissionClock) -> tuple[Built, Tape]:
+    """The Diagram of UAV `uav` alone, with its radio, and the tape its receiver reads."""
+    group = make_groups(scenario.graph(), scenario.team.start_times, "per_uav")[uav - 1]
+    builder = DiagramBuilder()
+    member = builder.AddSystem(make_group(scenario, group))
+    tape = Tape(lcm, link.channel)
+    receiver = builder.AddNamedSystem("radio_in", PacketReceiver(
+        group, wire=wire, tape=tape, clock=clock, tolerance=link.tolerance * clock.rate))
+    publisher = builder.AddNamedSystem("radio_out", PacketPublisher(
+        uav, wire=wire, lcm=lcm, channel=link.channel))
+    builder.Connect(receiver.GetOutputPort("inbox"), member.GetInputPort("inbox"))
+    builder.Connect(member.GetOutputPort("packets"), publisher.GetInputPort("packets"))
+    builder.Connect(receiver.GetOutputPort("welcomes"), publisher.GetInputPort("welcomes"))
+    if member.HasInputPort("team_next_broadcast"):
+        schedule = builder.AddNamedSystem("schedule", TriggerSchedule([group.name]))
+        builder.Connect(member.GetOutputPort("next_broadcast"),
+                        schedule.GetInputPort(f"{group.name}_next_broadcast"))
+        builder.Connect(schedule.GetOutputPort("next_broadcast"),
+                        member.GetInputPort("team_next_broadcast"))
+    layout = LogLayout()
+    fields = [name for name in TELEMETRY if member.HasOutputPort(name)]
+    for name in fields:
+        layout.add(group.name, name, 1, TELEMETRY[name])
+    telemetry = builder.AddNamedSystem("telemetry", TelemetryBus(layout.signals))
+    for k, name in enumerate(fields):
+        builder.Connect(member.GetOutputPort(name), telemetry.get_input_port(k))
+    log = builder.AddNamedSystem("log", VectorLogSink(layout.size, scenario.output.log_period))
+    builder.Connect(telemetry.get_output_port(), log.get_input_port())
+    diagram = builder.Build()
+    diagram.set_name(f"stcpf_onboard_uav{uav}")
+    c = scenario.coordination
+    threshold = None if c.protocol != "self_triggered" or c.trigger.law == "dynamic" else \
+        make_threshold(scenario, float(group.degrees[0]))
+    return Built(diagram, scenario, "per_uav", [group], layout, threshold), tape
+
+
+class Journal:
+    """A CSV file appended line by line as things happen (one write a line), so that a
+    process killed outright leaves every line written up to then."""
+
+    def __init__(self, path: Path, header: str):
+        self._fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_TRUNC | os.O_APPEND, 0o644)
+        os.write(self._fd, (header + "\n").encode())
+
+    def write(self, lines: list[str]):
+        if lines:
+            os.write(self._fd, ("\n".join(lines) + "\n").encode())
+
+    def close(self):
+        os.close(self._fd)
+
+
+def _stats(values) -> dict:
+    values = np.asarray(values, dtype=float)
+    if not len(values):
+        return {"count": 0, "median": None, "max": None}
+    return {"count": int(len(values)), "median": float(np.median(values)),
+            "max": float(values.max())}
+
+
+def reception_summary(log: np.ndarray, clock: MissionClock) -> dict:
+    """What a receiver heard (rows of LOG_COLUMNS): counts by verdict, the network's
+    latency (arrival - sent, wall s) and the age of each packet when it entered the
+    inbox (entered - t_k, mission s) over the accepted, and the UAV's own publication
+    lag (its clock at publication less t_k, mission s) from its own packets heard back."""
+    col = {name: k for k, name in enumerate(LOG_COLUMNS)}
+    verdict = log[:, col["verdict"]].astype(int)
+    accepted, own = log[verdict == 0], log[verdict == VERDICTS.index("own")]
+    return {
+        "verdicts": {name: int(np.sum(verdict == k)) for k, name in enumerate(VERDICTS)},
+        "latency_s": _stats(accepted[:, col["arrival"]] - accepted[:, col["sent_wall"]]),
+        "age_at_entry_s": _stats(accepted[:, col["entered"]] - accepted[:, col["t_k"]]),
+        "publication_lag_s": _stats(clock.mission(own[:, col["sent_wall"]]) - own[:, col["t_k"]]),
+    }
+
+
+@dataclasses.dataclass
+class OnboardRun:
+    """What one onboard process did: its Built and Simulator (the Run's pieces), how it
+    ended, and when it joined and ended (mission s)."""
+
+    built: Built
+    status: str
+    message: str
+    t_join: float
+    t_end: float
+    wall_time: float
+    behind: float          # the most the Simulator fell behind the wall clock, mission s
+    summary: dict
+
+
+def _wait(lcm, tape: Tape, until: float) -> bool:
+    """Handles the LCM's subscriptions until the wall-clock time `until` or the first
+    datagram (then True); polls without sleeping over the last SPIN s."""
+    heard = len(tape)
+    while len(tape) == heard:
+        left = until - time.time()
+        if left <= 0.0:
+            return False
+        lcm.HandleSubscriptions(0 if left < SPIN else max(1, int(1e3 * (left - SPIN))))
+    return True
+
+
+def _log_rows(built: Built, context) -> np.ndarray:
+    receiver = built.diagram.GetSubsystemByName("radio_in")
+    return receiver.log(receiver.GetMyContextFromRoot(context)).array()
+
+
+def _series_npz(built: Built, context) -> bytes:
+    buffer = io.BytesIO()
+    np.savez_compressed(buffer, **built.series(context))
+    return buffer.getvalue()
+
+
+def run_onboard(scenario: Scenario, uav: int, out_dir, *, epoch: float, rate: float = 1.0,
+                link: Link = Link(), progress: Callable[[float, float], None] | None = None,
+                command: str | None = None, force: bool = False) -> OnboardRun:
+    """Runs UAV `uav` of `scenario` onboard from the wall-clock `epoch` (its t = 0) at
+    `rate` times real time until `duration`, a stop of the run, Ctrl-C or SIGTERM, and
+    writes its folder: events.csv and packets.csv as things happen, timeseries.npz
+    every CHECKPOINT s, and at the end scenario.yaml, timeseries.npz and summary.json
+    (last: a folder with a summary is complete)."""
+    check_onboard(scenario, uav)
+    if not (math.isfinite(rate) and rate > 0):
+        raise ScenarioError(f"--rate {rate}: expected a number > 0")
+    out = Path(out_dir)
+    prepare_folder(out, force=force)
+    out.mkdir(parents=True, exist_ok=True)
+    clock = MissionClock(epoch, rate)
+    wall0 = time.time()
+    while clock.now() < 0.0:               # before the epoch: nothing to do yet
+        time.sleep(min(TICK, -clock.now() / rate))
+    t_join = clock.now()
+    flown = joined(scenario, uav, t_join)
+    _atomic_write(out / "scenario.yaml", flown.to_yaml().encode())
+    try:
+        lcm = DrakeLcm(link.url)
+    except RuntimeError as error:
+        raise ScenarioError(f"--lcm-url {link.url}: {error}") from None
+    wire = Wire(epoch=epoch, n=flown.n, key=link.key)
+    built, tape = build_onboard(flown, uav, wire=wire, lcm=lcm, link=link, clock=clock)
+    events = Journal(out / "events.csv", EVENT_COLUMNS)
+    packets = Journal(out / "packets.csv", ",".join(LOG_COLUMNS))
+    simulator = make_simulator(built)
+    context = simulator.get_mutable_context()
+    context.SetTime(max(t_join, clock.now()))
+    port = built.hint_port()
+    hints = port.get_system().GetMyContextFromRoot(context) if port is not None else None
+    lead = 0.45 * isolation_window(flown)
+    trigger = flown.coordination.trigger
+    tick = trigger.tick if flown.coordination.protocol == "self_triggered" and \
+        trigger.check == "control_tick" else None
+    written = {"events": 0, "packets": 0}
+    saved = time.time()
+    behind = 0.0
+
+    def journal():
+        sent = built.broadcasts(context)[0]
+        events.write([f"{uav},{float(t)!r},{float(g)!r}" for t, g in sent[written["events"]:]])
+        written["events"] = len(sent)
+        rows = _log_rows(built, context)[written["packets"]:]
+        packets.write([",".join(repr(float(v)) for v in r[:-1]) + "," + VERDICTS[int(r[-1])]
+                       for r in rows])
+        written["packets"] += len(rows)
+
+    status, verdict, message = None, "completed", ""
+    start = time.perf_counter()
+    try:
+        status = simulator.Initialize()
+        duration = flown.duration
+        while status.succeeded() and context.get_time() < duration:
+            t = context.get_time()
+            due = port.Eval(hints)[0] + 2 * lead if port is not None else \
+                tick * (math.floor(t / tick + 1e-9) + 1) + lead if tick else math.inf
+            wake = clock.wall(min(duration, clock.mission(time.time() + TICK), due))
+            heard = len(tape)
+            # Sleep until a little before the wake, catch up with the log, then wait for it.
+            if not _wait(lcm, tape, wake - CATCH_UP) and clock.now() > t:
+                status = advance(simulator, built, min(clock.now(), duration))
+                _wait(lcm, tape, wake)
+            now = min(clock.now(), duration)
+            if status.succeeded() and now > context.get_time():
+                status = advance(simulator, built, now)
+            behind = max(behind, clock.now() - context.get_time())
+            if status.succeeded() and len(tape) > heard:
+                status = simulator.AdvancePendingEvents()     # the datagrams, taken now
+            journal()
+            if time.time() - saved > CHECKPOINT:
+                _atomic_write(out / "timeseries.npz", _series_npz(built, context))
+                saved = time.time()
+            if progress is not None:
+                progress(context.get_time(), duration)
+        if not status.succeeded():
+            verdict, message = "stopped", status.message()
+    except KeyboardInterrupt:
+        verdict, message = "interrupted", f"interrupted at t = {context.get_time():.3f} s"
+    except Exception as error:      # noqa: BLE001 - a run ends in its summary, never a traceback
+        verdict = "failed"
+        message = f"{type(error).__name__} at t = {context.get_time():.9f} s: {error}"
+    wall = time.perf_counter() - start
+    journal()
+    events.close()
+    packets.close()
+    log = _log_rows(built, context)
+    sent = built.broadcasts(context)[0]
+    summary = {
+        "status": verdict, "reason": message or None, "uav": uav,
+        "broadcasts": [int(len(sent))],
+        "final_gamma": [float(g) for g in built.final_gamma(context)],
+        "dwell_imposed_at": built.dwell_imposed(context),
+        "joined_at": t_join, "late": t_join > scenario.team.start_times[uav - 1],
+        "start_time": flown.team.start_times[uav - 1],
+        "sim_time_s": float(context.get_time()), "wall_time_s": wall,
+        "epoch": epoch, "rate": rate, "lcm_url": link.url, "channel": link.channel,
+        "signed": link.key is not None, "clock_tolerance_s": link.tolerance,
+        "behind_wall_clock_s": behind / rate,
+        "started_after_epoch_s": wall0 - epoch,
+        **reception_summary(log, clock),
+        "scenario": yaml_load(data=flown.to_yaml()), "provenance": provenance(command)}
+    _atomic_write(out / "timeseries.npz", _series_npz(built, context))
+    _write_summary(out, summary)
+    return OnboardRun(built, verdict, message, t_join, float(context.get_time()), wall,
+                      behind, summary)
