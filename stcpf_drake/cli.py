@@ -142,6 +142,24 @@ def _onboard_folder(args, scenario_name: str) -> Path:
         Path("results") / f"{scenario_path(scenario_name).stem}_onboard"
 
 
+def _epoch(t0: str | None) -> float:
+    """--t0: now if not given; with `-`, read from standard input once this process is
+    ready (it prints `ready`), as `launch` gives it."""
+    if t0 is None:
+        return time.time()
+    if t0 == "-":
+        print("ready", flush=True)
+        t0 = sys.stdin.readline().strip()
+    try:
+        epoch = float(t0)
+    except ValueError:
+        epoch = math.nan
+    if not math.isfinite(epoch):
+        raise ScenarioError(f"--t0 {t0!r}: expected a time in seconds since the Unix epoch "
+                            "(e.g. `date +%s.%N`), or - to read it from standard input")
+    return epoch
+
+
 def _onboard(args) -> int:
     from .onboard.process import run_onboard
     from .onboard.wire import DROP_REASONS
@@ -151,9 +169,9 @@ def _onboard(args) -> int:
     progress = None if args.quiet else Progress()
     signal.signal(signal.SIGTERM, _interrupt)      # a kill stops the run like Ctrl-C
     try:
-        done = run_onboard(scenario, args.uav, out, epoch=time.time() if args.t0 is None
-                           else args.t0, rate=args.rate, link=link, progress=progress,
-                           command=args.command_line, force=args.force)
+        done = run_onboard(scenario, args.uav, out, epoch=_epoch(args.t0), rate=args.rate,
+                           link=link, progress=progress, command=args.command_line,
+                           force=args.force)
     finally:
         if progress is not None:
             progress.close()
@@ -369,9 +387,10 @@ def _parser() -> argparse.ArgumentParser:
     onboard.add_argument("--uav", type=int, required=True, metavar="I",
                          help="the UAV this process is (1-based)")
     _add_link_options(onboard)
-    onboard.add_argument("--t0", type=float,
-                         help="the wall-clock time of the mission's t = 0, s since the Unix "
-                              "epoch (default: now); the same for every UAV of the team")
+    onboard.add_argument("--t0", help="the wall-clock time of the mission's t = 0, s since "
+                                      "the Unix epoch (default: now), the same for every UAV "
+                                      "of the team; `-`: read it from standard input once "
+                                      "ready")
     onboard.add_argument("--out", help="results folder (default: "
                                        "results/<scenario>_onboard/uav<I>)")
     onboard.add_argument("--quiet", action="store_true", help="no progress, no summary lines")
@@ -387,9 +406,9 @@ def _parser() -> argparse.ArgumentParser:
     launch.add_argument("scenario", nargs="?", default="paper_simulation",
                         help="a bundled scenario name or a YAML file (default: paper_simulation)")
     _add_link_options(launch)
-    launch.add_argument("--lead-in", type=float, metavar="S",
-                        help="wall seconds from the launch to the mission's t = 0 (default: "
-                             "2 + 0.5 N, time for the processes to start)")
+    launch.add_argument("--lead-in", type=float, default=1.0, metavar="S",
+                        help="wall seconds from the moment every process is ready to the "
+                             "mission's t = 0 (default 1)")
     launch.add_argument("--out", help="results folder (default: results/<scenario>_onboard)")
     launch.set_defaults(handler=_launch)
     diagrams = commands.add_parser(

@@ -1,8 +1,8 @@
 """`stcpf-drake launch`: the N onboard processes of a team on this machine, their progress,
 and their folders merged into the usual results.
 
-Every process gets the same epoch, a little ahead so that all have built their Diagram
-by then; each writes `uav{i}/`. While they run, the launcher listens on the team's
+Every process gets the same epoch once all are ready (each prints `ready` and reads it
+from its standard input: `onboard --t0 -`), LEAD_IN seconds ahead; each writes `uav{i}/`. While they run, the launcher listens on the team's
 channel (as a ground station would) and shows every UAV's broadcasts. A process that
 dies is that UAV's radio failure: the others go on, and the merged summary says who and
 when. The merge gives the folder what `stcpf-drake run` writes (events.csv,
@@ -25,47 +25,60 @@ from pathlib import Path
 
 import numpy as np
 from pydrake.common.yaml import yaml_load
-from pydrake.lcm import DrakeLcm
 
 from ..analysis.metrics import max_disagreement, summary as run_summary
 from ..provenance import provenance
 from ..results import Outcome, continuous_reference, prepare_folder, write_results
 from ..scenario import Scenario, load_scenario
 from ..simulation import Run, simulate
-from .process import Link, check_onboard, reception_summary
-from .radio import LOG_COLUMNS, VERDICTS, MissionClock
+from .process import Link, check_onboard, open_lcm, reception_summary
+from .radio import LOG_COLUMNS, VERDICTS, MissionClock, Tape
 from .wire import DROP_REASONS, Heard, Wire
 
 GRACE = 20.0          # wall s after the mission's end before a process still running is ended
+READY = 120.0         # wall s the processes have to start (import Drake) before launch gives up
+LEAD_IN = 1.0         # wall s from the last process ready to the mission's t = 0
 FIELDS = ("gamma", "gamma_hat", "mu", "error", "threshold", "started")
-
-
-def lead_in(n: int) -> float:
-    """Wall seconds between the launch and the epoch: time for n processes to import
-    Drake and build their Diagram on two cores."""
-    return 2.0 + 0.5 * n
 
 
 class Team:
     """The onboard processes of a team, uav{i} writing out/uav{i}."""
 
-    def __init__(self, scenario_arg: str, overrides: dict, n: int, out: Path, *, epoch: float,
-                 rate: float, link: Link, key_file: str | None):
-        self.n, self.out, self.epoch = n, out, epoch
+    def __init__(self, scenario_arg: str, overrides: dict, n: int, out: Path, *, rate: float,
+                 link: Link, key_file: str | None):
+        self.n, self.out = n, out
         self.processes, self.ended = [], [None] * n       # ended: (wall time, exit code)
         for i in range(1, n + 1):
             folder = out / f"uav{i}"
             folder.mkdir(parents=True, exist_ok=True)
             argv = [sys.executable, "-m", "stcpf_drake.cli", "onboard", scenario_arg,
-                    "--uav", str(i), "--t0", repr(epoch), "--rate", repr(rate),
+                    "--uav", str(i), "--t0", "-", "--rate", repr(rate),
                     "--out", str(folder), "--lcm-url", link.url, "--channel", link.channel,
                     "--clock-tolerance", repr(link.tolerance), "--quiet", "--force"]
             argv += ["--key-file", key_file] if key_file else []
             for key, value in overrides.items():
                 argv += ["--set", f"{key}={value}"]
             with open(folder / "onboard.log", "wb") as log:
-                self.processes.append(subprocess.Popen(argv, stdout=log, stderr=log,
-                                                       stdin=subprocess.DEVNULL))
+                self.processes.append(subprocess.Popen(argv, stdin=subprocess.PIPE,
+                                                       stdout=subprocess.PIPE, stderr=log))
+
+    def start(self, lead: float) -> float:
+        """Waits until every process is ready, gives them the epoch `lead` s ahead and
+        returns it; RuntimeError if one ends first or READY s pass."""
+        deadline = time.time() + READY
+        for i, p in enumerate(self.processes, start=1):
+            line = b""
+            while time.time() < deadline and p.poll() is None and line != b"ready\n":
+                line = p.stdout.readline()
+            if line != b"ready\n":
+                self.stop()
+                raise RuntimeError(f"UAV {i}'s onboard process did not start (see "
+                                   f"{self.out / f'uav{i}' / 'onboard.log'})")
+        epoch = time.time() + lead
+        for p in self.processes:
+            p.stdin.write(f"{epoch!r}\n".encode())
+            p.stdin.close()
+        return epoch
 
     def poll(self) -> int:
         """Records the processes that have ended; returns how many still run."""
@@ -95,16 +108,16 @@ class Listener:
     def __init__(self, lcm, channel: str, wire: Wire, n: int):
         self.counts = [0] * n
         self._wire = wire
-        lcm.Subscribe(channel, self._heard)
+        lcm.subscribe(channel, self._heard).set_queue_capacity(Tape.QUEUE)
 
-    def _heard(self, data: bytes):
+    def _heard(self, channel: str, data: bytes):
         heard = self._wire.read(data)
         if isinstance(heard, Heard):
             self.counts[heard.sender - 1] = max(self.counts[heard.sender - 1], heard.k)
 
 
 def launch(scenario_arg: str, out_dir, *, overrides: dict | None = None, rate: float = 1.0,
-           link: Link = Link(), key_file: str | None = None, lead: float | None = None,
+           link: Link = Link(), key_file: str | None = None, lead: float = LEAD_IN,
            stream=sys.stderr, command: str | None = None, force: bool = False,
            on_start=None) -> Outcome:
     """Runs the team of `scenario_arg` (a bundled name or a file, with `overrides` of its
@@ -117,20 +130,20 @@ def launch(scenario_arg: str, out_dir, *, overrides: dict | None = None, rate: f
     prepare_folder(out, force=force)
     for i in range(1, scenario.n + 1):
         prepare_folder(out / f"uav{i}", force=force)
-    epoch = time.time() + (lead_in(scenario.n) if lead is None else lead)
+    team = Team(scenario_arg, overrides, scenario.n, out, rate=rate, link=link,
+                key_file=key_file)
+    epoch = team.start(lead)
     clock = MissionClock(epoch, rate)
-    lcm = DrakeLcm(link.url)
+    lcm = open_lcm(link.url)
     listener = Listener(lcm, link.channel, Wire(epoch=epoch, n=scenario.n, key=link.key),
                         scenario.n)
-    team = Team(scenario_arg, overrides, scenario.n, out, epoch=epoch, rate=rate, link=link,
-                key_file=key_file)
     interrupted = False
     shown = 0.0
     try:
         if on_start is not None:
             on_start(team)
         while team.poll():
-            lcm.HandleSubscriptions(100)
+            lcm.handle_timeout(100)
             t = clock.now()
             if t > scenario.duration + GRACE * rate:
                 team.stop()

@@ -4,19 +4,22 @@
 simulation holds (`builder.make_group`: eq. 2's clock, the broadcaster, eq. 4's law), its
 own next broadcast fed back through a `TriggerSchedule` of one, the `radio_in`
 (`PacketReceiver`) in place of the network, the `radio_out` (`PacketPublisher`) and the
-log. `run_onboard` advances it with `simulation.advance` in step with the wall clock:
-the mission's t = 0 is the wall-clock `epoch`, and t = (wall - epoch) * rate. The loop
-never advances the Simulator past the mission's time now, so nothing is computed or sent
-before its time; it waits in `DrakeLcm.HandleSubscriptions` until the next foreseen
-broadcast (the step hints of a simulation), a checkpoint, or a datagram, which is then
-taken at the mission time it arrived. (Drake's `set_target_realtime_rate` would pace the
-Simulator by sleeping at the start of each step, and nothing could be heard meanwhile.)
+log. `run_onboard` advances it with `simulation.advance` in step with the wall clock
+(`Loop`): the mission's t = 0 is the wall-clock `epoch`, and t = (wall - epoch) * rate.
+The loop waits in the LCM (`handle_timeout`) until the next foreseen broadcast (the
+step hints of a simulation), at most TICK, or a datagram, which is then taken at the
+mission time it arrived. It never advances the Simulator past the mission's time now,
+except to compute a foreseen broadcast a few milliseconds before its instant (what it
+costs), whose packet the publisher holds until that instant. (Drake's
+`set_target_realtime_rate` paces a Simulator by sleeping at the start of each step,
+during which nothing could be heard.)
 
 A process started after its UAV's start time joins the mission then, as a late
 `team.start_times` entry would: its start becomes the time it joined.
 """
 from __future__ import annotations
 
+import collections
 import copy
 import dataclasses
 import io
@@ -28,7 +31,7 @@ from typing import Callable
 
 import numpy as np
 from pydrake.common.yaml import yaml_load
-from pydrake.lcm import DrakeLcm
+import lcm as lcm_
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import VectorLogSink
 
@@ -51,6 +54,7 @@ CHECKPOINT = 1.0      # wall s between two saves of the log while the mission ru
 TICK = 0.05           # wall s: the loop wakes at least this often (signals, files)
 CATCH_UP = 0.01       # wall s before a wake: advance to now, so little is left at the wake
 SPIN = 1.5e-3         # wall s before a wake: poll instead of sleeping
+MAX_AHEAD = 0.01      # wall s: the most a foreseen broadcast is computed before its instant
 EVENT_COLUMNS = "uav,time,gamma"
 
 
@@ -63,6 +67,15 @@ class Link:
     channel: str = DEFAULT_CHANNEL
     key: bytes | None = None
     tolerance: float = 0.05
+
+
+def open_lcm(url: str):
+    """The LCM of `url` (udpm://group:port?ttl=N, as Drake's); ScenarioError if it
+    cannot be opened."""
+    try:
+        return lcm_.LCM(url)
+    except (OSError, RuntimeError, ValueError) as error:
+        raise ScenarioError(f"--lcm-url {url}: cannot be opened ({error})") from None
 
 
 def check_onboard(scenario: Scenario, uav: int) -> Scenario:
@@ -105,7 +118,7 @@ def build_onboard(scenario: Scenario, uav: int, *, wire: Wire, lcm, link: Link,
     receiver = builder.AddNamedSystem("radio_in", PacketReceiver(
         group, wire=wire, tape=tape, clock=clock, tolerance=link.tolerance * clock.rate))
     publisher = builder.AddNamedSystem("radio_out", PacketPublisher(
-        uav, wire=wire, lcm=lcm, channel=link.channel))
+        uav, wire=wire, lcm=lcm, channel=link.channel, clock=clock))
     builder.Connect(receiver.GetOutputPort("inbox"), member.GetInputPort("inbox"))
     builder.Connect(member.GetOutputPort("packets"), publisher.GetInputPort("packets"))
     builder.Connect(receiver.GetOutputPort("welcomes"), publisher.GetInputPort("welcomes"))
@@ -174,16 +187,12 @@ def reception_summary(log: np.ndarray, clock: MissionClock) -> dict:
 
 @dataclasses.dataclass
 class OnboardRun:
-    """What one onboard process did: its Built and Simulator (the Run's pieces), how it
-    ended, and when it joined and ended (mission s)."""
+    """What one onboard process did: its Built (the Run's pieces), how it ended, and its
+    summary.json."""
 
     built: Built
     status: str
     message: str
-    t_join: float
-    t_end: float
-    wall_time: float
-    behind: float          # the most the Simulator fell behind the wall clock, mission s
     summary: dict
 
 
@@ -195,19 +204,79 @@ def _wait(lcm, tape: Tape, until: float) -> bool:
         left = until - time.time()
         if left <= 0.0:
             return False
-        lcm.HandleSubscriptions(0 if left < SPIN else max(1, int(1e3 * (left - SPIN))))
+        lcm.handle_timeout(0 if left < SPIN else max(1, int(1e3 * (left - SPIN))))
     return True
-
-
-def _log_rows(built: Built, context) -> np.ndarray:
-    receiver = built.diagram.GetSubsystemByName("radio_in")
-    return receiver.log(receiver.GetMyContextFromRoot(context)).array()
 
 
 def _series_npz(built: Built, context) -> bytes:
     buffer = io.BytesIO()
     np.savez_compressed(buffer, **built.series(context))
     return buffer.getvalue()
+
+
+class Loop:
+    """Advances an onboard Diagram with the wall clock (see the module's docstring).
+
+    Each turn sleeps in the LCM until the next foreseen broadcast (or control tick), TICK
+    at most, or a datagram. A foreseen broadcast is computed `ahead` of its instant (1.5
+    times the longest of the last events' costs, at most MAX_AHEAD wall s), and the
+    publisher holds the packet until its instant; a datagram is taken at the mission
+    time it woke the loop (one that arrives while the loop computes waits for it)."""
+
+    def __init__(self, built: Built, tape: Tape, lcm, clock: MissionClock):
+        self.built, self.tape, self.lcm, self.clock = built, tape, lcm, clock
+        self.simulator = make_simulator(built)
+        self.context = self.simulator.get_mutable_context()
+        scenario = built.scenario
+        self.duration = scenario.duration
+        self.lead = 0.45 * isolation_window(scenario)
+        trigger = scenario.coordination.trigger
+        self.tick = trigger.tick if scenario.coordination.protocol == "self_triggered" and \
+            trigger.check == "control_tick" else None
+        self.port = built.hint_port()
+        self.hints = self.port.get_system().GetMyContextFromRoot(self.context) \
+            if self.port is not None else None
+        self.costs = collections.deque(maxlen=8)
+        self.behind = -math.inf          # the most the Simulator was behind the wall clock
+
+    def start(self, t: float):
+        self.context.SetTime(t)
+        return self.simulator.Initialize()
+
+    def _due(self) -> float:
+        """The mission time at which the next foreseen event has fired."""
+        t = self.context.get_time()
+        if self.port is not None:
+            return self.port.Eval(self.hints)[0] + 2 * self.lead
+        if self.tick is not None:
+            return self.tick * (math.floor(t / self.tick + 1e-9) + 1) + self.lead
+        return math.inf
+
+    def turn(self):
+        """One wait and the advance that follows it; returns the SimulatorStatus."""
+        clock, context = self.clock, self.context
+        due = self._due()
+        target = min(self.duration, clock.mission(time.time() + TICK), due)
+        ahead = min(MAX_AHEAD, 1.5 * max(self.costs, default=MAX_AHEAD / 2)) \
+            if target == due else 0.0
+        wake = clock.wall(target) - ahead
+        heard = len(self.tape)
+        status = None
+        arrived = _wait(self.lcm, self.tape, wake - CATCH_UP)
+        if not arrived:            # catch up with the log, so that little is left at the wake
+            if clock.now() > context.get_time():
+                status = advance(self.simulator, self.built, min(clock.now(), self.duration))
+            arrived = _wait(self.lcm, self.tape, wake)
+        goal = min(clock.now(), self.duration) if arrived else target
+        if (status is None or status.succeeded()) and goal > context.get_time():
+            began = time.perf_counter()
+            status = advance(self.simulator, self.built, goal)
+            if goal == due:
+                self.costs.append(time.perf_counter() - began)
+        self.behind = max(self.behind, clock.now() - context.get_time())
+        if (status is None or status.succeeded()) and len(self.tape) > heard:
+            status = self.simulator.AdvancePendingEvents()     # the datagrams, taken now
+        return status if status is not None else self.simulator.AdvancePendingEvents()
 
 
 def run_onboard(scenario: Scenario, uav: int, out_dir, *, epoch: float, rate: float = 1.0,
@@ -225,81 +294,55 @@ def run_onboard(scenario: Scenario, uav: int, out_dir, *, epoch: float, rate: fl
     prepare_folder(out, force=force)
     out.mkdir(parents=True, exist_ok=True)
     clock = MissionClock(epoch, rate)
-    wall0 = time.time()
+    launched = time.time()
     while clock.now() < 0.0:               # before the epoch: nothing to do yet
         time.sleep(min(TICK, -clock.now() / rate))
     t_join = clock.now()
     flown = joined(scenario, uav, t_join)
     _atomic_write(out / "scenario.yaml", flown.to_yaml().encode())
-    try:
-        lcm = DrakeLcm(link.url)
-    except RuntimeError as error:
-        raise ScenarioError(f"--lcm-url {link.url}: {error}") from None
+    lcm = open_lcm(link.url)
     wire = Wire(epoch=epoch, n=flown.n, key=link.key)
     built, tape = build_onboard(flown, uav, wire=wire, lcm=lcm, link=link, clock=clock)
+    loop = Loop(built, tape, lcm, clock)
+    receiver = built.diagram.GetSubsystemByName("radio_in")
+    receiver_context = receiver.GetMyContextFromRoot(loop.context)
     events = Journal(out / "events.csv", EVENT_COLUMNS)
     packets = Journal(out / "packets.csv", ",".join(LOG_COLUMNS))
-    simulator = make_simulator(built)
-    context = simulator.get_mutable_context()
-    context.SetTime(max(t_join, clock.now()))
-    port = built.hint_port()
-    hints = port.get_system().GetMyContextFromRoot(context) if port is not None else None
-    lead = 0.45 * isolation_window(flown)
-    trigger = flown.coordination.trigger
-    tick = trigger.tick if flown.coordination.protocol == "self_triggered" and \
-        trigger.check == "control_tick" else None
     written = {"events": 0, "packets": 0}
-    saved = time.time()
-    behind = 0.0
 
     def journal():
-        sent = built.broadcasts(context)[0]
+        sent = built.broadcasts(loop.context)[0]
         events.write([f"{uav},{float(t)!r},{float(g)!r}" for t, g in sent[written["events"]:]])
         written["events"] = len(sent)
-        rows = _log_rows(built, context)[written["packets"]:]
+        rows = receiver.log(receiver_context).array(written["packets"])
         packets.write([",".join(repr(float(v)) for v in r[:-1]) + "," + VERDICTS[int(r[-1])]
                        for r in rows])
         written["packets"] += len(rows)
 
-    status, verdict, message = None, "completed", ""
-    start = time.perf_counter()
+    verdict, message = "completed", ""
+    start = saved = time.perf_counter()
     try:
-        status = simulator.Initialize()
-        duration = flown.duration
-        while status.succeeded() and context.get_time() < duration:
-            t = context.get_time()
-            due = port.Eval(hints)[0] + 2 * lead if port is not None else \
-                tick * (math.floor(t / tick + 1e-9) + 1) + lead if tick else math.inf
-            wake = clock.wall(min(duration, clock.mission(time.time() + TICK), due))
-            heard = len(tape)
-            # Sleep until a little before the wake, catch up with the log, then wait for it.
-            if not _wait(lcm, tape, wake - CATCH_UP) and clock.now() > t:
-                status = advance(simulator, built, min(clock.now(), duration))
-                _wait(lcm, tape, wake)
-            now = min(clock.now(), duration)
-            if status.succeeded() and now > context.get_time():
-                status = advance(simulator, built, now)
-            behind = max(behind, clock.now() - context.get_time())
-            if status.succeeded() and len(tape) > heard:
-                status = simulator.AdvancePendingEvents()     # the datagrams, taken now
+        status = loop.start(max(t_join, clock.now()))
+        while status.succeeded() and loop.context.get_time() < flown.duration:
+            status = loop.turn()
             journal()
-            if time.time() - saved > CHECKPOINT:
-                _atomic_write(out / "timeseries.npz", _series_npz(built, context))
-                saved = time.time()
+            if time.perf_counter() - saved > CHECKPOINT:
+                _atomic_write(out / "timeseries.npz", _series_npz(built, loop.context))
+                saved = time.perf_counter()
             if progress is not None:
-                progress(context.get_time(), duration)
+                progress(loop.context.get_time(), flown.duration)
         if not status.succeeded():
             verdict, message = "stopped", status.message()
     except KeyboardInterrupt:
-        verdict, message = "interrupted", f"interrupted at t = {context.get_time():.3f} s"
+        verdict, message = "interrupted", f"interrupted at t = {loop.context.get_time():.3f} s"
     except Exception as error:      # noqa: BLE001 - a run ends in its summary, never a traceback
         verdict = "failed"
-        message = f"{type(error).__name__} at t = {context.get_time():.9f} s: {error}"
+        message = f"{type(error).__name__} at t = {loop.context.get_time():.9f} s: {error}"
     wall = time.perf_counter() - start
     journal()
     events.close()
     packets.close()
-    log = _log_rows(built, context)
+    context = loop.context
     sent = built.broadcasts(context)[0]
     summary = {
         "status": verdict, "reason": message or None, "uav": uav,
@@ -311,11 +354,10 @@ def run_onboard(scenario: Scenario, uav: int, out_dir, *, epoch: float, rate: fl
         "sim_time_s": float(context.get_time()), "wall_time_s": wall,
         "epoch": epoch, "rate": rate, "lcm_url": link.url, "channel": link.channel,
         "signed": link.key is not None, "clock_tolerance_s": link.tolerance,
-        "behind_wall_clock_s": behind / rate,
-        "started_after_epoch_s": wall0 - epoch,
-        **reception_summary(log, clock),
+        "behind_wall_clock_s": loop.behind / rate,
+        "launched_after_epoch_s": launched - epoch,
+        **reception_summary(receiver.log(receiver_context).array(), clock),
         "scenario": yaml_load(data=flown.to_yaml()), "provenance": provenance(command)}
     _atomic_write(out / "timeseries.npz", _series_npz(built, context))
     _write_summary(out, summary)
-    return OnboardRun(built, verdict, message, t_join, float(context.get_time()), wall,
-                      behind, summary)
+    return OnboardRun(built, verdict, message, summary)

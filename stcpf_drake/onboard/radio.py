@@ -4,9 +4,14 @@
 read, `packet.py`) in its state and fills it from the datagrams heard on the team's LCM
 channel; `PacketPublisher` puts the UAV's packet on the channel the moment its count
 changes. Both work under any driver of the Simulator: the datagrams are an append-only
-tape (`Tape`) that an LCM subscription fills whenever someone handles the LCM's
-subscriptions (the onboard loop waits in `DrakeLcm.HandleSubscriptions`; in a diagram of
-your own, Drake's `LcmInterfaceSystem` does it at every step).
+tape (`Tape`) that an LCM subscription fills whenever someone handles the LCM (the onboard
+loop waits in `LCM.handle_timeout`).
+
+The LCM is PyPI's `lcm` (the library Drake's DrakeLcm wraps, with the same URLs): its
+subscriptions can queue every message. DrakeLcm's Python binding cannot set a
+subscription's queue capacity, which it leaves at 1 (RobotLocomotion/drake#15234), and on
+a channel the whole team shares, a second packet that arrives before the first is
+handled is then silently dropped.
 """
 from __future__ import annotations
 
@@ -53,12 +58,14 @@ class Tape:
     order, appended by the subscription and never changed: a receiver's state says how
     far it has read (as Drake's LcmSubscriberSystem keeps a message count)."""
 
+    QUEUE = 1 << 16     # messages an LCM subscription may hold between two handles
+
     def __init__(self, lcm, channel: str):
         self.arrivals: list[float] = []
         self.datagrams: list[bytes] = []
-        lcm.Subscribe(channel, self._heard)
+        lcm.subscribe(channel, self._heard).set_queue_capacity(self.QUEUE)
 
-    def _heard(self, data: bytes):
+    def _heard(self, channel: str, data: bytes):
         self.arrivals.append(time.time())
         self.datagrams.append(bytes(data))
 
@@ -186,11 +193,13 @@ class PacketPublisher(LeafSystem):
     they were at the start of the step (discrete state, updated at every step start), so
     it leaves at the end of the step in which the broadcaster's event took place (the
     zero-length step of `Simulator.AdvancePendingEvents` as `simulation.advance` takes
-    an event). Its sequence number is the mission time of sending in microseconds."""
+    an event), and not before its instant t_k on `clock`: a packet computed ahead is held
+    until then. Its sequence number is the mission time of sending in microseconds."""
 
-    def __init__(self, uav: int, *, wire: Wire, lcm, channel: str):
+    def __init__(self, uav: int, *, wire: Wire, lcm, channel: str, clock: MissionClock):
         super().__init__()
         self._uav, self._wire, self._lcm, self._channel = int(uav), wire, lcm, channel
+        self._clock = clock
         self._packets = self.DeclareVectorInputPort("packets", PACKET_SIZE)
         self._welcomes = self.DeclareVectorInputPort("welcomes", 1)
         self._seen = self.DeclareDiscreteState(2)        # [k, welcomes] at the step's start
@@ -214,7 +223,10 @@ class PacketPublisher(LeafSystem):
         packet = self._packets.Eval(context)
         if packet[COUNT] == 0.0 or self._now(context) == self._seen_at_start(context):
             return EventStatus.DidNothing()
-        self._lcm.Publish(self._channel, self._wire.encode(
+        hold = self._clock.wall(packet[T_K]) - time.time()
+        if hold > 0.0:
+            time.sleep(hold)
+        self._lcm.publish(self._channel, self._wire.encode(
             sender=self._uav, seq=round(1e6 * context.get_time()), k=int(packet[COUNT]),
             t_k=packet[T_K], gamma_k=packet[GAMMA_K], sent_wall=time.time()))
         return EventStatus.Succeeded()
