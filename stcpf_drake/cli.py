@@ -65,7 +65,8 @@ def _print_summary(s: dict):
     if s["broadcasts"][0] is not None:
         print("broadcasts per UAV: " + " / ".join(str(b) for b in s["broadcasts"]))
     print("final gamma: " + ", ".join(f"{g:.4f}" for g in s["final_gamma"]))
-    print(f"max disagreement over the last 10 %: {s['max_disagreement']:.3g}")
+    if s["max_disagreement"] is not None:
+        print(f"max disagreement over the last 10 %: {s['max_disagreement']:.3g}")
     if "transport" in s:
         tr = s["transport"]
         lift = tr["lift_off_time_s"]
@@ -129,9 +130,14 @@ def _run(args) -> int:
 def _link(args):
     from .onboard.process import Link
     from .onboard.wire import read_key
+    if not (math.isfinite(args.rate) and args.rate > 0):
+        raise ScenarioError(f"--rate {args.rate}: expected a number > 0 (mission seconds "
+                            "per wall second)")
     if not (math.isfinite(args.clock_tolerance) and args.clock_tolerance >= 0):
         raise ScenarioError(f"--clock-tolerance {args.clock_tolerance}: expected a number "
                             ">= 0 (wall seconds)")
+    if not 0 < len(args.channel.encode()) <= 63:
+        raise ScenarioError(f"--channel {args.channel!r}: expected a name of 1 to 63 bytes")
     return Link(url=args.lcm_url, channel=args.channel,
                 key=read_key(args.key_file) if args.key_file else None,
                 tolerance=args.clock_tolerance)
@@ -198,6 +204,8 @@ def _launch(args) -> int:
     from .onboard.launch import launch
     out = _onboard_folder(args, args.scenario)
     link = _link(args)
+    if not (math.isfinite(args.lead_in) and args.lead_in >= 0):
+        raise ScenarioError(f"--lead-in {args.lead_in}: expected a number >= 0 (wall seconds)")
     signal.signal(signal.SIGTERM, _interrupt)      # a kill stops the team like Ctrl-C
     try:
         outcome = launch(args.scenario, out, overrides=_overrides(args.set), rate=args.rate,

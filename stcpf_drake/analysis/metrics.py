@@ -34,8 +34,11 @@ def all_started_index(run: Run) -> int:
 
 
 def max_disagreement(run: Run, fraction: float = 0.1) -> float:
-    """max_ij |gamma_i - gamma_j| over the last `fraction` of the run (logged samples)."""
+    """max_ij |gamma_i - gamma_j| over the last `fraction` of the run (logged samples);
+    None if nothing was logged."""
     t, gamma = run.series["t"], run.series["gamma"]
+    if not len(t):
+        return None
     tail = t >= t[-1] - fraction * (t[-1] - t[0])
     return float(np.max(gamma[:, tail].max(axis=0) - gamma[:, tail].min(axis=0)))
 

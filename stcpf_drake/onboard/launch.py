@@ -17,6 +17,7 @@ import csv
 import dataclasses
 import io
 import json
+import math
 import signal
 import subprocess
 import sys
@@ -29,7 +30,7 @@ from pydrake.common.yaml import yaml_load
 from ..analysis.metrics import max_disagreement, summary as run_summary
 from ..provenance import provenance
 from ..results import Outcome, continuous_reference, prepare_folder, write_results
-from ..scenario import Scenario, load_scenario
+from ..scenario import Scenario, ScenarioError, load_scenario
 from ..simulation import Run, simulate
 from .process import Link, check_onboard, open_lcm, reception_summary
 from .radio import LOG_COLUMNS, VERDICTS, MissionClock, Tape
@@ -48,6 +49,7 @@ class Team:
                  link: Link, key_file: str | None):
         self.n, self.out = n, out
         self.processes, self.ended = [], [None] * n       # ended: (wall time, exit code)
+        self.epoch = None
         for i in range(1, n + 1):
             folder = out / f"uav{i}"
             folder.mkdir(parents=True, exist_ok=True)
@@ -74,7 +76,7 @@ class Team:
                 self.stop()
                 raise RuntimeError(f"UAV {i}'s onboard process did not start (see "
                                    f"{self.out / f'uav{i}' / 'onboard.log'})")
-        epoch = time.time() + lead
+        epoch = self.epoch = time.time() + lead
         for p in self.processes:
             p.stdin.write(f"{epoch!r}\n".encode())
             p.stdin.close()
@@ -126,6 +128,9 @@ def launch(scenario_arg: str, out_dir, *, overrides: dict | None = None, rate: f
     overrides = dict(overrides or {})
     scenario = load_scenario(scenario_arg, overrides=overrides)
     check_onboard(scenario, 1)
+    if not (math.isfinite(rate) and rate > 0):
+        raise ScenarioError(f"--rate {rate}: expected a number > 0")
+    lcm = open_lcm(link.url)
     out = Path(out_dir)
     prepare_folder(out, force=force)
     for i in range(1, scenario.n + 1):
@@ -134,7 +139,6 @@ def launch(scenario_arg: str, out_dir, *, overrides: dict | None = None, rate: f
                 key_file=key_file)
     epoch = team.start(lead)
     clock = MissionClock(epoch, rate)
-    lcm = open_lcm(link.url)
     listener = Listener(lcm, link.channel, Wire(epoch=epoch, n=scenario.n, key=link.key),
                         scenario.n)
     interrupted = False
@@ -295,6 +299,7 @@ def merge(scenario: Scenario, out: Path, team: Team, clock: MissionClock, *,
     result["onboard"] = {
         "uavs": list(statuses), "epoch": clock.epoch, "rate": clock.rate,
         **link_figures(logs, clock),
+        "entry_delay_s": heard["entry_delay_s"],
         "age_at_entry_s": heard["age_at_entry_s"],
         "publication_lag_s": heard["publication_lag_s"],
         "dropped": {k: v for k, v in heard["verdicts"].items() if k in DROP_REASONS},

@@ -15,7 +15,9 @@ costs), whose packet the publisher holds until that instant. (Drake's
 during which nothing could be heard.)
 
 A process started after its UAV's start time joins the mission then, as a late
-`team.start_times` entry would: its start becomes the time it joined.
+`team.start_times` entry would: its start becomes the time it joined, a moment after it
+asked its neighbours for their packets (a join request, k = 0), so that it starts with
+their packets in its inbox as in a simulation.
 """
 from __future__ import annotations
 
@@ -56,6 +58,7 @@ CATCH_UP = 0.01       # wall s before a wake: advance to now, so little is left 
 SPIN = 1.5e-3         # wall s before a wake: poll instead of sleeping
 MAX_AHEAD = 0.01      # wall s: the most a foreseen broadcast is computed before its instant
 EVENT_COLUMNS = "uav,time,gamma"
+JOIN_LEAD = 0.05      # wall s at least from a late process's join request to its start
 
 
 @dataclasses.dataclass(frozen=True)
@@ -170,16 +173,22 @@ def _stats(values) -> dict:
 
 
 def reception_summary(log: np.ndarray, clock: MissionClock) -> dict:
-    """What a receiver heard (rows of LOG_COLUMNS): counts by verdict, the network's
-    latency (arrival - sent, wall s) and the age of each packet when it entered the
-    inbox (entered - t_k, mission s) over the accepted, and the UAV's own publication
-    lag (its clock at publication less t_k, mission s) from its own packets heard back."""
+    """What a receiver heard (rows of LOG_COLUMNS): counts by verdict; over the accepted,
+    the network's latency (arrival - sent, wall s), the entry delay (entered less the
+    sender's clock at publication, mission s) and the age of each packet when it entered
+    the inbox (entered - t_k, mission s; a packet sent again to a neighbour that joined
+    late is old); and the UAV's own publication lag (its clock at publication less t_k,
+    mission s) over the first publication of each of its packets heard back."""
     col = {name: k for k, name in enumerate(LOG_COLUMNS)}
     verdict = log[:, col["verdict"]].astype(int)
     accepted, own = log[verdict == 0], log[verdict == VERDICTS.index("own")]
+    own = own[np.sort(np.unique(own[:, [col["sender"], col["k"]]], axis=0,
+                                return_index=True)[1])] if len(own) else own
     return {
         "verdicts": {name: int(np.sum(verdict == k)) for k, name in enumerate(VERDICTS)},
         "latency_s": _stats(accepted[:, col["arrival"]] - accepted[:, col["sent_wall"]]),
+        "entry_delay_s": _stats(accepted[:, col["entered"]]
+                                - clock.mission(accepted[:, col["sent_wall"]])),
         "age_at_entry_s": _stats(accepted[:, col["entered"]] - accepted[:, col["t_k"]]),
         "publication_lag_s": _stats(clock.mission(own[:, col["sent_wall"]]) - own[:, col["t_k"]]),
     }
@@ -290,20 +299,38 @@ def run_onboard(scenario: Scenario, uav: int, out_dir, *, epoch: float, rate: fl
     check_onboard(scenario, uav)
     if not (math.isfinite(rate) and rate > 0):
         raise ScenarioError(f"--rate {rate}: expected a number > 0")
+    if not 0 < len(link.channel.encode()) <= 63:
+        raise ScenarioError(f"--channel {link.channel!r}: expected a name of 1 to 63 bytes")
+    lcm = open_lcm(link.url)
     out = Path(out_dir)
     prepare_folder(out, force=force)
     out.mkdir(parents=True, exist_ok=True)
     clock = MissionClock(epoch, rate)
     launched = time.time()
+    wire = Wire(epoch=epoch, n=scenario.n, key=link.key)
+
+    def ready(t_join: float):
+        began = time.perf_counter()
+        flown = joined(scenario, uav, t_join)
+        built, tape = build_onboard(flown, uav, wire=wire, lcm=lcm, link=link, clock=clock)
+        loop = Loop(built, tape, lcm, clock)
+        return flown, built, tape, loop, time.perf_counter() - began
+
+    flown, built, tape, loop, cost = ready(0.0)
     while clock.now() < 0.0:               # before the epoch: nothing to do yet
         time.sleep(min(TICK, -clock.now() / rate))
     t_join = clock.now()
-    flown = joined(scenario, uav, t_join)
+    lead = max(2.0 * cost, JOIN_LEAD) * rate
+    if t_join + lead > scenario.team.start_times[uav - 1]:
+        # late: the UAV starts once built again with its new start and its neighbours
+        # have answered its join request (k = 0) with their packets
+        t_join = clock.now() + lead
+        tape.close()
+        flown, built, tape, loop, _ = ready(t_join)
+        now = clock.now()
+        lcm.publish(link.channel, wire.encode(sender=uav, seq=round(1e6 * now), k=0,
+                                              t_k=now, gamma_k=0.0, sent_wall=time.time()))
     _atomic_write(out / "scenario.yaml", flown.to_yaml().encode())
-    lcm = open_lcm(link.url)
-    wire = Wire(epoch=epoch, n=flown.n, key=link.key)
-    built, tape = build_onboard(flown, uav, wire=wire, lcm=lcm, link=link, clock=clock)
-    loop = Loop(built, tape, lcm, clock)
     receiver = built.diagram.GetSubsystemByName("radio_in")
     receiver_context = receiver.GetMyContextFromRoot(loop.context)
     events = Journal(out / "events.csv", EVENT_COLUMNS)

@@ -63,7 +63,13 @@ class Tape:
     def __init__(self, lcm, channel: str):
         self.arrivals: list[float] = []
         self.datagrams: list[bytes] = []
-        lcm.subscribe(channel, self._heard).set_queue_capacity(self.QUEUE)
+        self._lcm = lcm
+        self._subscription = lcm.subscribe(channel, self._heard)
+        self._subscription.set_queue_capacity(self.QUEUE)
+
+    def close(self):
+        """Stops listening."""
+        self._lcm.unsubscribe(self._subscription)
 
     def _heard(self, channel: str, data: bytes):
         self.arrivals.append(time.time())
@@ -104,8 +110,9 @@ class PacketReceiver(LeafSystem):
 
     Outputs `inbox` (ENTRY_SIZE per link, in the team's CSR order: neighbours by id),
     `verdicts` (how many datagrams had each verdict, VERDICTS order) and `welcomes` (how
-    many neighbours' first packets, k = 1, it has taken: the publisher answers each with
-    the UAV's own packet, so that a neighbour that joined late hears it at once). State:
+    many neighbours' first packets, k = 1, and join requests, k = 0, it has taken: the
+    publisher answers each with the UAV's own packet, so that a neighbour that joins late
+    hears it at once). State:
     the inbox, the last sequence number per link, the tape's read position, the counts
     and the log of every datagram (`log`).
     """
@@ -148,6 +155,8 @@ class PacketReceiver(LeafSystem):
         if heard.seq <= last_seq[link]:
             return "replay"
         last_seq[link] = heard.seq
+        if heard.k == 0:
+            return "hello"
         if heard.k == held[link, COUNT]:
             return "repeat"
         return "stale" if heard.k < held[link, COUNT] else "accepted"
@@ -172,9 +181,9 @@ class PacketReceiver(LeafSystem):
             verdict = self._verdict(heard, arrival, last_seq, held)
             if verdict == "accepted":
                 held[self._link_of[heard.sender]] = (heard.gamma_k, heard.t_k, heard.k, t)
-                if heard.k == 1:
-                    welcomes = state.get_mutable_discrete_state(self._welcomes)
-                    welcomes.SetAtIndex(0, welcomes.value()[0] + 1)
+            if verdict == "hello" or verdict == "accepted" and heard.k == 1:
+                welcomes = state.get_mutable_discrete_state(self._welcomes)
+                welcomes.SetAtIndex(0, welcomes.value()[0] + 1)
             counts[VERDICTS.index(verdict)] += 1
             fields = (heard.sender, heard.seq, heard.k, heard.t_k, heard.gamma_k,
                       heard.sent_wall) if isinstance(heard, Heard) else (np.nan,) * 6

@@ -23,8 +23,10 @@ DROP_REASONS = ("malformed", "version", "unsigned", "bad_signature", "foreign",
                 "unknown_sender", "not_finite", "future", "replay", "stale")
 # Datagrams that are valid but tell this UAV nothing: its own (multicast loops back),
 # those of team members that are not its neighbours, and a neighbour's packet sent again
-# (its count k is the one held). Counted, not dropped as faults.
-IGNORED = ("own", "not_neighbour", "repeat")
+# (its count k is the one held), and a neighbour's join request (k = 0: a process about
+# to start late asks for its neighbours' packets, which are sent again). Counted, not
+# dropped as faults.
+IGNORED = ("own", "not_neighbour", "repeat", "hello")
 
 
 class KeyFileError(ValueError):
@@ -112,7 +114,7 @@ class Wire:
             return "unknown_sender"
         if not (math.isfinite(msg.t_k) and math.isfinite(msg.gamma_k)):
             return "not_finite"
-        if msg.k < 1 or msg.seq < 0 or msg.t_k < 0.0:
+        if msg.k < 0 or msg.seq < 0 or msg.t_k < 0.0:
             return "malformed"
         return Heard(sender=msg.sender, seq=msg.seq, k=msg.k, t_k=msg.t_k, gamma_k=msg.gamma_k,
                      sent_wall=msg.sent_utime * 1e-6)
