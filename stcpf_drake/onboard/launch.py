@@ -33,7 +33,7 @@ from ..results import Outcome, continuous_reference, prepare_folder, write_resul
 from ..scenario import Scenario, ScenarioError, load_scenario
 from ..simulation import Run, simulate
 from .process import Link, check_onboard, open_lcm, reception_summary
-from .radio import LOG_COLUMNS, VERDICTS, MissionClock, Tape
+from .radio import LOG_COLUMNS, VERDICTS, MissionClock, Tape, handle
 from .wire import DROP_REASONS, Heard, Wire
 
 GRACE = 20.0          # wall s after the mission's end before a process still running is ended
@@ -137,7 +137,11 @@ def launch(scenario_arg: str, out_dir, *, overrides: dict | None = None, rate: f
         prepare_folder(out / f"uav{i}", force=force)
     team = Team(scenario_arg, overrides, scenario.n, out, rate=rate, link=link,
                 key_file=key_file)
-    epoch = team.start(lead)
+    try:
+        epoch = team.start(lead)
+    except BaseException:               # Ctrl-C while they start: none is left running
+        team.stop()
+        raise
     clock = MissionClock(epoch, rate)
     listener = Listener(lcm, link.channel, Wire(epoch=epoch, n=scenario.n, key=link.key),
                         scenario.n)
@@ -147,7 +151,7 @@ def launch(scenario_arg: str, out_dir, *, overrides: dict | None = None, rate: f
         if on_start is not None:
             on_start(team)
         while team.poll():
-            lcm.handle_timeout(100)
+            handle(lcm, 100)
             t = clock.now()
             if t > scenario.duration + GRACE * rate:
                 team.stop()
@@ -161,6 +165,9 @@ def launch(scenario_arg: str, out_dir, *, overrides: dict | None = None, rate: f
     except KeyboardInterrupt:
         interrupted = True
         team.stop()
+    except BaseException:
+        team.stop()
+        raise
     if stream.isatty() and shown:
         stream.write("\n")
     return merge(scenario, out, team, clock, interrupted=interrupted, command=command)

@@ -44,7 +44,8 @@ from ..results import _atomic_write, _write_summary, prepare_folder
 from ..scenario import Scenario, ScenarioError, validate
 from ..simulation import advance, make_simulator
 from ..telemetry import LogLayout, TelemetryBus
-from .radio import LOG_COLUMNS, VERDICTS, MissionClock, PacketPublisher, PacketReceiver, Tape
+from .radio import (LOG_COLUMNS, VERDICTS, MissionClock, PacketPublisher, PacketReceiver, Tape,
+                    handle)
 from .wire import Wire
 
 DEFAULT_URL = "udpm://239.255.76.67:7667?ttl=0"
@@ -213,7 +214,7 @@ def _wait(lcm, tape: Tape, until: float) -> bool:
         left = until - time.time()
         if left <= 0.0:
             return False
-        lcm.handle_timeout(0 if left < SPIN else max(1, int(1e3 * (left - SPIN))))
+        handle(lcm, 0 if left < SPIN else max(1, int(1e3 * (left - SPIN))))
     return True
 
 

@@ -53,6 +53,15 @@ class MissionClock:
         return self.mission(time.time())
 
 
+def handle(lcm, timeout_ms: int):
+    """Handles the LCM's subscriptions for at most `timeout_ms`; a signal that interrupts
+    the wait (lcm raises OSError) ends it early, so that its Python handler runs next."""
+    try:
+        lcm.handle_timeout(timeout_ms)
+    except OSError:
+        pass
+
+
 class Tape:
     """The datagrams heard on one LCM channel with their wall-clock arrival, in arrival
     order, appended by the subscription and never changed: a receiver's state says how
