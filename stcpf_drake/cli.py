@@ -175,7 +175,7 @@ def _onboard(args) -> int:
     progress = None if args.quiet else Progress()
     signal.signal(signal.SIGTERM, _interrupt)      # a kill stops the run like Ctrl-C
     try:
-        done = run_onboard(scenario, args.uav, out, epoch=_epoch(args.t0), rate=args.rate,
+        done = run_onboard(scenario, args.uav, out, epoch=lambda: _epoch(args.t0), rate=args.rate,
                            link=link, progress=progress, command=args.command_line,
                            force=args.force)
     finally:

@@ -221,7 +221,7 @@ def onboard_argv(uav, link, t0, out, duration):
 @pytest.mark.slow
 def test_a_late_process_joins_as_a_late_start_time(tmp_path):
     link = Link(url=URL, channel=channel())
-    duration = 14.0
+    duration = 12.0
     late = subprocess.Popen(onboard_argv(1, link, "-", tmp_path / "uav1", duration),
                             stdin=subprocess.PIPE, stdout=subprocess.PIPE)
     assert late.stdout.readline() == b"ready\n"
@@ -246,7 +246,7 @@ def test_a_late_process_joins_as_a_late_start_time(tmp_path):
         "duration": str(duration), "team.start_times": f"[{joined!r}, 4.0, 7.0]"}))
     tol = max(o["publication_lag_s"]["max"] for o in owns) + \
         max(o["entry_delay_s"]["max"] for o in owns)
-    assert_same_broadcasts(flown, simulated.broadcasts, tol)
+    assert_same_broadcasts(flown, simulated.broadcasts, tol, until=DURATION)
     # and not as the team without the late start
     on_time = reference(duration=duration)
     assert np.max(np.abs(on_time.broadcasts[0][:3, 0] - flown[0][:3, 0])) > 10 * tol

@@ -302,7 +302,9 @@ def merge(scenario: Scenario, out: Path, team: Team, clock: MissionClock, *,
             "final_gamma": [float(g) for g in reference.final_gamma],
             "max_disagreement": max_disagreement(reference)}
     logs = {i: _log_array(f) for i, f in enumerate(folders, start=1)}
-    heard = reception_summary(np.concatenate(list(logs.values())), clock)
+    since = np.concatenate([np.full(len(log), own["running_from"] if own else -np.inf)
+                            for log, own in zip(logs.values(), owns)])
+    heard = reception_summary(np.concatenate(list(logs.values())), clock, since)
     result["onboard"] = {
         "uavs": list(statuses), "epoch": clock.epoch, "rate": clock.rate,
         **link_figures(logs, clock),

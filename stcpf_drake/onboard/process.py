@@ -45,7 +45,7 @@ from ..scenario import Scenario, ScenarioError, validate
 from ..simulation import advance, make_simulator
 from ..telemetry import LogLayout, TelemetryBus
 from .radio import (LOG_COLUMNS, VERDICTS, MissionClock, PacketPublisher, PacketReceiver, Tape,
-                    handle)
+                    drain, handle)
 from .wire import Wire
 
 DEFAULT_URL = "udpm://239.255.76.67:7667?ttl=0"
@@ -59,7 +59,7 @@ CATCH_UP = 0.01       # wall s before a wake: advance to now, so little is left 
 SPIN = 1.5e-3         # wall s before a wake: poll instead of sleeping
 MAX_AHEAD = 0.01      # wall s: the most a foreseen broadcast is computed before its instant
 EVENT_COLUMNS = "uav,time,gamma"
-JOIN_LEAD = 0.05      # wall s at least from a late process's join request to its start
+JOIN_LEAD = 0.1       # wall s at least from a late process's join request to its start
 
 
 @dataclasses.dataclass(frozen=True)
@@ -113,12 +113,13 @@ def joined(scenario: Scenario, uav: int, t_join: float) -> Scenario:
 
 
 def build_onboard(scenario: Scenario, uav: int, *, wire: Wire, lcm, link: Link,
-                  clock: MissionClock) -> tuple[Built, Tape]:
-    """The Diagram of UAV `uav` alone, with its radio, and the tape its receiver reads."""
+                  clock: MissionClock, tape: Tape | None = None) -> tuple[Built, Tape]:
+    """The Diagram of UAV `uav` alone, with its radio, and the tape its receiver reads
+    (a new one on `link`'s channel, or `tape`)."""
     group = make_groups(scenario.graph(), scenario.team.start_times, "per_uav")[uav - 1]
     builder = DiagramBuilder()
     member = builder.AddSystem(make_group(scenario, group))
-    tape = Tape(lcm, link.channel)
+    tape = tape if tape is not None else Tape(lcm, link.channel)
     receiver = builder.AddNamedSystem("radio_in", PacketReceiver(
         group, wire=wire, tape=tape, clock=clock, tolerance=link.tolerance * clock.rate))
     publisher = builder.AddNamedSystem("radio_out", PacketPublisher(
@@ -173,23 +174,27 @@ def _stats(values) -> dict:
             "max": float(values.max())}
 
 
-def reception_summary(log: np.ndarray, clock: MissionClock) -> dict:
+def reception_summary(log: np.ndarray, clock: MissionClock, since=-math.inf) -> dict:
     """What a receiver heard (rows of LOG_COLUMNS): counts by verdict; over the accepted,
     the network's latency (arrival - sent, wall s), the entry delay (entered less the
-    sender's clock at publication, mission s) and the age of each packet when it entered
+    sender's clock at publication, mission s; over those that arrived once the receiver
+    ran, from mission time `since`, one per row or for all) and the age of each packet
+    when it entered
     the inbox (entered - t_k, mission s; a packet sent again to a neighbour that joined
     late is old); and the UAV's own publication lag (its clock at publication less t_k,
     mission s) over the first publication of each of its packets heard back."""
     col = {name: k for k, name in enumerate(LOG_COLUMNS)}
     verdict = log[:, col["verdict"]].astype(int)
     accepted, own = log[verdict == 0], log[verdict == VERDICTS.index("own")]
+    timely = accepted[clock.mission(accepted[:, col["arrival"]])
+                      >= np.broadcast_to(since, len(log))[verdict == 0]]
     own = own[np.sort(np.unique(own[:, [col["sender"], col["k"]]], axis=0,
                                 return_index=True)[1])] if len(own) else own
     return {
         "verdicts": {name: int(np.sum(verdict == k)) for k, name in enumerate(VERDICTS)},
         "latency_s": _stats(accepted[:, col["arrival"]] - accepted[:, col["sent_wall"]]),
-        "entry_delay_s": _stats(accepted[:, col["entered"]]
-                                - clock.mission(accepted[:, col["sent_wall"]])),
+        "entry_delay_s": _stats(timely[:, col["entered"]]
+                                - clock.mission(timely[:, col["sent_wall"]])),
         "age_at_entry_s": _stats(accepted[:, col["entered"]] - accepted[:, col["t_k"]]),
         "publication_lag_s": _stats(clock.mission(own[:, col["sent_wall"]]) - own[:, col["t_k"]]),
     }
@@ -289,10 +294,12 @@ class Loop:
         return status if status is not None else self.simulator.AdvancePendingEvents()
 
 
-def run_onboard(scenario: Scenario, uav: int, out_dir, *, epoch: float, rate: float = 1.0,
+def run_onboard(scenario: Scenario, uav: int, out_dir, *, epoch: float | Callable[[], float],
+                rate: float = 1.0,
                 link: Link = Link(), progress: Callable[[float, float], None] | None = None,
                 command: str | None = None, force: bool = False) -> OnboardRun:
-    """Runs UAV `uav` of `scenario` onboard from the wall-clock `epoch` (its t = 0) at
+    """Runs UAV `uav` of `scenario` onboard from the wall-clock `epoch` (its t = 0; or a
+    function that gives it, called once the Diagram is built) at
     `rate` times real time until `duration`, a stop of the run, Ctrl-C or SIGTERM, and
     writes its folder: events.csv and packets.csv as things happen, timeseries.npz
     every CHECKPOINT s, and at the end scenario.yaml, timeseries.npz and summary.json
@@ -306,31 +313,34 @@ def run_onboard(scenario: Scenario, uav: int, out_dir, *, epoch: float, rate: fl
     out = Path(out_dir)
     prepare_folder(out, force=force)
     out.mkdir(parents=True, exist_ok=True)
-    clock = MissionClock(epoch, rate)
-    launched = time.time()
-    wire = Wire(epoch=epoch, n=scenario.n, key=link.key)
+    given = epoch if callable(epoch) else lambda: epoch
+    clock = MissionClock(math.nan, rate)
+    wire = Wire(epoch=0.0, n=scenario.n, key=link.key)
 
-    def ready(t_join: float):
+    def ready(t_join: float, tape: Tape | None = None):
         began = time.perf_counter()
         flown = joined(scenario, uav, t_join)
-        built, tape = build_onboard(flown, uav, wire=wire, lcm=lcm, link=link, clock=clock)
+        built, tape = build_onboard(flown, uav, wire=wire, lcm=lcm, link=link, clock=clock,
+                                    tape=tape)
         loop = Loop(built, tape, lcm, clock)
         return flown, built, tape, loop, time.perf_counter() - began
 
     flown, built, tape, loop, cost = ready(0.0)
-    while clock.now() < 0.0:               # before the epoch: nothing to do yet
-        time.sleep(min(TICK, -clock.now() / rate))
+    epoch = float(given())                 # e.g. read once this process is ready
+    drain(lcm)          # what arrived meanwhile, stamped now: before `running_from`
+    launched = time.time()
+    clock.epoch = epoch
+    wire.set_epoch(epoch)
+    while clock.now() < 0.0:               # before the epoch: listen (arrivals on time)
+        handle(lcm, max(1, int(1e3 * min(TICK, -clock.now() / rate))))
     t_join = clock.now()
-    lead = max(2.0 * cost, JOIN_LEAD) * rate
-    if t_join + lead > scenario.team.start_times[uav - 1]:
-        # late: the UAV starts once built again with its new start and its neighbours
-        # have answered its join request (k = 0) with their packets
+    lead = max(3.0 * cost, JOIN_LEAD) * rate
+    late = t_join > scenario.team.start_times[uav - 1]
+    if late:
+        # the UAV starts once built again with its new start and its neighbours have
+        # answered its join request (k = 0, sent once its Simulator runs) with their packets
         t_join = clock.now() + lead
-        tape.close()
-        flown, built, tape, loop, _ = ready(t_join)
-        now = clock.now()
-        lcm.publish(link.channel, wire.encode(sender=uav, seq=round(1e6 * now), k=0,
-                                              t_k=now, gamma_k=0.0, sent_wall=time.time()))
+        flown, built, tape, loop, _ = ready(t_join, tape)
     _atomic_write(out / "scenario.yaml", flown.to_yaml().encode())
     receiver = built.diagram.GetSubsystemByName("radio_in")
     receiver_context = receiver.GetMyContextFromRoot(loop.context)
@@ -349,8 +359,14 @@ def run_onboard(scenario: Scenario, uav: int, out_dir, *, epoch: float, rate: fl
 
     verdict, message = "completed", ""
     start = saved = time.perf_counter()
+    running_from = clock.now()
     try:
-        status = loop.start(max(t_join, clock.now()))
+        running_from = clock.now()
+        status = loop.start(running_from)
+        if late:
+            now = clock.now()
+            lcm.publish(link.channel, wire.encode(sender=uav, seq=round(1e6 * now), k=0,
+                                                  t_k=now, gamma_k=0.0, sent_wall=time.time()))
         while status.succeeded() and loop.context.get_time() < flown.duration:
             status = loop.turn()
             journal()
@@ -384,7 +400,8 @@ def run_onboard(scenario: Scenario, uav: int, out_dir, *, epoch: float, rate: fl
         "signed": link.key is not None, "clock_tolerance_s": link.tolerance,
         "behind_wall_clock_s": loop.behind / rate,
         "launched_after_epoch_s": launched - epoch,
-        **reception_summary(receiver.log(receiver_context).array(), clock),
+        "running_from": running_from,
+        **reception_summary(receiver.log(receiver_context).array(), clock, running_from),
         "scenario": yaml_load(data=flown.to_yaml()), "provenance": provenance(command)}
     _atomic_write(out / "timeseries.npz", _series_npz(built, context))
     _write_summary(out, summary)

@@ -35,10 +35,11 @@ LOG_COLUMNS = ("arrival", "entered", "sender", "seq", "k", "t_k", "gamma_k", "se
                "verdict")
 
 
-@dataclasses.dataclass(frozen=True)
+@dataclasses.dataclass
 class MissionClock:
     """The mission's time on this host: t = (wall - epoch) * rate, the wall clock being
-    the host's (synchronised across hosts, e.g. by NTP or PTP)."""
+    the host's (synchronised across hosts, e.g. by NTP or PTP). The epoch is set once,
+    when known."""
 
     epoch: float          # wall-clock time of the mission's t = 0, s since the Unix epoch
     rate: float           # mission seconds per wall second
@@ -58,6 +59,15 @@ def handle(lcm, timeout_ms: int):
     the wait (lcm raises OSError) ends it early, so that its Python handler runs next."""
     try:
         lcm.handle_timeout(timeout_ms)
+    except OSError:
+        pass
+
+
+def drain(lcm):
+    """Handles every datagram the LCM holds now, without waiting."""
+    try:
+        while lcm.handle_timeout(0) > 0:
+            pass
     except OSError:
         pass
 

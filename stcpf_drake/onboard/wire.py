@@ -68,9 +68,13 @@ class Wire:
     t = 0, s) of a team of `n` UAVs; `key` (bytes or None) signs and verifies them."""
 
     def __init__(self, *, epoch: float, n: int, key: bytes | None = None):
-        self._epoch = utime(epoch)
+        self.set_epoch(epoch)
         self._n = int(n)
         self._key = key
+
+    def set_epoch(self, epoch: float):
+        """The mission's t = 0 once it is known (a process builds its Diagram first)."""
+        self._epoch = utime(epoch)
 
     def _mac(self, unsigned: bytes) -> bytes:
         return hmac.new(self._key, unsigned, hashlib.sha256).digest()
