@@ -61,7 +61,7 @@ def test_a_transport_run_shows_no_drake_warning_about_deformable_contact(tmp_pat
 def test_diagrams_of_a_scenario_of_ones_own(tmp_path, capsys):
     mine = tmp_path / "mine.yaml"
     mine.write_text("team: {start_times: [0.0, 1.0, 2.0, 3.0], "
-                    "edges: [[1, 2], [2, 3], [3, 4]]}\n")
+                    "edges: [[1, 2], [2, 3], [3, 4]], layout: per_uav}\n")
     assert main(["diagrams", str(mine), "--out", str(tmp_path / "d")]) == 0
     top = (tmp_path / "d" / "mine.dot").read_text()
     assert "uav4" in top and "uav5" not in top
