@@ -312,3 +312,37 @@ def test_a_short_key_file_is_refused_from_the_command_line(tmp_path):
     assert done.returncode == EXIT_BAD_INPUT
     assert "holds 3 bytes; a key needs at least 16" in done.stderr
     assert "Traceback" not in done.stderr and not (tmp_path / "out").exists()
+
+
+def processes_on(name: str) -> list[int]:
+    """The pids of this host's processes whose command line holds `name`."""
+    out = []
+    for entry in os.listdir("/proc"):
+        try:
+            with open(f"/proc/{entry}/cmdline", "rb") as f:
+                if name.encode() in f.read():
+                    out.append(int(entry))
+        except (OSError, ValueError):
+            continue
+    return out
+
+
+def test_sigterm_stops_a_launch_merges_what_it_saved_and_leaves_no_process(tmp_path):
+    out, name = tmp_path / "team", channel()
+    launcher = subprocess.Popen(
+        [sys.executable, "-m", "stcpf_drake.cli", "launch", "paper_simulation", "--rate",
+         repr(RATE), "--channel", name, "--out", str(out)],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    deadline = time.time() + 120
+    events = out / "uav1" / "events.csv"
+    while time.time() < deadline and not (events.exists() and
+                                          len(events.read_text().splitlines()) >= 3):
+        time.sleep(0.05)
+    launcher.send_signal(signal.SIGTERM)
+    _, err = launcher.communicate(timeout=60)
+    assert launcher.returncode == 130 and "Traceback" not in err
+    s = json.loads((out / "summary.json").read_text())
+    assert s["status"] == "interrupted"
+    assert [u["status"] for u in s["onboard"]["uavs"]] == ["interrupted"] * 3
+    assert s["broadcasts"][0] >= 2 and s["sim_time_s"] < 30.0
+    assert processes_on(name) == []
