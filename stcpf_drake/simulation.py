@@ -59,17 +59,26 @@ class MissedEvent(RuntimeError):
 
 class RunMonitor:
     """The Simulator monitor of an `advance`: ends a step at the foreseen event it was
-    aimed at (`stop_at`), so that the next step starts there. (A transport's faults are
-    the cables' to find, at every plant step.)"""
+    aimed at (`stop_at`), so that the next step starts there, and reports `progress`
+    after the steps that pass each hundredth of the way (a transport's faults are the
+    cables' to find, at every plant step). Progress never changes where steps end, so a
+    run with it gives the events of a run without."""
 
     REACHED = "reached the foreseen event"
 
-    def __init__(self, built: Built):
+    def __init__(self, built: Built, progress=None, t_final: float = 0.0, t0: float = 0.0):
         self._diagram = built.diagram
         self.stop_at = None
+        self._progress, self._t_final = progress, t_final
+        self._every = (t_final - t0) / 100.0
+        self._next = t0 + self._every
 
     def __call__(self, root_context):
-        if root_context.get_time() == self.stop_at:
+        t = root_context.get_time()
+        if self._progress is not None and t >= self._next:
+            self._progress(t, self._t_final)
+            self._next = t + self._every
+        if t == self.stop_at:
             return EventStatus.ReachedTermination(self._diagram, self.REACHED)
         return EventStatus.Succeeded()
 
@@ -92,24 +101,22 @@ def advance(simulator: Simulator, built: Built, t_final: float, *, hints: bool =
     taken by a step to h + lead (lead = 0.45 isolation window): Drake's isolation of the
     witness first tries the midpoint, h itself, where the witness is <= 0, so the event
     fires at h; the step ends there (`RunMonitor.stop_at`) and the next one starts from
-    the event (applied there at once), two steps an event. Chunks of at most a hundredth of the way with `progress`, called after
-    each."""
+    the event (applied there at once), two steps an event. `progress(t, t_final)` is
+    called as the run passes each hundredth of the way and at the end; it does not
+    change the steps."""
     context = simulator.get_mutable_context()
-    monitor = RunMonitor(built)
+    t0 = context.get_time()
+    monitor = RunMonitor(built, progress, t_final, t0)
     simulator.set_monitor(monitor)
     lead = 0.45 * isolation_window(built.scenario)   # the bracket fits in one window
     port = built.hint_port() if hints else None
     sub = port.get_system().GetMyContextFromRoot(context) if port is not None else None
-    t0 = context.get_time()
-    chunk = t_final - t0 if progress is None else max((t_final - t0) / 100.0, 1.0)
     status = None
 
     def to(t, stop_at=None):
         monitor.stop_at = stop_at
         reached = simulator.AdvanceTo(min(t, t_final))
         monitor.stop_at = None
-        if progress is not None:
-            progress(context.get_time(), t_final)
         if not reached.succeeded() and reached.message() == RunMonitor.REACHED:
             reached = simulator.AdvancePendingEvents()     # the event, now
         return reached
@@ -121,14 +128,16 @@ def advance(simulator: Simulator, built: Built, t_final: float, *, hints: bool =
             raise MissedEvent(
                 f"the event foreseen at t = {hint:.9f} s has not happened by t = {t:.9f} s")
         if math.isinf(hint):
-            status = to(t + chunk)
+            status = to(t_final)
         elif hint - lead > t + 1e-3 * lead:
-            status = to(min(hint - lead, t + chunk))
+            status = to(hint - lead)
         else:
             end = max(hint, t) + lead
             status = to(end, stop_at=(t + end) / 2)      # the midpoint isolation tries first
         if not status.succeeded():
             break
+    if progress is not None:
+        progress(context.get_time(), t_final)
     return status
 
 

@@ -171,6 +171,7 @@ def test_compare_two_variants_reports_their_counts_and_differences(tmp_path, cap
     text = capsys.readouterr().out
     assert "coordination.trigger.alpha: 0.5 -> 0.4" in text
     c = compare_runs(load_run(a), load_run(b))
+    assert compare_runs(a, str(b)) == c             # folders are read as load_run reads them
     assert [row["broadcasts"] for row in c["uavs"]] == [list(p) for p in zip(counts_in(a),
                                                                             counts_in(b))]
     for row in c["uavs"]:

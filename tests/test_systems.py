@@ -265,3 +265,17 @@ def test_a_simulator_of_your_own_gives_what_simulate_gives(layout):
         for mine, theirs in zip(built.broadcasts(bare.get_context()), reference.broadcasts):
             assert mine.shape == theirs.shape
             np.testing.assert_allclose(mine[:, 0], theirs[:, 0], rtol=0, atol=1e-6)
+
+
+def test_progress_does_not_change_a_run():
+    """A run reporting its progress (as the command line does) steps as one that does not:
+    the control tick's checks coincide with the arrivals of a 0.1 s network delay, which
+    an AdvanceTo cut at a progress report used to order the other way."""
+    scenario = load_scenario("experiment_timing", overrides={
+        "team.edges": "[[1, 2], [2, 3], [1, 3]]", "coordination.trigger.check": "control_tick",
+        "network.model": "lossy", "network.delay": "0.1"})
+    seen = []
+    quiet, reported = simulate(scenario), simulate(scenario, progress=lambda t, T: seen.append(t))
+    assert len(seen) >= 50 and seen == sorted(seen) and seen[-1] == scenario.duration
+    for a, b in zip(quiet.broadcasts, reported.broadcasts):
+        np.testing.assert_array_equal(a, b)

@@ -2,6 +2,8 @@
 their events matched per UAV, and their local mission times gamma_i."""
 from __future__ import annotations
 
+from pathlib import Path  # noqa: F401 - in the annotation
+
 import numpy as np
 from pydrake.common.yaml import yaml_load
 
@@ -58,11 +60,14 @@ def _common_gamma(a: Run, b: Run, n: int):
         f"over {int(keep.sum())} log times of A (B interpolated: they share few)"
 
 
-def compare_runs(a: Run, b: Run) -> dict:
-    """The differences of run b from run a (plain JSON types): `scenario` (key, a, b),
+def compare_runs(a: "Run | str | Path", b: "Run | str | Path") -> dict:
+    """The differences of run b from run a (two Runs, or results folders read with
+    `load_run`), in plain JSON types: `scenario` (key, a, b),
     per UAV `broadcasts` [a, b] and `events` (matched, unmatched in a and in b, max and
     median |t_b - t_a| of the matched), `final_gamma` b - a, `max_gamma_difference`
     max |gamma_b - gamma_a| over the log times they share (`gamma_times` says which)."""
+    from ..results import load_run
+    a, b = (r if isinstance(r, Run) else load_run(r) for r in (a, b))
     n = min(a.n, b.n)
     uavs = []
     for i in range(n):
