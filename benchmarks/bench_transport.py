@@ -38,17 +38,17 @@ import numpy as np
 from pydrake.multibody.plant import ExternallyAppliedSpatialForceMultiplexer, Propeller
 from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
 from pydrake.systems.framework import DiagramBuilder
-from pydrake.systems.primitives import (ConstantVectorSource, Demultiplexer, MatrixGain,
-                                       TrajectorySource, VectorLogSink)
+from pydrake.systems.primitives import ConstantVectorSource, TrajectorySource, VectorLogSink
 from pydrake.trajectories import PiecewisePolynomial
 
 from stcpf_drake import load_scenario, simulate
 from stcpf_drake.control.flight import add_flight
-from stcpf_drake.coordination import mission_clock
+from stcpf_drake.builder import isolation_window
+from stcpf_drake.coordination import MissionClocks, make_groups
+from stcpf_drake.coordination.broadcaster import OFFSET
 from stcpf_drake.physics import GRAVITY, add_transport_plant
 from stcpf_drake.physics.assembly import add_physics
 from stcpf_drake.results import other_check, write_results, run_scenario
-from stcpf_drake.simulation import isolation_window
 
 HERE = Path(__file__).resolve().parent
 BEADS = {"transport.cable.model": "beads", "transport.cable.segments": "8"}
@@ -80,24 +80,23 @@ def floor_diagram(scenario):
 def physics_and_control_diagram(scenario, clocks=False):
     """The transport's physics and flight systems, each gamma_i = max(0, t - t_start) from
     a C++ TrajectorySource: the whole Diagram less the coordination. With `clocks`, gamma_i
-    comes from the coordination's own mission clock (a C++ SymbolicVectorSystem, eq. 2) at
-    a constant rate instead, integrated by the Simulator at every plant step."""
+    comes from the coordination's own mission clock (`MissionClocks` of the UAV's group of
+    one, eq. 2) with mu_i = 0 instead, integrated by the Simulator at every plant step."""
     builder = DiagramBuilder()
     physics = add_physics(builder, scenario)
     plant, end = physics.plant, scenario.duration
     forces = []
+    groups = make_groups(scenario.graph(), scenario.team.start_times, "per_uav")
     for uav, start in enumerate(scenario.team.start_times, start=1):
         sub = DiagramBuilder()
         rate = sub.AddSystem(TrajectorySource(PiecewisePolynomial.ZeroOrderHold(
             [0.0, start, end], [[0.0, 1.0, 1.0]])))
         if clocks:
-            clock = sub.AddSystem(mission_clock())
-            coefficients = sub.AddSystem(MatrixGain(np.array([[1.0], [0.0], [0.0]])))
-            sub.Connect(rate.get_output_port(), coefficients.get_input_port())
-            sub.Connect(coefficients.get_output_port(), clock.get_input_port())
-            split = sub.AddSystem(Demultiplexer(2))
-            sub.Connect(clock.get_output_port(), split.get_input_port())
-            gamma = split.get_output_port(0)
+            clock = sub.AddSystem(MissionClocks(groups[uav - 1],
+                                                OFFSET * isolation_window(scenario)))
+            mu = sub.AddSystem(ConstantVectorSource(np.zeros(2)))
+            sub.Connect(mu.get_output_port(), clock.GetInputPort("mu_affine"))
+            gamma = clock.GetOutputPort("gamma")
         else:
             gamma = sub.AddSystem(TrajectorySource(PiecewisePolynomial.FirstOrderHold(
                 [0.0, start, end], [[0.0, 0.0, end - start]]))).get_output_port()
