@@ -60,11 +60,22 @@ def _overrides(pairs: list[str]) -> dict[str, str]:
     return out
 
 
+LISTED_UAVS = 12      # the summary printed lists each UAV's figures up to this team size
+
+
 def _print_summary(s: dict):
     print(f"{s['status']}: {s['sim_time_s']:g} s simulated in {s['wall_time_s']:.3f} s wall")
-    if s["broadcasts"][0] is not None:
-        print("broadcasts per UAV: " + " / ".join(str(b) for b in s["broadcasts"]))
-    print("final gamma: " + ", ".join(f"{g:.4f}" for g in s["final_gamma"]))
+    counts, gamma = s["broadcasts"], s["final_gamma"]
+    if len(gamma) <= LISTED_UAVS:
+        if counts[0] is not None:
+            print("broadcasts per UAV: " + " / ".join(str(b) for b in counts))
+        print("final gamma: " + ", ".join(f"{g:.4f}" for g in gamma))
+    else:       # a large team: the range, its UAVs one by one in the results files
+        if counts[0] is not None:
+            print(f"broadcasts: {sum(counts)} in all, {min(counts)} to {max(counts)} per UAV "
+                  "(events.csv has each)")
+        print(f"final gamma: {min(gamma):.4f} to {max(gamma):.4f}, mean "
+              f"{sum(gamma) / len(gamma):.4f} (summary.json has each)")
     if s["max_disagreement"] is not None:
         print(f"max disagreement over the last 10 %: {s['max_disagreement']:.3g}")
     if "transport" in s:

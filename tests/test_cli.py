@@ -79,3 +79,16 @@ def test_the_readme_names_every_bundled_scenario_and_study():
     bundled = readme[readme.index("Bundled scenarios"):].split("\n\n")[0]
     for name in bundled_scenarios() + list(bundled_studies()):
         assert f"`{name}`" in bundled, name
+
+
+def test_a_large_teams_summary_is_printed_as_ranges(tmp_path, capsys):
+    out = tmp_path / "big"
+    assert main(["run", "paper_simulation", "--set", "team.generate.size=20", "--set",
+                 "duration=8", "--no-figures", "--out", str(out)]) == 0
+    printed = capsys.readouterr().out
+    summary = json.loads((out / "summary.json").read_text())
+    counts = summary["broadcasts"]
+    assert (f"broadcasts: {sum(counts)} in all, {min(counts)} to {max(counts)} per UAV"
+            in printed)
+    assert f"mean {sum(summary['final_gamma']) / 20:.4f}" in printed
+    assert "broadcasts per UAV" not in printed

@@ -47,8 +47,8 @@ def figure_gamma(run: Run, reference: Run | None = None, zoom: tuple[float, floa
     axes[0].set_ylabel(r"local mission time $\gamma_i$")
     axes[0].set_title("local mission times")
     axes[1].set_ylabel(r"$\gamma_i - \bar\gamma$")
-    axes[1].set_title(f"consensus phase, {zoom[0]:g}-{zoom[1]:g} s"
-                      + (" (dashed: continuous)" if reference is not None else ""))
+    axes[1].set_title(f"consensus phase, {zoom[0]:.1f}-{zoom[1]:.1f} s"
+                      + ("\n(dashed: continuous)" if reference is not None else ""))
     if run.n <= 6:
         axes[0].legend(fontsize=8, ncol=2)
     fig.tight_layout()
