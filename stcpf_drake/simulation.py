@@ -4,8 +4,8 @@
 the broadcasts of every UAV, the logged time series, the final state, the Simulator's
 statistics and how the run ended. A Drake user who drives the Simulator directly takes
 the same pieces: `build(scenario)` (builder.py) gives the Diagram and its readers,
-`make_simulator(built)` a Simulator configured for it (integrator, accuracy, the
-transport's fault monitor) and `advance(simulator, built, t)` advances it as `simulate`
+`make_simulator(built)` a Simulator configured for it (integrator, the accuracy its
+witnesses need) and `advance(simulator, built, t)` advances it as `simulate`
 does.
 
 Step hints: a self-triggered broadcaster foresees its next trigger from its own state
