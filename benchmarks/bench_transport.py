@@ -13,6 +13,9 @@ of every repeat interleaved so that a shared machine's noise falls on all alike)
 - paper_experiment (160 s) and transport_six (140 s) with massless cables, and
   paper_experiment with 8-bead cables: each as wall time, real-time factor and ratio to
   the floor; the coordination's share is paper_experiment less the physics and control;
+  paper_experiment is also run in the team layout (one set of coordination systems for
+  the three UAVs, each UAV's flight in a sub-diagram of its own; transport_six, of six
+  UAVs, runs in it by default), which flies the same flight bit for bit;
 - what runs after the flight in `stcpf-drake run`: the second simulation of the
   coordination (the other trigger check) and the figures;
 - event-time accuracy: the broadcasts of the full run against the coordination alone
@@ -136,6 +139,7 @@ def main():
     paper = load_scenario("paper_experiment")
     six = load_scenario("transport_six")
     beads = load_scenario("paper_experiment", overrides=BEADS)
+    team = load_scenario("paper_experiment", overrides={"team.layout": "team"})
     cases = {
         "floor": (paper.duration, lambda: time_diagram(floor_diagram(paper), paper.duration)),
         "physics_and_control": (paper.duration, lambda: time_diagram(
@@ -143,6 +147,7 @@ def main():
         "physics_and_control_with_clocks": (paper.duration, lambda: time_diagram(
             physics_and_control_diagram(paper, clocks=True), paper.duration, paper)),
         "paper_experiment": (paper.duration, lambda: simulate(paper).wall_time),
+        "paper_experiment_team_layout": (paper.duration, lambda: simulate(team).wall_time),
         "transport_six": (six.duration, lambda: simulate(six).wall_time),
         "paper_experiment_8_beads": (beads.duration, lambda: simulate(beads).wall_time),
     }

@@ -8,7 +8,9 @@ same Diagram (`team.layout`):
   continuous; it records its broadcasts in its state), `consensus` (eq. 4); with
   `transport`, also the `desired_path` (eq. 1), the `path_follower` (outer loop), the
   `velocity_tracker` (inner loop) and the `rotors` (Drake's Propeller);
-- `team`: one sub-diagram `team` holding the same three systems for the whole team.
+- `team`: one sub-diagram `team` holding the same three systems for the whole team;
+  with `transport`, each UAV's flight systems in a sub-diagram `uav1`, `uav2`, ... of
+  their own, driven by its row of the team's gamma (`gamma_split`).
 
 Top level: the `network` between the groups, the `schedule` of the next self-triggered
 broadcast, the team's `telemetry` bus feeding the `log`; with `transport`, also the
@@ -23,7 +25,7 @@ import math
 import numpy as np
 from pydrake.multibody.plant import ExternallyAppliedSpatialForceMultiplexer
 from pydrake.systems.framework import Diagram, DiagramBuilder
-from pydrake.systems.primitives import VectorLogSink
+from pydrake.systems.primitives import Demultiplexer, PassThrough, VectorLogSink
 
 from .control.flight import FLIGHT_TELEMETRY, add_flight
 from .coordination import (ConsensusLaw, ContinuousBroadcaster, ControlTickBroadcaster,
@@ -40,9 +42,10 @@ from .scenario import Scenario, validate
 from .telemetry import LogLayout, TelemetryBus
 
 # Teams larger than this run in the `team` layout under `team.layout: auto`. The team
-# layout costs less at every size measured (about 3x less a broadcast at N = 3 and 4x at
-# N = 10, benchmarks/bench_scaling.py), so `auto` keeps one sub-diagram per UAV only for
-# teams of the paper's size, whose block diagram (Fig. 1) it draws.
+# layout costs less at every size measured (1.5-1.9x less a broadcast at N = 3, 4-6x at
+# N = 10, benchmarks/bench_scaling.py; the transport's flight alike, bench_transport.py),
+# so `auto` keeps one sub-diagram per UAV only for teams of the paper's size, whose block
+# diagram (Fig. 1) it draws.
 AUTO_TEAM_SIZE = 3
 # What the team's log holds of each UAV's coordination, and the widths.
 TELEMETRY = {"gamma": 1, "mu_affine": 2, "started": 1, "packets": PACKET_SIZE, "error": 1}
@@ -62,7 +65,7 @@ def layout_of(scenario: Scenario) -> str:
     """The layout `team.layout` asks for, `auto` resolved by the team's size."""
     layout = scenario.team.layout
     if layout == "auto":
-        return "per_uav" if scenario.n <= AUTO_TEAM_SIZE or scenario.transport else "team"
+        return "per_uav" if scenario.n <= AUTO_TEAM_SIZE else "team"
     return layout
 
 
@@ -159,10 +162,30 @@ def make_group(scenario: Scenario, group: Group, physics: TransportPlant | None 
         sources.update(add_flight(builder, scenario, physics, int(group.uavs[0]),
                                   clock.GetOutputPort("gamma"),
                                   clock.GetOutputPort("gamma_rate")))
+    elif scenario.transport is not None:       # the team's flights take it from here
+        builder.ExportOutput(clock.GetOutputPort("gamma_rate"), "gamma_rate")
     for name, port in sources.items():
         builder.ExportOutput(port, name)
     diagram = builder.Build()
     diagram.set_name(group.name)
+    return diagram
+
+
+def make_flight(scenario: Scenario, physics: TransportPlant, uav: int) -> Diagram:
+    """The sub-diagram `uav{uav}` of the team layout's transport: UAV `uav`'s flight
+    systems (control.flight.add_flight) alone. Inputs `gamma`, `gamma_rate` (its row of
+    the team's clocks), `uav_state` and `body_poses`; outputs `rotor_forces` and the
+    flight telemetry."""
+    builder = DiagramBuilder()
+    gamma, rate = (builder.AddNamedSystem(name, PassThrough(1)) for name in ("gamma", "gamma_rate"))
+    builder.ExportInput(gamma.get_input_port(), "gamma")
+    builder.ExportInput(rate.get_input_port(), "gamma_rate")
+    sources = add_flight(builder, scenario, physics, uav, gamma.get_output_port(),
+                         rate.get_output_port())
+    for name, port in sources.items():
+        builder.ExportOutput(port, name)
+    diagram = builder.Build()
+    diagram.set_name(f"uav{uav}")
     return diagram
 
 
@@ -274,7 +297,15 @@ def build(scenario: Scenario, meshcat=None, winch=None) -> Built:
     physics = add_physics(builder, scenario, meshcat, winch) \
         if scenario.transport is not None else None
     network = builder.AddNamedSystem("network", make_network(scenario, groups))
-    members = [builder.AddSystem(make_group(scenario, g, physics)) for g in groups]
+    members = [builder.AddSystem(make_group(scenario, g, physics if layout == "per_uav"
+                                            else None)) for g in groups]
+    # the sub-diagrams holding each UAV's flight systems, in UAV order
+    if physics is None:
+        fliers = []
+    elif layout == "per_uav":
+        fliers = members
+    else:
+        fliers = add_flights(builder, scenario, physics, members[0])
     for g, member in zip(groups, members):
         builder.Connect(network.GetOutputPort(f"{g.name}_inbox"), member.GetInputPort("inbox"))
         builder.Connect(member.GetOutputPort("packets"),
@@ -296,11 +327,14 @@ def build(scenario: Scenario, meshcat=None, winch=None) -> Built:
     if physics is not None:
         fields.update(FLIGHT_TELEMETRY)
     sources = []
-    for g, member in zip(groups, members):
+    logged = [(m, g.n) for g, m in zip(groups, members)]
+    if layout == "team":
+        logged += [(flight, 1) for flight in fliers]
+    for system, n in logged:
         for name, width in fields.items():
-            if member.HasOutputPort(name):
-                layout_log.add(g.name, name, g.n, width)
-                sources.append(member.GetOutputPort(name))
+            if system.HasOutputPort(name):
+                layout_log.add(system.get_name(), name, n, width)
+                sources.append(system.GetOutputPort(name))
     telemetry = builder.AddNamedSystem("telemetry", TelemetryBus(layout_log.signals))
     for k, port in enumerate(sources):
         builder.Connect(port, telemetry.get_input_port(k))
@@ -310,17 +344,35 @@ def build(scenario: Scenario, meshcat=None, winch=None) -> Built:
     if physics is not None:
         plant = physics.plant
         mux = builder.AddNamedSystem("rotor_forces",
-                                     ExternallyAppliedSpatialForceMultiplexer(len(members)))
-        for k, (g, member) in enumerate(zip(groups, members)):
-            instance = plant.GetModelInstanceByName(g.name)
+                                     ExternallyAppliedSpatialForceMultiplexer(len(fliers)))
+        for k, flier in enumerate(fliers):
+            instance = plant.GetModelInstanceByName(flier.get_name())
             builder.Connect(plant.get_state_output_port(instance),
-                            member.GetInputPort("uav_state"))
-            builder.Connect(plant.get_body_poses_output_port(), member.GetInputPort("body_poses"))
-            builder.Connect(member.GetOutputPort("rotor_forces"), mux.get_input_port(k))
+                            flier.GetInputPort("uav_state"))
+            builder.Connect(plant.get_body_poses_output_port(), flier.GetInputPort("body_poses"))
+            builder.Connect(flier.GetOutputPort("rotor_forces"), mux.get_input_port(k))
         builder.Connect(mux.get_output_port(), plant.get_applied_spatial_force_input_port())
     diagram = builder.Build()
     diagram.set_name("stcpf_transport" if physics is not None else "stcpf_coordination")
     return Built(diagram, scenario, layout, groups, layout_log, team_threshold(scenario))
+
+
+def add_flights(builder: DiagramBuilder, scenario: Scenario, physics: TransportPlant,
+                team: Diagram) -> list[Diagram]:
+    """The team layout's flight sub-diagrams `uav1` ... `uavN`, each driven by its row of
+    the team's gamma and gamma_rate."""
+    n = scenario.n
+    splits = {name: builder.AddNamedSystem(f"{name}_split", Demultiplexer(n, 1))
+              for name in ("gamma", "gamma_rate")}
+    flights = []
+    for i in range(1, n + 1):
+        flight = builder.AddSystem(make_flight(scenario, physics, i))
+        for name, split in splits.items():
+            builder.Connect(split.get_output_port(i - 1), flight.GetInputPort(name))
+        flights.append(flight)
+    for name, split in splits.items():
+        builder.Connect(team.GetOutputPort(name), split.get_input_port())
+    return flights
 
 
 def build_diagram(scenario: Scenario, meshcat=None, winch=None) -> Diagram:

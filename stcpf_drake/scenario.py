@@ -67,8 +67,8 @@ class TeamConfig:
       (and replace any given).
     layout: how the coordination systems are laid out in the Diagram: `per_uav` (one
       sub-diagram per UAV, the paper's block diagram), `team` (one sub-diagram for the
-      whole team) or `auto` (per_uav up to builder.AUTO_TEAM_SIZE UAVs and for a
-      transport, team above).
+      whole team; with a transport, each UAV's flight systems in a sub-diagram of their
+      own) or `auto` (per_uav up to builder.AUTO_TEAM_SIZE UAVs, team above).
     """
 
     start_times: list[float] = dataclasses.field(default_factory=lambda: [2.0, 4.0, 7.0])
@@ -604,9 +604,6 @@ def validate(scenario: Scenario) -> Scenario:
     scenario.graph()
     _check(scenario.team.layout in LAYOUTS, "team.layout", scenario.team.layout,
            f"allowed: {', '.join(LAYOUTS)}")
-    _check(scenario.team.layout != "team" or scenario.transport is None, "team.layout",
-           scenario.team.layout, "the team layout does not drive the transport's per-UAV "
-           "flight systems yet; use team.layout: per_uav (or auto) with a transport")
     _check(scenario.output.log_period > 0 or scenario.n <= MAX_TEAM_LOGGED_EVERY_STEP,
            "output.log_period", scenario.output.log_period,
            f"0 logs all {scenario.n} UAVs at every Simulator step, which grows without "

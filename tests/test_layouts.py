@@ -79,9 +79,27 @@ def test_a_hundred_uavs_broadcast_alike_in_both_layouts():
     assert [len(b) for b in per_uav.broadcasts] == [len(b) for b in team_layout.broadcasts]
 
 
+def test_the_transport_flies_alike_in_both_layouts():
+    """In the team layout each UAV's flight systems are a sub-diagram of their own, driven
+    by its row of the team's clocks: the same broadcasts and the same flight, bit for bit,
+    as the per-UAV sub-diagrams (a UAV radio failing halfway included)."""
+    scenario = load_scenario("paper_experiment", overrides={
+        "duration": "56", "faults.radio_failures": "[{uav: 1, at: 53.0}]"})
+    per_uav, team_layout = both(scenario)
+    for x, y in zip(per_uav.broadcasts, team_layout.broadcasts):
+        np.testing.assert_array_equal(x, y)
+    assert len(per_uav.broadcasts[0]) and per_uav.broadcasts[0][-1, 0] < 53.0
+    assert set(per_uav.physics) == set(team_layout.physics)
+    for key, value in per_uav.physics.items():
+        np.testing.assert_array_equal(value, team_layout.physics[key], err_msg=key)
+    from stcpf_drake import build
+    built = build(load_scenario(None, data=scenario.to_yaml(), overrides={"team.layout": "team"}))
+    flight = built.diagram.GetSubsystemByName("uav2")
+    assert flight.HasSubsystemNamed("path_follower") and not flight.HasSubsystemNamed("broadcaster")
+    assert built.diagram.HasSubsystemNamed("gamma_split")
+
+
 def test_what_a_layout_cannot_do_is_refused():
-    with pytest.raises(ScenarioError, match="team.layout"):
-        load_scenario("paper_experiment", overrides={"team.layout": "team"})
     with pytest.raises(ScenarioError, match="team.layout"):
         load_scenario("paper_simulation", overrides={"team.layout": "teams"})
     with pytest.raises(ScenarioError, match="output.log_period"):
