@@ -14,22 +14,26 @@ from .scenario import Scenario, load_scenario, scenario_path
 def scenario_sources(name: str, scenario: Scenario, uav: int = 1) -> dict[str, str]:
     """name -> GraphViz source, Drake's system ids made stable: the scenario's Diagram (top
     level, sub-diagrams collapsed) as `name`, and, expanded, UAV `uav`'s sub-diagram as
-    name_uav<uav> (team.layout per_uav) or the team's as name_inside (team)."""
+    name_uav<uav> (team.layout per_uav; in the team layout, a transport's flight systems
+    of that UAV) and the team's as name_inside (team)."""
     diagram = build_diagram(scenario)
-    inside, key = (("team", f"{name}_inside") if diagram.HasSubsystemNamed("team")
-                   else (f"uav{uav}", f"{name}_uav{uav}"))
-    return {name: stable_ids(diagram.GetGraphvizString(max_depth=1)),
-            key: stable_ids(diagram.GetSubsystemByName(inside).GetGraphvizString())}
+    out = {name: stable_ids(diagram.GetGraphvizString(max_depth=1))}
+    for inside, key in (("team", f"{name}_inside"), (f"uav{uav}", f"{name}_uav{uav}")):
+        if diagram.HasSubsystemNamed(inside):
+            out[key] = stable_ids(diagram.GetSubsystemByName(inside).GetGraphvizString())
+    return out
 
 
 def diagram_sources() -> dict[str, str]:
     """The diagrams committed in diagrams/: the coordination of paper_simulation in both
-    layouts (with its UAV 2, or the team's sub-diagram) and the transport of
-    paper_experiment (and its UAV 1)."""
+    layouts (with its UAV 2, or the team's sub-diagram), the transport of paper_experiment
+    (and its UAV 1) and that of transport_six in the team layout (the team's coordination
+    and UAV 1's flight)."""
     team = load_scenario("paper_simulation", overrides={"team.layout": "team"})
     return scenario_sources("paper_simulation", load_scenario("paper_simulation"), uav=2) \
         | scenario_sources("paper_simulation_team", team) \
-        | scenario_sources("paper_experiment", load_scenario("paper_experiment"), uav=1)
+        | scenario_sources("paper_experiment", load_scenario("paper_experiment"), uav=1) \
+        | scenario_sources("transport_six", load_scenario("transport_six"), uav=1)
 
 
 def stable_ids(dot: str) -> str:
