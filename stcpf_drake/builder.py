@@ -38,7 +38,7 @@ from .coordination.packet import COUNT, GAMMA_K, PACKET_SIZE, T_K, estimate
 from .coordination.consensus import mu_at
 from .physics import TransportPlant
 from .physics.assembly import add_physics, collect_physics
-from .scenario import Scenario, validate
+from .scenario import FIXED_STEP_SCHEMES, Scenario, validate
 from .telemetry import LogLayout, TelemetryBus
 
 # Teams larger than this run in the `team` layout under `team.layout: auto`. The team
@@ -49,7 +49,6 @@ from .telemetry import LogLayout, TelemetryBus
 AUTO_TEAM_SIZE = 3
 # What the team's log holds of each UAV's coordination, and the widths.
 TELEMETRY = {"gamma": 1, "mu_affine": 2, "started": 1, "packets": PACKET_SIZE, "error": 1}
-FIXED_STEP_SCHEMES = ("explicit_euler", "runge_kutta2", "semi_explicit_euler")
 
 
 def isolation_window(scenario: Scenario) -> float:

@@ -574,6 +574,8 @@ def regular_polygon(n: int, transport) -> list[list[float]]:
 
 # Integration schemes exact for an integrand affine in t (order 2 and up).
 EXACT_FOR_CLOCKS = ("runge_kutta2", "runge_kutta3", "runge_kutta5", "bogacki_shampine3", "radau3")
+# Drake runs these at a fixed step (max_step_size) whatever use_error_control says.
+FIXED_STEP_SCHEMES = ("explicit_euler", "runge_kutta2", "semi_explicit_euler")
 
 
 def _check(condition: bool, key: str, value, allowed: str):
@@ -714,6 +716,13 @@ def validate_transport(scenario: Scenario):
     _check(scenario.transport.path.ramp in RAMPS, "transport.path.ramp",
            scenario.transport.path.ramp, f"allowed: {', '.join(RAMPS)}")
     check_transport(scenario, _check, _positive, _non_negative)
+    sim = scenario.simulator
+    if scenario.transport.plant.time_step == 0:
+        _check(sim.use_error_control and sim.integration_scheme not in FIXED_STEP_SCHEMES,
+               "simulator.integration_scheme", sim.integration_scheme,
+               "a continuous plant (transport.plant.time_step: 0) needs an error-controlled "
+               "integrator: set simulator.integration_scheme: runge_kutta3 (with "
+               "use_error_control: true)")
 
 
 def _choices(schema, name: str):

@@ -208,6 +208,7 @@ def test_mission_reference_matches_the_printed_formulas():
     ("transport: {plant: {contact_model: magic}}", "transport.plant.contact_model"),
     ("transport: {quadrotor: {max_takeoff_mass: 4.0}}", "max_takeoff_mass"),
     ("transport: {cabel: {length: 14.0}}", "cabel"),
+    ("transport: {plant: {time_step: 0.0}}", "simulator.integration_scheme.*error-controlled"),
 ])
 def test_bad_transport_input_names_the_key(yaml, key):
     with pytest.raises(ScenarioError, match=key):

@@ -9,6 +9,10 @@ coordination:
   protocol: self_triggered
   k: 0.5
   trigger: {law: restarting_clock, alpha: 0.5, beta: 2.0}
+# RK2 at a fixed step integrates the mission clocks and errors exactly (their rate is
+# affine in t between packets) with two evaluations a plant step, not RK3's three;
+# the plant is discrete, so nothing else is integrated.
+simulator: {integration_scheme: runge_kutta2}
 output:
   log_period: 0.05
   compare_continuous: false
