@@ -98,7 +98,7 @@ def test_six_uavs_lift_a_payload_sized_to_the_team(tmp_path):
     outcome = run_from_the_command_line("transport_six", tmp_path)
     tr = outcome.summary["transport"]
     assert outcome.summary["status"] == "completed"
-    assert outcome.summary["broadcasts"] == [75, 78, 70, 85, 70, 59]
+    assert outcome.summary["broadcasts"] == [74, 79, 71, 85, 71, 59]
     assert tr["lift_off_time_s"] == pytest.approx(11.8, abs=0.01)
     assert max(tr["finish_time_s"]) == pytest.approx(108.85, abs=0.01)
     assert max(tr["path_following_error_m"]["max"]) == pytest.approx(0.68, abs=0.005)
@@ -107,3 +107,31 @@ def test_six_uavs_lift_a_payload_sized_to_the_team(tmp_path):
     assert tr["cable_tension_max_N"] == pytest.approx(41.1, abs=0.05)
     assert all(r["paper_row"] is None for r in tr["table_I"])
     assert "paper" not in (tmp_path / "table1.md").read_text()
+
+
+def test_the_six_uav_rings_events_drift_from_the_exact_solution_only_as_it_converges():
+    """transport_six's coordination against the exact event-driven solution: equal up to
+    round-off at first (5e-12 s over the first 10 s, measured), then the crossings grow
+    shallower as the team converges and a few ulps move them further (4e-6 s by 60 s,
+    measured), as the README says."""
+    import copy
+
+    from exact_reference import solve, threshold_function
+    from stcpf_drake import simulate
+    scenario = copy.deepcopy(load_scenario("transport_six", overrides={"duration": "60"}))
+    scenario.transport = None
+    run = simulate(scenario)
+    exact, _ = solve(scenario.team.start_times, scenario.team.edges, scenario.coordination.k,
+                     scenario.duration, threshold_function("restarting_clock"))
+    drift = {}
+    for ours, theirs in zip(run.broadcasts, exact):
+        theirs = np.asarray(theirs)
+        for k in range(min(len(ours), len(theirs))):
+            window = int(theirs[k, 0] // 10)
+            drift[window] = max(drift.get(window, 0.0), abs(ours[k, 0] - theirs[k, 0]))
+        early = theirs[theirs[:, 0] < 40.0, 0]
+        np.testing.assert_allclose(ours[:len(early), 0], early, atol=1e-6, rtol=0)
+    print("largest drift from the exact solution per 10 s:",
+          ", ".join(f"{10 * w}-{10 * w + 10} s {d:.1e} s" for w, d in sorted(drift.items())))
+    assert drift[0] < 1e-10
+    assert drift[3] < 1e-6 and drift[5] < 1e-4
