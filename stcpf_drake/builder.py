@@ -38,7 +38,7 @@ from .coordination.packet import COUNT, GAMMA_K, PACKET_SIZE, T_K, estimate
 from .coordination.consensus import mu_at
 from .physics import TransportPlant
 from .physics.assembly import add_physics, collect_physics
-from .scenario import FIXED_STEP_SCHEMES, Scenario, validate
+from .scenario import Scenario, at_fixed_step, validate
 from .telemetry import LogLayout, TelemetryBus
 
 # Teams larger than this run in the `team` layout under `team.layout: auto`. The team
@@ -56,8 +56,7 @@ def isolation_window(scenario: Scenario) -> float:
     accuracy, times max_step_size for an integrator run at a fixed step (as the Euler
     schemes and RK2 always are)."""
     sim = scenario.simulator
-    fixed = not sim.use_error_control or sim.integration_scheme in FIXED_STEP_SCHEMES
-    return 0.01 * sim.accuracy * (sim.max_step_size if fixed else 1.0)
+    return 0.01 * sim.accuracy * (sim.max_step_size if at_fixed_step(sim) else 1.0)
 
 
 def layout_of(scenario: Scenario) -> str:

@@ -578,6 +578,12 @@ EXACT_FOR_CLOCKS = ("runge_kutta2", "runge_kutta3", "runge_kutta5", "bogacki_sha
 FIXED_STEP_SCHEMES = ("explicit_euler", "runge_kutta2", "semi_explicit_euler")
 
 
+def at_fixed_step(sim) -> bool:
+    """Whether Drake's Simulator runs the SimulatorConfig `sim`'s integrator at a fixed
+    step (max_step_size): a fixed-step scheme, or error control off."""
+    return not sim.use_error_control or sim.integration_scheme in FIXED_STEP_SCHEMES
+
+
 def _check(condition: bool, key: str, value, allowed: str):
     if not condition:
         raise ScenarioError(f"{key} = {value!r}: {allowed}")
@@ -718,8 +724,7 @@ def validate_transport(scenario: Scenario):
     check_transport(scenario, _check, _positive, _non_negative)
     sim = scenario.simulator
     if scenario.transport.plant.time_step == 0:
-        _check(sim.use_error_control and sim.integration_scheme not in FIXED_STEP_SCHEMES,
-               "simulator.integration_scheme", sim.integration_scheme,
+        _check(not at_fixed_step(sim), "simulator.integration_scheme", sim.integration_scheme,
                "a continuous plant (transport.plant.time_step: 0) needs an error-controlled "
                "integrator: set simulator.integration_scheme: runge_kutta3 (with "
                "use_error_control: true)")

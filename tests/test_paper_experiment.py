@@ -114,12 +114,10 @@ def test_the_six_uav_rings_events_drift_from_the_exact_solution_only_as_it_conve
     round-off at first (5e-12 s over the first 10 s, measured), then the crossings grow
     shallower as the team converges and a few ulps move them further (4e-6 s by 60 s,
     measured), as the README says."""
-    import copy
-
     from exact_reference import solve, threshold_function
     from stcpf_drake import simulate
-    scenario = copy.deepcopy(load_scenario("transport_six", overrides={"duration": "60"}))
-    scenario.transport = None
+    scenario = load_scenario("transport_six", overrides={"duration": "60"})
+    scenario.transport = None                      # the coordination alone
     run = simulate(scenario)
     exact, _ = solve(scenario.team.start_times, scenario.team.edges, scenario.coordination.k,
                      scenario.duration, threshold_function("restarting_clock"))
