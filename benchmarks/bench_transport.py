@@ -41,7 +41,8 @@ import numpy as np
 from pydrake.multibody.plant import ExternallyAppliedSpatialForceMultiplexer, Propeller
 from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
 from pydrake.systems.framework import DiagramBuilder
-from pydrake.systems.primitives import ConstantVectorSource, TrajectorySource, VectorLogSink
+from pydrake.systems.primitives import (ConstantVectorSource, TrajectorySource, VectorLogSink,
+                                        ZeroOrderHold)
 from pydrake.trajectories import PiecewisePolynomial
 
 from stcpf_drake import load_scenario, simulate
@@ -51,7 +52,7 @@ from stcpf_drake.coordination import MissionClocks, make_groups
 from stcpf_drake.coordination.broadcaster import OFFSET
 from stcpf_drake.physics import GRAVITY, add_transport_plant
 from stcpf_drake.physics.assembly import add_physics
-from stcpf_drake.results import other_check, write_results, run_scenario
+from stcpf_drake.results import coordination_alone, other_check, run_scenario, write_results
 
 HERE = Path(__file__).resolve().parent
 BEADS = {"transport.cable.model": "beads", "transport.cable.segments": "8"}
@@ -80,29 +81,47 @@ def floor_diagram(scenario):
     return builder.Build()
 
 
+def coordinated_clocks(scenario):
+    """gamma_i(t) of the coordination alone (the physics feeds nothing back into gamma),
+    sampled at the log period: per UAV a first-order hold through the samples."""
+    run = simulate(coordination_alone(scenario))
+    if run.status != "completed":
+        raise RuntimeError(f"the coordination alone did not complete: {run.message}")
+    t = run.series["t"]
+    return [PiecewisePolynomial.FirstOrderHold(t, gamma[None, :]) for gamma in run.series["gamma"]]
+
+
 def physics_and_control_diagram(scenario, clocks=False):
-    """The transport's physics and flight systems, each gamma_i = max(0, t - t_start) from
-    a C++ TrajectorySource: the whole Diagram less the coordination. With `clocks`, gamma_i
-    comes from the coordination's own mission clock (`MissionClocks` of the UAV's group of
-    one, eq. 2) with mu_i = 0 instead, integrated by the Simulator at every plant step."""
+    """The transport's physics and flight systems without the coordination: each UAV's
+    gamma_i and d gamma_i/dt from a C++ TrajectorySource replaying the coordination's
+    gamma_i(t) (`coordinated_clocks`), so that the team flies the mission as in the full
+    run. With `clocks`, gamma_i comes from the coordination's own mission clock
+    (`MissionClocks` of the UAV's group of one, eq. 2), integrated by the Simulator at
+    every plant step, its mu_i the replayed rate less 1 held by a C++ ZeroOrderHold (so
+    the clock's rate coefficients change at the log period, not at every step)."""
     builder = DiagramBuilder()
     physics = add_physics(builder, scenario)
-    plant, end = physics.plant, scenario.duration
+    plant = physics.plant
     forces = []
     groups = make_groups(scenario.graph(), scenario.team.start_times, "per_uav")
-    for uav, start in enumerate(scenario.team.start_times, start=1):
+    period = scenario.output.log_period
+    for uav, gamma_of_t in enumerate(coordinated_clocks(scenario), start=1):
         sub = DiagramBuilder()
-        rate = sub.AddSystem(TrajectorySource(PiecewisePolynomial.ZeroOrderHold(
-            [0.0, start, end], [[0.0, 1.0, 1.0]])))
+        rate_of_t = gamma_of_t.derivative(1)
+        rate = sub.AddSystem(TrajectorySource(rate_of_t))
         if clocks:
             clock = sub.AddSystem(MissionClocks(groups[uav - 1],
                                                 OFFSET * isolation_window(scenario)))
-            mu = sub.AddSystem(ConstantVectorSource(np.zeros(2)))
-            sub.Connect(mu.get_output_port(), clock.GetInputPort("mu_affine"))
+            t = rate_of_t.get_segment_times()
+            mu = PiecewisePolynomial.ZeroOrderHold(t, np.vstack([
+                [rate_of_t.value(s)[0, 0] - 1.0 for s in t], np.zeros(len(t))]))
+            held = sub.AddSystem(ZeroOrderHold(period, 2))
+            sub.Connect(sub.AddSystem(TrajectorySource(mu)).get_output_port(),
+                        held.get_input_port())
+            sub.Connect(held.get_output_port(), clock.GetInputPort("mu_affine"))
             gamma = clock.GetOutputPort("gamma")
         else:
-            gamma = sub.AddSystem(TrajectorySource(PiecewisePolynomial.FirstOrderHold(
-                [0.0, start, end], [[0.0, 0.0, end - start]]))).get_output_port()
+            gamma = sub.AddSystem(TrajectorySource(gamma_of_t)).get_output_port()
         telemetry = add_flight(sub, scenario, physics, uav, gamma, rate.get_output_port())
         for name, port in telemetry.items():
             log = sub.AddSystem(VectorLogSink(port.size(), scenario.output.log_period))
@@ -120,15 +139,28 @@ def physics_and_control_diagram(scenario, clocks=False):
 
 
 def time_diagram(diagram, duration: float, scenario=None) -> float:
-    """Wall time of AdvanceTo(duration); with a scenario, its Simulator settings."""
+    """Wall time of AdvanceTo(duration); with a scenario, its Simulator settings. A run
+    that ends early (a fault the cables' monitor found) is an error, not a shorter time."""
     simulator = Simulator(diagram)
     if scenario is not None:
         ApplySimulatorConfig(scenario.simulator, simulator)
         simulator.get_mutable_context().SetAccuracy(scenario.simulator.accuracy)
     simulator.Initialize()
     start = time.perf_counter()
-    simulator.AdvanceTo(duration)
-    return time.perf_counter() - start
+    status = simulator.AdvanceTo(duration)
+    wall = time.perf_counter() - start
+    if simulator.get_context().get_time() < duration:
+        raise RuntimeError(f"the run ended at t = {simulator.get_context().get_time():g} s, "
+                           f"short of {duration:g} s: {status.message()}")
+    return wall
+
+
+def completed(scenario) -> float:
+    """Wall time of `simulate(scenario)`, which must complete."""
+    run = simulate(scenario)
+    if run.status != "completed":
+        raise RuntimeError(f"{run.status} at t = {run.t_end:g} s: {run.message}")
+    return run.wall_time
 
 
 def main():
@@ -146,10 +178,10 @@ def main():
             physics_and_control_diagram(paper), paper.duration, paper)),
         "physics_and_control_with_clocks": (paper.duration, lambda: time_diagram(
             physics_and_control_diagram(paper, clocks=True), paper.duration, paper)),
-        "paper_experiment": (paper.duration, lambda: simulate(paper).wall_time),
-        "paper_experiment_team_layout": (paper.duration, lambda: simulate(team).wall_time),
-        "transport_six": (six.duration, lambda: simulate(six).wall_time),
-        "paper_experiment_8_beads": (beads.duration, lambda: simulate(beads).wall_time),
+        "paper_experiment": (paper.duration, lambda: completed(paper)),
+        "paper_experiment_team_layout": (paper.duration, lambda: completed(team)),
+        "transport_six": (six.duration, lambda: completed(six)),
+        "paper_experiment_8_beads": (beads.duration, lambda: completed(beads)),
     }
     walls = {name: [] for name in cases}
     for _ in range(args.repeats):
@@ -176,9 +208,7 @@ def main():
     results["simulator_steps"] = stats["simulator_steps"]
     results["isolation_integrator_steps"] = stats["integrator_steps"] - stats["simulator_steps"]
     results["broadcasts"] = [len(b) for b in run.broadcasts]
-    alone = copy.deepcopy(paper)
-    alone.transport = None
-    reference = simulate(alone)
+    reference = simulate(coordination_alone(paper))
     results["isolation_window_s"] = isolation_window(paper)
     results["event_time_difference_to_coordination_alone_s"] = max(
         float(np.max(np.abs(a[:, 0] - b[:, 0]))) for a, b in zip(run.broadcasts,

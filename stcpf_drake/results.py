@@ -71,22 +71,28 @@ class FolderError(ValueError):
     """A results folder that cannot be written or read; the message says why and what to do."""
 
 
+def coordination_alone(scenario: Scenario) -> Scenario:
+    """A copy of the scenario without its physics (which feeds nothing back into gamma):
+    no transport, and so none of the cable faults."""
+    alone = copy.deepcopy(scenario)
+    alone.transport = None
+    alone.faults.cable_breaks = []
+    return alone
+
+
 def continuous_reference(scenario: Scenario) -> Scenario:
     """The same team under the continuous protocol (3), k_c = k, on the ideal network
     (continuous communication has no packets to delay or lose), with no physics."""
-    reference = copy.deepcopy(scenario)
+    reference = coordination_alone(scenario)
     reference.coordination.protocol = "continuous"
     reference.network = type(scenario.network)()
-    reference.transport = None
-    reference.faults.cable_breaks = []
     return reference
 
 
 def other_check(scenario: Scenario) -> Scenario:
     """The coordination alone, its trigger checked the other way (witness <-> control
     tick): the physics feeds nothing back into gamma, so this gives the other counts."""
-    other = copy.deepcopy(scenario)
-    other.transport = None
+    other = coordination_alone(scenario)
     trigger = other.coordination.trigger
     trigger.check = "control_tick" if trigger.check == "witness" else "witness"
     return other

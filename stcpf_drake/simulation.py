@@ -103,11 +103,14 @@ def advance(simulator: Simulator, built: Built, t_final: float, *, hints: bool =
     fires at h; the step ends there (`RunMonitor.stop_at`) and the next one starts from
     the event (applied there at once), two steps an event. `progress(t, t_final)` is
     called as the run passes each hundredth of the way and at the end; it does not
-    change the steps."""
+    change the steps. Without progress the monitor is installed only for the steps
+    that end at an event, so the other steps call no Python on its account."""
     context = simulator.get_mutable_context()
     t0 = context.get_time()
     monitor = RunMonitor(built, progress, t_final, t0)
-    simulator.set_monitor(monitor)
+    always = progress is not None
+    if always:
+        simulator.set_monitor(monitor)
     lead = 0.45 * isolation_window(built.scenario)   # the bracket fits in one window
     port = built.hint_port() if hints else None
     sub = port.get_system().GetMyContextFromRoot(context) if port is not None else None
@@ -115,7 +118,11 @@ def advance(simulator: Simulator, built: Built, t_final: float, *, hints: bool =
 
     def to(t, stop_at=None):
         monitor.stop_at = stop_at
+        if stop_at is not None and not always:
+            simulator.set_monitor(monitor)
         reached = simulator.AdvanceTo(min(t, t_final))
+        if stop_at is not None and not always:
+            simulator.clear_monitor()
         monitor.stop_at = None
         if not reached.succeeded() and reached.message() == RunMonitor.REACHED:
             reached = simulator.AdvancePendingEvents()     # the event, now

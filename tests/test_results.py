@@ -119,6 +119,21 @@ def test_a_reloaded_transport_run_gives_the_same_transport_figures(tmp_path):
     assert written <= set(OUTPUT_FILES) and sorted(written - {"summary.json"}) == saved["files"]
 
 
+def test_a_transport_with_a_cable_break_keeps_its_results(tmp_path):
+    """The checks after the flight (the other trigger check, the continuous reference)
+    take the coordination alone: a cable break, which needs cables, is left out of them,
+    not refused after the flight as a bad scenario (which lost the run's files)."""
+    scenario = load_scenario("paper_experiment", overrides={
+        **SHORT_TRANSPORT, "faults.cable_breaks": "[{cable: 1, at: 2.0}]"})
+    run_scenario(scenario, tmp_path)
+    run = load_run(tmp_path)
+    assert run.status == "completed"
+    assert list(run.physics["cable_broken_at"][:1]) == [2.0]
+    by_check = json.loads((tmp_path / "summary.json").read_text())["broadcasts_by_check"]
+    assert by_check["witness"] == [len(b) for b in run.broadcasts]
+    assert len(by_check["control_tick"]) == 3
+
+
 @pytest.mark.parametrize("scenario, overrides", [("paper_simulation", {}),
                                                  ("paper_experiment", SHORT_TRANSPORT)],
                          ids=["coordination", "transport"])

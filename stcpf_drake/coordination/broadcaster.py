@@ -140,7 +140,7 @@ class SampleAndHold(LeafSystem):
 
     def DoCalcTimeDerivatives(self, context, derivatives):
         r = self._coefficients.Eval(context)
-        derivatives.get_mutable_vector().SetFromVector(self._rates(context, r[0] + r[1] * context.get_time()))
+        derivatives.SetFromVector(self._rates(context, r[0] + r[1] * context.get_time()))
 
     def _rates(self, context, error_rates) -> np.ndarray:
         """The continuous state's derivatives, given those of the errors."""
@@ -303,6 +303,15 @@ class TriggeredBroadcaster(SampleAndHold):
         self._trigger = self.MakeWitnessFunction(
             "eq. (5) trigger", WitnessFunctionDirection.kPositiveThenNonPositive,
             self._witness, UnrestrictedUpdateEvent(self._on_trigger))
+        # Whether DoGetWitnessFunctions gives the trigger, asked after every event (every
+        # plant step of a transport): it changes with the foresight and the team's next
+        # broadcast only.
+        self._watched = [self._trigger]
+        self._watching = self.DeclareCacheEntry(
+            "watching", ValueProducer(
+                allocate=lambda: AbstractValue.Make(False),
+                calc=lambda context, value: value.set_value(bool(self._active(context)))),
+            {self._foresight.ticket(), self._team_next.ticket()})
         self.DeclareInitializationUnrestrictedUpdateEvent(self._start_at_zero)
 
     def _start_at_zero(self, context, state):
@@ -492,8 +501,7 @@ class TriggeredBroadcaster(SampleAndHold):
             self._team_next.Eval(context)[0] + ACTIVE_MARGIN
 
     def DoGetWitnessFunctions(self, context):
-        # Asked of every group after every event.
-        return [self._trigger] if self._active(context) else []
+        return self._watched if self._watching.Eval(context) else []
 
 
 class Watch:

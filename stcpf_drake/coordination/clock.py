@@ -55,6 +55,7 @@ class MissionClocks(LeafSystem):
             "eq. (2) start", WitnessFunctionDirection.kPositiveThenNonPositive,
             self._time_to_start, UnrestrictedUpdateEvent(
                 lambda context, event, state: self._start(context, state)))
+        self._watched = [self._start_witness]
 
     def _waiting(self, context) -> np.ndarray:
         return context.get_discrete_state(self._started).value() == 0.0
@@ -85,7 +86,8 @@ class MissionClocks(LeafSystem):
             gamma.SetAtIndex(int(row), value)
 
     def DoCalcTimeDerivatives(self, context, derivatives):
-        derivatives.get_mutable_vector().SetFromVector(self._rate(context))
+        derivatives.SetFromVector(self._rate(context))
 
     def DoGetWitnessFunctions(self, context):
-        return [self._start_witness] if self._next_start.Eval(context) < np.inf else []
+        # Asked after every event: the start witness while a UAV waits.
+        return self._watched if self._next_start.Eval(context) < np.inf else []

@@ -115,7 +115,11 @@ class CableSystem(LeafSystem):
         super().__init__()
         self._cables, self._rope, self._faults = cables, rope, faults
         self._nq, self._nv, self._n = nq, nv, len(cables)
-        self._bodies = {body for c in cables for body in (c.uav, c.payload)}
+        # Each body once (the payload is at the end of every cable), and per cable the
+        # indices of its two bodies in that list: a plant step computes each frame once.
+        self._bodies = list(dict.fromkeys(body for c in cables for body in (c.uav, c.payload)))
+        self._ends_of = [(self._bodies.index(c.uav), c.p_uav, self._bodies.index(c.payload),
+                          c.p_payload) for c in cables]
         self._breaks = bool(breaks)
         self._state = self.DeclareVectorInputPort("state", nq + nv)
         self._lengths = self.DeclareVectorInputPort("rest_lengths", self._n)
@@ -134,9 +138,9 @@ class CableSystem(LeafSystem):
     def _ends(self, x: list) -> list[tuple]:
         """Per cable: the UAV's attachment and the payload's, each nine floats
         (position, velocity, lever arm; see `attachment`)."""
-        frames = {body: body.frame(x, self._nq) for body in self._bodies}
-        return [(attachment(frames[c.uav], c.p_uav), attachment(frames[c.payload], c.p_payload))
-                for c in self._cables]
+        frames = [body.frame(x, self._nq) for body in self._bodies]
+        return [(attachment(frames[i], p_i), attachment(frames[j], p_j))
+                for i, p_i, j, p_j in self._ends_of]
 
     def _whole(self, context) -> list[bool]:
         if not self._breaks:
@@ -235,7 +239,7 @@ class TensionOnlyCables(CableSystem):
     def _evaluate(self, context, value):
         """Everything a plant step needs, once: the state (a list), per cable its row (d,
         d', the unit vector UAV -> payload, both lever arms, both attachment points), the
-        rest lengths, the tensions and the generalized forces."""
+        rest lengths, the tensions, the generalized forces and the modes it used."""
         x = self._state.Eval(context).tolist()
         L = self._lengths.Eval(context).tolist()
         taut = context.get_discrete_state(self._taut).value().tolist()
@@ -256,10 +260,10 @@ class TensionOnlyCables(CableSystem):
                 f = (t * u[0], t * u[1], t * u[2])      # on the UAV, toward the payload
                 add_wrench(tau, cable.uav, a[6:9], f)
                 add_wrench(tau, cable.payload, b[6:9], (-f[0], -f[1], -f[2]))
-        value.set_value((x, rows, L, tensions, tau))
+        value.set_value((x, rows, L, tensions, tau, taut))
 
     def _calc_stretch(self, context, output):
-        _, rows, L, _, _ = self._cache.Eval(context)
+        _, rows, L = self._cache.Eval(context)[:3]
         output.SetFromVector([row[0] - length for row, length in zip(rows, L)])
 
     def _calc_chain(self, context, output):
@@ -267,12 +271,15 @@ class TensionOnlyCables(CableSystem):
         output.SetFromVector([v for row in rows for v in row[3][0:3] + row[4][0:3]])
 
     def _update_modes(self, context, state):
-        _, rows, L, _, _ = self._cache.Eval(context)
-        self._record_modes(context, state.get_mutable_discrete_state(),
-                           [float(row[0] > length) for row, length in zip(rows, L)])
+        """Switches the modes that changed (d > L: taut); the state is left alone when none
+        did, as at almost every plant step."""
+        _, rows, L, _, _, taut = self._cache.Eval(context)
+        modes = [float(row[0] > length) for row, length in zip(rows, L)]
+        if modes != taut:
+            self._record_modes(context, state.get_mutable_discrete_state(), modes)
 
     def _check_step(self, context, state):
-        x, rows, L, _, _ = self._cache.Eval(context)
+        x, rows, L = self._cache.Eval(context)[:3]
         return self._check(context, x, [row[0] / length - 1.0 for row, length in zip(rows, L)])
 
     def _update(self, context, state):
