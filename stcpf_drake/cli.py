@@ -84,6 +84,9 @@ def _print_summary(s: dict):
         print(f"payload lift-off: {'never' if lift is None else f't = {lift:.1f} s'}; "
               f"cable tension {tr['cable_tension_min_N']:.2f} to {tr['cable_tension_max_N']:.1f} N; "
               f"{tr['cable_events']} slack/taut switches")
+        if tr.get("cable_breaks"):
+            print("cable breaks: " + ", ".join(f"cable {b['cable']} at t = {b['time_s']:.3f} s"
+                                               for b in tr["cable_breaks"]))
         for key, label in (("path_following_error_m", "path-following"),
                            ("formation_error_m", "formation-keeping")):
             if key in tr:

@@ -119,13 +119,16 @@ def test_a_reloaded_transport_run_gives_the_same_transport_figures(tmp_path):
     assert written <= set(OUTPUT_FILES) and sorted(written - {"summary.json"}) == saved["files"]
 
 
-def test_a_transport_with_a_cable_break_keeps_its_results(tmp_path):
+def test_a_transport_with_a_cable_break_keeps_its_results(tmp_path, capsys):
     """The checks after the flight (the other trigger check, the continuous reference)
     take the coordination alone: a cable break, which needs cables, is left out of them,
-    not refused after the flight as a bad scenario (which lost the run's files)."""
-    scenario = load_scenario("paper_experiment", overrides={
-        **SHORT_TRANSPORT, "faults.cable_breaks": "[{cable: 1, at: 2.0}]"})
-    run_scenario(scenario, tmp_path)
+    not refused after the flight as a bad scenario (which lost the run's files); the
+    command line says when the cable broke."""
+    sets = [f"{key}={value}" for key, value in SHORT_TRANSPORT.items()]
+    sets.append("faults.cable_breaks=[{cable: 1, at: 2.0}]")
+    assert main(["run", "paper_experiment", "--out", str(tmp_path), "--no-figures"]
+                + [arg for value in sets for arg in ("--set", value)]) == 0
+    assert "cable breaks: cable 1 at t = 2.000 s" in capsys.readouterr().out
     run = load_run(tmp_path)
     assert run.status == "completed"
     assert list(run.physics["cable_broken_at"][:1]) == [2.0]
