@@ -118,10 +118,11 @@ def advance(simulator: Simulator, built: Built, t_final: float, *, hints: bool =
 
     def to(t, stop_at=None):
         monitor.stop_at = stop_at
-        if stop_at is not None and not always:
+        install = stop_at is not None and not always
+        if install:
             simulator.set_monitor(monitor)
         reached = simulator.AdvanceTo(min(t, t_final))
-        if stop_at is not None and not always:
+        if install:
             simulator.clear_monitor()
         monitor.stop_at = None
         if not reached.succeeded() and reached.message() == RunMonitor.REACHED:

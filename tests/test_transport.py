@@ -1,5 +1,4 @@
 """The tethered transport: physical balances, the mission reference, bad input, faults."""
-import copy
 import json
 
 import numpy as np
@@ -11,6 +10,7 @@ from stcpf_drake.cli import EXIT_STOPPED, main
 from stcpf_drake.mission import MissionPath, desired_path
 from stcpf_drake.physics import (GRAVITY, cable_stiffness, payload_attachments,
                                  quaternion_to_rotation)
+from stcpf_drake.results import coordination_alone
 from stcpf_drake.scenario import ScenarioError
 
 SHORT = """
@@ -101,9 +101,7 @@ def test_lifted_payload_weight_is_carried_by_the_cables(hover_with_payload):
 def test_physics_feeds_nothing_back_into_the_mission_times():
     scenario = short("team: {start_times: [1.0, 2.0, 3.0]}\n" + HANGING)
     coupled = simulate(scenario)
-    alone = copy.deepcopy(scenario)
-    alone.transport = None
-    reference = simulate(alone)
+    reference = simulate(coordination_alone(scenario))
     for a, b in zip(coupled.broadcasts, reference.broadcasts):
         assert len(a) == len(b)
         np.testing.assert_allclose(a, b, atol=1e-6)
