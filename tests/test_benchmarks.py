@@ -6,11 +6,12 @@ from pathlib import Path
 
 import pytest
 
-BENCHMARKS = sorted((Path(__file__).resolve().parent.parent / "benchmarks").glob("bench_*.py"))
+BENCH_DIR = Path(__file__).resolve().parent.parent / "benchmarks"
+BENCHMARKS = sorted(BENCH_DIR.glob("bench_*.py"))
 
 
 def _bench(name):
-    spec = importlib.util.spec_from_file_location(name, BENCHMARKS[0].parent / f"{name}.py")
+    spec = importlib.util.spec_from_file_location(name, BENCH_DIR / f"{name}.py")
     module = importlib.util.module_from_spec(spec)
     sys.modules[name] = module
     spec.loader.exec_module(module)

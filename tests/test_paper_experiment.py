@@ -116,8 +116,8 @@ def test_the_six_uav_rings_events_drift_from_the_exact_solution_only_as_it_conve
     measured), as the README says."""
     from exact_reference import solve, threshold_function
     from stcpf_drake import simulate
-    scenario = load_scenario("transport_six", overrides={"duration": "60"})
-    scenario.transport = None                      # the coordination alone
+    from stcpf_drake.results import coordination_alone
+    scenario = coordination_alone(load_scenario("transport_six", overrides={"duration": "60"}))
     run = simulate(scenario)
     exact, _ = solve(scenario.team.start_times, scenario.team.edges, scenario.coordination.k,
                      scenario.duration, threshold_function("restarting_clock"))
