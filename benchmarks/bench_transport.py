@@ -49,7 +49,6 @@ from stcpf_drake import load_scenario, simulate
 from stcpf_drake.control.flight import add_flight
 from stcpf_drake.builder import isolation_window
 from stcpf_drake.coordination import MissionClocks, make_groups
-from stcpf_drake.coordination.broadcaster import OFFSET
 from stcpf_drake.physics import GRAVITY, add_transport_plant
 from stcpf_drake.physics.assembly import add_physics
 from stcpf_drake.results import coordination_alone, other_check, run_scenario, write_results
@@ -96,9 +95,9 @@ def physics_and_control_diagram(scenario, clocks=False):
     gamma_i and d gamma_i/dt from a C++ TrajectorySource replaying the coordination's
     gamma_i(t) (`coordinated_clocks`), so that the team flies the mission as in the full
     run. With `clocks`, gamma_i comes from the coordination's own mission clock
-    (`MissionClocks` of the UAV's group of one, eq. 2), integrated by the Simulator at
-    every plant step, its mu_i the replayed rate less 1 held by a C++ ZeroOrderHold (so
-    the clock's rate coefficients change at the log period, not at every step)."""
+    (`MissionClocks` of the UAV's group of one, eq. 2, in closed form), its mu_i the
+    replayed rate less 1 and mu_i's date held by C++ ZeroOrderHolds (so mu_i changes at
+    the log period, not at every step)."""
     builder = DiagramBuilder()
     physics = add_physics(builder, scenario)
     plant = physics.plant
@@ -110,15 +109,16 @@ def physics_and_control_diagram(scenario, clocks=False):
         rate_of_t = gamma_of_t.derivative(1)
         rate = sub.AddSystem(TrajectorySource(rate_of_t))
         if clocks:
-            clock = sub.AddSystem(MissionClocks(groups[uav - 1],
-                                                OFFSET * isolation_window(scenario)))
+            clock = sub.AddSystem(MissionClocks(groups[uav - 1]))
             t = rate_of_t.get_segment_times()
             mu = PiecewisePolynomial.ZeroOrderHold(t, np.vstack([
                 [rate_of_t.value(s)[0, 0] - 1.0 for s in t], np.zeros(len(t))]))
-            held = sub.AddSystem(ZeroOrderHold(period, 2))
-            sub.Connect(sub.AddSystem(TrajectorySource(mu)).get_output_port(),
-                        held.get_input_port())
-            sub.Connect(held.get_output_port(), clock.GetInputPort("mu_affine"))
+            now = PiecewisePolynomial.FirstOrderHold([t[0], t[-1]], [[t[0], t[-1]]])
+            for name, source, width in (("mu_affine", mu, 2), ("mu_since", now, 1)):
+                held = sub.AddSystem(ZeroOrderHold(period, width))   # mu_i and its date
+                sub.Connect(sub.AddSystem(TrajectorySource(source)).get_output_port(),
+                            held.get_input_port())
+                sub.Connect(held.get_output_port(), clock.GetInputPort(name))
             gamma = clock.GetOutputPort("gamma")
         else:
             gamma = sub.AddSystem(TrajectorySource(gamma_of_t)).get_output_port()

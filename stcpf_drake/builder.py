@@ -28,14 +28,15 @@ from pydrake.systems.framework import Diagram, DiagramBuilder
 from pydrake.systems.primitives import Demultiplexer, PassThrough, VectorLogSink
 
 from .control.flight import FLIGHT_TELEMETRY, add_flight
-from .coordination import (ConsensusLaw, ContinuousBroadcaster, ControlTickBroadcaster,
+from .coordination import (ConsensusLaw, ContinuousBroadcaster, ContinuousMissionClocks,
+                           ControlTickBroadcaster,
                            DynamicTriggeredBroadcaster, ExponentialThreshold, Group,
                            IdealNetwork, LossyNetwork, MissionClocks, PeriodicTrigger,
                            SeybothThreshold, ThresholdTrigger, TriggeredBroadcaster,
                            TriggerSchedule, make_groups)
 from .coordination.broadcaster import OFFSET
 from .coordination.packet import COUNT, GAMMA_K, PACKET_SIZE, T_K, estimate
-from .coordination.consensus import mu_at
+from .coordination.flows import mu_at
 from .physics import TransportPlant
 from .physics.assembly import add_physics, collect_physics
 from .scenario import Scenario, at_fixed_step, validate
@@ -103,7 +104,7 @@ def make_broadcaster(scenario: Scenario, group: Group):
     if tr.law == "dynamic":
         return DynamicTriggeredBroadcaster(
             group, sigma=tr.sigma, theta=tr.theta, delta=tr.delta, beta=tr.beta,
-            eta0=tr.eta0, window=isolation, dwell=tr.dwell,
+            eta0=tr.eta0, window=isolation, scan=scenario.simulator.max_step_size, dwell=tr.dwell,
             horizon=scenario.duration, silent_from=silent)
     law = make_threshold(scenario, group.degrees)
     if tr.check == "control_tick":
@@ -135,15 +136,17 @@ def make_group(scenario: Scenario, group: Group, physics: TransportPlant | None 
     `next_broadcast`, the telemetry fields and, with physics, `rotor_forces`.
     """
     builder = DiagramBuilder()
-    clock = builder.AddNamedSystem("mission_clock", MissionClocks(
-        group, OFFSET * isolation_window(scenario)))
+    continuous = scenario.coordination.protocol == "continuous"
+    clock = builder.AddNamedSystem("mission_clock", ContinuousMissionClocks(
+        group, OFFSET * isolation_window(scenario)) if continuous else MissionClocks(group))
     broadcaster = builder.AddNamedSystem("broadcaster", make_broadcaster(scenario, group))
     consensus = builder.AddNamedSystem("consensus", ConsensusLaw(group, scenario.coordination.k))
     mu = consensus.GetOutputPort("mu_affine")
-    builder.Connect(mu, clock.GetInputPort("mu_affine"))
+    for name in ("mu_affine", "mu_since"):
+        for system in (clock, broadcaster):
+            if system.HasInputPort(name):
+                builder.Connect(consensus.GetOutputPort(name), system.GetInputPort(name))
     builder.Connect(clock.GetOutputPort("gamma"), broadcaster.GetInputPort("gamma"))
-    if broadcaster.HasInputPort("mu_affine"):
-        builder.Connect(mu, broadcaster.GetInputPort("mu_affine"))
     builder.Connect(broadcaster.GetOutputPort("packets"), consensus.GetInputPort("own_packets"))
     inbox = builder.ExportInput(consensus.GetInputPort("inbox"), "inbox")
     if broadcaster.HasInputPort("inbox"):

@@ -198,7 +198,7 @@ def test_active_witnesses_give_the_same_events_with_fewer_evaluations(monkeypatc
     """The schedule keeps a UAV's trigger watched only around its own turn: the events
     are those of triggers watched all the time, for a fraction of the trigger evaluations,
     and the exact ones, hints or not (without hints events fire up to an isolation window
-    late, which the later events amplify)."""
+    late, each packet dated where its trigger crossed and each mu_i changed from there)."""
     from stcpf_drake.coordination import TriggeredBroadcaster, broadcaster
     scenario = load_scenario("paper_simulation", data=(
         "duration: 12.0\nteam: {generate: {size: 8, graph: random_geometric, radius: 0.7, "
@@ -219,8 +219,8 @@ def test_active_witnesses_give_the_same_events_with_fewer_evaluations(monkeypatc
     assert gated_calls < calls["n"] / 3
     assert_events_match(always, [b.tolist() for b in gated.broadcasts], tol=1e-9)
     exact, _ = reference_of(scenario)
-    assert_events_match(gated, exact, tol=1e-8)
-    assert_events_match(plain, exact, tol=1e-5)
+    assert_events_match(gated, exact, tol=1e-9)
+    assert_events_match(plain, exact, tol=1e-9)
 
 
 def test_a_foreseen_broadcast_that_never_fires_ends_the_run_with_a_message(monkeypatch):
@@ -239,4 +239,4 @@ def test_a_foreseen_broadcast_that_never_fires_ends_the_run_with_a_message(monke
 def test_every_scheme_allowed_for_the_witnesses_gives_the_exact_events(scheme):
     run = simulate(load_scenario("paper_simulation",
                                  data=f"simulator: {{integration_scheme: {scheme}}}"))
-    assert_events_match(run, reference_of(run.scenario)[0], tol=1e-8)
+    assert_events_match(run, reference_of(run.scenario)[0], tol=1e-9)

@@ -33,38 +33,44 @@ def reference(scenario):
                  dwell=tr.dwell)
 
 
-def assert_same_events(run, events, gamma, tol):
+def late(t):
+    """The tolerance of an event at t, s: the flows are exact, so two exact solutions
+    differ by round-off, which the team's later events amplify (about tenfold a second
+    late in a 12-s run of 7 UAVs: 1e-16 at first, 2e-12 by 8 s, 2e-9 by 12 s)."""
+    return np.where(np.asarray(t) < 10.0, 1e-9, 1e-8)
+
+
+def assert_same_events(run, events, gamma):
     """Broadcasts and final gamma alike; a broadcast due exactly at the end of the run is
     not part of it (Drake leaves an event due at the boundary pending)."""
     for i, (got, want) in enumerate(zip(run.broadcasts, events), start=1):
         want = np.array(want).reshape(-1, 2)
         want = want[want[:, 0] < run.scenario.duration - 1e-12]
         assert len(got) == len(want), f"UAV {i}: {len(got)} broadcasts, reference {len(want)}"
-        np.testing.assert_allclose(got, want, atol=tol, rtol=0, err_msg=f"UAV {i}")
-    np.testing.assert_allclose(run.final_gamma, gamma, atol=tol)
+        assert np.all(np.abs(got - want) <= late(want[:, :1])), f"UAV {i}: {got - want}"
+    np.testing.assert_allclose(run.final_gamma, gamma, atol=late(run.scenario.duration))
 
 
-# (law, overrides, tolerance): within 1e-10 s at first; late events amplify round-off (1e-10
-# in a packet moves events seconds later by up to ~1e-8). A broadcast held back by a dwell
-# is applied an eighth of an isolation window after its instant (broadcaster.OFFSET), which
-# the neighbours' consensus feels: about 1e-10 in gamma an event, within 1e-6 s by 12 s.
-CASES = [("restarting_clock", {}, 1e-7), ("seyboth", {}, 1e-7),
-         ("as_printed", {"coordination.trigger.dwell": "0.05"}, 1e-6),
-         ("restarting_clock", {"coordination.trigger.dwell": "0.3"}, 1e-6),
-         ("restarting_clock", {"coordination.protocol": "periodic"}, 1e-7)]
+# Every law's events within 1e-9 s of the exact solution (1e-8 after 10 s, see `late`):
+# the clocks, errors and thresholds are closed-form flows and each mu_i changes at its
+# packet's own time stamp, as in the reference, whatever the isolation window.
+CASES = [("restarting_clock", {}), ("seyboth", {}),
+         ("as_printed", {"coordination.trigger.dwell": "0.05"}),
+         ("restarting_clock", {"coordination.trigger.dwell": "0.3"}),
+         ("restarting_clock", {"coordination.protocol": "periodic"})]
 
 
 @pytest.mark.parametrize("layout", ["per_uav", "team"])
 @pytest.mark.parametrize("case", range(len(CASES)))
 def test_each_law_matches_the_exact_solution_on_random_teams(case, layout):
-    law, extra, tol = CASES[case]
+    law, extra = CASES[case]
     for seed in (case, case + 10):
         scenario = load_scenario(None, data=random_team(seed, law).to_yaml(),
                                  overrides={**extra, "team.layout": layout})
         assert scenario.n == random_team(seed, law).n
         run = simulate(scenario)
         assert run.status == "completed", run.message
-        assert_same_events(run, *reference(scenario), tol=tol)
+        assert_same_events(run, *reference(scenario))
 
 
 def dynamic_reference(scenario):
@@ -74,18 +80,14 @@ def dynamic_reference(scenario):
                          beta=tr.beta, eta0=tr.eta0, dwell=tr.dwell)
 
 
-# eta_i is integrated numerically: its events are as accurate as the integrator allows.
-DYNAMIC = "simulator: {integration_scheme: runge_kutta5, accuracy: 1.0e-10}\n"
-
-
 @pytest.mark.parametrize("layout", ["per_uav", "team"])
 def test_dynamic_law_matches_an_independent_solution_and_fires_with_its_neighbour(layout):
     """Yi et al. 2019 on the paper's team: 35 / 21 / 29 broadcasts, as a solve_ivp solution
     of the same law gives; at 8.341 s UAV 2's packet makes UAV 3's condition hold at once,
     and UAV 3 broadcasts at that same instant."""
     scenario = load_scenario("paper_simulation", data=(
-        "coordination: {trigger: {law: dynamic}}\noutput: {compare_continuous: false}\n"
-        + DYNAMIC), overrides={"team.layout": layout})
+        "coordination: {trigger: {law: dynamic}}\noutput: {compare_continuous: false}\n"),
+        overrides={"team.layout": layout})
     events, _ = dynamic_reference(scenario)
     assert [len(e) for e in events] == [35, 21, 29]
     scenario.duration = 12.0       # the reference's counts above are for the whole 30 s
@@ -94,24 +96,22 @@ def test_dynamic_law_matches_an_independent_solution_and_fires_with_its_neighbou
     together = [t for t in uav2 if 8.3 < t < 8.4]
     assert len(together) == 1 and np.any(uav3 == together[0])
     want = [t for t, _ in events[2] if 8.3 < t < 8.4]
-    assert abs(together[0] - want[0]) < 1e-7
+    assert abs(together[0] - want[0]) < 1e-9
     for got, ref in zip(run.broadcasts, events):
         ref = np.array(ref)[:, 0]
         ref = ref[ref < 12.0]
         assert len(got) == len(ref)
-        np.testing.assert_allclose(got[:, 0], ref, atol=1e-6)
+        np.testing.assert_allclose(got[:, 0], ref, atol=1e-9)
 
 
 @pytest.mark.parametrize("seed", range(2))
 def test_dynamic_law_matches_an_independent_solution_on_random_teams(seed):
     base = random_team(seed, "dynamic", duration=8.0)
-    scenario = load_scenario(None, data=base.to_yaml(), overrides={
-        "team.layout": "team", "simulator.integration_scheme": "runge_kutta5",
-        "simulator.accuracy": "1.0e-10"})
+    scenario = load_scenario(None, data=base.to_yaml(), overrides={"team.layout": "team"})
     assert scenario.n == base.n
     run = simulate(scenario)
     events, gamma = dynamic_reference(scenario)
     assert [len(b) for b in run.broadcasts] == [len(e) for e in events]
     for got, want in zip(run.broadcasts, events):
-        np.testing.assert_allclose(got[:, 0], np.array(want)[:, 0], atol=1e-6)
-    np.testing.assert_allclose(run.final_gamma, gamma, atol=1e-6)
+        np.testing.assert_allclose(got[:, 0], np.array(want)[:, 0], atol=1e-9)
+    np.testing.assert_allclose(run.final_gamma, gamma, atol=1e-9)

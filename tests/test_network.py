@@ -25,8 +25,8 @@ def test_fixed_delay_matches_an_independent_delayed_consensus_solution(delay):
                          threshold_function("restarting_clock"), delay=delay)
     for got, want in zip(run.broadcasts, exact):
         assert len(got) == len(want)
-        np.testing.assert_allclose(got, np.array(want), atol=1e-6)
-    np.testing.assert_allclose(run.final_gamma, gamma, atol=1e-6)
+        np.testing.assert_allclose(got, np.array(want), atol=1e-9)
+    np.testing.assert_allclose(run.final_gamma, gamma, atol=1e-9)
     arrivals = packet_log(run)
     np.testing.assert_allclose(arrivals[:, 6] - arrivals[:, 3], delay)
 
@@ -110,8 +110,8 @@ def test_any_number_of_packets_in_flight_matches_an_independent_delayed_solution
         want = np.array(want)
         want = want[want[:, 0] < 12.0 - 1e-12]
         assert len(got) == len(want)
-        np.testing.assert_allclose(got, want, atol=1e-7)
-    np.testing.assert_allclose(run.final_gamma, gamma, atol=1e-7)
+        np.testing.assert_allclose(got, want, atol=1e-9)
+    np.testing.assert_allclose(run.final_gamma, gamma, atol=1e-9)
     log = packet_log(run)
     deliveries = np.sort(log[:, 6])
     sent = np.sort(log[:, 3])

@@ -30,12 +30,15 @@ def clock_and_broadcaster(mu, threshold, start=0.0, gamma0=None):
     group = lone_uav(start)
     builder = DiagramBuilder()
     mu_affine = builder.AddSystem(ConstantVectorSource([mu, 0.0]))
-    clock = builder.AddSystem(MissionClocks(group, WINDOW / 8))
+    since = builder.AddSystem(ConstantVectorSource([0.0]))
+    clock = builder.AddSystem(MissionClocks(group))
     broadcaster = builder.AddSystem(TriggeredBroadcaster(
         group, ThresholdTrigger(threshold), isolation=WINDOW))
     schedule = builder.AddSystem(TriggerSchedule(["uav1"]))
     builder.Connect(mu_affine.get_output_port(), clock.GetInputPort("mu_affine"))
     builder.Connect(mu_affine.get_output_port(), broadcaster.GetInputPort("mu_affine"))
+    for system in (clock, broadcaster):
+        builder.Connect(since.get_output_port(), system.GetInputPort("mu_since"))
     builder.Connect(clock.GetOutputPort("gamma"), broadcaster.GetInputPort("gamma"))
     builder.Connect(broadcaster.GetOutputPort("next_broadcast"),
                     schedule.GetInputPort("uav1_next_broadcast"))
@@ -46,7 +49,7 @@ def clock_and_broadcaster(mu, threshold, start=0.0, gamma0=None):
     context.SetAccuracy(1e-6)
     if gamma0 is not None:
         simulator.Initialize()
-        clock.GetMyMutableContextFromRoot(context).SetContinuousState([gamma0])
+        clock.set_gamma(clock.GetMyMutableContextFromRoot(context), [gamma0])
     return simulator, clock, broadcaster
 
 

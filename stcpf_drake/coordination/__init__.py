@@ -3,8 +3,9 @@ each a Drake system over a group of UAVs (one UAV, or the whole team)."""
 from .broadcaster import (BroadcastRecord, ContinuousBroadcaster, ControlTickBroadcaster,
                           DynamicTriggeredBroadcaster, MissedBroadcast, PeriodicTrigger,
                           SampleAndHold, ThresholdTrigger, TriggeredBroadcaster)
-from .clock import MissionClocks
-from .consensus import ConsensusLaw, mu_at, mu_integral
+from .clock import ContinuousMissionClocks, MissionClocks
+from .consensus import ConsensusLaw
+from .flows import mu_at, mu_integral
 from .group import Group, TeamLinks, make_groups
 from .network import IdealNetwork, LossyNetwork
 from .packet import estimate
@@ -12,7 +13,7 @@ from .schedule import TriggerSchedule
 from .triggers import ExponentialThreshold, SeybothThreshold, zeno_bound, zeno_condition
 
 __all__ = [
-    "BroadcastRecord", "ConsensusLaw", "ContinuousBroadcaster", "ControlTickBroadcaster",
+    "BroadcastRecord", "ConsensusLaw", "ContinuousBroadcaster", "ContinuousMissionClocks", "ControlTickBroadcaster",
     "DynamicTriggeredBroadcaster", "ExponentialThreshold", "Group", "IdealNetwork",
     "LossyNetwork", "MissedBroadcast", "MissionClocks", "PeriodicTrigger", "SampleAndHold",
     "SeybothThreshold", "TeamLinks", "ThresholdTrigger", "TriggerSchedule",

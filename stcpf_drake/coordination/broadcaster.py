@@ -1,7 +1,8 @@
 """Broadcasters: what each UAV of a group tells its neighbours, and when (eq. 5).
 
 Each holds the packets (gamma_i(t_k), t_k, k) of `packet.py` of its group in discrete
-state and the errors e_i = gamma-hat_i - gamma_i in continuous state.
+state, and the errors e_i = gamma-hat_i - gamma_i as closed-form flows from their values
+at their last event (`flows.py`): no continuous state.
 """
 from __future__ import annotations
 
@@ -9,14 +10,15 @@ import math
 
 import numpy as np
 from pydrake.common.value import AbstractValue
-from pydrake.systems.framework import (BasicVector, EventStatus, LeafSystem,
+from pydrake.systems.framework import (EventStatus, LeafSystem,
                                        UnrestrictedUpdateEvent, ValueProducer,
                                        WitnessFunctionDirection)
 
-from .consensus import mu_integral
+from .flows import (FlowAnchors, error_at, eta_at, mu_integral, q_coefficients,
+                    threshold_and_rate)
 from .group import Group
 from .packet import ARRIVAL, COUNT, ENTRY_SIZE, GAMMA_K, PACKET_SIZE, T_K, estimate
-from .triggers import LANDING, error_at, march, threshold_and_rate
+from .triggers import LANDING, march
 
 ACTIVE_MARGIN = 1e-3     # s: a witness is watched this close to the team's next broadcast
 # A broadcast at an instant known in advance is watched as the witness
@@ -25,7 +27,7 @@ ACTIVE_MARGIN = 1e-3     # s: a witness is watched this close to the team's next
 # that reaches zero exactly at the end of an integration step fails.
 OFFSET = 0.125
 MARCH_STEPS = 200        # steps of a foresight's march before a touch counts as a crossing
-LATE = 2.0               # isolation windows after which an unsent crossing was missed
+LATE = 4.0               # isolation windows after which an unsent crossing was missed
 
 
 class MissedBroadcast(RuntimeError):
@@ -77,42 +79,46 @@ class BroadcastRecord:
 
 class SampleAndHold(LeafSystem):
     """Holds the last packet of each UAV i of a group and its error e_i (eq. 13):
-    e_i(t_k) = 0 and de_i/dt = -mu_i, e_i = gamma-hat_i - gamma_i, in continuous state.
-    e_i is reset at every broadcast, so it keeps full relative precision however large
-    gamma grows and however small the threshold it meets. Subclasses decide when to
-    broadcast.
+    e_i(t_k) = 0 and de_i/dt = -mu_i, e_i = gamma-hat_i - gamma_i. No continuous state:
+    e_i is quadratic in t between two changes of mu_i (`flows.error_at`) from its value
+    at its row's anchor (`flows.FlowAnchors`), and its anchor is reset at every
+    broadcast, so e_i keeps full relative precision however large gamma grows and however
+    small the threshold it meets. Subclasses decide when to broadcast.
 
-    Inputs `gamma`, `mu_affine`; outputs `packets` and `error`. Every broadcast is also
-    recorded in abstract state (`broadcasts`). `silent_from`: {row: time} of injected
-    radio failures, after which that UAV sends nothing.
+    Inputs `gamma`, `mu_affine`, `mu_since`; outputs `packets` and `error`. Every
+    broadcast is also recorded in abstract state (`broadcasts`). `silent_from`: {row:
+    time} of injected radio failures, after which that UAV sends nothing.
     """
 
-    def __init__(self, group: Group, *, silent_from: dict | None = None,
-                 extra_states=np.zeros(0)):
+    def __init__(self, group: Group, *, silent_from: dict | None = None):
         super().__init__()
         n = self._n = group.n
         self._group = group
         self._gamma = self.DeclareVectorInputPort("gamma", n)
         self._mu = self.DeclareVectorInputPort("mu_affine", 2 * n)
-        self.DeclareContinuousState(BasicVector(np.concatenate([np.zeros(n), extra_states])),
-                                    0, 0, n + len(extra_states))
+        self._since = self.DeclareVectorInputPort("mu_since", n)
+        self._anchors = self._declare_anchors()
         self._packets = self.DeclareDiscreteState(PACKET_SIZE * n)
         self._silent = self.DeclareDiscreteState(n)
         self._record = self.DeclareAbstractState(AbstractValue.Make(BroadcastRecord(n)))
         self.DeclareStateOutputPort("packets", self._packets)
         self.DeclareVectorOutputPort(
             "error", n, lambda context, output: output.SetFromVector(self._errors(context)),
-            prerequisites_of_calc={self.xc_ticket()})
-        # de_i/dt = r0_i + r1_i t: changes with mu and the packets only
-        self._coefficients = self.DeclareCacheEntry(
-            "error rate coefficients", ValueProducer(
-                allocate=lambda: AbstractValue.Make(np.zeros((2, n))),
-                calc=lambda context, value: value.set_value(self._calc_coefficients(context))),
-            {self._mu.ticket(), self.discrete_state_ticket(self._packets)})
+            prerequisites_of_calc={self.time_ticket(), self._anchors.ticket})
         for row, at in (silent_from or {}).items():
             self.DeclarePeriodicUnrestrictedUpdateEvent(
                 math.inf, at, lambda context, state, row=row: state.get_mutable_discrete_state(
                     self._silent).SetAtIndex(row, 1.0))
+
+    def _declare_anchors(self) -> FlowAnchors:
+        """The rows' anchors: e_i there (the dynamic law adds its own)."""
+        return FlowAnchors(self, self._n, np.zeros(self._n), self._mu, self._since,
+                           self._moved)
+
+    def _moved(self, context, rows, since, old):
+        """The anchored values of `rows` at `since` under the flow of `old`."""
+        t0, a, b, values = old
+        return error_at(since, t0[rows], values[0, rows], a[rows], b[rows])[None, :]
 
     def broadcasts(self, context) -> list[np.ndarray]:
         """Per UAV of the group, the (k, 2) rows (t_k, gamma_i(t_k)) of every broadcast so
@@ -124,8 +130,10 @@ class SampleAndHold(LeafSystem):
     def _packet_table(self, context) -> np.ndarray:
         return context.get_discrete_state(self._packets).value().reshape(-1, PACKET_SIZE)
 
-    def _errors(self, context) -> np.ndarray:
-        return context.get_continuous_state_vector().CopyToVector()[:self._n]
+    def _errors(self, context, rows=slice(None)) -> np.ndarray:
+        """e_i now of `rows` (all by default)."""
+        t0, a, b, values = self._anchors.get(context)
+        return error_at(context.get_time(), t0[rows], values[0, rows], a[rows], b[rows])
 
     def _silenced(self, context) -> np.ndarray:
         return context.get_discrete_state(self._silent).value() > 0.0
@@ -133,47 +141,40 @@ class SampleAndHold(LeafSystem):
     def _mu_rows(self, context) -> np.ndarray:
         return self._mu.Eval(context).reshape(-1, 2)
 
-    def _calc_coefficients(self, context) -> np.ndarray:
-        sent = self._packet_table(context)[:, COUNT] > 0.0
-        mu = self._mu_rows(context)
-        return -np.where(sent, mu.T, 0.0)
-
-    def DoCalcTimeDerivatives(self, context, derivatives):
-        r = self._coefficients.Eval(context)
-        derivatives.SetFromVector(self._rates(context, r[0] + r[1] * context.get_time()))
-
-    def _rates(self, context, error_rates) -> np.ndarray:
-        """The continuous state's derivatives, given those of the errors."""
-        return error_rates
-
     def _send(self, context, state, rows, t_k):
         """Sends the packets (gamma_i(t_k), t_k, k + 1) of `rows` (not those whose radio has
-        failed) and resets their e_i; returns the rows that sent.
+        failed) and moves their anchors there with e_i = 0; returns the rows that sent.
 
         t_k may lie before now (the instant the trigger condition was met, inside the
         Simulator's isolation window): the packet is dated there, with gamma_i(t_k) found
-        back from now (mu_i is affine over the window), so e_i now is -integral of mu_i
-        from t_k. A UAV's first packet is (0, t_start, 1) (t_1 = t_start, eq. 2)."""
+        back from now (mu_i is affine over the window). A UAV's first packet is
+        (0, t_start, 1) (t_1 = t_start, eq. 2)."""
         silent = context.get_discrete_state(self._silent).value()
-        rows = [int(row) for row in rows if not silent[row]]
-        if not rows:
-            return rows
+        rows = np.array([int(row) for row in rows if not silent[row]], dtype=int)
+        if not len(rows):
+            return rows.tolist()
         t = context.get_time()
         mu, gamma = self._mu.Eval(context), self._gamma.Eval(context)
         table = context.get_discrete_state(self._packets).value()
         counts = table[COUNT::PACKET_SIZE].copy()
         packets = state.get_mutable_discrete_state(self._packets).get_mutable_value()
-        errors = state.get_mutable_continuous_state().get_mutable_vector()
         record = context.get_abstract_state(self._record).get_value()
-        for row, when in zip(rows, np.broadcast_to(t_k, (len(rows),)).tolist()):
-            back = mu_integral(mu[2 * row], mu[2 * row + 1], when, t)
-            value = 0.0 if counts[row] == 0.0 else gamma[row] - (t - when) - back
-            packets[PACKET_SIZE * row:PACKET_SIZE * (row + 1)] = (value, when, counts[row] + 1)
-            errors.SetAtIndex(row, -back)
-            record = record.appended(row, counts, when, value)
+        when = np.broadcast_to(t_k, (len(rows),)).astype(float)
+        for row, at in zip(rows.tolist(), when.tolist()):
+            back = mu_integral(mu[2 * row], mu[2 * row + 1], at, t)
+            value = 0.0 if counts[row] == 0.0 else gamma[row] - (t - at) - back
+            packets[PACKET_SIZE * row:PACKET_SIZE * (row + 1)] = (value, at, counts[row] + 1)
+            record = record.appended(row, counts, at, value)
             counts[row] += 1
         state.get_mutable_abstract_state(self._record).set_value(record)
-        return rows
+        anchors = state.get_mutable_discrete_state(self._anchors.index).get_mutable_value()
+        old = self._anchors.get(context)
+        moved = self._moved(context, rows, when, old)
+        moved[0] = 0.0                                   # e_i(t_k) = 0
+        t0, _, _, values = self._anchors.split(anchors)
+        t0[rows] = when
+        values[:, rows] = moved
+        return rows.tolist()
 
 
 class ForesightTable:
@@ -262,8 +263,8 @@ class TriggeredBroadcaster(SampleAndHold):
     def __init__(self, group: Group, law, *, isolation: float, dwell: float = 0.0,
                  max_rate: float = 100.0, window: float = 0.5, action: str = "stop",
                  chatter_dwell: float = 0.01, horizon: float = math.inf,
-                 silent_from: dict | None = None, extra_states=np.zeros(0)):
-        super().__init__(group, silent_from=silent_from, extra_states=extra_states)
+                 silent_from: dict | None = None):
+        super().__init__(group, silent_from=silent_from)
         n = group.n
         self._law = law
         self._isolation = isolation
@@ -283,12 +284,12 @@ class TriggeredBroadcaster(SampleAndHold):
                 context.get_discrete_state(self._guard).value()[n:]),
             prerequisites_of_calc={self.discrete_state_ticket(self._guard)})
         # A foresight is constant along the flow while the packet, the dwell, the radio
-        # and mu_i stay as they are, so Drake may cache it on those alone.
+        # and the flow's anchor stay as they are, so Drake may cache it on those alone.
         self._foresight = self.DeclareCacheEntry(
             "foresight", ValueProducer(allocate=lambda: AbstractValue.Make(ForesightTable(n)),
                                        calc=self._calc_foresight),
             {self.discrete_state_ticket(self._packets), self.discrete_state_ticket(self._guard),
-             self.discrete_state_ticket(self._silent), self._mu.ticket()}
+             self.discrete_state_ticket(self._silent), self._anchors.ticket}
             | self._declare_law_inputs())
         self.DeclareVectorOutputPort(
             "next_broadcast", 1, lambda context, output: output.SetAtIndex(
@@ -299,7 +300,8 @@ class TriggeredBroadcaster(SampleAndHold):
             "watch", ValueProducer(allocate=lambda: AbstractValue.Make((np.zeros(0, int), 0.0)),
                                    calc=lambda context, value: value.set_value(
                                        self._calc_watch(context))),
-            {self._foresight.ticket(), self._team_next.ticket()} | self._watch_prerequisites())
+            {self._foresight.ticket(), self._team_next.ticket(), self._anchors.ticket}
+            | self._watch_prerequisites())
         self._trigger = self.MakeWitnessFunction(
             "eq. (5) trigger", WitnessFunctionDirection.kPositiveThenNonPositive,
             self._witness, UnrestrictedUpdateEvent(self._on_trigger))
@@ -335,7 +337,7 @@ class TriggeredBroadcaster(SampleAndHold):
     def _gaps(self, context) -> list[float]:
         """w_i now for the UAVs that are due (so foreseen exactly), in `Watch.gaps`'s
         order."""
-        return self._watch.Eval(context).gaps(context.get_time(), self._errors(context))
+        return self._watch.Eval(context).gaps(context.get_time())
 
     def _crossings(self, context, rows) -> np.ndarray:
         """Where each of `rows`' witness crossed zero, at most now: the instant known in
@@ -444,7 +446,13 @@ class TriggeredBroadcaster(SampleAndHold):
         rows = np.flatnonzero(foresight.exact & (foresight.time <= limit))
         table = self._packet_table(context)
         return Watch(rows, foresight.time[rows], foresight.dated[rows], table[rows, T_K],
-                     self._dwells(context)[rows], self._isolation, self._law_forms)
+                     self._dwells(context)[rows], self._isolation, self._law_forms,
+                     self._flows(context, rows))
+
+    def _flows(self, context, rows):
+        """(t0, e0, a, b) of `rows`: e_i = error_at(t, t0, e0, a, b)."""
+        t0, a, b, values = self._anchors.get(context)
+        return t0[rows], values[0, rows], a[rows], b[rows]
 
     def _due(self, context) -> np.ndarray:
         return self._watch.Eval(context).rows
@@ -458,7 +466,7 @@ class TriggeredBroadcaster(SampleAndHold):
             return 1.0
         t = context.get_time()
         ahead = watch.start - t
-        return ahead if ahead > 0.0 else min(watch.gaps(t, self._errors(context)))
+        return ahead if ahead > 0.0 else min(watch.gaps(t))
 
     def _on_trigger(self, context, event, state):
         rows = self._watch.Eval(context).order[np.array(self._gaps(context)) <= 0.0]
@@ -509,9 +517,10 @@ class Watch:
     before which none of them can broadcast (`start`), the foreseen times of those watched
     at an instant known in advance (`timed`, as `time - t`), and of the others, which
     cross the law's witness (`crossing`), each (row, the threshold's form, the end of its
-    dwell). Plain floats: a witness is evaluated many times an event, for a few UAVs."""
+    dwell, and e_i's flow (t0, e0, a, b) from `flows`). Plain floats: a witness is
+    evaluated many times an event, for a few UAVs."""
 
-    def __init__(self, rows, time, dated, t_k, dwell, isolation, forms):
+    def __init__(self, rows, time, dated, t_k, dwell, isolation, forms, flows):
         self.rows = rows
         self.start = float(time.min()) - isolation if len(rows) else np.inf
         known = ~np.isnan(dated)
@@ -519,16 +528,28 @@ class Watch:
         crossing = np.flatnonzero(~known)
         self.crossing_rows = rows[crossing]
         self.order = np.concatenate([rows[known], self.crossing_rows])   # as `gaps` gives
-        self.crossing = list(zip(self.crossing_rows.tolist(),
-                                 forms(t_k[crossing], self.crossing_rows),
-                                 (t_k + dwell)[crossing].tolist())) if len(crossing) else []
+        self.crossing = list(zip(forms(t_k[crossing], self.crossing_rows),
+                                 (t_k + dwell)[crossing].tolist(),
+                                 *(np.asarray(f)[crossing].tolist() for f in flows))) \
+            if len(crossing) else []
+        # Past a crossing foreseen (where the law's w_i is <= 0), w_i is taken as
+        # min(w_i, foreseen - t): the law's own crossing, found first, decides, and a
+        # Simulator step that ends well past it still sees w_i <= 0, whatever e_i does
+        # later (a step of a system with no continuous state can be long).
+        self.timers = [moment if entry[0] is not None and self._law_gap(entry, moment) <= 0.0
+                       else math.inf
+                       for entry, moment in zip(self.crossing, time[crossing].tolist())]
 
-    def gaps(self, t, errors) -> list[float]:
-        """w_i at t of every row that is due, timed ones first, then those that cross;
-        `errors`: the group's e_i now."""
+    @staticmethod
+    def _law_gap(entry, t) -> float:
+        form, end, t0, e0, a, b = entry
+        return max(threshold_and_rate(form, t)[0] - abs(error_at(t, t0, e0, a, b)), end - t)
+
+    def gaps(self, t) -> list[float]:
+        """w_i at t of every row that is due, timed ones first, then those that cross."""
         out = [time - t for time in self.timed]
-        for row, form, end in self.crossing:
-            out.append(max(threshold_and_rate(form, t)[0] - abs(errors[row]), end - t))
+        for entry, timer in zip(self.crossing, self.timers):
+            out.append(min(self._law_gap(entry, t), timer - t))
         return out
 
 
@@ -580,14 +601,20 @@ class PeriodicTrigger:
 
 class DynamicTriggeredBroadcaster(TriggeredBroadcaster):
     """A dynamic event-triggered law after Yi, Liu, Dimarogonas and Johansson (2019):
-    an internal variable eta_i >= 0, in continuous state, follows
+    an internal variable eta_i >= 0 follows
         d eta_i / dt = -beta eta_i + delta (sigma q_i - e_i^2),
     q_i = 1/4 sum_{j in N_i} (gamma-hat_i - gamma-hat_j)^2 from the packets UAV i holds,
     and UAV i broadcasts when theta (e_i^2 - sigma q_i) reaches eta_i (witness
     w_i = eta_i + theta (sigma q_i - e_i^2)). Zeno-free for beta > 0, delta in [0, 1],
     theta > (1 - delta) / beta and eta_i(0) > 0. Extra input `inbox`; output `eta`.
 
-    The law's own crossings are not foreseen, so its witness is watched at every step.
+    eta_i is a linear ODE forced by a polynomial between two packets (q_i is quadratic,
+    e_i^2 quartic), so it is held at its row's anchor with e_i and q_i's coefficients and
+    evaluated in closed form (`flows.eta_at`); it stays at eta0 until UAV i's first packet.
+
+    The law's own crossings are not foreseen, so its witness is watched at every step,
+    and a step is no longer than `scan` seconds (a periodic event that does nothing):
+    with no continuous state, nothing else would bound it.
     A neighbour's packet can make the condition true at once (q_i jumps down), which no
     witness sees (w_i is already <= 0 when the next step starts); the foresight made
     after that arrival sees it, and UAV i broadcasts one isolation `window` later, its
@@ -595,58 +622,100 @@ class DynamicTriggeredBroadcaster(TriggeredBroadcaster):
     """
 
     def __init__(self, group: Group, *, sigma: float, theta: float, delta: float,
-                 beta: float, eta0: float, window: float, dwell: float = 0.0,
+                 beta: float, eta0: float, window: float, scan: float, dwell: float = 0.0,
                  horizon: float = math.inf, silent_from: dict | None = None):
         self._inbox_size = ENTRY_SIZE * group.n_links
         self._sigma, self._theta, self._delta, self._beta = sigma, theta, delta, beta
         self._eta0 = eta0
         self._link_row = np.asarray(group.link_row)
         super().__init__(group, None, isolation=window, dwell=dwell, max_rate=math.inf,
-                         window=1.0, horizon=horizon, silent_from=silent_from,
-                         extra_states=np.full(group.n, float(eta0)))
+                         window=1.0, horizon=horizon, silent_from=silent_from)
         self.DeclareVectorOutputPort(
             "eta", group.n, lambda context, output: output.SetFromVector(self._eta(context)),
-            prerequisites_of_calc={self.xc_ticket()})
+            prerequisites_of_calc={self.time_ticket(), self._anchors.ticket})
+        self.DeclarePeriodicPublishEvent(scan, 0.0, lambda context: None)
+
+    def _declare_anchors(self) -> FlowAnchors:
+        """Per row: e_i, eta_i, whether UAV i has sent (eta_i moves from then on) and
+        q_i's coefficients; a row is anchored anew when mu_i or its date change (q_i
+        changes with the packets that date mu_i)."""
+        n = self._n
+        values0 = np.concatenate([np.zeros(n), np.full(n, float(self._eta0)), np.zeros(4 * n)])
+        return FlowAnchors(self, n, values0, self._mu, self._since, self._moved,
+                           dated_key=True)
 
     def _declare_law_inputs(self) -> set:
         self._inbox = self.DeclareVectorInputPort("inbox", self._inbox_size)
         return {self._inbox.ticket()}
 
-    def _eta(self, context) -> np.ndarray:
-        return context.get_continuous_state_vector().CopyToVector()[self._n:]
+    def _eta_of(self, t, t0, a, b, values):
+        e0, eta0, sent = values[0], values[1], values[2]
+        eta = eta_at(t, t0, eta0, e0, a, b, values[3:6], beta=self._beta, delta=self._delta,
+                     sigma=self._sigma)
+        return np.where(sent > 0.0, eta, eta0)
 
-    def _q_and_arrival(self, context):
-        """q_i of every row now, and the arrival of each row's newest inbox packet."""
-        t = context.get_time()
+    def _gaps_at(self, context, when):
+        """gamma-hat_i - gamma-hat_j of every link at `when` (an n-vector: a time per
+        receiving row) and its rate, from the packets held now."""
         own = self._packet_table(context)
         inbox = self._inbox.Eval(context).reshape(-1, ENTRY_SIZE)
-        mine = estimate(own[:, GAMMA_K], own[:, T_K], own[:, COUNT], t)[self._link_row]
-        theirs = estimate(inbox[:, GAMMA_K], inbox[:, T_K], inbox[:, COUNT], t)
-        q = 0.25 * np.bincount(self._link_row, (mine - theirs) ** 2, self._n)
+        mine_sent = (own[:, COUNT] > 0.0)[self._link_row]
+        theirs_sent = inbox[:, COUNT] > 0.0
+        offset = np.where(mine_sent, (own[:, GAMMA_K] - own[:, T_K])[self._link_row], 0.0) \
+            - np.where(theirs_sent, inbox[:, GAMMA_K] - inbox[:, T_K], 0.0)
+        slope = mine_sent.astype(float) - theirs_sent.astype(float)
+        return offset + slope * when[self._link_row], slope
+
+    def _moved(self, context, rows, since, old):
+        """e_i and eta_i at `since` under the old flow; whether UAV i has sent and q_i's
+        coefficients there from the packets it holds now."""
+        t0, a, b, values = old
+        values, t0, a, b = values[:, rows], t0[rows], a[rows], b[rows]
+        when = np.zeros(self._n)
+        when[rows] = since
+        q = q_coefficients(*self._gaps_at(context, when), self._link_row, self._n)[:, rows]
+        sent = self._packet_table(context)[rows, COUNT] > 0.0
+        return np.vstack([error_at(since, t0, values[0], a, b),
+                          self._eta_of(since, t0, a, b, values), sent.astype(float), q])
+
+    def _flow_now(self, context, rows):
+        """e_i, eta_i and q_i now of `rows`, and d(sigma q_i)/dt."""
+        t = context.get_time()
+        t0, a, b, values = self._anchors.get(context)
+        t0, a, b, values = t0[rows], a[rows], b[rows], values[:, rows]
+        u = t - t0
+        q = values[3] + values[4] * u + values[5] * u * u
+        q_rate = values[4] + 2.0 * values[5] * u
+        return (error_at(t, t0, values[0], a, b), self._eta_of(t, t0, a, b, values), q,
+                self._sigma * q_rate)
+
+    def _eta(self, context) -> np.ndarray:
+        return self._flow_now(context, slice(None))[1]
+
+    def _arrival(self, context) -> np.ndarray:
+        """The arrival of each row's newest inbox packet (-inf: none yet)."""
+        inbox = self._inbox.Eval(context).reshape(-1, ENTRY_SIZE)
         arrival = np.full(self._n, -np.inf)
         heard = inbox[:, COUNT] > 0.0
         np.maximum.at(arrival, self._link_row[heard], inbox[heard, ARRIVAL])
-        return q, arrival
+        return arrival
 
-    def _law_gap(self, context, rows, t, t_k) -> np.ndarray:
-        q, _ = self._q_and_arrival(context)
-        e = self._errors(context)[rows]
-        return self._eta(context)[rows] + self._theta * (self._sigma * q[rows] - e * e)
+    def _law_gap(self, context, rows) -> np.ndarray:
+        e, eta, q, _ = self._flow_now(context, rows)
+        return eta + self._theta * (self._sigma * q - e * e)
 
     def _gap_row(self, context, row, t, t_k, e) -> float:
-        return float(self._law_gap(context, np.array([row]), t, np.array([t_k]))[0])
+        return float(self._law_gap(context, np.array([row]))[0])
 
     def _crossing_row(self, context, row, t, t_k, e, a, b) -> float:
-        """The root of the witness's tangent (dq_i/dt = 0 between packets once the
-        neighbours have sent, de_i/dt = -mu_i), not before the arrival of the newest
+        """The root of the witness's tangent, not before the arrival of the newest
         packet: one that made the condition hold at once dates the broadcast."""
-        q, arrival = self._q_and_arrival(context)
-        eta = self._eta(context)[row]
-        w = eta + self._theta * (self._sigma * q[row] - e * e)
-        slope = -self._beta * eta + self._delta * (self._sigma * q[row] - e * e) \
-            + 2.0 * self._theta * e * (a + b * t)
+        e, eta, q, sigma_q_rate = (float(v[0]) for v in self._flow_now(context, np.array([row])))
+        w = eta + self._theta * (self._sigma * q - e * e)
+        slope = -self._beta * eta + self._delta * (self._sigma * q - e * e) \
+            + self._theta * (sigma_q_rate + 2.0 * e * (a + b * t))
         root = t - w / slope if slope < 0.0 else t
-        return min(max(root, t_k, arrival[row]), t)
+        return min(max(root, t_k, self._arrival(context)[row]), t)
 
     def _law_foresee(self, context, row, t, t_k, e, a, b, begin):
         return np.inf, np.nan, True, None         # its own crossings are watched, not foreseen
@@ -671,7 +740,8 @@ class DynamicTriggeredBroadcaster(TriggeredBroadcaster):
         rows = np.union1d(np.flatnonzero(self._live(context)), due).astype(int)
         watch = Watch(rows, foresight.time[rows], foresight.dated[rows],
                       self._packet_table(context)[rows, T_K], self._dwells(context)[rows],
-                      self._isolation, lambda t_k, rows: [None] * len(rows))
+                      self._isolation, lambda t_k, rows: [None] * len(rows),
+                      self._flows(context, rows))
         watch.start = -np.inf
         return watch
 
@@ -681,21 +751,12 @@ class DynamicTriggeredBroadcaster(TriggeredBroadcaster):
         t = context.get_time()
         rows = watch.crossing_rows
         t_k = self._packet_table(context)[rows, T_K]
-        crossing = np.maximum(self._law_gap(context, rows, t, t_k),
-                              t_k + self._dwells(context)[rows] - t)
+        crossing = np.maximum(self._law_gap(context, rows), t_k + self._dwells(context)[rows] - t)
         return [time - t for time in watch.timed] + crossing.tolist()
 
     def _witness(self, context) -> float:
         gaps = self._gaps(context)
         return min(gaps) if gaps else 1.0
-
-
-    def _rates(self, context, error_rates) -> np.ndarray:
-        q, _ = self._q_and_arrival(context)
-        e, eta = self._errors(context), self._eta(context)
-        sent = self._packet_table(context)[:, COUNT] > 0.0
-        return np.concatenate([error_rates, np.where(
-            sent, -self._beta * eta + self._delta * (self._sigma * q - e * e), 0.0)])
 
 
 class ControlTickBroadcaster(SampleAndHold):

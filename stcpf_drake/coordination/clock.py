@@ -1,27 +1,80 @@
-"""The local mission times gamma_i of a group of UAVs, eq. (2)."""
+"""The local mission times gamma_i of a group of UAVs, eqs. (2) and (3)."""
 from __future__ import annotations
 
 import numpy as np
 from pydrake.common.value import AbstractValue
-from pydrake.systems.framework import (LeafSystem, UnrestrictedUpdateEvent, ValueProducer,
-                                       WitnessFunctionDirection)
+from pydrake.systems.framework import (BasicVector, LeafSystem, UnrestrictedUpdateEvent,
+                                       ValueProducer, WitnessFunctionDirection)
 
-from .consensus import mu_integral
+from .flows import FlowAnchors, gamma_at, gamma_rate_at, mu_integral
 from .group import Group
 
 
 class MissionClocks(LeafSystem):
     """gamma_i, eq. (2): d gamma_i/dt = 0 before t_start_i, 1 + mu_i after, for every UAV
-    of a group. Input `mu_affine` (mu_i = a_i + b_i t, from the consensus law); outputs
-    `gamma`, `started` and `gamma_rate` (d gamma_i/dt now).
+    of a group. Inputs `mu_affine` (mu_i = a_i + b_i t, from the consensus law) and
+    `mu_since` (when each mu_i took its value); outputs `gamma`, `started` and
+    `gamma_rate` (d gamma_i/dt now).
+
+    No continuous state: between two packets mu_i is affine, so gamma_i is a quadratic
+    in t (`flows.gamma_at`, the start's kink included) from gamma_i at its row's anchor,
+    held in discrete state and moved to mu_i's date whenever mu_i changes
+    (`flows.FlowAnchors`). The clocks integrate eq. (2) exactly, whichever way the
+    Simulator is driven.
+    """
+
+    def __init__(self, group: Group):
+        super().__init__()
+        self._starts = np.asarray(group.start_times, dtype=float)
+        n = group.n
+        self._mu = self.DeclareVectorInputPort("mu_affine", 2 * n)
+        since = self.DeclareVectorInputPort("mu_since", n)
+        self._anchors = FlowAnchors(self, n, np.zeros(n), self._mu, since, self._moved)
+        flow = {self.time_ticket(), self._anchors.ticket}
+        self.DeclareVectorOutputPort("gamma", n, lambda context, output: output.SetFromVector(
+            self.gamma(context)), prerequisites_of_calc=flow)
+        self.DeclareVectorOutputPort(
+            "started", BasicVector(n), lambda context, output: output.SetFromVector(
+                (context.get_time() >= self._starts).astype(float)),
+            prerequisites_of_calc={self.time_ticket()})
+        self.DeclareVectorOutputPort(
+            "gamma_rate", n, lambda context, output: output.SetFromVector(self._rate(context)),
+            prerequisites_of_calc=flow)
+
+    def _moved(self, context, rows, since, old):
+        t0, a, b, values = old
+        return gamma_at(since, t0[rows], values[0, rows], a[rows], b[rows],
+                        self._starts[rows])[None, :]
+
+    def gamma(self, context) -> np.ndarray:
+        """gamma_i of every row at the context's time."""
+        t0, a, b, values = self._anchors.get(context)
+        return gamma_at(context.get_time(), t0, values[0], a, b, self._starts)
+
+    def set_gamma(self, context, gamma):
+        """Sets gamma_i of every row at the context's time (a run's initial condition)."""
+        x = context.get_mutable_discrete_state(self._anchors.index).get_mutable_value()
+        t0, _, _, values = self._anchors.split(x)
+        t0[:] = context.get_time()
+        values[0] = gamma
+
+    def _rate(self, context) -> np.ndarray:
+        _, a, b, _ = self._anchors.get(context)
+        return gamma_rate_at(context.get_time(), a, b, self._starts)
+
+
+class ContinuousMissionClocks(LeafSystem):
+    """gamma_i under continuous communication, eq. (3): d gamma_i/dt = 0 before
+    t_start_i, 1 + mu_i after, where mu_i = -k_c sum_j l_ij gamma_j is fresh at every
+    instant (a true linear ODE, so gamma is continuous state here). Input `mu_affine`
+    (from the consensus law on continuously fresh packets); outputs `gamma`, `started` and
+    `gamma_rate` (d gamma_i/dt now).
 
     Continuous state gamma; discrete state `started`, switched by a witness on the
     group's next start, t_start - t, so the integrator never steps over the kink of
     eq. (2). The witness fires up to one isolation window after t_start; the start then
     fills in gamma_i = integral of (1 + mu_i) from t_start, so the clock is exact
     whichever way the Simulator is driven. A start at t = 0 is an initialization event.
-    The integrand is affine in t between packets, so every step of a second-order (or
-    higher) scheme is exact.
     """
 
     def __init__(self, group: Group, offset: float):

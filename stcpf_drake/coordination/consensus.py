@@ -5,19 +5,7 @@ import numpy as np
 from pydrake.systems.framework import LeafSystem
 
 from .group import Group
-from .packet import COUNT, ENTRY_SIZE, GAMMA_K, PACKET_SIZE, T_K
-
-
-def mu_at(mu_affine, t):
-    """mu_i(t) from the coefficients [a, b] (mu_i = a + b t) of one row, or from (..., 2)
-    arrays of them."""
-    mu_affine = np.asarray(mu_affine)
-    return mu_affine[..., 0] + mu_affine[..., 1] * t
-
-
-def mu_integral(a, b, t_a, t_b):
-    """The integral of mu_i = a + b t over [t_a, t_b] (exact: mu_i is affine there)."""
-    return (t_b - t_a) * (a + 0.5 * b * (t_a + t_b))
+from .packet import ARRIVAL, COUNT, ENTRY_SIZE, GAMMA_K, PACKET_SIZE, T_K
 
 
 class ConsensusLaw(LeafSystem):
@@ -33,6 +21,11 @@ class ConsensusLaw(LeafSystem):
     `mu_affine` = [a_1, b_1, a_2, b_2, ...] gives mu_i(t) = a_i + b_i t; it depends on the
     packets only, so Drake recomputes it when a packet changes, not at every integrator
     stage. With continuously fresh packets this is eq. (3).
+
+    The output `mu_since` dates each row's mu_i: the latest time stamp among the packets
+    it is made of (the UAV's own t_k, each neighbour's arrival). A packet is applied at
+    the event that sends or delivers it, up to an isolation window after its time stamp;
+    the clocks and errors take mu_i's change from this date, as the exact solution does.
     """
 
     def __init__(self, group: Group, k: float):
@@ -45,6 +38,17 @@ class ConsensusLaw(LeafSystem):
         self.DeclareVectorOutputPort(
             "mu_affine", 2 * group.n, self._calc_mu_affine,
             prerequisites_of_calc={self._own.ticket(), self._inbox.ticket()})
+        self.DeclareVectorOutputPort(
+            "mu_since", group.n, self._calc_mu_since,
+            prerequisites_of_calc={self._own.ticket(), self._inbox.ticket()})
+
+    def _calc_mu_since(self, context, output):
+        own = self._own.Eval(context)
+        inbox = self._inbox.Eval(context)
+        since = np.where(own[COUNT::PACKET_SIZE] > 0.0, own[T_K::PACKET_SIZE], -np.inf)
+        heard = inbox[COUNT::ENTRY_SIZE] > 0.0
+        np.maximum.at(since, self._row[heard], inbox[ARRIVAL::ENTRY_SIZE][heard])
+        output.SetFromVector(since)
 
     def _calc_mu_affine(self, context, output):
         own = self._own.Eval(context)

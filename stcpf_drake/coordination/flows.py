@@ -1,0 +1,162 @@
+"""The coordination's flows between two events, in closed form (eqs. 2, 4, 5, 13).
+
+Between two events every packet a UAV holds is fixed, so mu_i (eq. 4) is affine in t
+(each gamma-hat_j grows at rate 1), gamma_i (eq. 2) and e_i (eq. 13) are quadratic, every
+threshold of `triggers.py` is c0 + A exp(-c (t - o)), and the dynamic law's internal
+variable eta_i is a linear ODE forced by a polynomial. Each system holds the values of
+its rows at their last event (the anchor t0 and the coefficients of mu_i there) and
+evaluates these functions at the time asked: its outputs, its witness, its foresight and
+the analysis of a logged run use the same formulas.
+
+Everything works on floats and numpy arrays of rows alike.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from pydrake.systems.framework import EventStatus
+
+
+def mu_at(mu_affine, t):
+    """mu_i(t) from the coefficients [a, b] (mu_i = a + b t) of one row, or from (..., 2)
+    arrays of them."""
+    mu_affine = np.asarray(mu_affine)
+    return mu_affine[..., 0] + mu_affine[..., 1] * t
+
+
+def mu_integral(a, b, t_a, t_b):
+    """The integral of mu_i = a + b t over [t_a, t_b] (exact: mu_i is affine there)."""
+    return (t_b - t_a) * (a + 0.5 * b * (t_a + t_b))
+
+
+def gamma_at(t, t0, g0, a, b, start):
+    """gamma_i(t), eq. (2), from gamma_i(t0) = g0 with mu_i = a + b t since t0: it holds
+    until t_start, then grows at 1 + mu_i."""
+    s0 = np.maximum(t0, start)
+    return np.where(t > s0, g0 + (t - s0) + mu_integral(a, b, s0, t), g0)
+
+
+def gamma_rate_at(t, a, b, start):
+    """d gamma_i/dt at t, eq. (2): 0 before t_start, 1 + mu_i after."""
+    return np.where(t >= start, 1.0 + a + b * t, 0.0)
+
+
+def error_at(s, t, e, a, b):
+    """e_i(s) from e_i(t) = e while mu_i = a + b t: de_i/dt = -mu_i (eq. 13)."""
+    return e - mu_integral(a, b, t, s)
+
+
+def threshold_and_rate(form, s) -> tuple[float, float]:
+    """The threshold c0 + A exp(-c (s - o)) of form = (c0, A, c, o) at s, and its rate."""
+    c0, big_a, c, o = form
+    ex = big_a * math.exp(-c * (s - o))
+    return c0 + ex, -c * ex
+
+
+# -- the dynamic law's internal variable -------------------------------------------------
+
+def _phi(k_max: int, z):
+    """phi_1(z) ... phi_k_max(z) of exponential integrators, phi_k(z) = sum_j z^j/(j+k)!,
+    for z <= 0 (arrays): a series where |z| < 1, the recurrence
+    phi_{k+1} = (phi_k - 1/k!) / z from phi_0 = e^z elsewhere (stable there)."""
+    z = np.asarray(z, dtype=float)
+    small = np.abs(z) < 1.0
+    zs = np.where(small, z, 0.0)
+    zl = np.where(small, -1.0, z)
+    out = []
+    phi = np.exp(zl)
+    for k in range(1, k_max + 1):
+        phi = (phi - 1.0 / math.factorial(k - 1)) / zl
+        series = np.zeros_like(zs)
+        for j in range(24, -1, -1):            # Horner, |z| < 1: 25 terms reach round-off
+            series = series * zs + 1.0 / math.factorial(j + k)
+        out.append(np.where(small, series, phi))
+    return out
+
+
+def q_coefficients(gap0, slope, row, n):
+    """q_i(t0 + u) = c0 + c1 u + c2 u^2 with q_i = 1/4 sum_{j in N_i} (gamma-hat_i -
+    gamma-hat_j)^2, from each link's gap gamma-hat_i - gamma-hat_j at t0 (`gap0`), its
+    rate (`slope`: 0, or +-1 while only one of the two has sent) and receiving `row`."""
+    return np.array([0.25 * np.bincount(row, gap0 * gap0, n),
+                     0.5 * np.bincount(row, gap0 * slope, n),
+                     0.25 * np.bincount(row, slope * slope, n)])
+
+
+def eta_at(t, t0, eta0, e0, a, b, q, *, beta, delta, sigma):
+    """eta_i(t) of the dynamic law, d eta_i/dt = -beta eta_i + delta (sigma q_i - e_i^2),
+    from eta_i(t0) = eta0, e_i(t0) = e0, mu_i = a + b t and q_i(t0 + u) = q[0] + q[1] u
+    + q[2] u^2 (`q_coefficients`): the forcing is a polynomial of degree 4 in u, so
+    eta_i(t0 + u) = eta0 e^{-beta u} + delta sum_m p_m m! u^{m+1} phi_{m+1}(-beta u)."""
+    u = np.asarray(t - t0, dtype=float)
+    m = a + b * t0                             # mu_i at the anchor
+    p = [sigma * q[0] - e0 * e0,               # sigma q - e^2, e = e0 - m u - b u^2 / 2
+         sigma * q[1] + 2.0 * e0 * m,
+         sigma * q[2] - (m * m - e0 * b),
+         -m * b,
+         -0.25 * b * b]
+    phis = _phi(5, -beta * u)
+    forced = sum(p[k] * math.factorial(k) * u ** (k + 1) * phis[k] for k in range(5))
+    return eta0 * np.exp(-beta * u) + delta * forced
+
+
+# -- anchors: where a system's rows were at their last event ------------------------------
+
+class FlowAnchors:
+    """A system's rows at their last event, in one discrete state: per row the anchor
+    time t0, the key the flow was computed from (mu_i's coefficients [a, b], and mu_i's
+    date where the flow depends on more than mu_i), then the values at t0 (`width` of
+    them). A per-step discrete update moves a row's anchor to its mu_i's date whenever its
+    key changed: Drake applies it after the unrestricted updates of the same step (the
+    broadcasts and deliveries that change mu_i), so a flow is never evaluated with a
+    coefficient it was not anchored on, and it does nothing at the steps where no key
+    changed.
+
+    `moved(context, rows, since, old)` gives the new values of `rows` at their new
+    anchors `since` from the old layout `old` (a (3 + width, n) view, see `split`)."""
+
+    def __init__(self, system, n: int, values0, mu_port, since_port, moved, *,
+                 dated_key: bool = False):
+        self._n, self._mu, self._since, self._moved = n, mu_port, since_port, moved
+        self._key = 3 if dated_key else 2
+        values0 = np.asarray(values0, dtype=float).reshape(-1, n)
+        self.width = len(values0)
+        x0 = np.concatenate([np.zeros(n), np.zeros(self._key * n), values0.reshape(-1)])
+        self.index = system.DeclareDiscreteState(x0)
+        self.ticket = system.discrete_state_ticket(self.index)
+        system.DeclarePerStepDiscreteUpdateEvent(self._fold)
+        system.DeclareInitializationDiscreteUpdateEvent(self._fold)
+
+    def split(self, x) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """(t0, a, b, values (width, n)) of an anchor vector."""
+        n, k = self._n, self._key
+        key = x[n:(1 + k) * n]
+        return x[:n], key[0:2 * n:2], key[1:2 * n:2], x[(1 + k) * n:].reshape(-1, n)
+
+    def get(self, context):
+        return self.split(context.get_discrete_state(self.index).value())
+
+    def _key_now(self, context) -> np.ndarray:
+        mu = self._mu.Eval(context)
+        return mu if self._key == 2 else np.concatenate([mu, self._since.Eval(context)])
+
+    def _fold(self, context, discrete_state):
+        x = context.get_discrete_state(self.index).value()
+        n = self._n
+        key = self._key_now(context)
+        held = x[n:(1 + self._key) * n]
+        changed = key != held
+        if not changed.any():
+            return EventStatus.DidNothing()
+        rows = np.flatnonzero(changed[0:2 * n:2] | changed[1:2 * n:2]
+                              | (changed[2 * n:] if self._key == 3 else False))
+        old = self.split(x)
+        since = np.maximum(self._since.Eval(context)[rows], old[0][rows])
+        values = self._moved(context, rows, since, old)
+        new = x.copy()
+        new[rows] = since
+        new[n:(1 + self._key) * n] = key
+        self.split(new)[3][:, rows] = values
+        discrete_state.get_mutable_vector(self.index).SetFromVector(new)
+        return EventStatus.Succeeded()
