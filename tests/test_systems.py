@@ -8,7 +8,7 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource
 
-from stcpf_drake import build_diagram, load_scenario, simulate
+from stcpf_drake import build_diagram, bundled_scenarios, load_scenario, simulate
 from stcpf_drake.builder import build
 from stcpf_drake.coordination import (BroadcastRecord, ConsensusLaw, ExponentialThreshold,
                                       IdealNetwork, MissionClocks, ThresholdTrigger,
@@ -282,3 +282,15 @@ def test_progress_does_not_change_a_run():
     assert len(seen) >= 50 and seen == sorted(seen) and seen[-1] == scenario.duration
     for a, b in zip(quiet.broadcasts, reported.broadcasts):
         np.testing.assert_array_equal(a, b)
+
+
+@pytest.mark.parametrize("layout", ["per_uav", "team"])
+@pytest.mark.parametrize("name", bundled_scenarios())
+def test_a_bundled_diagram_has_no_continuous_state_but_the_continuous_protocols(name, layout):
+    """Between two events every flow of the coordination has a closed form, so only the
+    continuous protocol, eq. (3), integrates: its clocks, gamma_i of each UAV (a
+    continuous plant, `transport.plant.time_step: 0`, would add its own)."""
+    scenario = load_scenario(name, overrides={"team.layout": layout})
+    diagram = build(scenario).diagram
+    expected = scenario.n if scenario.coordination.protocol == "continuous" else 0
+    assert diagram.num_continuous_states() == expected

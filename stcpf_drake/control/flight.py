@@ -21,7 +21,9 @@ def add_flight(builder: DiagramBuilder, scenario, physics: TransportPlant, uav: 
     and the output `rotor_forces`. Returns the FLIGHT_TELEMETRY sources."""
     transport, control = scenario.transport, scenario.transport.control
     desired = builder.AddNamedSystem("desired_path", desired_path(
-        mission_path(transport), transport.formation[uav - 1]))
+        mission_path(transport), transport.formation[uav - 1],
+        continuous_diagram=scenario.coordination.protocol == "continuous"
+        or transport.plant.time_step == 0))
     split = builder.AddNamedSystem("desired_split", Demultiplexer([3, 3]))   # p_i^d, tangent
     follower = builder.AddNamedSystem("path_follower", PathFollower(
         period=control.period, position_gain=control.position_gain,

@@ -34,7 +34,7 @@ class AerodynamicDrag(LeafSystem):
     """F = drag_area * |w - v| (w - v) at each body's origin, from the wind `wind` and the
     plant's `state`; output `generalized_forces`. On Python floats: a C++
     SymbolicVectorSystem of the same law measured no faster inside the transport's Diagram
-    (it must carry a dummy continuous state, see `symbolic_function`)."""
+    (see `symbolic_function`)."""
 
     def __init__(self, bodies: list[FloatingBodyIndex], drag_areas: list[float], *,
                  nq: int, nv: int):
