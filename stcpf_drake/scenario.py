@@ -19,6 +19,9 @@ from pydrake.multibody.plant import MultibodyPlantConfig
 from pydrake.systems.analysis import GetIntegrationSchemes, SimulatorConfig
 
 from .graph import GRAPH_KINDS, CommunicationGraph
+from .physics.cables import coupling_radius, largest_stable_step
+from .physics.plant import initial_positions, mission_path, payload_attachments, rope
+from .physics.quadrotor import GRAVITY, QuadrotorModel
 from .schema import schema_error
 
 PROTOCOLS = ("continuous", "periodic", "self_triggered")
@@ -32,6 +35,11 @@ CHATTERING_ACTIONS = ("stop", "dwell")
 NETWORK_MODELS = ("ideal", "lossy")
 CABLE_BREAK_ACTIONS = ("continue", "stop")
 MAX_TEAM_SIZE = 1000
+CABLE_MODELS = ("massless", "beads")
+MAX_BEADS = 200
+CONTACT_MODELS = ("point", "hydroelastic", "hydroelastic_with_fallback")
+PAYLOAD_STARTS = ("ground", "hanging")
+REPLAY_CAMERAS = ("follow", "fixed")
 
 
 class ScenarioError(ValueError):
@@ -205,9 +213,6 @@ class Reel:
     end: float = math.inf
 
 
-CABLE_MODELS = ("massless", "beads")
-
-
 @dataclasses.dataclass
 class CableConfig:
     """A tension-only rope, one per UAV (`transport.cable`). The default is a 4 mm braided
@@ -244,6 +249,21 @@ class CableConfig:
             first = self.length[0] if self.length else None
             return float(first[1]) if isinstance(first, list) and len(first) == 2 else math.nan
         return float(self.length)
+
+    def length_points(self, duration: float) -> list[tuple[float, float]]:
+        """The schedule L(t) over [0, duration] as [t, L] points joined linearly (L held
+        before the first and after the last)."""
+        length = self.length
+        if isinstance(length, Reel):
+            end = min(length.end, duration)
+            points = [(0.0, length.start)]
+            if length.begin < end:
+                points += [(length.begin, length.start),
+                           (end, length.start + length.rate * (end - length.begin))]
+            return points
+        if isinstance(length, list):
+            return [(float(t), float(L)) for t, L in length]
+        return [(0.0, float(length))]
 
 
 @dataclasses.dataclass
@@ -476,6 +496,21 @@ def resolve_file(name_or_path: str | Path, folder: str) -> Path | None:
     return Path(str(bundled)) if bundled.is_file() else None
 
 
+def read_yaml_file(path: Path, what: str, instead: str):
+    """The plain data of the YAML file at `path` (a `what`: scenario, sweep file), for every
+    file the package reads from the command line; a ScenarioError naming the file if it does
+    not parse or holds no key (empty, comments only, or `{}`), which would otherwise run
+    defaults nobody wrote. `instead` says what to do then."""
+    try:
+        plain = yaml_load(filename=str(path))
+    except (RuntimeError, yaml.YAMLError) as error:
+        raise ScenarioError(f"{path}: {error}") from None
+    if plain is None or plain == {}:
+        raise ScenarioError(f"{path}: this {what} file holds no key (it is empty, or only "
+                            f"comments, or {{}}); {instead}")
+    return plain
+
+
 def scenario_path(name_or_path: str | Path) -> Path:
     """A bundled scenario's file, or the given path if it exists."""
     path = resolve_file(name_or_path, "scenarios")
@@ -496,12 +531,18 @@ def _overlay_yaml(dotted: str, value: str) -> str:
     return text[1:-1]
 
 
+EMPTY_SCENARIO_HINT = ("name a bundled scenario instead (`stcpf-drake scenarios` lists them, "
+                       "e.g. paper_simulation), or write at least one key it changes from the "
+                       "defaults, e.g. `duration: 10.0`")
+
+
 def load_scenario(name_or_path: "str | Path | None" = "paper_simulation", *,
                   overrides: dict[str, str] | None = None,
                   data: str | None = None) -> Scenario:
     """Loads and validates a scenario.
 
-    name_or_path: a bundled name (see `bundled_scenarios()`) or a YAML file.
+    name_or_path: a bundled name (see `bundled_scenarios()`) or a YAML file (a file with
+      no key is refused, see `read_yaml_file`).
     overrides: dotted keys to YAML values, e.g. {"coordination.k": "0.8"}.
     data: YAML text read on top of the file (or of the defaults if
       name_or_path is None).
@@ -516,11 +557,14 @@ def load_scenario(name_or_path: "str | Path | None" = "paper_simulation", *,
     for key, value in (overrides or {}).items():
         sources.append((f"override {key}={value}", key, dict(data=_overlay_yaml(key, value))))
     for where, key, source in sources:
-        try:
-            plain = yaml_load(**source)
-        except (RuntimeError, yaml.YAMLError) as error:
-            raise ScenarioError(f"{where}: {error}") from None
-        if plain is None:           # an empty file or text: nothing to change
+        if "filename" in source:
+            plain = read_yaml_file(Path(source["filename"]), "scenario", EMPTY_SCENARIO_HINT)
+        else:
+            try:
+                plain = yaml_load(**source)
+            except (RuntimeError, yaml.YAMLError) as error:
+                raise ScenarioError(f"{where}: {error}") from None
+        if plain is None:           # an empty text: nothing to change
             continue
         error = schema_error(Scenario, plain, choices=_choices)
         if error is not None:
@@ -717,11 +761,100 @@ def validate_faults(scenario: Scenario):
 
 
 def validate_transport(scenario: Scenario):
-    """The checks of the `transport` section (physics of Section V)."""
-    from .physics.checks import check_transport
+    """The checks of the `transport` section (physics of Section V), with the physics'
+    own models: the team's lift, the cables' reach and their stability at the plant step."""
     _check(scenario.transport.path.ramp in RAMPS, "transport.path.ramp",
            scenario.transport.path.ramp, f"allowed: {', '.join(RAMPS)}")
-    check_transport(scenario, _check, _positive, _non_negative)
+    t = scenario.transport
+    n = scenario.n
+    _validate_cable(scenario)
+    _check(len(t.formation) == n, "transport.formation", f"{len(t.formation)} offsets",
+           f"give one offset r_i per UAV ({n}, one per team.start_times), or none with "
+           "team.generate for a regular polygon")
+    for i, r in enumerate(t.formation):
+        _check(len(r) == 3 and all(math.isfinite(v) for v in r), f"transport.formation[{i}]",
+               r, "an offset is [x, y, z] in metres")
+    q, p, cable = t.quadrotor, t.payload, t.cable
+    length = cable.initial_length
+    for key, value in (("quadrotor.mass", q.mass), ("quadrotor.wheelbase", q.wheelbase),
+                       ("quadrotor.max_takeoff_mass", q.max_takeoff_mass),
+                       ("quadrotor.thrust_to_weight", q.thrust_to_weight),
+                       ("payload.mass", p.mass), ("payload.radius", p.radius),
+                       ("cable.diameter", cable.diameter),
+                       ("cable.youngs_modulus", cable.youngs_modulus),
+                       ("cable.breaking_strain", cable.breaking_strain),
+                       ("path.radius", t.path.radius),
+                       ("control.period", t.control.period),
+                       ("control.inner_period", t.control.inner_period),
+                       ("control.position_gain", t.control.position_gain),
+                       ("control.max_speed", t.control.max_speed),
+                       ("control.velocity_gain", t.control.velocity_gain),
+                       ("control.attitude_frequency", t.control.attitude_frequency),
+                       ("control.attitude_damping", t.control.attitude_damping),
+                       ("control.max_tilt_deg", t.control.max_tilt_deg),
+                       ("wind.gust_time_constant", t.wind.gust_time_constant)):
+        _positive(f"transport.{key}", value)
+    for key, value in (("quadrotor.yaw_moment_ratio", q.yaw_moment_ratio),
+                       ("quadrotor.attachment", q.attachment),
+                       ("payload.attach_radius", p.attach_radius),
+                       ("cable.damping_ratio", cable.damping_ratio),
+                       ("control.velocity_integral_gain", t.control.velocity_integral_gain),
+                       ("wind.gust_intensity", t.wind.gust_intensity),
+                       ("wind.uav_drag_area", t.wind.uav_drag_area),
+                       ("wind.payload_drag_area", t.wind.payload_drag_area),
+                       ("plant.time_step", t.plant.time_step)):
+        _non_negative(f"transport.{key}", value)
+    _check(q.max_takeoff_mass > q.mass, "transport.quadrotor.max_takeoff_mass",
+           q.max_takeoff_mass, f"must exceed the quadrotor's mass ({q.mass} kg)")
+    _check(t.control.max_tilt_deg < 80, "transport.control.max_tilt_deg", t.control.max_tilt_deg,
+           "must be below 80 degrees")
+    _check(t.control.inner_period <= t.control.period, "transport.control.inner_period",
+           t.control.inner_period, f"must not exceed control.period ({t.control.period} s)")
+    _check(p.attach_radius <= p.radius, "transport.payload.attach_radius", p.attach_radius,
+           f"must lie on the payload (radius {p.radius} m)")
+    _check(len(t.wind.mean) == 3 and all(math.isfinite(v) for v in t.wind.mean),
+           "transport.wind.mean", t.wind.mean, "a wind velocity is [x, y, z] in m/s")
+    _check(p.start in PAYLOAD_STARTS, "transport.payload.start", p.start,
+           f"allowed: {', '.join(PAYLOAD_STARTS)}")
+    _check(t.replay_camera in REPLAY_CAMERAS, "transport.replay_camera", t.replay_camera,
+           f"allowed: {', '.join(REPLAY_CAMERAS)}")
+    _check(t.plant.contact_model in CONTACT_MODELS, "transport.plant.contact_model",
+           t.plant.contact_model, f"allowed: {', '.join(CONTACT_MODELS)}")
+    model = QuadrotorModel.from_config(q)
+    ropes = n * cable.density * cable.initial_length if cable.model == "beads" else 0.0
+    team_weight = (n * q.mass + p.mass + ropes) * GRAVITY
+    capacity = n * 4 * model.max_rotor_thrust
+    _check(team_weight < capacity, "transport.payload.mass", p.mass,
+           f"the team cannot lift it: {n} UAVs of {q.mass} kg, the payload"
+           f"{f' and {ropes:.2f} kg of rope' if ropes else ''} weigh "
+           f"{team_weight:.0f} N, the rotors give at most {capacity:.0f} N "
+           "(quadrotor.thrust_to_weight x max_takeoff_mass)")
+    below = np.array([0.0, 0.0, -q.attachment])
+    start = np.asarray(mission_path(t).position(0.0))
+    uavs = [start + np.asarray(r, dtype=float) for r in t.formation]
+    resting = np.array([0.0, 0.0, p.radius])
+    for i, (uav, attach) in enumerate(zip(uavs, payload_attachments(t))):
+        a = uav + below
+        b = resting + attach
+        horizontal = math.hypot(a[0] - b[0], a[1] - b[1])
+        _check(length > horizontal, "transport.cable.length", cable.length,
+               f"shorter than the {horizontal:.2f} m from UAV {i + 1}'s formation offset to its "
+               "attachment on the payload: the payload could never leave the ground")
+        _check(uav[2] > t.min_altitude, "transport.path.start_altitude", t.path.start_altitude,
+               f"UAV {i + 1} would start below transport.min_altitude ({t.min_altitude} m)")
+        if p.start == "ground":
+            distance = float(np.linalg.norm(a - b))
+            highest = b[2] + math.sqrt(length ** 2 - horizontal ** 2) + q.attachment
+            _check(distance <= length, "transport.path.start_altitude",
+                   t.path.start_altitude,
+                   f"cable {i + 1} would start stretched ({distance:.2f} m > {length:g} m) "
+                   f"over the payload on the ground; start at most {highest:.2f} m high")
+    if p.start == "hanging":
+        z = initial_positions(t)[1][2]
+        _check(z > p.radius, "transport.path.start_altitude", t.path.start_altitude,
+               f"too low for the payload to hang: it would be {z - p.radius:.2f} m into the "
+               "ground; use payload.start: ground or fly higher")
+    _validate_stability(scenario)
     sim = scenario.simulator
     if scenario.transport.plant.time_step == 0:
         _check(not at_fixed_step(sim), "simulator.integration_scheme", sim.integration_scheme,
@@ -730,9 +863,77 @@ def validate_transport(scenario: Scenario):
                "use_error_control: true)")
 
 
+def _validate_cable(scenario: Scenario):
+    """The cable's model and its length schedule: positive, within the rope's length."""
+    t = scenario.transport
+    cable = t.cable
+    _check(cable.model in CABLE_MODELS, "transport.cable.model", cable.model,
+           f"allowed: {', '.join(CABLE_MODELS)}")
+    length = cable.length
+    if isinstance(length, Reel):
+        for key in ("start", "rate", "begin", "end"):
+            value = getattr(length, key)
+            _check(isinstance(value, (int, float)) and not math.isnan(value)
+                   and (key == "end" or math.isfinite(value)), f"transport.cable.length.{key}",
+                   value, "must be a number")
+        _positive("transport.cable.length.start", length.start)
+        _check(length.begin >= 0.0, "transport.cable.length.begin", length.begin,
+               "must be >= 0 s")
+        _check(length.end > length.begin, "transport.cable.length.end", length.end,
+               f"must be after begin ({length.begin} s)")
+    elif isinstance(length, list):
+        _check(len(length) > 0, "transport.cable.length", length,
+               "a schedule needs at least one [t, L] point")
+        for i, point in enumerate(length):
+            _check(len(point) == 2 and all(math.isfinite(v) for v in point),
+                   f"transport.cable.length[{i}]", point, "a point is [t, L]: a time in s and "
+                   "a length in m, both finite")
+            _check(point[0] >= 0.0 and (i == 0 or point[0] >= length[i - 1][0]),
+                   f"transport.cable.length[{i}]", point,
+                   "times must be >= 0 and in increasing order")
+    else:
+        _positive("transport.cable.length", length)
+    points = cable.length_points(scenario.duration)
+    rope_length = cable.initial_length if cable.rope_length is None else cable.rope_length
+    if cable.rope_length is not None:
+        _positive("transport.cable.rope_length", cable.rope_length)
+    for when, L in points:
+        _check(L > 0.0, "transport.cable.length", length,
+               f"asks for a length of {L:g} m at t = {when:g} s: a cable must be longer than 0")
+        _check(L <= rope_length, "transport.cable.length", length,
+               f"asks for {L:g} m at t = {when:g} s, more than the rope's {rope_length:g} m "
+               "(transport.cable.rope_length; null: the length at t = 0)")
+    if cable.model == "beads":
+        _check(isinstance(cable.segments, int) and 1 <= cable.segments <= MAX_BEADS,
+               "transport.cable.segments", cable.segments,
+               f"the number of beads: an integer from 1 to {MAX_BEADS}")
+        _positive("transport.cable.density", cable.density)
+        _check(t.plant.time_step > 0.0, "transport.plant.time_step", t.plant.time_step,
+               "the beads are stepped with the plant: cable.model beads needs a discrete plant "
+               "(time_step > 0)")
+
+
+def _validate_stability(scenario: Scenario):
+    """The pull of a cable is applied for a whole plant step: at the shortest length the
+    schedule asks, a cable and its share of the payload must be stable at that step."""
+    t, cable = scenario.transport, scenario.transport.cable
+    h = t.plant.time_step
+    if h > 0.0:
+        shortest = min(L for _, L in cable.length_points(scenario.duration))
+        beads = cable.segments if cable.model == "beads" else 0
+        share = t.payload.mass / scenario.n
+        if coupling_radius(rope(t), shortest, beads, share, h) > 1.0:
+            what = f"{beads} beads" if beads else "a massless cable"
+            _check(False, "transport.plant.time_step", h,
+                   f"{what} of {shortest:g} m (the shortest the length schedule asks) with its "
+                   f"share of the payload ({share:.3g} kg) is unstable at this step: the pull "
+                   "of a cable is applied for a whole plant step; it needs a plant step of at "
+                   f"most {largest_stable_step(rope(t), shortest, beads, share):.4g} s "
+                   "(or a longer, softer cable)")
+
+
 def _choices(schema, name: str):
     """The names a string field of the scenario allows, for the messages of a wrong type."""
-    from .physics.checks import CONTACT_MODELS, PAYLOAD_STARTS
     return {(CoordinationConfig, "protocol"): PROTOCOLS, (TriggerConfig, "law"): LAWS,
             (TriggerConfig, "check"): CHECKS, (ChatteringConfig, "action"): CHATTERING_ACTIONS,
             (NetworkConfig, "model"): NETWORK_MODELS, (GenerateConfig, "graph"): GRAPH_KINDS,

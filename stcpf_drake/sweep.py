@@ -44,10 +44,10 @@ from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 import numpy as np
-from pydrake.common.yaml import yaml_load
 
 from .analysis.metrics import summary
-from .scenario import Scenario, ScenarioError, bundled, load_scenario, resolve_file
+from .scenario import (Scenario, ScenarioError, bundled, load_scenario, read_yaml_file,
+                       resolve_file)
 from .simulation import simulate
 from .tables import aligned
 
@@ -115,10 +115,8 @@ def sweep_path(name_or_path: str | Path) -> Path:
 def load_sweep(path: str | Path) -> dict:
     """Reads and checks a sweep file; raises ScenarioError naming the bad key."""
     path = sweep_path(path)
-    try:
-        sweep = yaml_load(filename=str(path))
-    except Exception as error:          # the YAML parser's own errors
-        raise ScenarioError(f"{path}: {error}") from None
+    sweep = read_yaml_file(path, "sweep", "name a bundled study instead (`stcpf-drake studies` "
+                           "lists them), or write at least `base:` and a `grid:` or `random:`")
     if not isinstance(sweep, dict):
         raise ScenarioError(f"{path}: a sweep file is a mapping of {sorted(SWEEP_KEYS)}")
     unknown = set(sweep) - SWEEP_KEYS

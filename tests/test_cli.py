@@ -5,6 +5,7 @@ import sys
 from pathlib import Path
 
 import numpy as np
+import pytest
 
 from stcpf_drake.cli import EXIT_BAD_INPUT, EXIT_STOPPED, main
 from stcpf_drake.scenario import bundled_scenarios
@@ -92,3 +93,17 @@ def test_a_large_teams_summary_is_printed_as_ranges(tmp_path, capsys):
             in printed)
     assert f"mean {sum(summary['final_gamma']) / 20:.4f}" in printed
     assert "broadcasts per UAV" not in printed
+
+
+@pytest.mark.parametrize("text", ["", "# nothing yet\n\n# still nothing\n"],
+                         ids=["empty", "comments only"])
+@pytest.mark.parametrize("command", ["run", "diagrams"])
+def test_a_scenario_file_with_no_key_exits_2_and_runs_nothing(tmp_path, capsys, text, command):
+    path = tmp_path / "empty.yaml"
+    path.write_text(text)
+    out = tmp_path / "never"
+    assert main([command, str(path), "--out", str(out)]) == EXIT_BAD_INPUT
+    err = capsys.readouterr().err
+    assert f"bad scenario: {path}: " in err and "no key" in err
+    assert "bundled scenario" in err and "at least one key" in err
+    assert not out.exists()

@@ -74,3 +74,20 @@ def test_malformed_yaml_is_a_scenario_error(text):
 def test_unknown_scenario_lists_the_bundled_ones():
     with pytest.raises(ScenarioError, match="paper_simulation"):
         load_scenario("no_such_scenario")
+
+
+EMPTY_FILES = {"empty": "", "comments only": "# a scenario\n\n   # to be written\n",
+               "an empty document": "---\n", "an empty mapping": "{}\n"}
+
+
+@pytest.mark.parametrize("text", EMPTY_FILES.values(), ids=EMPTY_FILES.keys())
+def test_a_file_with_no_key_is_refused_not_run_as_the_defaults(tmp_path, text):
+    path = tmp_path / "empty.yaml"
+    path.write_text(text)
+    with pytest.raises(ScenarioError) as error:
+        load_scenario(path)
+    message = str(error.value)
+    assert str(path) in message and "no key" in message
+    assert "paper_simulation" in message and "at least one key" in message
+    path.write_text(text.replace("{}", "") + "duration: 12.5\n")    # one key: it loads
+    assert load_scenario(path).duration == 12.5

@@ -276,3 +276,18 @@ def test_the_bundled_studies_are_listed(capsys):
     with pytest.raises(SystemExit):
         main(["sweep", "--help"])
     assert "delay_loss" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize("text", ["", "# a study of the delay\n#   (to be written)\n"],
+                         ids=["empty", "comments only"])
+def test_a_sweep_file_with_no_key_exits_2_and_runs_nothing(tmp_path, capsys, text):
+    path = tmp_path / "empty.yaml"
+    path.write_text(text)
+    with pytest.raises(ScenarioError, match="no key"):
+        load_sweep(path)
+    out = tmp_path / "out"
+    assert main(["sweep", str(path), "--out", str(out)]) == EXIT_BAD_INPUT
+    err = capsys.readouterr().err
+    assert f"bad sweep: {path}: " in err and "no key" in err
+    assert "bundled study" in err and "base:" in err
+    assert not out.exists()

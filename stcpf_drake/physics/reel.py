@@ -7,29 +7,12 @@ import numpy as np
 from pydrake.systems.primitives import ConstantVectorSource, TrajectorySource
 from pydrake.trajectories import PiecewisePolynomial
 
-from ..scenario import Reel
-
-
-def length_points(cable, duration: float) -> list[tuple[float, float]]:
-    """The schedule L(t) over [0, duration] as [t, L] points joined linearly (L held
-    before the first and after the last)."""
-    length = cable.length
-    if isinstance(length, Reel):
-        end = min(length.end, duration)
-        points = [(0.0, length.start)]
-        if length.begin < end:
-            points += [(length.begin, length.start),
-                       (end, length.start + length.rate * (end - length.begin))]
-        return points
-    if isinstance(length, list):
-        return [(float(t), float(L)) for t, L in length]
-    return [(0.0, float(length))]
-
 
 def add_rest_lengths(builder, cable, n: int, duration: float):
     """Adds `rest_lengths`, the scenario's L(t) for each of the n cables (C++: a constant or
-    a first-order-hold trajectory); returns its output port."""
-    points = length_points(cable, duration)
+    a first-order-hold trajectory) from the CableConfig's `length_points`; returns its
+    output port."""
+    points = cable.length_points(duration)
     if len(points) == 1:
         source = ConstantVectorSource(np.full(n, points[0][1]))
     else:
