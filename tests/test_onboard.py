@@ -1,9 +1,12 @@
 """Onboard runs (one process per UAV, packets over LCM in real time) against the simulated
 run of the same scenario, which is the reference: broadcast counts within one, broadcast
 times within the latency and scheduling delays the onboard run itself measured."""
+import csv
 import json
 import math
 import os
+import select
+import shutil
 import signal
 import subprocess
 import sys
@@ -250,6 +253,195 @@ def test_a_late_process_joins_as_a_late_start_time(tmp_path):
     # and not as the team without the late start
     on_time = reference(duration=duration)
     assert np.max(np.abs(on_time.broadcasts[0][:3, 0] - flown[0][:3, 0])) > 10 * tol
+
+
+# One UAV per machine: two network stacks (Linux network namespaces) on one link, as two
+# UAVs' computers on one network, made inside this host without changing its own network.
+
+ACROSS = "udpm://239.255.76.67:7667?ttl=1"      # the URL for UAVs on other computers
+# A process that counts the datagrams it hears on the group's channels TTL0 and TTL1 and
+# prints the counts; as `talk` it first sends five on each, TTL0 with ttl=0, TTL1 with ttl=1.
+PROBE = """
+import json, select, sys, time, lcm
+group, role = sys.argv[1], sys.argv[2]
+heard = {"TTL0": 0, "TTL1": 0}
+bus = lcm.LCM(f"udpm://{group}?ttl=0")
+for name in heard:
+    bus.subscribe(name, lambda channel, data: heard.__setitem__(channel, heard[channel] + 1))
+print("ready", flush=True)
+if role == "talk":
+    loud = lcm.LCM(f"udpm://{group}?ttl=1")
+    for _ in range(5):
+        bus.publish("TTL0", b"probe")
+        loud.publish("TTL1", b"probe")
+    end = time.time() + 0.5
+    while time.time() < end:
+        bus.handle_timeout(50)
+else:                                   # until its standard input closes, and a little more
+    while not select.select([sys.stdin], [], [], 0)[0]:
+        bus.handle_timeout(50)
+    for _ in range(5):
+        bus.handle_timeout(50)
+print(json.dumps(heard), flush=True)
+"""
+
+
+class TwoHosts:
+    """Two network namespaces, `a` (10.77.0.1/24) and `b` (10.77.0.2/24), joined by a veth
+    pair, each with `lo` up: two computers on one link. The pair is made inside `a` and
+    its end moved to `b`, so that the host's own interfaces and routes never change.
+    `spawn` starts a process in one of them; `close` ends every process still running and
+    deletes both namespaces (and with them the pair)."""
+
+    ADDRESSES = {"a": "10.77.0.1/24", "b": "10.77.0.2/24"}
+
+    def __init__(self, ip: str, tag: str):
+        self.ip = ip
+        self.names = {host: f"stcpf-{tag}-{host}" for host in "ab"}
+        self.made, self.processes = [], []
+
+    def _ip(self, *args):
+        """Runs `ip args`; None, or what it said when it failed."""
+        done = subprocess.run([self.ip, *args], capture_output=True, text=True, timeout=10)
+        return None if done.returncode == 0 else \
+            f"`ip {' '.join(args)}` failed: {done.stderr.strip() or done.returncode}"
+
+    def make(self):
+        """Makes the namespaces and their link; None, or why they could not be made."""
+        a, b = self.names["a"], self.names["b"]
+        for host in "ab":
+            why = self._ip("netns", "add", self.names[host])
+            if why:
+                return why
+            self.made.append(self.names[host])
+        steps = [("-n", a, "link", "add", "veth-a", "type", "veth", "peer", "name", "veth-b",
+                  "netns", b)]
+        for host in "ab":
+            name, dev = self.names[host], f"veth-{host}"
+            steps += [("-n", name, "addr", "add", self.ADDRESSES[host], "dev", dev),
+                      ("-n", name, "link", "set", "lo", "up"),
+                      ("-n", name, "link", "set", dev, "up")]
+        return next(filter(None, (self._ip(*step) for step in steps)), None)
+
+    def add_multicast_routes(self):
+        """The route that sends multicast (224.0.0.0/4) out on the veth, in each host."""
+        for host in "ab":
+            why = self._ip("-n", self.names[host], "route", "add", "224.0.0.0/4", "dev",
+                           f"veth-{host}")
+            assert why is None, why
+
+    def spawn(self, host: str, argv: list, **popen) -> subprocess.Popen:
+        p = subprocess.Popen([self.ip, "netns", "exec", self.names[host], *argv], **popen)
+        self.processes.append(p)
+        return p
+
+    def close(self):
+        try:
+            for p in self.processes:
+                if p.poll() is None:
+                    p.kill()
+                p.wait(timeout=10)
+                for stream in (p.stdin, p.stdout, p.stderr):
+                    if stream is not None:
+                        stream.close()
+        finally:
+            for name in reversed(self.made):
+                subprocess.run([self.ip, "netns", "delete", name], capture_output=True,
+                               timeout=10)
+
+
+@pytest.fixture
+def two_hosts(request):
+    """Two network stacks on one link (TwoHosts), deleted whatever the test does; the
+    test is skipped where they cannot be made."""
+    if os.geteuid() != 0:
+        pytest.skip("network namespaces need root (`ip netns add`)")
+    ip = shutil.which("ip", path=os.environ.get("PATH", os.defpath) + ":/usr/sbin:/sbin")
+    if ip is None:
+        pytest.skip("no `ip` command (Debian's iproute2) to make network namespaces")
+    hosts = TwoHosts(ip, uuid.uuid4().hex[:8])
+    request.addfinalizer(hosts.close)
+    why = hosts.make()
+    if why:
+        pytest.skip(f"two network namespaces cannot be made here: {why}")
+    return hosts
+
+
+def line_by(stream, deadline: float) -> bytes:
+    """The next line of a process's output, or b"" if none comes by `deadline`."""
+    if select.select([stream], [], [], max(0.0, deadline - time.time()))[0]:
+        return stream.readline()
+    return b""
+
+
+def test_multicast_needs_a_route_and_ttl_1_to_reach_another_computer(two_hosts, tmp_path):
+    # no multicast route: the onboard process refuses its URL, nothing runs
+    done = two_hosts.spawn("a", onboard_argv(1, Link(url=ACROSS, channel=channel()), "-",
+                                             tmp_path / "uav1", DURATION),
+                           stdin=subprocess.DEVNULL, stdout=subprocess.PIPE,
+                           stderr=subprocess.PIPE)
+    _, err = done.communicate(timeout=120)
+    assert done.returncode == EXIT_BAD_INPUT and "Traceback" not in err.decode()
+    assert f"--lcm-url {ACROSS}: cannot be opened" in err.decode()
+    assert not (tmp_path / "uav1").exists()
+    # with the route, ttl=0 stays in its own stack and ttl=1 reaches the other
+    two_hosts.add_multicast_routes()
+    group = ACROSS.split("//")[1].split("?")[0]
+    deadline = time.time() + 60
+    listener = two_hosts.spawn("b", [sys.executable, "-c", PROBE, group, "listen"],
+                               stdin=subprocess.PIPE, stdout=subprocess.PIPE)
+    assert line_by(listener.stdout, deadline) == b"ready\n"
+    talker = two_hosts.spawn("a", [sys.executable, "-c", PROBE, group, "talk"],
+                             stdout=subprocess.PIPE)
+    assert line_by(talker.stdout, deadline) == b"ready\n"
+    own = json.loads(line_by(talker.stdout, deadline))
+    listener.stdin.close()
+    other = json.loads(line_by(listener.stdout, deadline))
+    assert own == {"TTL0": 5, "TTL1": 5}
+    assert other == {"TTL0": 0, "TTL1": 5}
+
+
+def test_uavs_on_two_network_stacks_broadcast_as_the_simulated_team(two_hosts, tmp_path):
+    """UAVs 1 and 3 on one computer and UAV 2, the middle of the path (both links of the
+    graph), on the other, with the URL for UAVs on other computers."""
+    two_hosts.add_multicast_routes()
+    link = Link(url=ACROSS, channel=channel())
+    where = {1: "a", 2: "b", 3: "a"}
+    processes = {}
+    for i, host in where.items():
+        with open(tmp_path / f"uav{i}.log", "wb") as log:
+            processes[i] = two_hosts.spawn(
+                host, onboard_argv(i, link, "-", tmp_path / f"uav{i}", DURATION),
+                stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=log)
+
+    def log(i):
+        return (tmp_path / f"uav{i}.log").read_text(errors="replace")[-2000:]
+
+    deadline = time.time() + 120               # to build the Diagrams
+    for i, p in processes.items():
+        assert line_by(p.stdout, deadline) == b"ready\n", (i, log(i))
+    epoch = time.time() + 1.0
+    for p in processes.values():
+        p.stdin.write(f"{epoch!r}\n".encode())
+        p.stdin.close()
+    deadline = epoch + DURATION / RATE + 60
+    for i, p in processes.items():
+        assert p.wait(timeout=max(1.0, deadline - time.time())) == 0, (i, log(i))
+    owns = {i: json.loads((tmp_path / f"uav{i}" / "summary.json").read_text())
+            for i in where}
+    assert all(o["status"] == "completed" and o["sim_time_s"] == DURATION
+               for o in owns.values()), owns
+    assert all(o["verdicts"][r] == 0 for o in owns.values() for r in DROP_REASONS)
+    # every packet a consensus took crossed from the other stack
+    taken = {i: {int(float(r["sender"])) for r in csv.DictReader(
+        (tmp_path / f"uav{i}" / "packets.csv").read_text().splitlines())
+        if r["verdict"] == "accepted"} for i in where}
+    assert taken == {1: {2}, 2: {1, 3}, 3: {2}}
+    flown = [np.loadtxt(tmp_path / f"uav{i}" / "events.csv", delimiter=",", skiprows=1,
+                        ndmin=2)[:, 1:] for i in where]
+    tol = max(o["publication_lag_s"]["max"] for o in owns.values()) + \
+        max(o["entry_delay_s"]["max"] for o in owns.values())
+    assert_same_broadcasts(flown, reference().broadcasts, tol)
 
 
 def test_the_wire_tells_each_invalid_packet_by_its_reason():
