@@ -178,17 +178,22 @@ class QuadrotorConfig:
 
 @dataclasses.dataclass
 class PayloadConfig:
-    """The payload, a solid sphere (`transport.payload`).
+    """The payload, a uniform solid box (`transport.payload`), upright: on the ground it
+    rests on its bottom face, so it stays where it is put while the cables are slack.
 
-    mass: kg; radius: m.
-    point_mass: tie every cable to its centre; otherwise cable i is tied `attach_radius`
-      (m, <= radius) from the top centre toward UAV i.
+    mass: kg; size: its edges [x, y, z], m.
+    point_mass: tie every cable to its centre of mass (no cable then turns it: it flies as
+      a point mass); otherwise cable i is tied `attach_radius` (m, on the top face: at most
+      half its shorter edge) from the top face's centre toward UAV i.
     start: `ground` (at rest on the ground, as in Section V) or `hanging` (at rest on
       taut cables under the UAVs).
     """
 
+    RETIRED_KEYS: typing.ClassVar[dict] = {
+        "radius": "the payload is a box: give its edges, size: [x, y, z] in metres"}
+
     mass: float = 1.7
-    radius: float = 0.15
+    size: list[float] = dataclasses.field(default_factory=lambda: [0.3, 0.3, 0.3])
     point_mass: bool = False
     attach_radius: float = 0.1
     start: str = "ground"
@@ -293,7 +298,8 @@ class WindConfig:
     mean: the steady wind [x, y, z], m/s.
     gust_intensity, gust_time_constant: first-order (Dryden-like) gusts of this standard
       deviation (m/s) and time constant (s).
-    uav_drag_area, payload_drag_area: kg/m.
+    uav_drag_area, payload_drag_area: kg/m (the payload's: the default 0.3 m cube face on,
+      Cd 1.05, rho 1.225 kg/m^3).
     seed: seeds the gusts.
     """
 
@@ -301,7 +307,7 @@ class WindConfig:
     gust_intensity: float = 0.0
     gust_time_constant: float = 2.0
     uav_drag_area: float = 0.15
-    payload_drag_area: float = 0.02
+    payload_drag_area: float = 0.058
     seed: int = 0
 
 

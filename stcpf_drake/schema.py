@@ -3,7 +3,8 @@
 `yaml_load_typed` loads a scenario; `schema_error` walks the same schema against the
 plain data (`pydrake.common.yaml.yaml_load`) with the same conversion rules, and names
 the first key that does not fit: its path, its value and what is allowed there, with a
-"did you mean" for a misspelt key.
+"did you mean" for a misspelt key, or what replaced a key a dataclass lists in its
+`RETIRED_KEYS` (a ClassVar: key -> what to give instead).
 """
 from __future__ import annotations
 
@@ -128,6 +129,9 @@ def schema_error(schema, data, path: str = "", choices=None) -> str | None:
             if key == "_tag":               # a variant's YAML tag, checked by its Union
                 continue
             if key not in fields:
+                retired = getattr(schema, "RETIRED_KEYS", {}).get(key)
+                if retired is not None:
+                    return f"{at}: no longer a key; {retired}"
                 close = difflib.get_close_matches(str(key), fields, n=1)
                 hint = f"did you mean {close[0]!r}? " if close else ""
                 return f"{at}: unknown key; {hint}The keys of {where} are: {', '.join(fields)}"

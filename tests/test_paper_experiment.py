@@ -9,7 +9,8 @@ import numpy as np
 import pytest
 
 from stcpf_drake import load_scenario
-from stcpf_drake.analysis.transport import paper_table_one
+from stcpf_drake.analysis.transport import drift_on_the_ground, paper_table_one
+from stcpf_drake.physics import resting_height
 
 
 pytestmark = pytest.mark.slow
@@ -37,6 +38,17 @@ def test_the_payload_lifts_off_and_the_team_finishes_by_160_s(experiment):
     assert all(t is not None and t <= 160.0 for t in tr["finish_time_s"])
     assert np.linalg.norm(tr["payload_final_position"][:2]) > 5.0      # it travelled
     assert tr["cable_tension_min_N"] >= 0.0                            # no cable pushes
+
+
+def test_the_payload_stays_where_it_was_put_until_the_cables_pull(experiment):
+    """The whole run's physics: on the ground, while no cable pulls it with 0.5 N, the
+    payload moves less than 1 cm in the wind, all the way to the lift-off."""
+    outcome, out = experiment
+    physics = dict(np.load(out / "physics.npz"))
+    moved, samples = drift_on_the_ground(physics, resting_height(load_scenario(
+        "paper_experiment").transport))
+    assert samples * 0.05 > 50.0                         # slack for 50 s of the 54.6 s
+    assert moved < 0.01
 
 
 def test_it_follows_the_path_in_formation(experiment):
@@ -104,7 +116,7 @@ def test_six_uavs_lift_a_payload_sized_to_the_team(tmp_path):
     assert max(tr["path_following_error_m"]["max"]) == pytest.approx(0.68, abs=0.005)
     assert max(tr["formation_error_m"]["max"]) == pytest.approx(0.23, abs=0.005)
     assert tr["cable_tension_min_N"] >= 0.0
-    assert tr["cable_tension_max_N"] == pytest.approx(41.1, abs=0.05)
+    assert tr["cable_tension_max_N"] == pytest.approx(41.3, abs=0.05)
     assert all(r["paper_row"] is None for r in tr["table_I"])
     assert "paper" not in (tmp_path / "table1.md").read_text()
 

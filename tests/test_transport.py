@@ -5,11 +5,12 @@ import numpy as np
 import pytest
 
 from stcpf_drake import load_scenario, simulate
+from stcpf_drake.analysis.transport import drift_on_the_ground
 from stcpf_drake.builder import build_diagram
 from stcpf_drake.cli import EXIT_STOPPED, main
 from stcpf_drake.mission import MissionPath, desired_path
 from stcpf_drake.physics import (GRAVITY, cable_stiffness, payload_attachments,
-                                 quaternion_to_rotation)
+                                 quaternion_to_rotation, resting_height)
 from stcpf_drake.results import coordination_alone
 from stcpf_drake.scenario import ScenarioError
 
@@ -60,6 +61,43 @@ def test_payload_on_the_ground_and_uavs_below_the_cable_length_give_no_tension(h
     assert np.all(p["stretch"] < 0.0)
     assert np.all(p["tension"] == 0.0)
     assert np.all(np.abs(p["payload_position"][2] - 0.15) < 0.01)
+
+
+@pytest.mark.parametrize("model", ["massless", "beads"])
+def test_the_payload_stays_where_it_was_put_while_no_cable_pulls(model):
+    """paper_experiment up to 53 s, the wind (2.2 m/s and gusts) on the payload from t = 0
+    and the UAVs starting at 37.4-49.7 s: while every cable pulls the resting payload with
+    less than 0.5 N it moves less than 1 cm (a sphere rolled 0.94 m with massless cables,
+    0.06 m with beads), and it stands on its bottom face, its weight on the ground."""
+    scenario = load_scenario("paper_experiment", overrides={
+        "duration": "53.0", "output.figures": "false", "transport.cable.model": model})
+    run = simulate(scenario)
+    p, rest = run.physics, resting_height(scenario.transport)
+    moved, samples = drift_on_the_ground(p, rest)
+    assert samples > 100                         # over 5 s of it, at the 0.05 s log period
+    assert moved < 0.01
+    slack = (p["tension_payload"] < 0.5).all(axis=0)
+    assert np.abs(p["payload_position"][2, slack] - rest).max() < 1e-3
+    np.testing.assert_allclose(np.abs(p["payload_quaternion"][0, slack]), 1.0, atol=1e-6)
+
+
+def test_the_clearance_is_the_lowest_corners_height():
+    """Against the eight corners turned by quaternion_to_rotation, for random attitudes;
+    upright, the bottom face's height; on an edge (45 degrees about x), z - (y + z) / 2^1.5."""
+    import itertools
+    from stcpf_drake.analysis.transport import clearance
+    rng = np.random.default_rng(5)
+    size = np.array([0.4, 0.3, 0.2])
+    q = rng.normal(size=(4, 50))
+    q[:, :2] = [[1.0, np.cos(np.pi / 8)], [0.0, np.sin(np.pi / 8)], [0.0, 0.0], [0.0, 0.0]]
+    position = np.vstack([rng.normal(size=(2, 50)), rng.uniform(0.0, 2.0, 50)])
+    got = clearance({"payload_quaternion": q, "payload_position": position}, size)
+    corners = np.array(list(itertools.product((-0.5, 0.5), repeat=3))) * size
+    expected = [position[2, k] + (corners @ quaternion_to_rotation(q[:, k]).T)[:, 2].min()
+                for k in range(50)]
+    np.testing.assert_allclose(got, expected, atol=1e-12)
+    assert got[0] == pytest.approx(position[2, 0] - 0.1, abs=1e-12)
+    assert got[1] == pytest.approx(position[2, 1] - 0.5 / 2 ** 1.5, abs=1e-12)
 
 
 def cable_directions(run):
@@ -201,6 +239,10 @@ def test_mission_reference_matches_the_printed_formulas():
     ("transport: {cable: {diameter: 0.0}}", "transport.cable.diameter"),
     ("transport: {path: {start_altitude: 20.0}}", "start stretched"),
     ("transport: {payload: {start: floating}}", "transport.payload.start"),
+    ("transport: {payload: {radius: 0.15}}", r"payload.radius: no longer a key.*size: \[x, y"),
+    ("transport: {payload: {size: [0.3, 0.3]}}", "transport.payload.size"),
+    ("transport: {payload: {size: [0.3, 0.3, 0.0]}}", "transport.payload.size"),
+    ("transport: {payload: {size: [0.3, 0.1, 0.3]}}", "attach_radius.*top face.*0.05"),
     ("transport: {wind: {mean: [1.0, 2.0]}}", "transport.wind.mean"),
     ("transport: {control: {inner_period: 0.5}}", "transport.control.inner_period"),
     ("transport: {plant: {contact_model: magic}}", "transport.plant.contact_model"),

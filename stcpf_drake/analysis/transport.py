@@ -13,12 +13,35 @@ PAPER_TABLE_I = {"durations_s": [110.3, 116.5, 122.6], "broadcasts": [41, 54, 62
 PAPER_START_TIMES, PAPER_END = (37.4, 43.5, 49.7), 160.0
 
 
+def clearance(physics: dict, size) -> np.ndarray:
+    """The height above the ground of the payload's lowest corner, (T,): its centre's
+    height less sum_j |R_zj| size_j / 2, R its rotation (upright: the bottom face's height)."""
+    w, x, y, z = physics["payload_quaternion"] / np.linalg.norm(
+        physics["payload_quaternion"], axis=0)
+    row = np.array([2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)])
+    half = np.asarray(size, dtype=float)[:, None] / 2.0
+    return physics["payload_position"][2] - (np.abs(row) * half).sum(axis=0)
+
+
 def lift_off_time(run: Run, height: float = 0.1) -> float | None:
-    """First time the payload is `height` m above its resting height."""
+    """First time the payload is `height` m clear of the ground (its lowest corner: a
+    payload tipped onto an edge or a corner is still on the ground)."""
     p = run.physics
-    rest = run.scenario.transport.payload.radius
-    above = np.flatnonzero(p["payload_position"][2] > rest + height)
+    above = np.flatnonzero(clearance(p, run.scenario.transport.payload.size) > height)
     return float(p["t"][above[0]]) if len(above) else None
+
+
+def drift_on_the_ground(physics: dict, rest: float, slack: float = 0.5) -> tuple[float, int]:
+    """How far the payload moved on the ground while no cable pulled it: its largest
+    horizontal distance from where it was put over the samples at which every cable's
+    tension at the payload is below `slack` N, up to the first sample at which it is 1 cm
+    off its resting height `rest` (tipped or lifted); and how many samples that is."""
+    z = physics["payload_position"][2]
+    on_ground = np.cumprod(np.abs(z - rest) < 0.01).astype(bool)
+    free = on_ground & (physics["tension_payload"] < slack).all(axis=0)
+    xy = physics["payload_position"][:2]
+    moved = np.linalg.norm(xy[:, free] - xy[:, :1], axis=0)
+    return (float(moved.max()) if moved.size else 0.0), int(free.sum())
 
 
 def finish_times(run: Run) -> list[float | None]:

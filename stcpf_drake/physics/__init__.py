@@ -3,11 +3,12 @@ from .aero import AerodynamicDrag, wind_trajectory
 from .cables import (BeadCables, BeadChains, Cable, FloatingBodyIndex, Rope, TensionOnlyCables,
                      quaternion_to_rotation)
 from .plant import (TransportPlant, add_transport_plant, axial_stiffness, cable_damping,
-                    cable_stiffness, initial_positions, mission_path, payload_attachments, rope)
+                    cable_stiffness, initial_positions, mission_path, payload_attachments,
+                    resting_height, rope)
 from .quadrotor import GRAVITY, QuadrotorModel
 
 __all__ = ["BeadCables", "BeadChains", "Cable", "FloatingBodyIndex", "GRAVITY",
            "QuadrotorModel", "Rope", "TensionOnlyCables", "TransportPlant", "AerodynamicDrag",
            "add_transport_plant", "axial_stiffness", "cable_damping", "cable_stiffness",
            "initial_positions", "mission_path", "payload_attachments", "quaternion_to_rotation",
-           "rope", "wind_trajectory"]
+           "resting_height", "rope", "wind_trajectory"]

@@ -7,7 +7,8 @@ import numpy as np
 
 from ..scenario import CABLE_MODELS, Reel
 from .cables import coupling_radius, largest_stable_step
-from .plant import initial_positions, mission_path, payload_attachments, rope
+from .plant import (CORNER_RADIUS, initial_positions, mission_path, payload_attachments,
+                    resting_height, rope)
 from .quadrotor import GRAVITY, QuadrotorModel
 from .reel import length_points
 
@@ -102,7 +103,7 @@ def check_transport(scenario, check, positive, non_negative):
     for key, value in (("quadrotor.mass", q.mass), ("quadrotor.wheelbase", q.wheelbase),
                        ("quadrotor.max_takeoff_mass", q.max_takeoff_mass),
                        ("quadrotor.thrust_to_weight", q.thrust_to_weight),
-                       ("payload.mass", p.mass), ("payload.radius", p.radius),
+                       ("payload.mass", p.mass),
                        ("cable.diameter", cable.diameter),
                        ("cable.youngs_modulus", cable.youngs_modulus),
                        ("cable.breaking_strain", cable.breaking_strain),
@@ -133,8 +134,13 @@ def check_transport(scenario, check, positive, non_negative):
           "must be below 80 degrees")
     check(t.control.inner_period <= t.control.period, "transport.control.inner_period",
           t.control.inner_period, f"must not exceed control.period ({t.control.period} s)")
-    check(p.attach_radius <= p.radius, "transport.payload.attach_radius", p.attach_radius,
-          f"must lie on the payload (radius {p.radius} m)")
+    check(len(p.size) == 3 and all(math.isfinite(v) and v > 2 * CORNER_RADIUS for v in p.size),
+          "transport.payload.size", p.size,
+          f"the box's edges [x, y, z] in metres, each finite and more than {2 * CORNER_RADIUS:g}")
+    half = min(p.size[0], p.size[1]) / 2.0
+    check(p.point_mass or p.attach_radius <= half, "transport.payload.attach_radius",
+          p.attach_radius, f"must lie on the payload's top face: at most {half:g} m, half its "
+          "shorter edge (transport.payload.size)")
     check(len(t.wind.mean) == 3 and all(math.isfinite(v) for v in t.wind.mean),
           "transport.wind.mean", t.wind.mean, "a wind velocity is [x, y, z] in m/s")
     check(p.start in PAYLOAD_STARTS, "transport.payload.start", p.start,
@@ -155,7 +161,7 @@ def check_transport(scenario, check, positive, non_negative):
     below = np.array([0.0, 0.0, -q.attachment])
     start = np.asarray(mission_path(t).position(0.0))
     uavs = [start + np.asarray(r, dtype=float) for r in t.formation]
-    resting = np.array([0.0, 0.0, p.radius])
+    resting = np.array([0.0, 0.0, resting_height(t)])
     for i, (uav, attach) in enumerate(zip(uavs, payload_attachments(t))):
         a = uav + below
         b = resting + attach
@@ -174,7 +180,8 @@ def check_transport(scenario, check, positive, non_negative):
                   f"over the payload on the ground; start at most {highest:.2f} m high")
     if p.start == "hanging":
         z = initial_positions(t)[1][2]
-        check(z > p.radius, "transport.path.start_altitude", t.path.start_altitude,
-              f"too low for the payload to hang: it would be {z - p.radius:.2f} m into the "
+        rest = resting_height(t)
+        check(z > rest, "transport.path.start_altitude", t.path.start_altitude,
+              f"too low for the payload to hang: it would be {rest - z:.2f} m into the "
               "ground; use payload.start: ground or fly higher")
     check_stability(scenario, check)

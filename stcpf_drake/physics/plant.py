@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import dataclasses
+import itertools
 import math
 
 import numpy as np
@@ -17,6 +18,8 @@ from .cables import Cable, FloatingBodyIndex, Rope
 from .quadrotor import GRAVITY, QuadrotorModel
 
 GROUND_FRICTION = CoulombFriction(0.8, 0.6)
+# The payload touches the ground at spheres this small in its corners (see `add_payload`).
+CORNER_RADIUS = 1e-3
 
 
 def mission_path(transport) -> MissionPath:
@@ -26,7 +29,7 @@ def mission_path(transport) -> MissionPath:
 
 def payload_attachments(transport) -> list[np.ndarray]:
     """Cable attachment points in the payload frame: the centre for a point mass, else
-    `attach_radius` from the top centre toward each UAV's formation offset."""
+    `attach_radius` from the top face's centre toward each UAV's formation offset."""
     p = transport.payload
     if p.point_mass:
         return [np.zeros(3) for _ in transport.formation]
@@ -35,8 +38,13 @@ def payload_attachments(transport) -> list[np.ndarray]:
         horizontal = np.array([r[0], r[1], 0.0])
         norm = np.linalg.norm(horizontal)
         direction = horizontal / norm if norm > 0 else np.zeros(3)
-        out.append(p.attach_radius * direction + np.array([0.0, 0.0, p.radius]))
+        out.append(p.attach_radius * direction + np.array([0.0, 0.0, p.size[2] / 2.0]))
     return out
+
+
+def resting_height(transport) -> float:
+    """The height of the payload's centre resting upright on the ground."""
+    return transport.payload.size[2] / 2.0
 
 
 def hanging_height(transport, uavs: list[np.ndarray]) -> float:
@@ -68,7 +76,7 @@ def initial_positions(transport) -> tuple[list[np.ndarray], np.ndarray]:
     uavs = [start + np.asarray(r, dtype=float) for r in transport.formation]
     if transport.payload.start == "hanging":
         return uavs, np.array([0.0, 0.0, hanging_height(transport, uavs)])
-    return uavs, np.array([0.0, 0.0, transport.payload.radius])
+    return uavs, np.array([0.0, 0.0, resting_height(transport)])
 
 
 @dataclasses.dataclass
@@ -118,6 +126,27 @@ def _add_quadrotor_visuals(plant, body, model: QuadrotorModel, color):
                                          Cylinder(0.01, 0.16), f"leg{x:+.2f}{side:+.0f}", dark)
 
 
+def add_payload(plant, p) -> RigidBody:
+    """The payload: a uniform solid box of p.mass and p.size, in a model instance of its own.
+
+    Point contact gives a pair of geometries one contact point, the deepest: a Box's face on
+    the ground rests on one corner, which jumps from step to step (given the Box as its
+    collision geometry, the payload sinks into the ground here, 0.6 m in 53 s). A box meets
+    a plane first at its corners, so its contact with the ground is that of a small sphere
+    in each of its eight corners (inside the box): on a face it stands on four points, on an
+    edge on two."""
+    instance = plant.AddModelInstance("payload")
+    body = plant.AddRigidBody("payload", instance,
+                              SpatialInertia.SolidBoxWithMass(p.mass, *p.size))
+    plant.RegisterVisualGeometry(body, RigidTransform(), Box(*p.size), "payload",
+                                 [0.8, 0.3, 0.1, 1.0])
+    inset = np.asarray(p.size, dtype=float) / 2.0 - CORNER_RADIUS
+    for k, corner in enumerate(itertools.product((-1.0, 1.0), repeat=3)):
+        plant.RegisterCollisionGeometry(body, RigidTransform(inset * corner),
+                                        Sphere(CORNER_RADIUS), f"corner{k}", GROUND_FRICTION)
+    return body
+
+
 def scene_graph_config(transport) -> SceneGraphConfig:
     """Drake's defaults, but with point contact no hydroelastic defaults for the geometry:
     given those, SceneGraph also registers the ground's half space for deformable contact,
@@ -144,17 +173,7 @@ def add_transport_plant(builder, scenario) -> TransportPlant:
         _add_quadrotor_visuals(plant, body, model, [0.1, 0.3, 0.8, 1.0])
         plant.SetDefaultFloatingBaseBodyPose(body, RigidTransform(start))
         uavs.append(body)
-    p = transport.payload
-    instance = plant.AddModelInstance("payload")
-    if p.point_mass:
-        inertia = SpatialInertia(p.mass, np.zeros(3), UnitInertia.SolidSphere(1e-3))
-    else:
-        inertia = SpatialInertia.SolidSphereWithMass(p.mass, p.radius)
-    payload = plant.AddRigidBody("payload", instance, inertia)
-    plant.RegisterVisualGeometry(payload, RigidTransform(), Sphere(p.radius), "payload",
-                                 [0.8, 0.3, 0.1, 1.0])
-    plant.RegisterCollisionGeometry(payload, RigidTransform(), Sphere(p.radius), "payload",
-                                    GROUND_FRICTION)
+    payload = add_payload(plant, transport.payload)
     plant.RegisterCollisionGeometry(plant.world_body(), RigidTransform(), HalfSpace(),
                                     "ground", GROUND_FRICTION)
     plant.RegisterVisualGeometry(plant.world_body(), RigidTransform([0, -30, -0.05]),
