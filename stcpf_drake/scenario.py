@@ -20,7 +20,8 @@ from pydrake.systems.analysis import GetIntegrationSchemes, SimulatorConfig
 
 from .graph import GRAPH_KINDS, CommunicationGraph
 from .physics.cables import coupling_radius, largest_stable_step
-from .physics.plant import initial_positions, mission_path, payload_attachments, rope
+from .physics.plant import (CORNER_RADIUS, initial_positions, mission_path, payload_attachments,
+                            resting_height, rope)
 from .physics.quadrotor import GRAVITY, QuadrotorModel
 from .schema import schema_error
 
@@ -186,17 +187,22 @@ class QuadrotorConfig:
 
 @dataclasses.dataclass
 class PayloadConfig:
-    """The payload, a solid sphere (`transport.payload`).
+    """The payload, a uniform solid box (`transport.payload`), upright: on the ground it
+    rests on its bottom face, so it stays where it is put while the cables are slack.
 
-    mass: kg; radius: m.
-    point_mass: tie every cable to its centre; otherwise cable i is tied `attach_radius`
-      (m, <= radius) from the top centre toward UAV i.
+    mass: kg; size: its edges [x, y, z], m.
+    point_mass: tie every cable to its centre of mass (no cable then turns it: it flies as
+      a point mass); otherwise cable i is tied `attach_radius` (m, on the top face: at most
+      half its shorter edge) from the top face's centre toward UAV i.
     start: `ground` (at rest on the ground, as in Section V) or `hanging` (at rest on
       taut cables under the UAVs).
     """
 
+    RETIRED_KEYS: typing.ClassVar[dict] = {
+        "radius": "the payload is a box: give its edges, size: [x, y, z] in metres"}
+
     mass: float = 1.7
-    radius: float = 0.15
+    size: list[float] = dataclasses.field(default_factory=lambda: [0.3, 0.3, 0.3])
     point_mass: bool = False
     attach_radius: float = 0.1
     start: str = "ground"
@@ -313,7 +319,8 @@ class WindConfig:
     mean: the steady wind [x, y, z], m/s.
     gust_intensity, gust_time_constant: first-order (Dryden-like) gusts of this standard
       deviation (m/s) and time constant (s).
-    uav_drag_area, payload_drag_area: kg/m.
+    uav_drag_area, payload_drag_area: kg/m (the payload's: the default 0.3 m cube face on,
+      Cd 1.05, rho 1.225 kg/m^3).
     seed: seeds the gusts.
     """
 
@@ -321,7 +328,7 @@ class WindConfig:
     gust_intensity: float = 0.0
     gust_time_constant: float = 2.0
     uav_drag_area: float = 0.15
-    payload_drag_area: float = 0.02
+    payload_drag_area: float = 0.058
     seed: int = 0
 
 
@@ -779,7 +786,7 @@ def validate_transport(scenario: Scenario):
     for key, value in (("quadrotor.mass", q.mass), ("quadrotor.wheelbase", q.wheelbase),
                        ("quadrotor.max_takeoff_mass", q.max_takeoff_mass),
                        ("quadrotor.thrust_to_weight", q.thrust_to_weight),
-                       ("payload.mass", p.mass), ("payload.radius", p.radius),
+                       ("payload.mass", p.mass),
                        ("cable.diameter", cable.diameter),
                        ("cable.youngs_modulus", cable.youngs_modulus),
                        ("cable.breaking_strain", cable.breaking_strain),
@@ -810,8 +817,13 @@ def validate_transport(scenario: Scenario):
            "must be below 80 degrees")
     _check(t.control.inner_period <= t.control.period, "transport.control.inner_period",
            t.control.inner_period, f"must not exceed control.period ({t.control.period} s)")
-    _check(p.attach_radius <= p.radius, "transport.payload.attach_radius", p.attach_radius,
-           f"must lie on the payload (radius {p.radius} m)")
+    _check(len(p.size) == 3 and all(math.isfinite(v) and v > 2 * CORNER_RADIUS for v in p.size),
+           "transport.payload.size", p.size,
+           f"the box's edges [x, y, z] in metres, each finite and more than {2 * CORNER_RADIUS:g}")
+    half = min(p.size[0], p.size[1]) / 2.0
+    _check(p.point_mass or p.attach_radius <= half, "transport.payload.attach_radius",
+           p.attach_radius, f"must lie on the payload's top face: at most {half:g} m, half its "
+           "shorter edge (transport.payload.size)")
     _check(len(t.wind.mean) == 3 and all(math.isfinite(v) for v in t.wind.mean),
            "transport.wind.mean", t.wind.mean, "a wind velocity is [x, y, z] in m/s")
     _check(p.start in PAYLOAD_STARTS, "transport.payload.start", p.start,
@@ -832,7 +844,7 @@ def validate_transport(scenario: Scenario):
     below = np.array([0.0, 0.0, -q.attachment])
     start = np.asarray(mission_path(t).position(0.0))
     uavs = [start + np.asarray(r, dtype=float) for r in t.formation]
-    resting = np.array([0.0, 0.0, p.radius])
+    resting = np.array([0.0, 0.0, resting_height(t)])
     for i, (uav, attach) in enumerate(zip(uavs, payload_attachments(t))):
         a = uav + below
         b = resting + attach
@@ -851,8 +863,9 @@ def validate_transport(scenario: Scenario):
                    f"over the payload on the ground; start at most {highest:.2f} m high")
     if p.start == "hanging":
         z = initial_positions(t)[1][2]
-        _check(z > p.radius, "transport.path.start_altitude", t.path.start_altitude,
-               f"too low for the payload to hang: it would be {z - p.radius:.2f} m into the "
+        rest = resting_height(t)
+        _check(z > rest, "transport.path.start_altitude", t.path.start_altitude,
+               f"too low for the payload to hang: it would be {rest - z:.2f} m into the "
                "ground; use payload.start: ground or fly higher")
     _validate_stability(scenario)
     sim = scenario.simulator
