@@ -1,9 +1,9 @@
-"""The command line: `stcpf-drake run | sweep | studies | scenarios | plot | compare | diagrams
-| onboard | launch`.
+"""The command line: `stcpf-drake run | sweep | tune | studies | scenarios | plot | compare
+| diagrams | onboard | launch`.
 
 Exit codes: 0 done; 2 bad input (a scenario, a sweep file, a folder: nothing ran);
-3 a run stopped or failed, or some points of a sweep failed; 130 interrupted (Ctrl-C or
-SIGTERM: what was finished is saved).
+3 a run stopped or failed, some points of a sweep failed, or no trial of a tune met its
+constraints; 130 interrupted (Ctrl-C or SIGTERM: what was finished is saved).
 """
 from __future__ import annotations
 
@@ -277,6 +277,36 @@ def _sweep(args) -> int:
     return 0
 
 
+def _tune(args) -> int:
+    from .tune import front_text, load_tune, run_tune
+    tune = load_tune(args.scenario, params=args.param, sets=_overrides(args.set),
+                     objectives=args.objective, trials=args.trials, sampler=args.sampler,
+                     constraints=None if args.constraint is None else
+                     [c for c in args.constraint if c != "none"], seed=args.seed,
+                     workers=args.workers, engine=args.engine, scheduler=args.scheduler)
+    out = Path(args.out) if args.out else Path("results") / "tune" / Path(args.scenario).stem
+    signal.signal(signal.SIGTERM, _interrupt)      # a kill stops the study like Ctrl-C
+    try:
+        result = run_tune(tune, out)
+    finally:
+        signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    print(front_text(tune, result), end="")
+    print(f"trials: {out / 'trials.csv'}; front: {out / 'pareto.csv'}, {out / 'pareto.png'}, "
+          f"a scenario.yaml for each point in {out / 'pareto'}/")
+    failed = sum(r["state"] == "FAIL" for r in result.trials)
+    if failed:
+        print(f"{failed} trial{'s' if failed > 1 else ''} failed (their reason in trials.csv)",
+              file=sys.stderr)
+    if result.interrupted:
+        print(f"interrupted: the workers are stopped; the finished trials are in "
+              f"{out / 'study.db'}; run the same command again to go on", file=sys.stderr)
+        return EXIT_INTERRUPTED
+    if not result.pareto:
+        print("no trial completed within the constraints: no Pareto front", file=sys.stderr)
+        return EXIT_STOPPED
+    return 0
+
+
 def _studies(args) -> int:
     from .sweep import bundled_studies
     for name, description in bundled_studies().items():
@@ -381,6 +411,42 @@ def _parser() -> argparse.ArgumentParser:
     sweep.add_argument("--retry-failed", action="store_true",
                        help="run the points the table holds as failed again")
     sweep.set_defaults(handler=_sweep)
+    from .tune import CONSTRAINTS, SAMPLERS
+    tune = commands.add_parser(
+        "tune", help="search scenario keys for the Pareto front of broadcasts and consensus",
+        description="Searches scenario keys over ranges with an Optuna multi-objective "
+                    "sampler for the trials no other dominates (all objectives minimised), "
+                    "into a resumable study (FOLDER/study.db). Writes trials.csv, pareto.csv, "
+                    "pareto.png (with the scenario's own parameters, 10 Hz periodic "
+                    "broadcasting and the continuous protocol marked) and "
+                    "pareto/trial_<n>/scenario.yaml for each Pareto point.",
+        epilog="A rerun into the same folder continues the study: it runs only the trials "
+               "missing to --trials. Ctrl-C or SIGTERM keeps every finished trial (exit 130). "
+               "A trial whose parameters are refused or whose run fails is a failed trial; "
+               "the study goes on. Tune file format: stcpf_drake/tune.py.")
+    tune.add_argument("scenario", help="a bundled scenario, a scenario YAML file, or a tune "
+                                       "file (with `base` and `params`)")
+    tune.add_argument("--param", action="append", default=[], metavar="KEY=LO:HI[:log]",
+                      help="a scenario key and its range, e.g. coordination.k=0.1:2 or "
+                           "coordination.trigger.alpha=0.01:1:log (:int for whole numbers)")
+    tune.add_argument("--trials", type=int, help="trials in the study in all")
+    tune.add_argument("--objective", action="append", default=[], metavar="KEY",
+                      help="a summary key to minimise (twice or more; default: "
+                           "broadcasts_total and max_disagreement, for a transport "
+                           "broadcasts_total and transport.formation_error_m.rms)")
+    tune.add_argument("--constraint", action="append", choices=list(CONSTRAINTS) + ["none"],
+                      help="what a trial on the front must meet (default: all of "
+                           + "; ".join(f"{k}: {v}" for k, v in CONSTRAINTS.items()) + ")")
+    tune.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                      help="override a scenario key in every trial, e.g. --set duration=20")
+    tune.add_argument("--sampler", choices=SAMPLERS, help="default: tpe")
+    tune.add_argument("--seed", type=int, help="the sampler's seed (default 0)")
+    tune.add_argument("--out", help="folder of the study (default: results/tune/<scenario>)")
+    tune.add_argument("--workers", type=_positive_int,
+                      help="trials run at once (default: the file's, or one per core)")
+    tune.add_argument("--engine", choices=["local", "dask"], help="default: local")
+    tune.add_argument("--scheduler", help="a Dask scheduler address (engine dask)")
+    tune.set_defaults(handler=_tune)
     commands.add_parser("studies", help="list the bundled studies (for `sweep`)").set_defaults(
         handler=_studies)
     commands.add_parser("scenarios", help="list the bundled scenarios").set_defaults(
@@ -457,7 +523,8 @@ def main(argv: list[str] | None = None) -> int:
     try:
         return args.handler(args)
     except ScenarioError as error:
-        print(f"stcpf-drake: bad {'sweep' if args.command == 'sweep' else 'scenario'}: {error}",
+        what = {"sweep": "sweep", "tune": "study"}.get(args.command, "scenario")
+        print(f"stcpf-drake: bad {what}: {error}",
               file=sys.stderr)
         return EXIT_BAD_INPUT
     except (FolderError, KeyFileError) as error:

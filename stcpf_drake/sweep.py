@@ -42,13 +42,13 @@ import sys
 import time
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
+from typing import Callable
 
 import numpy as np
 from pydrake.common.yaml import yaml_load
 
-from .analysis.metrics import summary
+from .results import run_scenario
 from .scenario import Scenario, ScenarioError, bundled, load_scenario, resolve_file
-from .simulation import simulate
 from .tables import aligned
 
 SWEEP_KEYS = {"description", "base", "overrides", "grid", "random", "workers", "engine",
@@ -59,8 +59,21 @@ METRICS = ("status", "reason", "broadcasts_total", "broadcasts", "max_disagreeme
 
 
 def run_yaml(scenario_yaml: str) -> dict:
-    """Simulates the scenario written in `scenario_yaml` and returns its summary."""
-    return summary(simulate(load_scenario(None, data=scenario_yaml)))
+    """The summary that `stcpf-drake run` writes (results.run_scenario) for the scenario
+    written in `scenario_yaml`, without the continuous reference of Fig. 4 and the Meshcat
+    replay (no folder, no figure needs them); nothing is written."""
+    scenario = load_scenario(None, data=scenario_yaml)
+    scenario.output.compare_continuous = False
+    if scenario.transport is not None:
+        scenario.transport.meshcat = False
+    return run_scenario(scenario).summary
+
+
+def broadcasts_total(summary: dict) -> int | None:
+    """The team's broadcasts in a run's summary; None where a UAV has none to count (the
+    continuous protocol)."""
+    counts = summary.get("broadcasts")
+    return None if counts is None or None in counts else sum(counts)
 
 
 def run_many(scenarios: list[Scenario], workers: int | None = None) -> list[dict]:
@@ -76,22 +89,16 @@ def run_many(scenarios: list[Scenario], workers: int | None = None) -> list[dict
 
 def metrics_row(scenario_yaml: str) -> dict:
     """One table row's metrics for a scenario (a pure function of its text)."""
-    scenario = load_scenario(None, data=scenario_yaml)
-    run = simulate(scenario)
-    s = summary(run)
-    counts = s["broadcasts"]
-    lost = None
-    if scenario.network.model == "lossy":
-        from .analysis.network import packet_summary
-        lost = packet_summary(run)["lost"]
+    s = run_yaml(scenario_yaml)
     gaps = [g for g in s["min_inter_event"] if g is not None]
     return {"status": s["status"], "reason": s["reason"],
-            "broadcasts_total": None if None in counts else sum(counts),
-            "broadcasts": " ".join(map(str, counts)),
+            "broadcasts_total": broadcasts_total(s),
+            "broadcasts": " ".join(map(str, s["broadcasts"])),
             "max_disagreement": s["max_disagreement"],
             "final_gamma_mean": float(np.mean(s["final_gamma"])),
             "min_inter_event": min(gaps) if gaps else None,
-            "packets_lost": lost, "sim_time_s": s["sim_time_s"], "wall_time_s": s["wall_time_s"]}
+            "packets_lost": s["packets"]["lost"] if "packets" in s else None,
+            "sim_time_s": s["sim_time_s"], "wall_time_s": s["wall_time_s"]}
 
 
 def _text(value) -> str:
@@ -204,11 +211,11 @@ def failed_row(reason: str) -> dict:
     return dict.fromkeys(METRICS) | {"status": FAILED, "reason": reason}
 
 
-def point_row(scenario_yaml: str) -> dict:
-    """metrics_row, or a failed row with the error as its reason: one point's error
-    does not stop the others."""
+def point_row(scenario_yaml: str, compute: Callable[[str], dict] | None = None) -> dict:
+    """compute(scenario_yaml) (default metrics_row), or a failed row with the error as its
+    reason: one point's error does not stop the others."""
     try:
-        return metrics_row(scenario_yaml)
+        return (compute or metrics_row)(scenario_yaml)
     except Exception as error:           # anything a point raises is that point's result
         return failed_row(f"{type(error).__name__}: {error}")
 
@@ -310,8 +317,8 @@ STOP_SIGNALS = {signal.SIGINT, signal.SIGTERM}
 PR_SET_PDEATHSIG = 1          # prctl(2): the signal a process gets when its parent dies
 
 
-def _worker(connection, parent: int):
-    """One worker process: runs the points it is sent until told to stop. Ctrl-C is the
+def _worker(connection, parent: int, job: Callable[[str], dict]):
+    """One worker process: runs `job` on the points it is sent until told to stop. Ctrl-C is the
     parent's to handle (it reaches the whole process group), and the worker dies with
     its parent, however that ends."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
@@ -329,14 +336,13 @@ def _worker(connection, parent: int):
         if task is None:
             return
         rid, text = task
-        connection.send((rid, point_row(text)))
-
-
+        connection.send((rid, job(text)))
 
 class _Workers:
-    """Worker processes, each running at most one point; `stop` ends them at once."""
+    """Worker processes, each running `job` on at most one point; `stop` ends them at once."""
 
-    def __init__(self):
+    def __init__(self, job: Callable[[str], dict]):
+        self._job = job
         self._context = multiprocessing.get_context()
         self.busy = {}            # connection -> (process, run id)
         self._idle = []           # (process, connection)
@@ -346,7 +352,7 @@ class _Workers:
         # No stop signal may reach the worker before it has set its own handlers.
         signal.pthread_sigmask(signal.SIG_BLOCK, STOP_SIGNALS)
         try:
-            process = self._context.Process(target=_worker, args=(child, os.getpid()),
+            process = self._context.Process(target=_worker, args=(child, os.getpid(), self._job),
                                             daemon=True)
             process.start()
         finally:
@@ -392,12 +398,17 @@ class _Workers:
         self._idle, self.busy = [], {}
 
 
-def _run_local(tasks, record, workers):
-    pool, queue, k = _Workers(), list(reversed(tasks)), 0
+def _run_local(tasks, record, workers, job=point_row):
+    """Runs job(text) for each (run id, text) of `tasks` on `workers` processes and
+    calls record(run id, row, k) as each ends. `tasks` is drawn from only when a worker
+    is free, so it may be a generator that decides the next point from the rows so far."""
+    pool, tasks, k = _Workers(job), iter(tasks), 0
     try:
-        while queue or pool.busy:
-            while queue and len(pool.busy) < workers:
-                pool.send(*queue.pop())
+        while True:
+            while len(pool.busy) < workers and (task := next(tasks, None)) is not None:
+                pool.send(*task)
+            if not pool.busy:
+                break
             for rid, row in pool.finished():
                 k += 1
                 record(rid, row, k)
@@ -410,7 +421,10 @@ def _run_local(tasks, record, workers):
         pool.stop()
 
 
-def _run_dask(tasks, record, workers, scheduler):
+def _run_dask(tasks, record, workers, scheduler, job=point_row, in_flight=None):
+    """As _run_local, on a Dask cluster (a local one of `workers` processes if no
+    scheduler is given), with at most `in_flight` points submitted at a time (None:
+    all at once)."""
     try:
         from dask.distributed import Client, LocalCluster, as_completed as dask_completed
     except ImportError:
@@ -421,14 +435,26 @@ def _run_dask(tasks, record, workers, scheduler):
         dashboard_address=None, silence_logs=logging.ERROR)
     try:
         with Client(scheduler or cluster) as client:
-            futures = {client.submit(point_row, text, key=f"run-{rid}"): rid
-                       for rid, text in tasks}
-            for k, future in enumerate(dask_completed(futures), start=1):
+            tasks, futures, running = iter(tasks), {}, dask_completed()
+
+            def submit():
+                task = next(tasks, None)
+                if task is not None:
+                    rid, text = task
+                    future = client.submit(job, text, key=f"run-{rid}")
+                    futures[future] = rid
+                    running.add(future)
+                return task is not None
+
+            while (in_flight is None or len(futures) < in_flight) and submit():
+                pass
+            for k, future in enumerate(running, start=1):
                 try:
                     row = future.result()
                 except Exception as error:     # a worker lost by the cluster
                     row = failed_row(f"{type(error).__name__}: {error}")
-                record(futures[future], row, k)
+                record(futures.pop(future), row, k)
+                submit()
     finally:
         if cluster is not None:
             cluster.close()

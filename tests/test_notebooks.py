@@ -14,7 +14,7 @@ SHORT = {
     "hybrid_events": "DURATION = 30.0\nDWELL_DURATION = 10.0",
     "experiment": "DURATION = 60.0\nMESHCAT = True\nSTUDY_DELAYS = [0.0]\nSTUDY_DRAWS = 2\n"
                   "WORKERS = 2",
-    "tradeoff": "import os\nGRID = 2\nK_VALUES = [0.5, 1.0]\nWORKERS = 2",
+    "tradeoff": "import os\nGRID = 2\nK_VALUES = [0.5, 1.0]\nWORKERS = 2\nTUNE_TRIALS = 6",
 }
 FIGURES_7_TO_13 = 6          # Figs. 7, 8, 9-10 (one figure), 11, 12, 13
 
