@@ -318,9 +318,9 @@ PR_SET_PDEATHSIG = 1          # prctl(2): the signal a process gets when its par
 
 
 def _worker(connection, parent: int, job: Callable[[str], dict]):
-    """One worker process: runs `job` on the points it is sent until told to stop. Ctrl-C is the
-    parent's to handle (it reaches the whole process group), and the worker dies with
-    its parent, however that ends."""
+    """One worker process: runs `job` on the points it is sent until told to stop. Ctrl-C
+    is the parent's to handle (it reaches the whole process group), and the worker dies
+    with its parent, however that ends."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, signal.SIG_DFL)
     signal.pthread_sigmask(signal.SIG_UNBLOCK, STOP_SIGNALS)
@@ -338,6 +338,7 @@ def _worker(connection, parent: int, job: Callable[[str], dict]):
         rid, text = task
         connection.send((rid, job(text)))
 
+
 class _Workers:
     """Worker processes, each running `job` on at most one point; `stop` ends them at once."""
 
@@ -352,8 +353,8 @@ class _Workers:
         # No stop signal may reach the worker before it has set its own handlers.
         signal.pthread_sigmask(signal.SIG_BLOCK, STOP_SIGNALS)
         try:
-            process = self._context.Process(target=_worker, args=(child, os.getpid(), self._job),
-                                            daemon=True)
+            process = self._context.Process(target=_worker, daemon=True,
+                                            args=(child, os.getpid(), self._job))
             process.start()
         finally:
             signal.pthread_sigmask(signal.SIG_UNBLOCK, STOP_SIGNALS)

@@ -97,6 +97,11 @@ REFERENCES = {"own": ("its own parameters", None),
               "continuous": ("continuous protocol", _continuous)}
 
 
+def _number(value: float) -> str:
+    """A number as short as it reads back exactly."""
+    return f"{value:g}" if float(f"{value:g}") == value else repr(value)
+
+
 @dataclasses.dataclass(frozen=True)
 class Param:
     """A scenario key searched over [low, high], uniformly or log-uniformly; `integer`
@@ -110,7 +115,7 @@ class Param:
 
     def text(self) -> str:
         flags = (":log" if self.log else "") + (":int" if self.integer else "")
-        return f"{self.key}={self.low:g}:{self.high:g}{flags}"
+        return f"{self.key}={_number(self.low)}:{_number(self.high)}{flags}"
 
     def suggest(self, trial):
         if self.integer:
@@ -419,8 +424,10 @@ def _check_objectives(tune: Tune, references: dict):
         return
     for name in tune.objectives:
         if objective(own, name) is MISSING:
+            hint = " (a transport's errors after lift-off are there once the payload has " \
+                "lifted off: is the run long enough?)" if name.startswith("transport.") else ""
             raise ScenarioError(f"objective {name!r}: no such number in the summary of a run "
-                                f"of this scenario; it has: {', '.join(numbers(own))}")
+                                f"of this scenario{hint}; it has: {', '.join(numbers(own))}")
 
 
 def _sampler(tune: Tune, finished: int):
@@ -663,7 +670,7 @@ def figure_pareto(tune: Tune, rows: list[dict], pareto: list[dict], references: 
     """pareto.png: every trial with objectives (feasible, infeasible), the front, and
     the reference runs; a panel per pair of objectives."""
     import matplotlib.pyplot as plt
-    from matplotlib.ticker import FuncFormatter, NullFormatter
+    from matplotlib.ticker import FuncFormatter, LogLocator, NullFormatter
     names = tune.objectives
     pairs = [(i, j) for i in range(len(names)) for j in range(i + 1, len(names))]
     fig, axes = plt.subplots(1, len(pairs), figsize=(7.5 * len(pairs), 5.2), squeeze=False)
@@ -712,6 +719,7 @@ def figure_pareto(tune: Tune, rows: list[dict], pareto: list[dict], references: 
             positive = [v for v in seen if v > 0]
             if positive and len(positive) == len(seen) and max(positive) > 10 * min(positive):
                 (ax.set_xscale if axis is ax.xaxis else ax.set_yscale)("log")
+                axis.set_major_locator(LogLocator(subs=(1.0, 2.0, 5.0)))
                 axis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:g}"))
                 axis.set_minor_formatter(NullFormatter())
         ax.set_xlabel(x)
@@ -720,8 +728,8 @@ def figure_pareto(tune: Tune, rows: list[dict], pareto: list[dict], references: 
         ax.legend(fontsize=8)
     searched = ", ".join(f"{short[p.key]} in [{p.low:g}, {p.high:g}]"
                          + (" (log)" if p.log else "") for p in tune.params)
-    fig.suptitle(f"{Path(tune.base).stem}: {len(rows)} trials over {searched}; all minimised",
-                 fontsize=10)
+    fig.suptitle(f"{Path(tune.base).stem}: {len(rows)} trials, {len(pareto)} on the Pareto "
+                 f"front (all objectives minimised)\n{searched}", fontsize=10)
     fig.tight_layout()
     buffer = io.BytesIO()
     fig.savefig(buffer, format="png", dpi=110)

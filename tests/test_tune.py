@@ -10,7 +10,7 @@ import sys
 import pytest
 
 from stcpf_drake.cli import EXIT_BAD_INPUT, EXIT_INTERRUPTED, main
-from stcpf_drake.scenario import load_scenario
+from stcpf_drake.scenario import ScenarioError, load_scenario
 from stcpf_drake.sweep import run_yaml
 from stcpf_drake.tune import TRANSPORT_OBJECTIVES, load_tune, run_tune
 
@@ -108,6 +108,8 @@ def test_a_rerun_with_more_trials_runs_only_the_missing_ones(study, tmp_path, ca
     assert len(after) == 23 and len({(r["coordination.k"], r["coordination.trigger.alpha"])
                                      for r in after}) == 23
     assert {r["number"] for r in result.pareto} == non_dominated(after)
+    assert sorted(p.name for p in (again / "pareto").iterdir()) == sorted(   # the old ones gone
+        f"trial_{int(r['number']):04d}" for r in result.pareto)
 
 
 def test_a_study_of_other_parameters_is_refused_in_the_same_folder(study, capsys):
@@ -223,3 +225,37 @@ def test_the_dask_engine_on_a_local_cluster(study, tmp_path):
                      trials=4, workers=2, engine="dask")
     result = run_tune(tune, with_references(study, tmp_path))
     assert len(result.trials) == 4 and {r["state"] for r in result.trials} == {"COMPLETE"}
+
+
+def test_a_tune_file_is_read_like_a_sweep_file(tmp_path):
+    (tmp_path / "mine.yaml").write_text("team: {start_times: [0.0, 1.0], edges: [[1, 2]]}\n")
+    path = tmp_path / "study.yaml"
+    path.write_text("base: mine.yaml\noverrides: {duration: 9.0}\n"
+                    "params:\n  coordination.k: [0.1, 2.0]\n"
+                    "  coordination.trigger.alpha: [0.01, 1.0, log]\n"
+                    "trials: 7\nsampler: nsga2\n")
+    tune = load_tune(str(path), params=["coordination.k=0.5:1"])
+    assert [p.text() for p in tune.params] == ["coordination.k=0.5:1",
+                                               "coordination.trigger.alpha=0.01:1:log"]
+    assert (tune.trials, tune.sampler, tune.objectives) == (7, "nsga2", OBJECTIVES)
+    scenario = load_scenario(None, data=tune.scenario_text({"coordination.k": 0.7}))
+    assert (scenario.n, scenario.duration, scenario.coordination.k) == (2, 9.0, 0.7)
+    path.write_text(path.read_text() + "sampeler: tpe\n")
+    with pytest.raises(ScenarioError, match="unknown keys"):
+        load_tune(str(path))
+
+
+def test_a_trial_breaking_the_zeno_condition_is_kept_off_the_front(tmp_path):
+    # Seyboth's threshold with c0 = 0 is Zeno-free for rate < rho2(L); the path graph
+    # 1-2-3 has Laplacian eigenvalues 0, 1, 3, so rho2 = 1.
+    tune = load_tune("seyboth", params=["coordination.trigger.rate=0.2:2"], trials=8,
+                     sets={"coordination.trigger.c0": "0", "duration": "15"}, workers=2,
+                     sampler="random", seed=1)
+    result = run_tune(tune, tmp_path)
+    trials = [r for r in result.trials if r["state"] == "COMPLETE"]
+    assert {float(r["coordination.trigger.rate"]) < 1 for r in trials} == {True, False}
+    for r in trials:
+        assert ("zeno" in r["violates"].split()) == (float(r["coordination.trigger.rate"]) > 1)
+        assert (r["feasible"] == "true") == (r["violates"] == "")
+    feasible = {r["number"] for r in trials if r["feasible"] == "true"}
+    assert result.pareto and {r["number"] for r in result.pareto} <= feasible
