@@ -197,7 +197,7 @@ def test_bad_param_text_exits_2_naming_it(tmp_path, capsys, text):
     assert main(["tune", "paper_simulation", "--param", text, "--trials", "3",
                  "--out", str(out)]) == EXIT_BAD_INPUT
     err = capsys.readouterr().err
-    assert text.partition("=")[0] in err and "Traceback" not in err
+    assert f"--param {text}" in err.replace(repr(text), text) and "Traceback" not in err
     assert not out.exists()
 
 
