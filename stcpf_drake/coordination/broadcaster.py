@@ -17,8 +17,8 @@ from pydrake.systems.framework import (EventStatus, LeafSystem,
 from .flows import (FlowAnchors, error_at, eta_at, mu_integral, q_coefficients,
                     threshold_and_rate)
 from .group import Group
-from .packet import ARRIVAL, COUNT, ENTRY_SIZE, GAMMA_K, PACKET_SIZE, T_K, estimate
-from .triggers import LANDING, march
+from .packet import ARRIVAL, COUNT, ENTRY_SIZE, GAMMA_K, PACKET_SIZE, T_K
+from .triggers import march
 
 ACTIVE_MARGIN = 1e-3     # s: a witness is watched this close to the team's next broadcast
 # A broadcast at an instant known in advance is watched as the witness
