@@ -4,8 +4,10 @@ For ring and random geometric teams of N = 3, 10, 30, 100, 300 and 1000 UAVs (th
 coordination alone, paper_simulation's law, starts spread over 5 s, RK2 at a fixed step,
 which is exact for the clocks, and the team's log at 10 Hz, as in the bundled `scaling`
 study), it prints and rewrites results/scaling.json: wall time of the Simulator's run,
-broadcasts, broadcasts per wall second, microseconds per broadcast, Simulator steps per
-broadcast and the run's peak memory (each case runs in a process of its own), in the
+broadcasts, broadcasts per wall second, microseconds per broadcast and that figure as a multiple of
+the no-continuous-state floor (bench_witness_floor.py: an empty witness-decided event of
+N discrete states, measured in the same process just before the case), Simulator steps
+per broadcast and the run's peak memory (each case runs in a process of its own), in the
 `team` layout; and the `per_uav` layout beside it up to N = 100, with the ratio of their
 costs per broadcast. Random geometric graphs have a radius of 1.6 sqrt(ln(N + 1) / N), about
 the connectivity threshold (the first connected seed from 3 on); the 1000-UAV one runs a
@@ -26,6 +28,7 @@ from importlib.metadata import version
 from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
+sys.path.insert(0, str(HERE))
 
 
 def team(n: int, graph: str, duration: float, layout: str):
@@ -46,7 +49,9 @@ def team(n: int, graph: str, duration: float, layout: str):
 
 def one(n: int, graph: str, duration: float, layout: str) -> dict:
     """Runs one case in this process and returns its figures."""
+    from bench_witness_floor import no_continuous_state_floor_us
     from stcpf_drake import simulate
+    floor = no_continuous_state_floor_us(n)
     scenario = team(n, graph, duration, layout)
     run = simulate(scenario)
     events = sum(len(b) for b in run.broadcasts)
@@ -56,6 +61,7 @@ def one(n: int, graph: str, duration: float, layout: str) -> dict:
             "broadcasts_per_wall_s": events / run.wall_time,
             "us_per_broadcast": 1e6 * run.wall_time / events,
             "steps_per_broadcast": run.statistics["simulator_steps"] / events,
+            "floor_us": floor, "over_floor": 1e6 * run.wall_time / events / floor,
             "peak_memory_mib": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024}
 
 
@@ -81,7 +87,8 @@ def main():
         return
     rows = []
     header = (f"{'graph':>16} {'N':>5} {'layout':>8} {'sim s':>6} {'wall s':>8} "
-              f"{'broadcasts':>10} {'per wall s':>10} {'us each':>8} {'steps each':>10} "
+              f"{'broadcasts':>10} {'per wall s':>10} {'us each':>8} {'x floor':>7} "
+              f"{'steps each':>10} "
               f"{'peak MiB':>8} {'per_uav / team':>14}")
     print(header)
     for graph in ("ring", "random_geometric"):
@@ -101,6 +108,7 @@ def main():
                 print(f"{graph:>16} {n:5d} {case['layout']:>8} {case['duration_s']:6g} "
                       f"{case['wall_time_s']:8.2f} {case['broadcasts']:10d} "
                       f"{case['broadcasts_per_wall_s']:10.0f} {case['us_per_broadcast']:8.0f} "
+                      f"{case['over_floor']:7.1f} "
                       f"{case['steps_per_broadcast']:10.2f} {case['peak_memory_mib']:8.0f} "
                       f"{shown:>14}", flush=True)
     team_rows = [r for r in rows if r["layout"] == "team"]

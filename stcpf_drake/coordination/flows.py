@@ -103,6 +103,9 @@ def eta_at(t, t0, eta0, e0, a, b, q, *, beta, delta, sigma):
 
 # -- anchors: where a system's rows were at their last event ------------------------------
 
+_DID_NOTHING = EventStatus.DidNothing()   # what most steps' folds return, made once
+
+
 class FlowAnchors:
     """A system's rows at their last event, in one discrete state: per row the anchor
     time t0, the key the flow was computed from (mu_i's coefficients [a, b], and mu_i's
@@ -148,7 +151,7 @@ class FlowAnchors:
         held = x[n:(1 + self._key) * n]
         changed = key != held
         if not changed.any():
-            return EventStatus.DidNothing()
+            return _DID_NOTHING
         rows = np.flatnonzero(changed[0:2 * n:2] | changed[1:2 * n:2]
                               | (changed[2 * n:] if self._key == 3 else False))
         old = self.split(x)
