@@ -44,3 +44,31 @@ def test_the_transport_benchmarks_baselines_fly_the_whole_mission(clocks):
     paper = load_scenario("paper_experiment")
     assert bench.time_diagram(bench.physics_and_control_diagram(paper, clocks=clocks),
                               paper.duration, paper) > 0.0
+
+
+def test_the_sensitivity_study_perturbs_by_its_delta_and_measures_spreads():
+    """benchmarks/sensitivity.py: each perturbation moves the scenario by `delta` in the
+    one key it names, a figure's spread is the largest less the smallest of its runs, and
+    a scenario run twice gives the same figures (so a spread is the perturbation's)."""
+    import copy
+    from stcpf_drake import load_scenario
+    bench = _bench("sensitivity")
+    assert callable(bench.main) and "python benchmarks/sensitivity.py" in bench.__doc__
+    shipped = load_scenario("paper_experiment")
+    perturbations = bench.perturbations(shipped, 1e-12)
+    assert len(perturbations) == 1 + 9 + 2 + 3
+    moved = copy.deepcopy(shipped)
+    perturbations["UAV 2 y +1e-12 m"](moved)
+    assert moved.transport.formation[1][1] - shipped.transport.formation[1][1] == \
+        pytest.approx(1e-12, rel=1e-3)
+    assert moved.transport.formation[0] == shipped.transport.formation[0]
+    moved = copy.deepcopy(shipped)
+    perturbations["UAV 3 start +1e-12 s"](moved)
+    assert moved.team.start_times[2] - shipped.team.start_times[2] == pytest.approx(1e-12,
+                                                                                   rel=1e-3)
+    table = bench.spreads({"as shipped": {"a": 1.0, "b": 2, "c": None},
+                           "x": {"a": 1.5, "b": 2, "c": None}, "y": {"a": 0.75, "b": 2}})
+    assert table == {"a": {"shipped": 1.0, "min": 0.75, "max": 1.5, "spread": 0.75},
+                     "b": {"shipped": 2, "min": 2, "max": 2, "spread": 0}}
+    short = load_scenario("paper_simulation", overrides={"duration": "8"})
+    assert bench.figures(short) == bench.figures(copy.deepcopy(short))   # runs repeat

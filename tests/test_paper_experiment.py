@@ -1,9 +1,11 @@
 """Section V end to end, from the command line: the whole 160 s paper_experiment, and a
-team of six."""
+team of six, against the figures docs/paper.md prints, each within the range its
+sensitivity to round-off needs (benchmarks/sensitivity.py)."""
 import json
 import subprocess
 import sys
 import types
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -11,8 +13,104 @@ import pytest
 from stcpf_drake import load_scenario
 from stcpf_drake.analysis.transport import paper_table_one
 
+SENSITIVITY = Path(__file__).resolve().parent.parent / "benchmarks" / "results" / \
+    "sensitivity.json"
+STEADY_AFTER_S = 5.0     # steady flight: this long after lift-off, as sensitivity.py counts it
 
-pytestmark = pytest.mark.slow
+# The printed figures, named as benchmarks/sensitivity.py names them: a number is exact
+# (the coordination's events, which 1e-12 of perturbation does not move, and what follows
+# from them alone), a pair (low, high) the range a run on any machine must fall in: the
+# range `python benchmarks/sensitivity.py` measured over its 17 runs (each perturbed by
+# 1e-12, or with numpy's or OpenBLAS's kernels of another CPU), widened on each side by its
+# own width and by half the printed digit. test_the_accepted_ranges_cover_the_measured_ones
+# holds them to the committed measurement.
+SECTION_V = {
+    "paper_experiment": {
+        "broadcasts[1]": 59, "broadcasts[2]": 73, "broadcasts[3]": 33,
+        "other check: broadcasts[1]": 63, "other check: broadcasts[2]": 74,
+        "other check: broadcasts[3]": 41,
+        "last_finish_time_s": 152.25,
+        "lift_off_time_s": (54.49, 54.96),
+        "path_following_error_m.max[1]": (0.65, 0.8),
+        "path_following_error_m.max[2]": (0.62, 0.85),
+        "path_following_error_m.max[3]": (0.64, 0.89),
+        "path_following_error_m.rms[1]": (0.149, 0.165),
+        "path_following_error_m.rms[2]": (0.154, 0.172),
+        "path_following_error_m.rms[3]": (0.153, 0.167),
+        "formation_error_m.max[1]": (0.08, 0.32),
+        "formation_error_m.max[2]": (0.07, 0.3),
+        "formation_error_m.max[3]": (0.11, 0.26),
+        "formation_error_m.rms[1]": (0.031, 0.05),
+        "formation_error_m.rms[2]": (0.049, 0.061),
+        "formation_error_m.rms[3]": (0.038, 0.046),
+        "cable_tension_max_N": (0.0, 106.8),       # the snap at lift-off: 23-65 N measured
+        "cable_tension_mean_steady_N": (6.348, 6.358),
+    },
+    "transport_six": {
+        "broadcasts before 60 s[1]": 30, "broadcasts before 60 s[2]": 38,
+        "broadcasts before 60 s[3]": 33, "broadcasts before 60 s[4]": 41,
+        "broadcasts before 60 s[5]": 30, "broadcasts before 60 s[6]": 27,
+        "lift_off_time_s": 11.8, "last_finish_time_s": 108.85,
+        "broadcasts[1]": (72, 75), "broadcasts[2]": (74, 83), "broadcasts[3]": (65, 83),
+        "broadcasts[4]": (83, 86), "broadcasts[5]": (56, 80), "broadcasts[6]": (58, 61),
+        "broadcasts, total": (437, 440),
+        "path_following_error_m.max, largest": (0.67, 0.69),
+        "formation_error_m.max, largest": (0.22, 0.24),
+        "cable_tension_max_N": (41.0, 41.2),
+        "cable_tension_mean_steady_N": (6.88, 6.89),
+    },
+}
+EXACT_TO = 1e-9      # an exact figure read from a log sample or a float sum
+
+
+def printed_figures(summary: dict, out: Path) -> dict[str, float]:
+    """The figures of a run's folder, named as benchmarks/sensitivity.py names them."""
+    tr = summary["transport"]
+    figures = {"lift_off_time_s": tr["lift_off_time_s"],
+               "last_finish_time_s": max(tr["finish_time_s"]),
+               "cable_tension_max_N": tr["cable_tension_max_N"]}
+    for label, counts in (("", summary["broadcasts"]),
+                          ("other check: ", summary["broadcasts_by_check"]["control_tick"])):
+        figures |= {f"{label}broadcasts[{i + 1}]": n for i, n in enumerate(counts)}
+        figures[f"{label}broadcasts, total"] = sum(counts)
+    events = np.loadtxt(out / "events.csv", delimiter=",", skiprows=1, ndmin=2)
+    for i in range(len(summary["broadcasts"])):
+        figures[f"broadcasts before 60 s[{i + 1}]"] = int(np.sum(
+            (events[:, 0] == i + 1) & (events[:, 1] < 60.0)))
+    for key in ("path_following_error_m", "formation_error_m"):
+        for stat in ("max", "rms"):
+            figures |= {f"{key}.{stat}[{i + 1}]": v for i, v in enumerate(tr[key][stat])}
+            figures[f"{key}.{stat}, largest"] = max(tr[key][stat])
+    physics = np.load(out / "physics.npz")
+    steady = physics["t"] >= tr["lift_off_time_s"] + STEADY_AFTER_S
+    figures["cable_tension_mean_steady_N"] = float(physics["tension"][:, steady].mean())
+    return figures
+
+
+def assert_printed(name: str, figures: dict[str, float]):
+    wrong = {}
+    for key, want in SECTION_V[name].items():
+        got = figures[key]
+        if isinstance(want, tuple):
+            if not want[0] <= got <= want[1]:
+                wrong[key] = (got, want)
+        elif abs(got - want) > EXACT_TO:
+            wrong[key] = (got, want)
+    assert not wrong, f"{name}: figure: (this run, printed): {wrong}"
+
+
+def test_the_accepted_ranges_cover_the_measured_ones():
+    """Every range of SECTION_V holds the whole range benchmarks/sensitivity.py measured,
+    and every figure held exact did not move there."""
+    measured = json.loads(SENSITIVITY.read_text())["scenarios"]
+    for name, figures in SECTION_V.items():
+        for key, want in figures.items():
+            m = measured[name]["figures"][key]
+            if isinstance(want, tuple):
+                assert want[0] <= m["min"] and m["max"] <= want[1], (name, key, m, want)
+            else:
+                assert m["spread"] == 0.0 and abs(m["shipped"] - want) <= EXACT_TO, \
+                    (name, key, m, want)
 
 
 def run_from_the_command_line(name, out):
@@ -29,6 +127,7 @@ def experiment(tmp_path_factory):
     return run_from_the_command_line("paper_experiment", out), out
 
 
+@pytest.mark.slow
 def test_the_payload_lifts_off_and_the_team_finishes_by_160_s(experiment):
     outcome, _ = experiment
     tr = outcome.summary["transport"]
@@ -39,29 +138,41 @@ def test_the_payload_lifts_off_and_the_team_finishes_by_160_s(experiment):
     assert tr["cable_tension_min_N"] >= 0.0                            # no cable pushes
 
 
+@pytest.mark.slow
 def test_it_follows_the_path_in_formation(experiment):
     tr = experiment[0].summary["transport"]
     assert max(tr["path_following_error_m"]["rms"]) < 0.5
     assert max(tr["formation_error_m"]["rms"]) < 0.2
 
 
-def test_the_readme_figures_of_section_v(experiment):
-    """The README's table of `stcpf-drake run paper_experiment`, to its printed digits."""
-    outcome, _ = experiment
-    tr = outcome.summary["transport"]
-    assert outcome.summary["broadcasts"] == [59, 73, 33]
-    assert outcome.summary["broadcasts_by_check"]["control_tick"] == [63, 74, 41]
-    assert tr["lift_off_time_s"] == pytest.approx(54.65, abs=0.01)
-    assert max(tr["finish_time_s"]) == pytest.approx(152.25, abs=0.01)
-    np.testing.assert_allclose(tr["path_following_error_m"]["max"], [0.74, 0.76, 0.73],
-                               atol=0.005)
-    np.testing.assert_allclose(tr["path_following_error_m"]["rms"], [0.16, 0.17, 0.16],
-                               atol=0.005)
-    np.testing.assert_allclose(tr["formation_error_m"]["max"], [0.17, 0.19, 0.16], atol=0.005)
-    np.testing.assert_allclose(tr["formation_error_m"]["rms"], [0.04, 0.055, 0.04], atol=0.005)
-    assert tr["cable_tension_max_N"] == pytest.approx(23.7, abs=0.05)
+@pytest.mark.slow
+def test_the_printed_figures_of_section_v(experiment):
+    """docs/paper.md's table of `stcpf-drake run paper_experiment`: the coordination's
+    figures exact, the flight's within the range their sensitivity needs."""
+    outcome, out = experiment
+    assert_printed("paper_experiment", printed_figures(outcome.summary, out))
 
 
+@pytest.mark.slow
+def test_the_steady_cable_tension_is_the_static_share_of_the_payload(experiment):
+    """In steady flight the N cables hold m g / N each along their slant, on average: the
+    payload hangs under the formation's centre, each cable from |r_i - r_mean| less the
+    attachment's radius, out over its length (the wind on the payload shifts a few
+    per cent of the load from one cable to another)."""
+    outcome, out = experiment
+    scenario = load_scenario("paper_experiment")
+    tr, physics = scenario.transport, np.load(out / "physics.npz")
+    r = np.asarray(tr.formation)
+    reach = np.linalg.norm((r - r.mean(axis=0))[:, :2], axis=1) - tr.payload.attach_radius
+    L = tr.cable.initial_length
+    static = tr.payload.mass * 9.81 / len(r) * L / np.sqrt(L ** 2 - reach ** 2)
+    steady = physics["t"] >= outcome.summary["transport"]["lift_off_time_s"] + STEADY_AFTER_S
+    each = physics["tension"][:, steady].mean(axis=1)
+    assert each.mean() == pytest.approx(static.mean(), rel=0.01)      # the team's share
+    np.testing.assert_allclose(each, static, rtol=0.05)     # the wind shifts it between them
+
+
+@pytest.mark.slow
 def test_broadcasts_are_cut_by_more_than_90_percent(experiment):
     outcome, out = experiment
     rows = outcome.summary["transport"]["table_I"]
@@ -73,6 +184,7 @@ def test_broadcasts_are_cut_by_more_than_90_percent(experiment):
         assert (out / name).exists()
 
 
+@pytest.mark.slow
 def test_table_one_pairs_each_uav_with_the_paper_row_of_its_own_duration(experiment):
     outcome, out = experiment
     rows = outcome.summary["transport"]["table_I"]
@@ -92,28 +204,26 @@ def test_the_paper_column_is_left_out_where_the_paper_does_not_apply(name, overr
     assert paper_table_one(load_scenario(name, overrides=overrides)) is None
 
 
+@pytest.mark.slow
 def test_six_uavs_lift_a_payload_sized_to_the_team(tmp_path):
-    """The README's figures of `stcpf-drake run transport_six` (140 s)."""
+    """docs/paper.md's figures of `stcpf-drake run transport_six` (140 s): its broadcasts
+    exact up to 60 s, and after that within the range their sensitivity needs."""
     assert len(load_scenario("transport_six").transport.formation) == 6
     outcome = run_from_the_command_line("transport_six", tmp_path)
     tr = outcome.summary["transport"]
     assert outcome.summary["status"] == "completed"
-    assert outcome.summary["broadcasts"] == [74, 79, 71, 85, 71, 59]
-    assert tr["lift_off_time_s"] == pytest.approx(11.8, abs=0.01)
-    assert max(tr["finish_time_s"]) == pytest.approx(108.85, abs=0.01)
-    assert max(tr["path_following_error_m"]["max"]) == pytest.approx(0.68, abs=0.005)
-    assert max(tr["formation_error_m"]["max"]) == pytest.approx(0.23, abs=0.005)
+    assert_printed("transport_six", printed_figures(outcome.summary, tmp_path))
     assert tr["cable_tension_min_N"] >= 0.0
-    assert tr["cable_tension_max_N"] == pytest.approx(41.1, abs=0.05)
     assert all(r["paper_row"] is None for r in tr["table_I"])
     assert "paper" not in (tmp_path / "table1.md").read_text()
 
 
+@pytest.mark.slow
 def test_the_six_uav_rings_events_drift_from_the_exact_solution_only_as_it_converges():
     """transport_six's coordination against the exact event-driven solution: equal up to
     round-off at first (5e-12 s over the first 10 s, measured), then the crossings grow
     shallower as the team converges and a few ulps move them further (4e-6 s by 60 s,
-    measured), as the README says."""
+    measured), as docs/paper.md says."""
     from exact_reference import solve, threshold_function
     from stcpf_drake import simulate
     from stcpf_drake.results import coordination_alone
