@@ -285,6 +285,10 @@ def _studies(args) -> int:
 
 
 def _scenarios(args) -> int:
+    if args.reference:
+        from .reference import reference
+        sys.stdout.write(reference())
+        return 0
     for name in bundled_scenarios():
         print(f"{name:24s} {load_scenario(name).description}")
     return 0
@@ -383,8 +387,11 @@ def _parser() -> argparse.ArgumentParser:
     sweep.set_defaults(handler=_sweep)
     commands.add_parser("studies", help="list the bundled studies (for `sweep`)").set_defaults(
         handler=_studies)
-    commands.add_parser("scenarios", help="list the bundled scenarios").set_defaults(
-        handler=_scenarios)
+    scenarios = commands.add_parser("scenarios", help="list the bundled scenarios")
+    scenarios.add_argument("--reference", action="store_true",
+                           help="print instead the reference of every scenario key, as "
+                                "Markdown (docs/scenarios.md)")
+    scenarios.set_defaults(handler=_scenarios)
     plot = commands.add_parser("plot", help="redraw the figures of a results folder from its "
                                             "files")
     plot.add_argument("folder", help="a folder written by `stcpf-drake run`")

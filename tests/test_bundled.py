@@ -1,24 +1,27 @@
 """Every bundled coordination scenario at its full length, from the command line, gives the
-figures the README prints for it (the transport ones: tests/test_paper_experiment.py)."""
+figures docs/paper.md prints for it (the transport ones: tests/test_paper_experiment.py)."""
 import json
+import math
 import re
 import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from stcpf_drake import bundled_scenarios, load_scenario
 
 pytestmark = pytest.mark.slow
 
-README = Path(__file__).resolve().parent.parent / "README.md"
+PAPER = Path(__file__).resolve().parent.parent / "docs" / "paper.md"
 TRANSPORT = {"paper_experiment", "transport_six"}      # run by test_paper_experiment.py
+ROUND_OFF = 1e-9      # far above what 1e-12 of perturbation moves these figures by
 
 
-def readme_table() -> dict[str, list[str]]:
-    """The rows of the README's table under `## What it reproduces`, by scenario name."""
-    text = README.read_text().split("## What it reproduces", 1)[1]
+def printed_table() -> dict[str, list[str]]:
+    """The rows of docs/paper.md's table under `## What it reproduces`, by scenario name."""
+    text = PAPER.read_text().split("## What it reproduces", 1)[1]
     rows = {}
     for line in text.splitlines():
         match = re.match(r"\| `(\w+)`[^|]*\|(.*)\|\s*$", line)
@@ -29,16 +32,16 @@ def readme_table() -> dict[str, list[str]]:
     return rows
 
 
-ROWS = readme_table()
+ROWS = printed_table()
 
 
-def test_the_readme_table_names_every_bundled_coordination_scenario():
+def test_the_printed_table_names_every_bundled_coordination_scenario():
     assert set(ROWS) == set(bundled_scenarios()) - TRANSPORT
     assert all(load_scenario(name).transport is not None for name in TRANSPORT)
 
 
 @pytest.mark.parametrize("name", sorted(set(bundled_scenarios()) - TRANSPORT))
-def test_a_bundled_scenario_gives_its_readme_figures_from_the_command_line(name, tmp_path):
+def test_a_bundled_scenario_gives_its_printed_figures_from_the_command_line(name, tmp_path):
     out = tmp_path / name
     done = subprocess.run([sys.executable, "-m", "stcpf_drake.cli", "run", name, "--out",
                            str(out)], capture_output=True, text=True)
@@ -57,6 +60,11 @@ def test_a_bundled_scenario_gives_its_readme_figures_from_the_command_line(name,
     printed = [float(v) for v in re.findall(r"\d+\.\d+", gamma)]
     if "(all three)" in gamma:
         printed *= 3
+    # To the printed digits, and ROUND_OFF beyond: these figures move by less than 1e-10
+    # under perturbations of 1e-12 (`python benchmarks/sensitivity.py`), so one that lies
+    # within round-off of a rounding boundary may print either way on another machine.
     decimals = len(gamma.split(",")[0].split(" ")[0].split(".")[1])
-    assert [round(g, decimals) for g in summary["final_gamma"]] == printed
-    assert f"{summary['max_disagreement']:.2g}" == f"{float(spread):.2g}"
+    np.testing.assert_allclose(summary["final_gamma"], printed,
+                               atol=0.5 * 10.0 ** -decimals + ROUND_OFF, rtol=0)
+    digits = 10.0 ** (math.floor(math.log10(float(spread))) - 1)     # its two printed digits
+    assert abs(summary["max_disagreement"] - float(spread)) <= 0.5 * digits + ROUND_OFF

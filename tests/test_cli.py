@@ -74,9 +74,9 @@ def test_diagrams_of_a_scenario_of_ones_own(tmp_path, capsys):
     assert "bundled" in capsys.readouterr().err
 
 
-def test_the_readme_names_every_bundled_scenario_and_study():
-    readme = (Path(__file__).resolve().parent.parent / "README.md").read_text()
-    bundled = readme[readme.index("Bundled scenarios"):].split("\n\n")[0]
+def test_the_user_guide_names_every_bundled_scenario_and_study():
+    guide = (Path(__file__).resolve().parent.parent / "docs" / "guide.md").read_text()
+    bundled = guide[guide.index("Bundled scenarios"):].split("\n\n")[0]
     for name in bundled_scenarios() + list(bundled_studies()):
         assert f"`{name}`" in bundled, name
 

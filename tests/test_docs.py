@@ -1,12 +1,18 @@
-"""help() on the public names: every scenario dataclass's docstring names its fields."""
+"""help() on the public names: every scenario dataclass's docstring names its fields; the
+scenario reference generated from them is the one committed; the README keeps its set-up
+commands and every link of the docs leads somewhere."""
 import dataclasses
 import inspect
 import pydoc
+import re
+from pathlib import Path
 
 import pytest
 
 import stcpf_drake
 import stcpf_drake.scenario as scenario_module
+from stcpf_drake.cli import main
+from stcpf_drake.reference import reference
 
 DATACLASSES = [c for _, c in inspect.getmembers(scenario_module, inspect.isclass)
                if dataclasses.is_dataclass(c) and c.__module__ == scenario_module.__name__]
@@ -31,3 +37,61 @@ def test_help_on_a_public_name_shows_its_doc_and_arguments(name):
     if inspect.isfunction(obj) or dataclasses.is_dataclass(obj):
         for parameter in inspect.signature(obj).parameters:
             assert parameter in text
+
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def test_the_committed_scenario_reference_is_the_generated_one(capsys):
+    """docs/scenarios.md is what `stcpf-drake scenarios --reference` prints from the
+    dataclasses' docstrings now: regenerate it after changing the schema."""
+    assert main(["scenarios", "--reference"]) == 0
+    generated = capsys.readouterr().out
+    committed = (ROOT / "docs" / "scenarios.md").read_text()
+    assert committed == generated, (
+        "docs/scenarios.md is stale: run `stcpf-drake scenarios --reference > docs/scenarios.md`")
+
+
+def test_the_scenario_reference_has_a_row_for_every_key_of_every_section():
+    text = reference()
+    for cls in DATACLASSES:
+        heading = next((line for line in text.splitlines()
+                        if line.startswith("## ") and line.endswith(f" {cls.__name__}")), None)
+        assert heading is not None, f"no section for {cls.__name__}"
+        section = text.split(heading + "\n", 1)[1].split("\n## ", 1)[0]
+        for field in dataclasses.fields(cls):
+            assert f"| `{field.name}` |" in section, (cls.__name__, field.name)
+            # the docstring's own words about the key, or a pointer to the entry naming it
+    trigger = text.split("TriggerConfig\n", 1)[1].split("\n## ", 1)[0]
+    assert "| `law` | one of as_printed, restarting_clock, seyboth, dynamic | `restarting_clock` |" \
+        in trigger
+    assert "| `tick` | a number | `0.1` | the control tick, s. |" in trigger
+
+
+def test_the_readme_keeps_the_set_up_and_test_commands():
+    """The install-and-run command and the test command that .ci/run runs."""
+    readme = (ROOT / "README.md").read_text()
+    assert "pip install -e '.[dev]' && stcpf-drake run\n" in readme
+    assert "\npython -m pytest -q " in readme
+    assert "python -m pytest -q" in (ROOT / ".ci" / "run").read_text()
+
+
+def test_every_local_link_and_picture_of_the_docs_exists():
+    for page in [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md"))]:
+        text = page.read_text()
+        targets = re.findall(r"\]\(([^)#\s]+)(?:#[^)]*)?\)", text) + re.findall(
+            r'<img src="([^"]+)"', text)
+        for target in targets:
+            if "://" in target:
+                continue
+            path = (page.parent / target).resolve()
+            assert path.exists(), f"{page.name} links to {target}, which does not exist"
+            if path.suffix == ".png":
+                assert path.stat().st_size < 200_000, f"{target} is over 200 kB"
+
+
+def test_the_pictures_are_the_ones_make_images_draws():
+    """Every PNG under docs/images is one that docs/make_images.py writes."""
+    script = (ROOT / "docs" / "make_images.py").read_text()
+    for image in (ROOT / "docs" / "images").glob("*.png"):
+        assert f'"{image.name}"' in script, image.name
