@@ -30,16 +30,16 @@ from pydrake.systems.primitives import Demultiplexer, PassThrough, VectorLogSink
 from .control.flight import FLIGHT_TELEMETRY, add_flight
 from .coordination import (ConsensusLaw, ContinuousBroadcaster, ContinuousMissionClocks,
                            ControlTickBroadcaster,
-                           DynamicTriggeredBroadcaster, ExponentialThreshold, Group,
-                           IdealNetwork, LossyNetwork, MissionClocks, PeriodicTrigger,
-                           SeybothThreshold, ThresholdTrigger, TriggeredBroadcaster,
-                           TriggerSchedule, make_groups)
+                           DynamicTriggeredBroadcaster, Group, IdealNetwork, LossyNetwork,
+                           MissionClocks, PeriodicTrigger, ThresholdTrigger,
+                           TriggeredBroadcaster, TriggerSchedule, make_groups)
 from .coordination.broadcaster import OFFSET
 from .coordination.packet import COUNT, GAMMA_K, PACKET_SIZE, T_K, estimate
 from .coordination.flows import mu_at
+from .coordination.triggers import GroupThreshold
 from .physics import TransportPlant
 from .physics.assembly import add_physics, collect_physics
-from .scenario import Scenario, at_fixed_step, validate
+from .scenario import LAWS, Scenario, at_fixed_step, make_law, validate
 from .telemetry import LogLayout, TelemetryBus
 
 # Teams larger than this run in the `team` layout under `team.layout: auto`. The team
@@ -49,7 +49,8 @@ from .telemetry import LogLayout, TelemetryBus
 # diagram (Fig. 1) it draws.
 AUTO_TEAM_SIZE = 3
 # What the team's log holds of each UAV's coordination, and the widths.
-TELEMETRY = {"gamma": 1, "mu_affine": 2, "started": 1, "packets": PACKET_SIZE, "error": 1}
+TELEMETRY = {"gamma": 1, "mu_affine": 2, "started": 1, "packets": PACKET_SIZE, "error": 1,
+             "threshold": 1}
 
 
 def isolation_window(scenario: Scenario) -> float:
@@ -68,14 +69,13 @@ def layout_of(scenario: Scenario) -> str:
     return layout
 
 
-def make_threshold(scenario: Scenario, degrees):
-    """The threshold law of eq. (5) selected by coordination.trigger, for UAVs of the
-    given degrees l_ii."""
+def make_threshold(scenario: Scenario, degrees, uavs=None) -> GroupThreshold:
+    """The threshold law of eq. (5) selected by coordination.trigger (a built-in one, or
+    the user's, `scenario.make_law`), for UAVs of the given degrees l_ii (and ids)."""
     tr = scenario.coordination.trigger
-    if tr.law == "seyboth":
-        return SeybothThreshold(tr.c0, tr.c1, tr.rate)
-    return ExponentialThreshold(tr.alpha, tr.beta, np.asarray(degrees, dtype=float),
-                                restarting=tr.law == "restarting_clock")
+    law = make_law(tr)
+    return GroupThreshold(law, np.atleast_1d(np.asarray(degrees, dtype=float)), uavs,
+                          name=None if tr.law in LAWS else tr.law)
 
 
 def team_threshold(scenario: Scenario):
@@ -106,7 +106,7 @@ def make_broadcaster(scenario: Scenario, group: Group):
             group, sigma=tr.sigma, theta=tr.theta, delta=tr.delta, beta=tr.beta,
             eta0=tr.eta0, window=isolation, scan=scenario.simulator.max_step_size, dwell=tr.dwell,
             horizon=scenario.duration, silent_from=silent)
-    law = make_threshold(scenario, group.degrees)
+    law = make_threshold(scenario, group.degrees, group.uavs)
     if tr.check == "control_tick":
         return ControlTickBroadcaster(group, law, tr.tick, silent_from=silent)
     ch = c.chattering
@@ -157,8 +157,9 @@ def make_group(scenario: Scenario, group: Group, physics: TransportPlant | None 
         builder.ExportOutput(broadcaster.GetOutputPort("next_broadcast"), "next_broadcast")
     sources = {"gamma": clock.GetOutputPort("gamma"), "started": clock.GetOutputPort("started"),
                "mu_affine": mu, "packets": broadcaster.GetOutputPort("packets")}
-    if broadcaster.HasOutputPort("error"):
-        sources["error"] = broadcaster.GetOutputPort("error")
+    for name in ("error", "threshold"):      # a law that reads the packets logs its own
+        if broadcaster.HasOutputPort(name):
+            sources[name] = broadcaster.GetOutputPort(name)
     if physics is not None:
         sources.update(add_flight(builder, scenario, physics, int(group.uavs[0]),
                                   clock.GetOutputPort("gamma"),
@@ -265,9 +266,15 @@ class Built:
                "gamma_hat": estimate(gamma_k, t_k, count, t)}
         out["error"] = field("error")[:, 0] if self.log_layout.has("error") \
             else np.zeros_like(out["gamma"])
-        if self.threshold is not None:
+        if self.log_layout.has("threshold"):
+            out["threshold"] = field("threshold")[:, 0]
+        elif self.threshold is not None:
             rows = np.arange(self.scenario.n)[:, None]
-            out["threshold"] = np.where(count > 0, self.threshold(t, t_k, rows), np.nan)
+            try:
+                values = self.threshold(t, t_k, rows)
+            except Exception:     # noqa: BLE001 - a law that fails: the run says why
+                values = np.nan
+            out["threshold"] = np.where(count > 0, values, np.nan)
         else:
             out["threshold"] = np.full_like(out["gamma"], np.nan)
         return out

@@ -23,6 +23,7 @@ from .physics.cables import coupling_radius, largest_stable_step
 from .physics.plant import (CORNER_RADIUS, initial_positions, mission_path, payload_attachments,
                             resting_height, rope)
 from .physics.quadrotor import GRAVITY, QuadrotorModel
+from .coordination import triggers
 from .schema import schema_error
 
 PROTOCOLS = ("continuous", "periodic", "self_triggered")
@@ -91,8 +92,12 @@ class TriggerConfig:
     """The triggering law of eq. (5) (`coordination.trigger`).
 
     law: as_printed (alpha / sqrt(l_ii) exp(-beta t / 2), absolute t), restarting_clock
-      (the same with t - t_k, the clock of eq. 14), seyboth (c0 + c1 exp(-rate t)) or
-      dynamic (Yi et al. 2019: sigma, theta, delta, eta0 and beta).
+      (the same with t - t_k, the clock of eq. 14), seyboth (c0 + c1 exp(-rate t)),
+      dynamic (Yi et al. 2019: sigma, theta, delta, eta0 and beta), or a law of your own:
+      the import path "module:Class" of a class following
+      coordination.triggers.ThresholdLaw (from Python, the class itself may be given).
+    params: the keyword arguments of a law of your own's constructor (numbers); the
+      built-in laws take theirs from the keys below.
     alpha, beta: the threshold's alpha > 0 and beta > 0 (beta also of the dynamic law).
     c0, c1, rate: the Seyboth threshold c0 + c1 exp(-rate t), c0, c1 >= 0.
     dwell: a minimum time between two broadcasts of one UAV, s (0 for none).
@@ -103,6 +108,7 @@ class TriggerConfig:
     """
 
     law: str = "restarting_clock"
+    params: dict[str, float] = dataclasses.field(default_factory=dict)
     alpha: float = 0.5
     beta: float = 2.0
     c0: float = 0.0
@@ -676,7 +682,16 @@ def validate(scenario: Scenario) -> Scenario:
         _positive("coordination.period", c.period)
     if c.protocol == "self_triggered":
         tr = c.trigger
-        _check(tr.law in LAWS, "coordination.trigger.law", tr.law, f"allowed: {', '.join(LAWS)}")
+        if tr.law in LAWS:
+            _check(not tr.params, "coordination.trigger.params", tr.params,
+                   f"the built-in law {tr.law} takes no params; its parameters are keys of "
+                   "coordination.trigger (alpha, beta, c0, c1, rate, sigma, ...)")
+        else:
+            law = make_law(tr)
+            _check(tr.check == "witness" or not getattr(law, "uses_packets", False),
+                   "coordination.trigger.check", tr.check,
+                   f"the law {tr.law} reads the packets (uses_packets); it runs on its "
+                   "witness only")
         if tr.law == "dynamic":
             for key in ("sigma", "theta", "eta0", "beta"):
                 _positive(f"coordination.trigger.{key}", getattr(tr, key))
@@ -684,6 +699,8 @@ def validate(scenario: Scenario) -> Scenario:
                    "coordination.trigger.delta", tr.delta, "must lie in [0, 1]")
             _check(tr.check == "witness", "coordination.trigger.check", tr.check,
                    "the dynamic law runs on its witness only")
+        elif tr.law not in LAWS:
+            pass                                 # a law of the user's: checked above
         elif tr.law == "seyboth":
             _non_negative("coordination.trigger.c0", tr.c0)
             _non_negative("coordination.trigger.c1", tr.c1)
@@ -728,6 +745,60 @@ def validate(scenario: Scenario) -> Scenario:
     validate_faults(scenario)
     validate_network(scenario)
     return scenario
+
+
+# Law classes given from Python (not by import path), by the import path they are named by.
+_GIVEN_LAWS: dict[str, type] = {}
+
+
+def make_law(trigger: TriggerConfig, key: str = "coordination.trigger"):
+    """The threshold law of a TriggerConfig (triggers.ThresholdLaw): a built-in one by its
+    name, or the class at its import path "module:Class" (a class given from Python is
+    kept under its path, which `trigger.law` then holds) made with `params`. Raises a
+    ScenarioError naming the key for a path that does not import, a class that does not
+    follow the protocol and params unknown or missing; None for the dynamic law."""
+    law = trigger.law
+    if isinstance(law, type):
+        path = triggers.law_path(law)
+        _GIVEN_LAWS[path] = law
+        trigger.law = law = path
+    _check(isinstance(law, str), f"{key}.law", law, "expected a name or \"module:Class\"")
+    if law == "dynamic":
+        return None
+    if law in triggers.BUILTIN_LAWS:
+        cls, names = triggers.BUILTIN_LAWS[law]
+        return cls(*(getattr(trigger, name) for name in names))
+    allowed = (f"allowed: {', '.join(LAWS)}, or the import path \"module:Class\" of a law of "
+               "your own (see stcpf_drake.coordination.triggers.ThresholdLaw)")
+    _check(":" in law, f"{key}.law", law, allowed)
+    cls = _GIVEN_LAWS.get(law)
+    if cls is None:
+        try:
+            cls = triggers.import_law(law)
+        except ValueError as error:
+            raise ScenarioError(f"{key}.law = {law!r}: {error}; {allowed}") from None
+    problems = triggers.check_law_class(cls)
+    _check(not problems, f"{key}.law", law, "not a threshold law: " + "; ".join(problems)
+           + " (see stcpf_drake.coordination.triggers.ThresholdLaw)")
+    required, optional, anything = triggers.law_parameters(cls)
+    params = dict(trigger.params)
+    for name in params:
+        _check(anything or name in required + optional, f"{key}.params.{name}", params[name],
+               f"not a parameter of {law}; its parameters are: "
+               f"{', '.join(required + optional) or 'none'}")
+    missing = [name for name in required if name not in params]
+    if missing:
+        raise ScenarioError(f"{key}.params.{missing[0]}: missing; {law} needs "
+                            f"{', '.join(required)}" + (f" (and takes {', '.join(optional)})"
+                                                        if optional else ""))
+    try:
+        instance = cls(**params)
+    except Exception as error:     # noqa: BLE001 - a law that refuses its params
+        raise ScenarioError(f"{key}.params = {params!r}: {law}({', '.join(params)}) raised "
+                            f"{type(error).__name__}: {error}") from None
+    _check(callable(getattr(instance, "threshold", None)), f"{key}.law", law,
+           "its instances have no method threshold(t, t_k, view)")
+    return instance
 
 
 def validate_network(scenario: Scenario):

@@ -67,6 +67,10 @@ def describe(schema, choices=None, plural: bool = False) -> str:
     if typing.get_origin(schema) is list:
         (item,) = typing.get_args(schema)
         return ("lists of " if plural else "a list of ") + describe(item, plural=True)
+    if typing.get_origin(schema) is dict:
+        item = typing.get_args(schema)[1]
+        return ("mappings" if plural else "a mapping") + " of names to " + describe(
+            item, plural=True)
     if schema in _NAMES:
         return _NAMES[schema][plural]
     fields = fields_of(schema)
@@ -140,6 +144,15 @@ def schema_error(schema, data, path: str = "", choices=None) -> str | None:
                 allowed = choices(schema, key)
                 if allowed:
                     error = f"{at} = {_shown(value)}: expected {describe(str, allowed)}"
+                return error
+        return None
+    if typing.get_origin(schema) is dict:
+        if not isinstance(data, dict):
+            return f"{where} = {_shown(data)}: expected {describe(schema)}"
+        item = typing.get_args(schema)[1]
+        for key, value in data.items():
+            error = schema_error(item, value, f"{path}.{key}" if path else str(key), choices)
+            if error is not None:
                 return error
         return None
     if typing.get_origin(schema) is list:

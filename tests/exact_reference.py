@@ -33,8 +33,12 @@ def threshold_function(law, alpha=0.5, beta=2.0, c0=0.0, c1=0.5, rate=0.5):
 
 
 def solve(start_times, edges, k, duration, thr, grid=1e-3, dwell=0.0, delay=0.0,
-          period=None):
+          period=None, sees=False):
     """Returns (events, gamma_final): events[i] is the list of (t, gamma) of UAV i+1.
+
+    With `sees`, the threshold also depends on what UAV i sees: thr(t, t_k, l_ii, z) with
+    z = sum_{j in N_i} (gamma-hat_i(t) - gamma-hat_j(t)) from the packets it holds
+    (gamma-hat = 0 before a first packet).
 
     With `delay` > 0 a packet sent at t_k reaches each neighbour at t_k + delay; the
     sender uses its own packet at once. With `period`, every UAV broadcasts every
@@ -96,11 +100,27 @@ def solve(start_times, edges, k, duration, thr, grid=1e-3, dwell=0.0, delay=0.0,
                 if due < best_tau:
                     best_tau, best = due, i
                 continue
+            # z_i(t + tau) = z0 + z1 tau from the packets UAV i holds
+            z0 = deg[i] * (g_k[i] + t - t_k[i]) if sent[i] else 0.0
+            z1 = deg[i] if sent[i] else 0.0
+            for j in neighbours[i]:
+                if (i, j) in view:
+                    g, tk = view[(i, j)]
+                    z0 -= g + t - tk
+                    z1 -= 1.0
+
+            def threshold(tau):
+                if sees:
+                    return thr(t + tau, t_k[i], deg[i], z0 + z1 * tau)
+                return thr(t + tau, t_k[i], deg[i])
             taus = np.arange(0.0, horizon + grid, grid)
             taus[-1] = min(taus[-1], horizon)
             e = err[i] - m[i] * taus - 0.5 * b[i] * taus ** 2
-            g = thr(t + taus, t_k[i], deg[i]) - np.abs(e)
+            g = threshold(taus) - np.abs(e)
             g = np.maximum(g, t_k[i] + dwell - (t + taus))
+            if sees and g[0] <= 0:      # a packet that came made the condition hold at once
+                best_tau, best = 0.0, i
+                break
             hits = np.nonzero((g[1:] <= 0) & (g[:-1] > 0))[0]
             if len(hits) == 0:
                 continue
@@ -108,8 +128,7 @@ def solve(start_times, edges, k, duration, thr, grid=1e-3, dwell=0.0, delay=0.0,
 
             def gap(tau):
                 e_tau = err[i] - m[i] * tau - 0.5 * b[i] * tau ** 2
-                return max(thr(t + tau, t_k[i], deg[i]) - abs(e_tau),
-                           t_k[i] + dwell - (t + tau))
+                return max(threshold(tau) - abs(e_tau), t_k[i] + dwell - (t + tau))
             for _ in range(200):
                 mid = 0.5 * (lo + hi)
                 if gap(mid) > 0:

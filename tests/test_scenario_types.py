@@ -161,6 +161,9 @@ def leaves(schema, prefix=""):
             else:                                          # a list of mappings
                 for sub, value, where, shown, allowed in leaves(item):
                     yield path, f"[{nested(sub, value)}]", f"{path}[0].{where}", shown, allowed
+        elif typing.get_origin(kind) is dict:              # a mapping of names to numbers
+            yield path, "{c0: abc}", f"{path}.c0", "'abc'", NUMBER
+            yield path, "abc", path, "'abc'", ("a mapping of names to numbers",)
         elif kind in (SimulatorConfig, MultibodyPlantConfig) or dataclasses.is_dataclass(kind):
             yield from leaves(kind, path + ".")
         elif kind is bool:

@@ -51,7 +51,8 @@ def tau_inf(run: Run) -> list[float | None]:
     """The Zeno bound of eq. (14) per UAV, with M = sup V over the run once all
     UAVs have started (the regime of Section III); None where the law has none."""
     c = run.scenario.coordination
-    if c.protocol != "self_triggered" or c.trigger.law in ("seyboth", "dynamic"):
+    if c.protocol != "self_triggered" or c.trigger.law not in ("as_printed",
+                                                                "restarting_clock"):
         return [None] * run.n
     start = all_started_index(run)
     if start >= len(run.series["t"]):

@@ -10,9 +10,13 @@ from .group import Group, TeamLinks, make_groups
 from .network import IdealNetwork, LossyNetwork
 from .packet import estimate
 from .schedule import TriggerSchedule
-from .triggers import ExponentialThreshold, SeybothThreshold, zeno_bound, zeno_condition
+from .triggers import (AsPrinted, ExponentialThreshold, GroupThreshold, LawError,
+                       RestartingClock, RowView, Seyboth, SeybothThreshold, ThresholdLaw,
+                       zeno_bound, zeno_condition)
 
 __all__ = [
+    "AsPrinted", "GroupThreshold", "LawError", "RestartingClock", "RowView", "Seyboth",
+    "ThresholdLaw",
     "BroadcastRecord", "ConsensusLaw", "ContinuousBroadcaster", "ContinuousMissionClocks", "ControlTickBroadcaster",
     "DynamicTriggeredBroadcaster", "ExponentialThreshold", "Group", "IdealNetwork",
     "LossyNetwork", "MissedBroadcast", "MissionClocks", "PeriodicTrigger", "SampleAndHold",

@@ -18,7 +18,7 @@ from .flows import (FlowAnchors, error_at, eta_at, mu_integral, q_coefficients,
                     threshold_and_rate)
 from .group import Group
 from .packet import ARRIVAL, COUNT, ENTRY_SIZE, GAMMA_K, PACKET_SIZE, T_K
-from .triggers import march
+from .triggers import LawError, LawRow, RowView, march
 
 ACTIVE_MARGIN = 1e-3     # s: a witness is watched this close to the team's next broadcast
 # A broadcast at an instant known in advance is watched as the witness
@@ -196,8 +196,8 @@ class ForesightTable:
     be missed by a step that ends past it.
     """
 
-    def __init__(self, n: int):
-        self.key = np.full((6, n), np.nan)
+    def __init__(self, n: int, key_rows: int = 6):
+        self.key = np.full((key_rows, n), np.nan)
         self.time = np.full(n, np.inf)
         self.dated = np.full(n, np.nan)
         self.exact = np.ones(n, dtype=bool)
@@ -222,8 +222,11 @@ class ForesightTable:
                 return
             for row in behind:
                 form, t, e, a, b = self.march[row]
-                self.time[row], _ = march(form, self.time[row], t, e, a, b, horizon,
-                                          MARCH_STEPS)
+                if isinstance(form, LawRow):         # a law known by its values
+                    self.time[row], _ = form.march(self.time[row], t, e, a, b, horizon)
+                else:
+                    self.time[row], _ = march(form, self.time[row], t, e, a, b, horizon,
+                                              MARCH_STEPS)
                 self.exact[row] = True   # a touch still creeping after MARCH_STEPS counts
 
 
@@ -254,6 +257,14 @@ class TriggeredBroadcaster(SampleAndHold):
     foresights are exact, so the next event is the earliest foreseen one; after it Drake
     asks every system for its active witnesses again.
 
+    A law of the user's (triggers.ThresholdLaw) known by its values is foreseen by a
+    search that cannot pass a crossing its rate bound allows (`triggers.march_bounded`,
+    else `triggers.scan`), and its crossings are dated by bisection. One that reads the
+    packets (`uses_packets`) takes the extra input `inbox`, is foreseen again whenever a
+    packet comes (its threshold may jump then, and a jump that makes the condition hold
+    at once dates the broadcast at the packet, sent one isolation window later), and
+    gives the output `threshold` (NaN before a UAV's first packet) for the log.
+
     Chattering guard: if UAV i sends more than max_rate * window packets within
     `window` seconds, the run stops with a message naming the UAV, the time and the rate
     (action "stop"), or from then on a dwell of `chatter_dwell` is imposed on that UAV and
@@ -267,6 +278,10 @@ class TriggeredBroadcaster(SampleAndHold):
         super().__init__(group, silent_from=silent_from)
         n = group.n
         self._law = law
+        # a threshold law that reads the packets UAV i holds (its own and its inbox)
+        self._reads_packets = bool(getattr(getattr(law, "threshold", None), "uses_packets",
+                                           False))
+        self._link_row = np.asarray(group.link_row)
         self._isolation = isolation
         self._offset = OFFSET * isolation
         self._starts = np.asarray(group.start_times, dtype=float)
@@ -286,7 +301,8 @@ class TriggeredBroadcaster(SampleAndHold):
         # A foresight is constant along the flow while the packet, the dwell, the radio
         # and the flow's anchor stay as they are, so Drake may cache it on those alone.
         self._foresight = self.DeclareCacheEntry(
-            "foresight", ValueProducer(allocate=lambda: AbstractValue.Make(ForesightTable(n)),
+            "foresight", ValueProducer(allocate=lambda: AbstractValue.Make(ForesightTable(
+                n, 7 if self._reads_packets else 6)),
                                        calc=self._calc_foresight),
             {self.discrete_state_ticket(self._packets), self.discrete_state_ticket(self._guard),
              self.discrete_state_ticket(self._silent), self._anchors.ticket}
@@ -315,6 +331,12 @@ class TriggeredBroadcaster(SampleAndHold):
                 calc=lambda context, value: value.set_value(bool(self._active(context)))),
             {self._foresight.ticket(), self._team_next.ticket()})
         self.DeclareInitializationUnrestrictedUpdateEvent(self._start_at_zero)
+        if self._reads_packets:
+            self.DeclareVectorOutputPort(
+                "threshold", n, lambda context, output: output.SetFromVector(
+                    self._thresholds(context)),
+                prerequisites_of_calc={self.time_ticket(), self.discrete_state_ticket(
+                    self._packets), self._inbox.ticket()})
 
     def _start_at_zero(self, context, state):
         """At initialization, the first packets of the UAVs that have started and sent
@@ -326,8 +348,36 @@ class TriggeredBroadcaster(SampleAndHold):
 
     def _declare_law_inputs(self) -> set:
         """Declares the inputs the law needs besides the UAV's own state, and returns what
-        its foresight depends on beyond the packet, the dwell, the radio and mu_i."""
-        return set()
+        its foresight depends on beyond the packet, the dwell, the radio and mu_i: the
+        inbox, for a law that reads the packets."""
+        if not self._reads_packets:
+            return set()
+        self._inbox = self.DeclareVectorInputPort("inbox", ENTRY_SIZE * len(self._link_row))
+        return {self._inbox.ticket()}
+
+    def _view(self, context, row) -> RowView | None:
+        """What a law that reads the packets sees of row `row` (None for the others): its
+        own packet and its inbox."""
+        if not self._reads_packets:
+            return None
+        inbox = self._inbox.Eval(context).reshape(-1, ENTRY_SIZE)
+        return RowView(int(self._group.uavs[row]), float(self._group.degrees[row]),
+                       self._packet_table(context)[row].copy(),
+                       inbox[self._link_row == row].copy())
+
+    def _thresholds(self, context) -> np.ndarray:
+        """The threshold of every row now, as the law reads it (NaN before a packet)."""
+        t = context.get_time()
+        table = self._packet_table(context)
+        out = np.full(self._n, np.nan)
+        for row in np.flatnonzero(table[:, COUNT] > 0.0).tolist():
+            out[row] = self._law.threshold.form(table[row, T_K], row,
+                                                self._view(context, row))(t)
+        return out
+
+    def _threshold_at(self, context, t, t_k, row) -> float:
+        form = self._law.threshold.form(t_k, row, self._view(context, row))
+        return float(threshold_and_rate(form, t)[0] if isinstance(form, tuple) else form(t))
 
     def _dwells(self, context) -> np.ndarray:
         return context.get_discrete_state(self._guard).value()[:self._n]
@@ -363,25 +413,34 @@ class TriggeredBroadcaster(SampleAndHold):
     # foresight of its next crossing. The dynamic law has its own.
 
     def _gap_row(self, context, row, t, t_k, e) -> float:
-        return self._law.gap_row(row, t, t_k, e)
+        return self._law.gap_row(row, t, t_k, e, view=self._view(context, row))
 
     def _crossing_row(self, context, row, t, t_k, e, a, b) -> float:
-        return self._law.crossing_row(row, t, t_k, e, a, b)
+        """For a law that reads the packets, not before the newest of them took effect
+        (mu_i's date): one that made the condition hold at once dates the broadcast."""
+        when = self._law.crossing_row(row, t, t_k, e, a, b, view=self._view(context, row))
+        if self._reads_packets:
+            when = min(max(when, float(self._since.Eval(context)[row])), t)
+        return when
 
     def _met_at_row(self, context, row, when, t, t_k, e, a, b) -> bool:
-        return self._law.gap_row(row, when, t_k, error_at(when, t, e, a, b)) <= 0.0
+        return self._law.gap_row(row, when, t_k, error_at(when, t, e, a, b),
+                                 view=self._view(context, row)) <= 0.0
 
     def _law_foresee(self, context, row, t, t_k, e, a, b, begin):
-        return self._law.foresee(row, t, t_k, e, a, b, begin, self._horizon)
+        return self._law.foresee(row, t, t_k, e, a, b, begin, self._horizon,
+                                 view=self._view(context, row))
 
     # -- foresight ------------------------------------------------------------------------
 
     def _keys(self, context) -> np.ndarray:
         """What each row's foresight depends on besides the flow: (6, n)."""
         table = self._packet_table(context)
-        return np.vstack([table[:, T_K], table[:, COUNT], self._dwells(context),
-                          context.get_discrete_state(self._silent).value(),
-                          self._mu_rows(context).T])
+        keys = [table[:, T_K], table[:, COUNT], self._dwells(context),
+                context.get_discrete_state(self._silent).value(), *self._mu_rows(context).T]
+        if self._reads_packets:        # a packet in the inbox dates mu_i anew
+            keys.append(self._since.Eval(context))
+        return np.vstack(keys)
 
     def _calc_foresight(self, context, value):
         foresight = value.get_mutable_value()
@@ -436,9 +495,11 @@ class TriggeredBroadcaster(SampleAndHold):
     def _watch_prerequisites(self) -> set:
         return {self.discrete_state_ticket(self._packets), self.discrete_state_ticket(self._guard)}
 
-    def _law_forms(self, t_k, rows):
-        """The law's threshold c0 + A exp(-c (t - o)) as (c0, A, c, o), one form per row."""
-        return [self._law.threshold.form(tk, row) for tk, row in zip(t_k.tolist(), rows.tolist())]
+    def _law_forms(self, context, t_k, rows):
+        """The law's threshold c0 + A exp(-c (t - o)) as (c0, A, c, o), one form per row
+        (a `LawRow` for a law known by its values)."""
+        return [self._law.threshold.form(tk, row, self._view(context, row))
+                for tk, row in zip(t_k.tolist(), rows.tolist())]
 
     def _calc_watch(self, context) -> "Watch":
         foresight = self._foresight.Eval(context)
@@ -446,7 +507,8 @@ class TriggeredBroadcaster(SampleAndHold):
         rows = np.flatnonzero(foresight.exact & (foresight.time <= limit))
         table = self._packet_table(context)
         return Watch(rows, foresight.time[rows], foresight.dated[rows], table[rows, T_K],
-                     self._dwells(context)[rows], self._isolation, self._law_forms,
+                     self._dwells(context)[rows], self._isolation,
+                     lambda t_k, rows: self._law_forms(context, t_k, rows),
                      self._flows(context, rows))
 
     def _flows(self, context, rows):
@@ -499,7 +561,7 @@ class TriggeredBroadcaster(SampleAndHold):
                 f"UAV {self._group.uavs[row]} is chattering: {self._burst + 1} broadcasts within "
                 f"{span:.3g} s up to t = {t:.6f} s ({rate:.0f} per second, above "
                 f"coordination.chattering.max_rate = {self._max_rate:g}); the threshold there "
-                f"is {float(self._law.threshold(t, previous, row)):.3g}. Set "
+                f"is {self._threshold_at(context, t, previous, row):.3g}. Set "
                 "coordination.chattering.action: dwell to go on under a minimum inter-event "
                 "time, or choose a Zeno-free law (restarting_clock).")
         return EventStatus.Succeeded()
@@ -536,14 +598,15 @@ class Watch:
         # min(w_i, foreseen - t): the law's own crossing, found first, decides, and a
         # Simulator step that ends well past it still sees w_i <= 0, whatever e_i does
         # later (a step of a system with no continuous state can be long).
-        self.timers = [moment if entry[0] is not None and self._law_gap(entry, moment) <= 0.0
-                       else math.inf
+        self.timers = [moment if entry[0] is not None and moment < math.inf
+                       and self._law_gap(entry, moment) <= 0.0 else math.inf
                        for entry, moment in zip(self.crossing, time[crossing].tolist())]
 
     @staticmethod
     def _law_gap(entry, t) -> float:
         form, end, t0, e0, a, b = entry
-        return max(threshold_and_rate(form, t)[0] - abs(error_at(t, t0, e0, a, b)), end - t)
+        threshold = threshold_and_rate(form, t)[0] if type(form) is tuple else form(t)
+        return max(threshold - abs(error_at(t, t0, e0, a, b)), end - t)
 
     def gaps(self, t) -> list[float]:
         """w_i at t of every row that is due, timed ones first, then those that cross."""
@@ -554,27 +617,45 @@ class Watch:
 
 
 class ThresholdTrigger:
-    """Eq. (5) and its kin: broadcast when |e_i| reaches `threshold` (triggers.py)."""
+    """Eq. (5) and its kin: broadcast when |e_i| reaches `threshold`, a
+    `triggers.GroupThreshold` (a law of triggers.ThresholdLaw bound to the group's rows).
+    A law with a closed form is marched on it exactly (`triggers.march`); one known by its
+    values (a `triggers.LawRow`) by `march_bounded` or `scan`, and its crossings dated by
+    bisection. `view`: what a law that reads the packets sees of the row (else None)."""
 
     def __init__(self, threshold):
         self.threshold = threshold
 
-    def gap_row(self, row, t, t_k, e) -> float:
-        """threshold - |e_i| of one row at t."""
-        return threshold_and_rate(self.threshold.form(t_k, row), t)[0] - abs(e)
+    def _form(self, t_k, row, view):
+        return self.threshold.form(t_k, row) if view is None else \
+            self.threshold.form(t_k, row, view)
 
-    def crossing_row(self, row, t, t_k, e, a, b) -> float:
-        """The root of w's tangent at t, within [t_k, t] (de_i/dt = -(a + b t))."""
-        thr, rate = threshold_and_rate(self.threshold.form(t_k, row), t)
+    def gap_row(self, row, t, t_k, e, view=None) -> float:
+        """threshold - |e_i| of one row at t."""
+        form = self._form(t_k, row, view)
+        if isinstance(form, LawRow):
+            return form(t) - abs(e)
+        return threshold_and_rate(form, t)[0] - abs(e)
+
+    def crossing_row(self, row, t, t_k, e, a, b, view=None) -> float:
+        """The root of w's tangent at t, within [t_k, t] (de_i/dt = -(a + b t)); for a law
+        known by its values, w's own root by bisection."""
+        form = self._form(t_k, row, view)
+        if isinstance(form, LawRow):
+            return min(max(form.crossing(t, t_k, e, a, b), t_k), t)
+        thr, rate = threshold_and_rate(form, t)
         w = thr - abs(e)
         slope = rate + math.copysign(1.0, e) * (a + b * t)
         return min(max(t - w / slope, t_k), t) if slope < 0.0 else t
 
-    def foresee(self, row, t, t_k, e, a, b, begin, horizon):
+    def foresee(self, row, t, t_k, e, a, b, begin, horizon, view=None):
         """(time, dated, exact, march state) of one row: one step of the march from
         `begin`."""
-        state = (self.threshold.form(t_k, row), float(t), float(e), float(a), float(b))
-        s, crossed = march(state[0], float(begin), *state[1:], horizon, 1)
+        state = (self._form(t_k, row, view), float(t), float(e), float(a), float(b))
+        if isinstance(state[0], LawRow):
+            s, crossed = state[0].march(float(begin), *state[1:], horizon, 1)
+        else:
+            s, crossed = march(state[0], float(begin), *state[1:], horizon, 1)
         return s, np.nan, crossed, state
 
 
@@ -588,13 +669,13 @@ class PeriodicTrigger:
     def threshold(self, t, t_k, rows=slice(None)):
         return np.full(np.shape(t), np.nan)
 
-    def gap_row(self, row, t, t_k, e) -> float:
+    def gap_row(self, row, t, t_k, e, view=None) -> float:
         return t_k + self.period - t
 
-    def crossing_row(self, row, t, t_k, e, a, b) -> float:
+    def crossing_row(self, row, t, t_k, e, a, b, view=None) -> float:
         return t_k + self.period
 
-    def foresee(self, row, t, t_k, e, a, b, begin, horizon):
+    def foresee(self, row, t, t_k, e, a, b, begin, horizon, view=None):
         due = t_k + self.period
         return (due if due <= horizon else math.inf), due, True, None
 
@@ -774,8 +855,17 @@ class ControlTickBroadcaster(SampleAndHold):
         table = self._packet_table(context)
         rows = np.arange(self._n)
         waiting = table[:, COUNT] == 0.0
+        try:
+            threshold = self._threshold(t, table[:, T_K], rows)
+        except Exception as error:     # noqa: BLE001 - any failure of the law is named
+            raise LawError(f"the trigger law {getattr(self._threshold, 'name', '')} raised "
+                           f"{type(error).__name__} at t = {t:.9f} s: {error}") from error
+        if np.isnan(threshold[~waiting]).any():
+            raise LawError(f"the trigger law {getattr(self._threshold, 'name', '')} gave NaN "
+                           f"for UAV {self._group.uavs[np.flatnonzero(np.isnan(threshold) & ~waiting)[0]]} "
+                           f"at t = {t:.9f} s")
         due = np.where(waiting, t >= self._starts - 1e-9, np.abs(self._errors(context))
-                       >= self._threshold(t, table[:, T_K], rows))
+                       >= threshold)
         self._send(context, state, rows[due], t)
 
 

@@ -146,7 +146,7 @@ def build_onboard(scenario: Scenario, uav: int, *, wire: Wire, lcm, link: Link,
     diagram.set_name(f"stcpf_onboard_uav{uav}")
     c = scenario.coordination
     threshold = None if c.protocol != "self_triggered" or c.trigger.law == "dynamic" else \
-        make_threshold(scenario, float(group.degrees[0]))
+        make_threshold(scenario, group.degrees, group.uavs)
     return Built(diagram, scenario, "per_uav", [group], layout, threshold), tape
 
 
