@@ -133,7 +133,7 @@ def make_group(scenario: Scenario, group: Group, physics: TransportPlant | None 
 
     Input `inbox` (the network's entries for the group), `team_next_broadcast` (triggered
     broadcasters) and, with physics, `uav_state` and `body_poses`; outputs `packets`,
-    `next_broadcast`, the telemetry fields and, with physics, `rotor_forces`.
+    `next_broadcast`, `gamma_rate`, the telemetry fields and, with physics, `rotor_forces`.
     """
     builder = DiagramBuilder()
     continuous = scenario.coordination.protocol == "continuous"
@@ -164,10 +164,9 @@ def make_group(scenario: Scenario, group: Group, physics: TransportPlant | None 
         sources.update(add_flight(builder, scenario, physics, int(group.uavs[0]),
                                   clock.GetOutputPort("gamma"),
                                   clock.GetOutputPort("gamma_rate")))
-    elif scenario.transport is not None:       # the team's flights take it from here
-        builder.ExportOutput(clock.GetOutputPort("gamma_rate"), "gamma_rate")
     for name, port in sources.items():
         builder.ExportOutput(port, name)
+    builder.ExportOutput(clock.GetOutputPort("gamma_rate"), "gamma_rate")
     diagram = builder.Build()
     diagram.set_name(group.name)
     return diagram
@@ -192,20 +191,33 @@ def make_flight(scenario: Scenario, physics: TransportPlant, uav: int) -> Diagra
 
 
 @dataclasses.dataclass
-class Built:
-    """A scenario's Diagram and what reading it needs: the layout and its groups (in UAV
-    order), the log's layout and each UAV's threshold law (None where the protocol has
-    none)."""
+class Coordination:
+    """What `add_coordination` added to a DiagramBuilder, and what reading it needs.
 
-    diagram: Diagram
+    gamma, gamma_rate: per UAV (UAV i at index i - 1), the output ports of gamma_i
+    (eq. 2) and d gamma_i/dt, each of size 1: what a UAV's path following takes (its
+    desired path p_i^d(gamma_i), eq. 1, and the set point's speed along it).
+    groups, members: the groups of UAVs and the sub-diagram of each (clocks,
+    broadcaster, consensus); network; schedule (None where no broadcast is foreseen);
+    threshold: each UAV's threshold law (None where the protocol has none).
+
+    The readers take the context of the Diagram the builder became (the root's):
+    `broadcasts`, `final_gamma`, `dwell_imposed`; `hint_port` gives `simulation.advance`
+    the team's next foreseen event.
+    """
+
     scenario: Scenario
     layout: str
     groups: list[Group]
-    log_layout: LogLayout
-    threshold: object
+    members: list[Diagram]
+    network: object
+    schedule: object
+    gamma: list
+    gamma_rate: list
+    threshold: object = None
 
     def member(self, group: Group) -> Diagram:
-        return self.diagram.GetSubsystemByName(group.name)
+        return self.members[self.groups.index(group)]
 
     def system(self, group: Group, name: str):
         return self.member(group).GetSubsystemByName(name)
@@ -213,11 +225,10 @@ class Built:
     def hint_port(self):
         """The output port a run loop can take its step hints from (the team's next
         foreseen event), or None."""
-        if self.diagram.HasSubsystemNamed("schedule"):
-            return self.diagram.GetSubsystemByName("schedule").GetOutputPort("next_event")
-        network = self.diagram.GetSubsystemByName("network")
-        return network.GetOutputPort("next_delivery") if \
-            network.HasOutputPort("next_delivery") else None
+        if self.schedule is not None:
+            return self.schedule.GetOutputPort("next_event")
+        return self.network.GetOutputPort("next_delivery") if self.network is not None \
+            and self.network.HasOutputPort("next_delivery") else None
 
     def broadcasts(self, context) -> list[np.ndarray | None]:
         """Per UAV, the (k, 2) rows (t_k, gamma_i(t_k)) of every broadcast so far; None
@@ -232,6 +243,7 @@ class Built:
         return out
 
     def final_gamma(self, context) -> np.ndarray:
+        """gamma_i of every UAV at the context's time."""
         return np.concatenate([self.member(g).GetOutputPort("gamma").Eval(
             self.member(g).GetMyContextFromRoot(context)) for g in self.groups])
 
@@ -247,6 +259,113 @@ class Built:
                 broadcaster.GetMyContextFromRoot(context))
             out += [None if math.isnan(v) else float(v) for v in since]
         return out
+
+
+def add_coordination(builder: DiagramBuilder, scenario: Scenario, *, prefix: str = "",
+                     physics: TransportPlant | None = None) -> Coordination:
+    """Adds the coordination of a scenario to `builder` (as Drake's
+    `AddMultibodyPlant(config, builder)` adds a plant): each group's clocks (eq. 2),
+    broadcaster (eq. 5) and consensus law (eq. 4) in a sub-diagram of its own, the
+    `network` between them and the `schedule` of the next self-triggered broadcast; in
+    the team layout also `gamma_split` and `gamma_rate_split`, which give each UAV's row.
+    Returns the `Coordination`: per UAV the output ports `gamma` and `gamma_rate`, to wire
+    to vehicles of any kind, and the readers of the broadcasts.
+
+    The coordination takes no input: it needs nothing from the vehicles. Its events are
+    those of `simulate(scenario)` whatever the rest of the Diagram holds (a Diagram with
+    continuous state included: a SymbolicVectorSystem of the package is then built with
+    `continuous_diagram=True`, see `symbolic.symbolic_function`). Drive the Simulator
+    as `simulation.make_simulator` configures it (the scenario's SimulatorConfig and
+    accuracy) and `simulation.advance(simulator, coordination, t)` steps it as `simulate`.
+
+    prefix: put before every system name it adds (`uav1`, `network`, ...), where the
+    Diagram has systems of those names already. physics: the transport's physics, whose
+    per-UAV flight systems go into each UAV's sub-diagram (`build` uses it)."""
+    validate(scenario)
+    layout = layout_of(scenario)
+    groups = make_groups(scenario.graph(), scenario.team.start_times, layout)
+    network = builder.AddNamedSystem(prefix + "network", make_network(scenario, groups))
+    members = []
+    for g in groups:
+        member = make_group(scenario, g, physics if layout == "per_uav" else None)
+        member.set_name(prefix + g.name)
+        members.append(builder.AddSystem(member))
+    for g, member in zip(groups, members):
+        builder.Connect(network.GetOutputPort(f"{g.name}_inbox"), member.GetInputPort("inbox"))
+        builder.Connect(member.GetOutputPort("packets"),
+                        network.GetInputPort(f"{g.name}_packets"))
+    schedule = None
+    if members[0].HasInputPort("team_next_broadcast"):
+        deliveries = network.HasOutputPort("next_delivery")
+        schedule = builder.AddNamedSystem(
+            prefix + "schedule", TriggerSchedule([g.name for g in groups],
+                                                 deliveries=deliveries))
+        for g, member in zip(groups, members):
+            builder.Connect(member.GetOutputPort("next_broadcast"),
+                            schedule.GetInputPort(f"{g.name}_next_broadcast"))
+            builder.Connect(schedule.GetOutputPort("next_broadcast"),
+                            member.GetInputPort("team_next_broadcast"))
+        if deliveries:
+            builder.Connect(network.GetOutputPort("next_delivery"),
+                            schedule.GetInputPort("next_delivery"))
+    ports = {}
+    for name in ("gamma", "gamma_rate"):
+        if layout == "per_uav":
+            ports[name] = [member.GetOutputPort(name) for member in members]
+            continue
+        split = builder.AddNamedSystem(f"{prefix}{name}_split", Demultiplexer(scenario.n, 1))
+        builder.Connect(members[0].GetOutputPort(name), split.get_input_port())
+        ports[name] = [split.get_output_port(i) for i in range(scenario.n)]
+    return Coordination(scenario, layout, groups, members, network, schedule, ports["gamma"],
+                        ports["gamma_rate"], team_threshold(scenario))
+
+
+@dataclasses.dataclass
+class Built:
+    """A scenario's Diagram and what reading it needs: the layout and its groups (in UAV
+    order), the log's layout, each UAV's threshold law (None where the protocol has
+    none) and the `Coordination` that `add_coordination` added (None: the groups are
+    found by name)."""
+
+    diagram: Diagram
+    scenario: Scenario
+    layout: str
+    groups: list[Group]
+    log_layout: LogLayout
+    threshold: object
+    coordination: Coordination | None = None
+
+    def __post_init__(self):
+        if self.coordination is None:              # a Diagram of the groups by name
+            found = lambda name: self.diagram.GetSubsystemByName(name) \
+                if self.diagram.HasSubsystemNamed(name) else None   # noqa: E731
+            self.coordination = Coordination(
+                self.scenario, self.layout, self.groups,
+                [self.diagram.GetSubsystemByName(g.name) for g in self.groups],
+                found("network"), found("schedule"), [], [], self.threshold)
+
+    def member(self, group: Group) -> Diagram:
+        return self.coordination.member(group)
+
+    def system(self, group: Group, name: str):
+        return self.coordination.system(group, name)
+
+    def hint_port(self):
+        """The output port a run loop can take its step hints from (the team's next
+        foreseen event), or None."""
+        return self.coordination.hint_port()
+
+    def broadcasts(self, context) -> list[np.ndarray | None]:
+        """Per UAV, the (k, 2) rows (t_k, gamma_i(t_k)) of every broadcast so far; None
+        under continuous communication."""
+        return self.coordination.broadcasts(context)
+
+    def final_gamma(self, context) -> np.ndarray:
+        return self.coordination.final_gamma(context)
+
+    def dwell_imposed(self, context) -> list[float | None]:
+        """Per UAV, when a chattering dwell was imposed (None: never)."""
+        return self.coordination.dwell_imposed(context)
 
     def _log(self, context):
         return self.diagram.GetSubsystemByName("log").FindLog(context)
@@ -299,37 +418,18 @@ def build(scenario: Scenario, meshcat=None, winch=None) -> Built:
     drives the cables' rest lengths, see physics.assembly.add_physics) with what reading
     it needs."""
     validate(scenario)
-    layout = layout_of(scenario)
-    groups = make_groups(scenario.graph(), scenario.team.start_times, layout)
     builder = DiagramBuilder()
     physics = add_physics(builder, scenario, meshcat, winch) \
         if scenario.transport is not None else None
-    network = builder.AddNamedSystem("network", make_network(scenario, groups))
-    members = [builder.AddSystem(make_group(scenario, g, physics if layout == "per_uav"
-                                            else None)) for g in groups]
+    coordination = add_coordination(builder, scenario, physics=physics)
+    layout, groups, members = coordination.layout, coordination.groups, coordination.members
     # the sub-diagrams holding each UAV's flight systems, in UAV order
     if physics is None:
         fliers = []
     elif layout == "per_uav":
         fliers = members
     else:
-        fliers = add_flights(builder, scenario, physics, members[0])
-    for g, member in zip(groups, members):
-        builder.Connect(network.GetOutputPort(f"{g.name}_inbox"), member.GetInputPort("inbox"))
-        builder.Connect(member.GetOutputPort("packets"),
-                        network.GetInputPort(f"{g.name}_packets"))
-    if members[0].HasInputPort("team_next_broadcast"):
-        deliveries = network.HasOutputPort("next_delivery")
-        schedule = builder.AddNamedSystem(
-            "schedule", TriggerSchedule([g.name for g in groups], deliveries=deliveries))
-        for g, member in zip(groups, members):
-            builder.Connect(member.GetOutputPort("next_broadcast"),
-                            schedule.GetInputPort(f"{g.name}_next_broadcast"))
-            builder.Connect(schedule.GetOutputPort("next_broadcast"),
-                            member.GetInputPort("team_next_broadcast"))
-        if deliveries:
-            builder.Connect(network.GetOutputPort("next_delivery"),
-                            schedule.GetInputPort("next_delivery"))
+        fliers = add_flights(builder, scenario, physics, coordination)
     layout_log = LogLayout()
     fields = dict(TELEMETRY)
     if physics is not None:
@@ -362,24 +462,20 @@ def build(scenario: Scenario, meshcat=None, winch=None) -> Built:
         builder.Connect(mux.get_output_port(), plant.get_applied_spatial_force_input_port())
     diagram = builder.Build()
     diagram.set_name("stcpf_transport" if physics is not None else "stcpf_coordination")
-    return Built(diagram, scenario, layout, groups, layout_log, team_threshold(scenario))
+    return Built(diagram, scenario, layout, groups, layout_log, coordination.threshold,
+                 coordination)
 
 
 def add_flights(builder: DiagramBuilder, scenario: Scenario, physics: TransportPlant,
-                team: Diagram) -> list[Diagram]:
+                coordination: Coordination) -> list[Diagram]:
     """The team layout's flight sub-diagrams `uav1` ... `uavN`, each driven by its row of
-    the team's gamma and gamma_rate."""
-    n = scenario.n
-    splits = {name: builder.AddNamedSystem(f"{name}_split", Demultiplexer(n, 1))
-              for name in ("gamma", "gamma_rate")}
+    the team's gamma and gamma_rate (`Coordination.gamma`, `gamma_rate`)."""
     flights = []
-    for i in range(1, n + 1):
+    for i in range(1, scenario.n + 1):
         flight = builder.AddSystem(make_flight(scenario, physics, i))
-        for name, split in splits.items():
-            builder.Connect(split.get_output_port(i - 1), flight.GetInputPort(name))
+        builder.Connect(coordination.gamma[i - 1], flight.GetInputPort("gamma"))
+        builder.Connect(coordination.gamma_rate[i - 1], flight.GetInputPort("gamma_rate"))
         flights.append(flight)
-    for name, split in splits.items():
-        builder.Connect(team.GetOutputPort(name), split.get_input_port())
     return flights
 
 

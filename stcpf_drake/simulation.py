@@ -26,7 +26,7 @@ import numpy as np
 from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
 from pydrake.systems.framework import EventStatus
 
-from .builder import Built, build, isolation_window
+from .builder import Built, Coordination, build, isolation_window
 from .scenario import Scenario, validate
 
 
@@ -66,8 +66,8 @@ class RunMonitor:
 
     REACHED = "reached the foreseen event"
 
-    def __init__(self, built: Built, progress=None, t_final: float = 0.0, t0: float = 0.0):
-        self._diagram = built.diagram
+    def __init__(self, diagram, progress=None, t_final: float = 0.0, t0: float = 0.0):
+        self._diagram = diagram
         self.stop_at = None
         self._progress, self._t_final = progress, t_final
         self._every = (t_final - t0) / 100.0
@@ -92,10 +92,12 @@ def make_simulator(built: Built) -> Simulator:
     return simulator
 
 
-def advance(simulator: Simulator, built: Built, t_final: float, *, hints: bool = True,
-            progress: Callable[[float, float], None] | None = None):
+def advance(simulator: Simulator, built: "Built | Coordination", t_final: float, *,
+            hints: bool = True, progress: Callable[[float, float], None] | None = None):
     """Advances `simulator` to t_final as `simulate` does and returns the last
-    SimulatorStatus; raises MissedEvent if a foreseen event does not happen.
+    SimulatorStatus; raises MissedEvent if a foreseen event does not happen. `built`:
+    what `build` gave, or the `Coordination` that `add_coordination` added to the
+    Diagram the simulator runs.
 
     With hints, every foreseen event h is approached by a step to h - lead and then
     taken by a step to h + lead (lead = 0.45 isolation window): Drake's isolation of the
@@ -107,7 +109,7 @@ def advance(simulator: Simulator, built: Built, t_final: float, *, hints: bool =
     that end at an event, so the other steps call no Python on its account."""
     context = simulator.get_mutable_context()
     t0 = context.get_time()
-    monitor = RunMonitor(built, progress, t_final, t0)
+    monitor = RunMonitor(simulator.get_system(), progress, t_final, t0)
     always = progress is not None
     if always:
         simulator.set_monitor(monitor)
