@@ -95,7 +95,8 @@ class TriggerConfig:
       (the same with t - t_k, the clock of eq. 14), seyboth (c0 + c1 exp(-rate t)),
       dynamic (Yi et al. 2019: sigma, theta, delta, eta0 and beta), or a law of your own:
       the import path "module:Class" of a class following
-      coordination.triggers.ThresholdLaw (from Python, the class itself may be given).
+      coordination.triggers.ThresholdLaw (from Python, the class itself may be given;
+      one that no import finds, e.g. defined in a notebook, runs in that process only).
     params: the keyword arguments of a law of your own's constructor (numbers); the
       built-in laws take theirs from the keys below.
     alpha, beta: the threshold's alpha > 0 and beta > 0 (beta also of the dynamic law).

@@ -12,7 +12,7 @@ def _protocol(run: Run) -> str:
     c = run.scenario.coordination
     name = _LABELS[c.protocol]
     if c.protocol == "self_triggered":
-        law = c.trigger.law.replace("_", " ")
+        law = c.trigger.law if ":" in c.trigger.law else c.trigger.law.replace("_", " ")
         tick = f", checked every {c.trigger.tick:g} s" if c.trigger.check == "control_tick" else ""
         name = f"{name} ({law}{tick})"
     if run.scenario.network.model != "ideal":
