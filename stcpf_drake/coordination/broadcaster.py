@@ -860,10 +860,10 @@ class ControlTickBroadcaster(SampleAndHold):
         except Exception as error:     # noqa: BLE001 - any failure of the law is named
             raise LawError(f"the trigger law {getattr(self._threshold, 'name', '')} raised "
                            f"{type(error).__name__} at t = {t:.9f} s: {error}") from error
-        if np.isnan(threshold[~waiting]).any():
+        bad = np.flatnonzero(np.isnan(threshold) & ~waiting)
+        if len(bad):
             raise LawError(f"the trigger law {getattr(self._threshold, 'name', '')} gave NaN "
-                           f"for UAV {self._group.uavs[np.flatnonzero(np.isnan(threshold) & ~waiting)[0]]} "
-                           f"at t = {t:.9f} s")
+                           f"for UAV {self._group.uavs[bad[0]]} at t = {t:.9f} s")
         due = np.where(waiting, t >= self._starts - 1e-9, np.abs(self._errors(context))
                        >= threshold)
         self._send(context, state, rows[due], t)
