@@ -180,3 +180,16 @@ def test_a_law_that_fails_during_a_run_fails_it_naming_the_law_and_the_time(law,
     assert run.series["t"][-1] == pytest.approx(run.t_end, abs=1e-6)
     assert sum(len(b) for b in run.broadcasts) > 10
     assert np.all(run.broadcasts[0][:, 0] <= run.t_end)
+
+
+def test_a_user_law_checked_on_the_control_tick():
+    """Eq. (5) evaluated every tick, as the experiment ran it: the user's restarting clock
+    sends what the built-in sends, and one that gives NaN fails the run at that tick."""
+    tick = {"coordination.trigger.check": "control_tick"}
+    builtin = simulate(load_scenario("paper_simulation", overrides={**QUIET, **tick}))
+    user = simulate(with_law("user_laws:RestartingClock", "{alpha: 0.5, beta: 2.0}", **tick))
+    assert user.status == "completed" and max_gap(user.broadcasts, builtin.broadcasts) == 0.0
+    failed = simulate(with_law("user_laws:NaNAfter", "{after: 5.0}", **tick))
+    assert failed.status == "failed"
+    assert "the trigger law user_laws:NaNAfter gave NaN for UAV 1 at t = 5.100000000 s" \
+        in failed.message
