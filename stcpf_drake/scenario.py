@@ -342,8 +342,13 @@ class WindConfig:
 def _default_plant_config() -> MultibodyPlantConfig:
     # A discrete (SAP) plant at 10 ms: the stiff rope and the resting contact cost a
     # continuous, error-controlled plant more, smaller steps (benchmarks/bench_transport.py).
+    # Its output ports are not sampled, so its step is a discrete update: a sampled plant
+    # steps in an unrestricted update, and Drake then applies every unrestricted update
+    # of the step, the coordination's per-step ones included, whose outputs (each UAV's
+    # foresight, consensus and inbox) it would recompute at every plant step.
     return MultibodyPlantConfig(time_step=0.01, contact_model="point",
-                                discrete_contact_approximation="lagged")
+                                discrete_contact_approximation="lagged",
+                                use_sampled_output_ports=False)
 
 
 @dataclasses.dataclass

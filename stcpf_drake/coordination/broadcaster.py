@@ -167,13 +167,13 @@ class SampleAndHold(LeafSystem):
             record = record.appended(row, counts, at, value)
             counts[row] += 1
         state.get_mutable_abstract_state(self._record).set_value(record)
-        anchors = state.get_mutable_discrete_state(self._anchors.index).get_mutable_value()
-        old = self._anchors.get(context)
-        moved = self._moved(context, rows, when, old)
+        anchors = self._anchors.current(context)          # any change pending, committed
+        moved = self._moved(context, rows, when, self._anchors.split(anchors))
         moved[0] = 0.0                                   # e_i(t_k) = 0
         t0, _, _, values = self._anchors.split(anchors)
         t0[rows] = when
         values[:, rows] = moved
+        state.get_mutable_discrete_state(self._anchors.index).SetFromVector(anchors)
         return rows.tolist()
 
 

@@ -15,7 +15,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from pydrake.systems.framework import EventStatus
+from pydrake.common.value import AbstractValue
+from pydrake.systems.framework import EventStatus, ValueProducer
 
 
 def mu_at(mu_affine, t):
@@ -103,18 +104,23 @@ def eta_at(t, t0, eta0, e0, a, b, q, *, beta, delta, sigma):
 
 # -- anchors: where a system's rows were at their last event ------------------------------
 
-_DID_NOTHING = EventStatus.DidNothing()   # what most steps' folds return, made once
+_DID_NOTHING = EventStatus.DidNothing()   # what most steps' commits return, made once
 
 
 class FlowAnchors:
     """A system's rows at their last event, in one discrete state: per row the anchor
     time t0, the key the flow was computed from (mu_i's coefficients [a, b], and mu_i's
     date where the flow depends on more than mu_i), then the values at t0 (`width` of
-    them). A per-step discrete update moves a row's anchor to its mu_i's date whenever its
-    key changed: Drake applies it after the unrestricted updates of the same step (the
-    broadcasts and deliveries that change mu_i), so a flow is never evaluated with a
-    coefficient it was not anchored on, and it does nothing at the steps where no key
-    changed.
+    them).
+
+    A broadcast or a delivery changes mu_i in an unrestricted update of another system,
+    and the change is dated (the consensus law's `mu_since`). Until this system's anchor
+    moves, `get` gives the flow anchored anew at that date: the values there under the
+    old flow, and mu_i's new coefficients (`moved`). A per-step unrestricted update
+    commits that to state at the next step (at the same time, before time moves on), so
+    there is never more than one change pending; at the other steps it does nothing, and
+    Drake then writes no state: the plant's discrete update at every step of a transport
+    recomputes nothing of the coordination.
 
     `moved(context, rows, since, old)` gives the new values of `rows` at their new
     anchors `since` from the old layout `old` (a (3 + width, n) view, see `split`)."""
@@ -127,9 +133,15 @@ class FlowAnchors:
         self.width = len(values0)
         x0 = np.concatenate([np.zeros(n), np.zeros(self._key * n), values0.reshape(-1)])
         self.index = system.DeclareDiscreteState(x0)
-        self.ticket = system.discrete_state_ticket(self.index)
-        system.DeclarePerStepDiscreteUpdateEvent(self._fold)
-        system.DeclareInitializationDiscreteUpdateEvent(self._fold)
+        state = system.discrete_state_ticket(self.index)
+        self._current = system.DeclareCacheEntry(
+            "flow anchors", ValueProducer(
+                allocate=lambda: AbstractValue.Make(np.zeros(len(x0))),
+                calc=lambda context, value: value.set_value(self._calc(context))),
+            {state, mu_port.ticket(), since_port.ticket()})
+        self.ticket = self._current.ticket()
+        system.DeclarePerStepUnrestrictedUpdateEvent(self._commit)
+        system.DeclareInitializationUnrestrictedUpdateEvent(self._commit)
 
     def split(self, x) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """(t0, a, b, values (width, n)) of an anchor vector."""
@@ -138,20 +150,24 @@ class FlowAnchors:
         return x[:n], key[0:2 * n:2], key[1:2 * n:2], x[(1 + k) * n:].reshape(-1, n)
 
     def get(self, context):
-        return self.split(context.get_discrete_state(self.index).value())
+        """(t0, a, b, values) of the flow now, the change of mu_i pending included."""
+        return self.split(self._current.Eval(context))
+
+    def current(self, context) -> np.ndarray:
+        """The anchor vector of the flow now (a copy to write into state)."""
+        return self._current.Eval(context).copy()
 
     def _key_now(self, context) -> np.ndarray:
         mu = self._mu.Eval(context)
         return mu if self._key == 2 else np.concatenate([mu, self._since.Eval(context)])
 
-    def _fold(self, context, discrete_state):
+    def _calc(self, context) -> np.ndarray:
         x = context.get_discrete_state(self.index).value()
         n = self._n
         key = self._key_now(context)
-        held = x[n:(1 + self._key) * n]
-        changed = key != held
+        changed = key != x[n:(1 + self._key) * n]
         if not changed.any():
-            return _DID_NOTHING
+            return x
         rows = np.flatnonzero(changed[0:2 * n:2] | changed[1:2 * n:2]
                               | (changed[2 * n:] if self._key == 3 else False))
         old = self.split(x)
@@ -161,5 +177,15 @@ class FlowAnchors:
         new[rows] = since
         new[n:(1 + self._key) * n] = key
         self.split(new)[3][:, rows] = values
-        discrete_state.get_mutable_vector(self.index).SetFromVector(new)
+        return new
+
+    def _commit(self, context, state):
+        """Writes the pending change into `state`, unless the state already holds mu_i's
+        present key (nothing changed, or a broadcast of this system wrote it anew)."""
+        n, k = self._n, self._key
+        held = state.get_discrete_state().get_vector(self.index).value()[n:(1 + k) * n]
+        current = self._current.Eval(context)
+        if np.array_equal(current[n:(1 + k) * n], held):
+            return _DID_NOTHING
+        state.get_mutable_discrete_state(self.index).SetFromVector(current)
         return EventStatus.Succeeded()

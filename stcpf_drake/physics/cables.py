@@ -18,6 +18,7 @@ from pydrake.systems.framework import (EventStatus, LeafSystem, UnrestrictedUpda
 from .quadrotor import GRAVITY
 
 EXPLODING_SPEED = 200.0
+NOTHING = EventStatus.Severity.kDidNothing
 
 
 def quaternion_to_rotation(q) -> np.ndarray:
@@ -173,7 +174,8 @@ class CableSystem(LeafSystem):
             counts.SetAtIndex(2, context.get_time())
 
     def _check(self, context, x: list, strains: list[float]):
-        """A ReachedTermination naming what, who and when, or Succeeded: the plant's state
+        """A ReachedTermination naming what, who and when, or DidNothing (it writes no
+        state, so a plant step whose updates all did nothing writes none): the plant's state
         finite and below EXPLODING_SPEED, every UAV above min_altitude, every whole cable
         within its breaking strain (`strains`: the largest strain of each cable)."""
         t = context.get_time()
@@ -199,7 +201,7 @@ class CableSystem(LeafSystem):
                             f"past its breaking strain {strain:g}, at t = {t:.3f} s")
                     break
         if what is None:
-            return EventStatus.Succeeded()
+            return EventStatus.DidNothing()
         return EventStatus.ReachedTermination(self, what)
 
 
@@ -230,9 +232,12 @@ class TensionOnlyCables(CableSystem):
         self.DeclareVectorOutputPort("stretch", n, self._calc_stretch)
         self.DeclareVectorOutputPort("chain", 6 * n, self._calc_chain,
                                      prerequisites_of_calc={self._state.ticket()})
-        self.DeclareInitializationUnrestrictedUpdateEvent(self._update_modes)
+        self.DeclareInitializationUnrestrictedUpdateEvent(
+            lambda context, state: self._update_modes(context, state.get_mutable_discrete_state()))
         if period > 0.0:
-            self.DeclarePeriodicUnrestrictedUpdateEvent(period, 0.0, self._update)
+            # A discrete update, as the plant's own step is: both are computed from the
+            # same Context, so the plant steps with this step's modes.
+            self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._update)
         else:
             self.DeclarePerStepUnrestrictedUpdateEvent(self._check_step)
 
@@ -270,21 +275,24 @@ class TensionOnlyCables(CableSystem):
         rows = self._cache.Eval(context)[1]
         output.SetFromVector([v for row in rows for v in row[3][0:3] + row[4][0:3]])
 
-    def _update_modes(self, context, state):
-        """Switches the modes that changed (d > L: taut); the state is left alone when none
-        did, as at almost every plant step."""
+    def _update_modes(self, context, values) -> EventStatus:
+        """Switches the modes that changed (d > L: taut) in the DiscreteValues `values`;
+        they are left alone when none did, as at almost every plant step (DidNothing)."""
         _, rows, L, _, _, taut = self._cache.Eval(context)
         modes = [float(row[0] > length) for row, length in zip(rows, L)]
-        if modes != taut:
-            self._record_modes(context, state.get_mutable_discrete_state(), modes)
+        if modes == taut:
+            return EventStatus.DidNothing()
+        self._record_modes(context, values, modes)
+        return EventStatus.Succeeded()
 
     def _check_step(self, context, state):
         x, rows, L = self._cache.Eval(context)[:3]
         return self._check(context, x, [row[0] / length - 1.0 for row, length in zip(rows, L)])
 
-    def _update(self, context, state):
-        self._update_modes(context, state)
-        return self._check_step(context, state)
+    def _update(self, context, values):
+        switched = self._update_modes(context, values)
+        status = self._check_step(context, values)
+        return switched if status.severity() == NOTHING else status
 
 
 class WitnessedTensionOnlyCables(TensionOnlyCables):
@@ -442,9 +450,9 @@ class BeadCables(CableSystem):
         self.DeclareVectorOutputPort("chain", 3 * (beads + 2) * n, self._calc_chain,
                                      prerequisites_of_calc={self._state.ticket(),
                                                             self.all_state_ticket()})
-        # An unrestricted update, as the plant's own step is (its output ports are sampled):
-        # both are computed from the same Context, so the plant gets this step's pull.
-        self.DeclarePeriodicUnrestrictedUpdateEvent(period, 0.0, self._update)
+        # A discrete update, as the plant's own step is: both are computed from the same
+        # Context, so the plant gets this step's pull.
+        self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._update)
 
     def _split(self, context):
         value = context.get_discrete_state(self._beads).value()
@@ -492,13 +500,13 @@ class BeadCables(CableSystem):
         ends = np.array([[a[0:3], b[0:3]] for a, b in self._ends(x)])
         output.SetFromVector(np.concatenate([ends[:, :1], beads, ends[:, 1:]], axis=1).ravel())
 
-    def _update(self, context, state):
-        values = state.get_mutable_discrete_state()
+    def _update(self, context, values):
         x, _, x1, v1, d, rest, _, _, _ = self._advanced.Eval(context)
         values.get_mutable_vector(self._beads).SetFromVector(
             np.concatenate([x1.ravel(), v1.ravel()]))
         self._record_modes(context, values, (d > rest[:, None]).astype(float).ravel().tolist())
-        return self._check(context, x, (d / rest[:, None] - 1.0).max(axis=1).tolist())
+        status = self._check(context, x, (d / rest[:, None] - 1.0).max(axis=1).tolist())
+        return EventStatus.Succeeded() if status.severity() == NOTHING else status  # beads stepped
 
 
 def coupling_radius(rope: Rope, length: float, beads: int, mass: float, h: float) -> float:
