@@ -42,7 +42,8 @@ class Run:
     t_end: float                     # simulated time reached, s
     wall_time: float                 # s, the Simulator's advance only
     broadcasts: list[np.ndarray]     # per UAV: (k, 2) array of (t_k, gamma(t_k)); None if continuous
-    final_gamma: np.ndarray          # gamma_i at t_end
+    final_gamma: np.ndarray          # gamma_i at t_end (of a run that failed in a system the
+                                     # clocks read: at the last log sample)
     series: dict[str, np.ndarray]    # "t" (T,), and (N, T) arrays, see `Built.series`
     dwell_imposed: list[float | None]  # time a chattering dwell began, per UAV
     statistics: dict[str, int]
@@ -197,6 +198,13 @@ def simulate(scenario: Scenario, *, hints: bool = True,
     else:
         verdict, message = "completed", ""
     integrator = simulator.get_integrator()
+    series = built.series(context)
+    try:
+        final_gamma = built.final_gamma(context)
+    except Exception:     # noqa: BLE001 - the system that failed the run fails again here
+        if error is None:
+            raise
+        final_gamma = series["gamma"][:, -1]     # gamma_i at the last log sample
     return Run(
         scenario=scenario,
         status=verdict,
@@ -204,8 +212,8 @@ def simulate(scenario: Scenario, *, hints: bool = True,
         t_end=context.get_time(),
         wall_time=wall,
         broadcasts=built.broadcasts(context),
-        final_gamma=built.final_gamma(context),
-        series=built.series(context),
+        final_gamma=final_gamma,
+        series=series,
         dwell_imposed=built.dwell_imposed(context),
         physics=built.physics(context),
         statistics={
