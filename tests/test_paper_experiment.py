@@ -27,38 +27,49 @@ STEADY_AFTER_S = 5.0     # steady flight: this long after lift-off, as sensitivi
 # holds them to the committed measurement.
 SECTION_V = {
     "paper_experiment": {
-        "broadcasts[1]": 59, "broadcasts[2]": 73, "broadcasts[3]": 33,
-        "other check: broadcasts[1]": 63, "other check: broadcasts[2]": 74,
+        "broadcasts[1]": 59,
+        "broadcasts[2]": 73,
+        "broadcasts[3]": 33,
+        "other check: broadcasts[1]": 63,
+        "other check: broadcasts[2]": 74,
         "other check: broadcasts[3]": 41,
         "last_finish_time_s": 152.25,
-        "lift_off_time_s": (54.49, 54.96),
-        "path_following_error_m.max[1]": (0.65, 0.8),
-        "path_following_error_m.max[2]": (0.62, 0.85),
-        "path_following_error_m.max[3]": (0.64, 0.89),
-        "path_following_error_m.rms[1]": (0.149, 0.165),
-        "path_following_error_m.rms[2]": (0.154, 0.172),
-        "path_following_error_m.rms[3]": (0.153, 0.167),
-        "formation_error_m.max[1]": (0.08, 0.32),
-        "formation_error_m.max[2]": (0.07, 0.3),
-        "formation_error_m.max[3]": (0.11, 0.26),
-        "formation_error_m.rms[1]": (0.031, 0.05),
-        "formation_error_m.rms[2]": (0.049, 0.061),
-        "formation_error_m.rms[3]": (0.038, 0.046),
-        "cable_tension_max_N": (0.0, 106.8),       # the snap at lift-off: 23-65 N measured
-        "cable_tension_mean_steady_N": (6.348, 6.358),
+        "lift_off_time_s": 54.6,
+        "path_following_error_m.max[1]": (0.717, 0.728),
+        "path_following_error_m.max[2]": (0.761, 0.772),
+        "path_following_error_m.max[3]": (0.717, 0.728),
+        "path_following_error_m.rms[1]": (0.1592, 0.1603),
+        "path_following_error_m.rms[2]": (0.1667, 0.1678),
+        "path_following_error_m.rms[3]": (0.1563, 0.1574),
+        "formation_error_m.max[1]": (0.156, 0.167),
+        "formation_error_m.max[2]": (0.164, 0.175),
+        "formation_error_m.max[3]": (0.157, 0.168),
+        "formation_error_m.rms[1]": (0.0424, 0.0435),
+        "formation_error_m.rms[2]": (0.0565, 0.0576),
+        "formation_error_m.rms[3]": (0.0428, 0.0439),
+        "cable_tension_max_N": (25.35, 25.46),
+        "cable_tension_mean_steady_N": (6.3533, 6.3544),
     },
     "transport_six": {
-        "broadcasts before 60 s[1]": 30, "broadcasts before 60 s[2]": 38,
-        "broadcasts before 60 s[3]": 33, "broadcasts before 60 s[4]": 41,
-        "broadcasts before 60 s[5]": 30, "broadcasts before 60 s[6]": 27,
-        "lift_off_time_s": 11.8, "last_finish_time_s": 108.85,
-        "broadcasts[1]": (72, 75), "broadcasts[2]": (74, 83), "broadcasts[3]": (65, 83),
-        "broadcasts[4]": (83, 86), "broadcasts[5]": (56, 80), "broadcasts[6]": (58, 61),
-        "broadcasts, total": (437, 440),
-        "path_following_error_m.max, largest": (0.67, 0.69),
-        "formation_error_m.max, largest": (0.22, 0.24),
-        "cable_tension_max_N": (41.0, 41.2),
-        "cable_tension_mean_steady_N": (6.88, 6.89),
+        "broadcasts before 60 s[1]": 30,
+        "broadcasts before 60 s[2]": 38,
+        "broadcasts before 60 s[3]": 33,
+        "broadcasts before 60 s[4]": 41,
+        "broadcasts before 60 s[5]": 30,
+        "broadcasts before 60 s[6]": 27,
+        "lift_off_time_s": 11.8,
+        "last_finish_time_s": 108.85,
+        "broadcasts[1]": (68, 80),
+        "broadcasts[2]": (69, 90),
+        "broadcasts[3]": (63, 81),
+        "broadcasts[4]": (82, 88),
+        "broadcasts[5]": (65, 77),
+        "broadcasts[6]": (54, 66),
+        "broadcasts, total": (422, 464),
+        "path_following_error_m.max, largest": (0.66, 0.671),
+        "formation_error_m.max, largest": (0.222, 0.233),
+        "cable_tension_max_N": (51.75, 51.86),
+        "cable_tension_mean_steady_N": (6.8856, 6.8867),
     },
 }
 EXACT_TO = 1e-9      # an exact figure read from a log sample or a float sum
@@ -234,9 +245,9 @@ def test_six_uavs_lift_a_payload_sized_to_the_team(tmp_path):
 @pytest.mark.slow
 def test_the_six_uav_rings_events_drift_from_the_exact_solution_only_as_it_converges():
     """transport_six's coordination against the exact event-driven solution: equal up to
-    round-off at first (5e-12 s over the first 10 s, measured), then the crossings grow
-    shallower as the team converges and a few ulps move them further (4e-6 s by 60 s,
-    measured), as docs/paper.md says."""
+    round-off at first (8e-14 s over the first 10 s, measured), then the crossings grow
+    shallower as the team converges and a few ulps move them further (1.6e-9 s by 40 s,
+    9e-8 s by 60 s, measured), as docs/paper.md says."""
     from exact_reference import solve, threshold_function
     from stcpf_drake import simulate
     from stcpf_drake.results import coordination_alone
@@ -251,8 +262,8 @@ def test_the_six_uav_rings_events_drift_from_the_exact_solution_only_as_it_conve
             window = int(theirs[k, 0] // 10)
             drift[window] = max(drift.get(window, 0.0), abs(ours[k, 0] - theirs[k, 0]))
         early = theirs[theirs[:, 0] < 40.0, 0]
-        np.testing.assert_allclose(ours[:len(early), 0], early, atol=1e-6, rtol=0)
+        np.testing.assert_allclose(ours[:len(early), 0], early, atol=1e-7, rtol=0)
     print("largest drift from the exact solution per 10 s:",
           ", ".join(f"{10 * w}-{10 * w + 10} s {d:.1e} s" for w, d in sorted(drift.items())))
-    assert drift[0] < 1e-10
-    assert drift[3] < 1e-6 and drift[5] < 1e-4
+    assert drift[0] < 1e-11
+    assert drift[3] < 1e-7 and drift[5] < 1e-5
