@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import os
 import shlex
 import signal
 import sys
@@ -540,6 +541,9 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("stcpf-drake: interrupted", file=sys.stderr)
         return EXIT_INTERRUPTED
+    except BrokenPipeError:        # `stcpf-drake scenarios | head`: the reader has all it wanted
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 0
     except Exception as error:     # never a traceback at a user: what failed, and where
         print(f"stcpf-drake {args.command}: failed: {type(error).__name__}: {error}",
               file=sys.stderr)

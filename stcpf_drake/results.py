@@ -127,6 +127,11 @@ def prepare_folder(out_dir: str | Path, *, force: bool = False) -> list[str]:
     if not out.is_dir():
         if out.exists():
             raise FolderError(f"{out} is a file, not a folder; give another --out")
+        try:
+            out.mkdir(parents=True)
+        except OSError as error:
+            raise FolderError(f"{out} cannot be made a folder ({error.strerror}); give "
+                              "another --out") from None
         return []
     present = {p.name for p in out.iterdir() if p.is_file() and _ours(p.name)}
     listed = set(_previous_files(out) or ())

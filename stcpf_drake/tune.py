@@ -752,6 +752,7 @@ def front_text(tune: Tune, result: TuneResult) -> str:
         text += (f"its own parameters ({_describe(own_values(tune))}): "
                  + ", ".join(f"{o} {v:.4g}" for o, v in zip(tune.objectives, values))
                  + (f"; dominated by {len(beaten)} of the {len(result.pareto)} Pareto points "
-                    f"(trials {', '.join(r['number'] for r in beaten)})" if beaten else
+                    f"(trial{'s' if len(beaten) > 1 else ''} "
+                    f"{', '.join(r['number'] for r in beaten)})" if beaten else
                     "; no Pareto point dominates it") + "\n")
     return text
