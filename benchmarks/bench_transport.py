@@ -7,9 +7,8 @@ of every repeat interleaved so that a shared machine's noise falls on all alike)
   no Python system, its rotors driven by a C++ hover law (constant thrust m g / 4);
 - the physics and control side alone: the plant with the cables, the drag, the path
   followers, the velocity trackers, the desired paths and the loggers, each UAV's gamma
-  from a C++ source (t - t_start) instead of the coordination; and the same with gamma from
-  the coordination's mission clocks at a constant rate (the clocks integrated at every
-  plant step, under the scenario's Simulator settings);
+  replayed by a C++ source instead of the coordination; and the same with gamma from the
+  coordination's mission clocks (closed form, mu_i replayed and held at the log period);
 - paper_experiment (160 s) and transport_six (140 s) with massless cables, and
   paper_experiment with 8-bead cables: each as wall time, real-time factor and ratio to
   the floor; the coordination's share is paper_experiment less the physics and control;
@@ -19,8 +18,8 @@ of every repeat interleaved so that a shared machine's noise falls on all alike)
 - what runs after the flight in `stcpf-drake run`: the second simulation of the
   coordination (the other trigger check) and the figures;
 - event-time accuracy: the broadcasts of the full run against the coordination alone
-  (the physics feeds nothing back into gamma), and the integrator steps spent on witness
-  isolation.
+  (the physics feeds nothing back into gamma), and the integrator steps (none: the
+  Diagram has no continuous state).
 
     python benchmarks/bench_transport.py [--repeats 3] [--step-study]
 
@@ -206,7 +205,7 @@ def main():
     run = simulate(paper)
     stats = run.statistics
     results["simulator_steps"] = stats["simulator_steps"]
-    results["isolation_integrator_steps"] = stats["integrator_steps"] - stats["simulator_steps"]
+    results["integrator_steps"] = stats["integrator_steps"]   # 0: no continuous state
     results["broadcasts"] = [len(b) for b in run.broadcasts]
     reference = simulate(coordination_alone(paper))
     results["isolation_window_s"] = isolation_window(paper)
@@ -244,14 +243,14 @@ def main():
               "floor (per simulated second)")
     print(f"coordination's share of paper_experiment: {results['coordination_share_s']:.2f} s "
           "(paper_experiment less the physics and control side), of which "
-          f"{results['coordination_share_clocks_s']:.2f} s integrating the clocks at every "
+          f"{results['coordination_share_clocks_s']:.2f} s the mission clocks' Python at every "
           "plant step (the physics and control with the mission clocks)")
     after = results["after_the_flight_s"]
     print(f"after the flight: the coordination again with the other trigger check "
           f"{after['coordination_with_the_other_check']:.2f} s; files and figures "
           f"{after['files_and_figures']:.2f} s")
-    print(f"witness isolation: {results['isolation_integrator_steps']} extra integrator steps "
-          f"over {results['simulator_steps']} Simulator steps; broadcasts "
+    print(f"{results['simulator_steps']} Simulator steps, {results['integrator_steps']} "
+          "integrator steps (the Diagram has no continuous state); broadcasts "
           f"{results['broadcasts']} within "
           f"{results['event_time_difference_to_coordination_alone_s']:.1e} s of the "
           f"coordination alone (isolation window {results['isolation_window_s']:.0e} s)")
