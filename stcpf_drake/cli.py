@@ -13,6 +13,7 @@ import os
 import shlex
 import signal
 import sys
+import threading
 import time
 from pathlib import Path
 
@@ -524,6 +525,12 @@ def main(argv: list[str] | None = None) -> int:
     import matplotlib
     matplotlib.use("Agg")     # the command line draws into files, with or without a display
     argv = sys.argv[1:] if argv is None else list(argv)
+    # Ctrl-C interrupts a run even when the command was started with SIGINT ignored (a
+    # background job of a shell script, a test runner's worker): Python installs its
+    # handler only where SIGINT is not ignored already.
+    if signal.getsignal(signal.SIGINT) is signal.SIG_IGN and \
+            threading.current_thread() is threading.main_thread():
+        signal.signal(signal.SIGINT, signal.default_int_handler)
     args = _parser().parse_args(argv)
     args.command_line = shlex.join(["stcpf-drake"] + argv)
     from .results import FolderError
