@@ -9,9 +9,8 @@ coordination:
   protocol: self_triggered
   k: 0.5
   trigger: {law: restarting_clock, alpha: 0.5, beta: 2.0}
-# RK2 at a fixed step integrates the mission clocks and errors exactly (their rate is
-# affine in t between packets) with two evaluations a plant step, not RK3's three;
-# the plant is discrete, so nothing else is integrated.
+# Nothing is integrated (the Diagram has no continuous state): a fixed-step scheme sets
+# the witnesses' isolation window, 0.01 * accuracy * max_step_size (1e-9 s).
 simulator: {integration_scheme: runge_kutta2}
 output:
   log_period: 0.05
