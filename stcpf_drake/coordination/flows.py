@@ -57,23 +57,30 @@ def threshold_and_rate(form, s) -> tuple[float, float]:
 
 # -- the dynamic law's internal variable -------------------------------------------------
 
+_INVERSE_FACTORIALS = [1.0 / math.factorial(k) for k in range(32)]
+
+
 def _phi(k_max: int, z):
     """phi_1(z) ... phi_k_max(z) of exponential integrators, phi_k(z) = sum_j z^j/(j+k)!,
-    for z <= 0 (arrays): a series where |z| < 1, the recurrence
-    phi_{k+1} = (phi_k - 1/k!) / z from phi_0 = e^z elsewhere (stable there)."""
+    for z <= 0 (arrays). Where |z| < 1: phi_k_max by its series (25 terms reach
+    round-off), then phi_k = z phi_{k+1} + 1/k! downwards; elsewhere the recurrence
+    phi_{k+1} = (phi_k - 1/k!) / z upwards from phi_0 = e^z. Each direction is the
+    stable one there."""
     z = np.asarray(z, dtype=float)
     small = np.abs(z) < 1.0
     zs = np.where(small, z, 0.0)
     zl = np.where(small, -1.0, z)
-    out = []
-    phi = np.exp(zl)
+    up = [np.exp(zl)]
     for k in range(1, k_max + 1):
-        phi = (phi - 1.0 / math.factorial(k - 1)) / zl
-        series = np.zeros_like(zs)
-        for j in range(24, -1, -1):            # Horner, |z| < 1: 25 terms reach round-off
-            series = series * zs + 1.0 / math.factorial(j + k)
-        out.append(np.where(small, series, phi))
-    return out
+        up.append((up[-1] - _INVERSE_FACTORIALS[k - 1]) / zl)
+    down = np.zeros_like(zs)
+    for j in range(24, -1, -1):                 # Horner
+        down = down * zs + _INVERSE_FACTORIALS[j + k_max]
+    series = [down]
+    for k in range(k_max - 1, 0, -1):
+        series.append(zs * series[-1] + _INVERSE_FACTORIALS[k])
+    series.reverse()
+    return [np.where(small, low, high) for low, high in zip(series, up[1:])]
 
 
 def q_coefficients(gap0, slope, row, n):
