@@ -17,7 +17,7 @@ from pydrake.systems.framework import (EventStatus, LeafSystem,
 from .flows import (FlowAnchors, error_at, eta_at, mu_integral, q_coefficients,
                     threshold_and_rate)
 from .group import Group
-from .packet import ARRIVAL, COUNT, ENTRY_SIZE, GAMMA_K, PACKET_SIZE, T_K
+from .packet import COUNT, ENTRY_SIZE, GAMMA_K, PACKET_SIZE, T_K
 from .triggers import LawError, LawRow, RowView, march
 
 ACTIVE_MARGIN = 1e-3     # s: a witness is watched this close to the team's next broadcast
@@ -168,9 +168,10 @@ class SampleAndHold(LeafSystem):
             counts[row] += 1
         state.get_mutable_abstract_state(self._record).set_value(record)
         anchors = self._anchors.current(context)          # any change pending, committed
-        moved = self._moved(context, rows, when, self._anchors.split(anchors))
+        split = self._anchors.split(anchors)              # views into `anchors`
+        moved = self._moved(context, rows, when, split)
         moved[0] = 0.0                                   # e_i(t_k) = 0
-        t0, _, _, values = self._anchors.split(anchors)
+        t0, _, _, values = split
         t0[rows] = when
         values[:, rows] = moved
         state.get_mutable_discrete_state(self._anchors.index).SetFromVector(anchors)
@@ -346,11 +347,15 @@ class TriggeredBroadcaster(SampleAndHold):
         if len(rows):
             self._send(context, state, rows, self._starts[rows])
 
+    def _takes_inbox(self) -> bool:
+        """Whether the law reads the packets UAV i holds (input `inbox`)."""
+        return self._reads_packets
+
     def _declare_law_inputs(self) -> set:
         """Declares the inputs the law needs besides the UAV's own state, and returns what
         its foresight depends on beyond the packet, the dwell, the radio and mu_i: the
         inbox, for a law that reads the packets."""
-        if not self._reads_packets:
+        if not self._takes_inbox():
             return set()
         self._inbox = self.DeclareVectorInputPort("inbox", ENTRY_SIZE * len(self._link_row))
         return {self._inbox.ticket()}
@@ -705,10 +710,8 @@ class DynamicTriggeredBroadcaster(TriggeredBroadcaster):
     def __init__(self, group: Group, *, sigma: float, theta: float, delta: float,
                  beta: float, eta0: float, window: float, scan: float, dwell: float = 0.0,
                  horizon: float = math.inf, silent_from: dict | None = None):
-        self._inbox_size = ENTRY_SIZE * group.n_links
         self._sigma, self._theta, self._delta, self._beta = sigma, theta, delta, beta
         self._eta0 = eta0
-        self._link_row = np.asarray(group.link_row)
         super().__init__(group, None, isolation=window, dwell=dwell, max_rate=math.inf,
                          window=1.0, horizon=horizon, silent_from=silent_from)
         self.DeclareVectorOutputPort(
@@ -725,9 +728,8 @@ class DynamicTriggeredBroadcaster(TriggeredBroadcaster):
         return FlowAnchors(self, n, values0, self._mu, self._since, self._moved,
                            dated_key=True)
 
-    def _declare_law_inputs(self) -> set:
-        self._inbox = self.DeclareVectorInputPort("inbox", self._inbox_size)
-        return {self._inbox.ticket()}
+    def _takes_inbox(self) -> bool:
+        return True                               # q_i is made of the neighbours' packets
 
     def _eta_of(self, t, t0, a, b, values):
         e0, eta0, sent = values[0], values[1], values[2]
@@ -773,14 +775,6 @@ class DynamicTriggeredBroadcaster(TriggeredBroadcaster):
     def _eta(self, context) -> np.ndarray:
         return self._flow_now(context, slice(None))[1]
 
-    def _arrival(self, context) -> np.ndarray:
-        """The arrival of each row's newest inbox packet (-inf: none yet)."""
-        inbox = self._inbox.Eval(context).reshape(-1, ENTRY_SIZE)
-        arrival = np.full(self._n, -np.inf)
-        heard = inbox[:, COUNT] > 0.0
-        np.maximum.at(arrival, self._link_row[heard], inbox[heard, ARRIVAL])
-        return arrival
-
     def _law_gap(self, context, rows) -> np.ndarray:
         e, eta, q, _ = self._flow_now(context, rows)
         return eta + self._theta * (self._sigma * q - e * e)
@@ -789,14 +783,15 @@ class DynamicTriggeredBroadcaster(TriggeredBroadcaster):
         return float(self._law_gap(context, np.array([row]))[0])
 
     def _crossing_row(self, context, row, t, t_k, e, a, b) -> float:
-        """The root of the witness's tangent, not before the arrival of the newest
-        packet: one that made the condition hold at once dates the broadcast."""
+        """The root of the witness's tangent, not before the newest packet took effect
+        (mu_i's date: UAV i's own t_k or an arrival): one that made the condition hold at
+        once dates the broadcast."""
         e, eta, q, sigma_q_rate = (float(v[0]) for v in self._flow_now(context, np.array([row])))
         w = eta + self._theta * (self._sigma * q - e * e)
         slope = -self._beta * eta + self._delta * (self._sigma * q - e * e) \
             + self._theta * (sigma_q_rate + 2.0 * e * (a + b * t))
         root = t - w / slope if slope < 0.0 else t
-        return min(max(root, t_k, self._arrival(context)[row]), t)
+        return min(max(root, t_k, float(self._since.Eval(context)[row])), t)
 
     def _law_foresee(self, context, row, t, t_k, e, a, b, begin):
         return np.inf, np.nan, True, None         # its own crossings are watched, not foreseen
