@@ -27,6 +27,7 @@ A sweep file:
 """
 from __future__ import annotations
 
+import contextlib
 import csv
 import ctypes
 import hashlib
@@ -312,6 +313,17 @@ def run_sweep(path: str | Path, out: str | Path, *, workers: int | None = None,
 
 
 STOP_SIGNALS = {signal.SIGINT, signal.SIGTERM}
+
+
+@contextlib.contextmanager
+def deferred_stops():
+    """Ctrl-C and SIGTERM wait until the block is done (a worker started with its own
+    handlers, a study's storage write whole)."""
+    signal.pthread_sigmask(signal.SIG_BLOCK, STOP_SIGNALS)
+    try:
+        yield
+    finally:
+        signal.pthread_sigmask(signal.SIG_UNBLOCK, STOP_SIGNALS)
 PR_SET_PDEATHSIG = 1          # prctl(2): the signal a process gets when its parent dies
 
 
@@ -349,13 +361,10 @@ class _Workers:
     def _start(self):
         parent, child = self._context.Pipe()
         # No stop signal may reach the worker before it has set its own handlers.
-        signal.pthread_sigmask(signal.SIG_BLOCK, STOP_SIGNALS)
-        try:
+        with deferred_stops():
             process = self._context.Process(target=_worker, daemon=True,
                                             args=(child, os.getpid(), self._job))
             process.start()
-        finally:
-            signal.pthread_sigmask(signal.SIG_UNBLOCK, STOP_SIGNALS)
         child.close()
         return process, parent
 

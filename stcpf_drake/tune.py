@@ -51,7 +51,6 @@ import io
 import json
 import math
 import os
-import signal
 import sys
 import time
 from pathlib import Path
@@ -61,8 +60,8 @@ from pydrake.common.yaml import yaml_load
 
 from .results import FolderError, _atomic_write
 from .scenario import ScenarioError, load_scenario, scenario_path
-from .sweep import (FAILED, STOP_SIGNALS, _rewrite, _run_dask, _run_local, _text,
-                    broadcasts_total, point_row, read_table, run_yaml)
+from .sweep import (FAILED, _rewrite, _run_dask, _run_local, _text, broadcasts_total,
+                    deferred_stops, point_row, read_table, run_yaml)
 from .tables import aligned
 
 TUNE_KEYS = {"description", "base", "overrides", "params", "objectives", "constraints",
@@ -348,16 +347,6 @@ def dominates(a, b) -> bool:
     return all(x <= y for x, y in zip(a, b)) and any(x < y for x, y in zip(a, b))
 
 
-@contextlib.contextmanager
-def _deferred_stops():
-    """Ctrl-C and SIGTERM wait until the block is done (a study's storage write is whole)."""
-    signal.pthread_sigmask(signal.SIG_BLOCK, STOP_SIGNALS)
-    try:
-        yield
-    finally:
-        signal.pthread_sigmask(signal.SIG_UNBLOCK, STOP_SIGNALS)
-
-
 def _run(tune: Tune, tasks, record):
     """Runs (run id, scenario text) tasks as a sweep runs its points, each to its summary
     (a failed row if it raises); `tasks` is drawn from as workers come free."""
@@ -553,7 +542,7 @@ def run_tune(tune: Tune, out: str | Path, stream=None) -> TuneResult:
             if summary["status"] != FAILED and lacking:
                 reason = (f"status {summary['status']}" + (f" ({reason})" if reason else "")
                           + f": no {', '.join(lacking)}")
-            with _deferred_stops():
+            with deferred_stops():
                 trial.set_user_attr("status", summary["status"])
                 trial.set_user_attr("reason", reason)
                 if state == TrialState.COMPLETE:
@@ -574,7 +563,7 @@ def run_tune(tune: Tune, out: str | Path, stream=None) -> TuneResult:
 
         def tasks():
             for n in range(todo):
-                with _deferred_stops():
+                with deferred_stops():
                     trial = Trial(study, unfinished[n]._trial_id) if n < len(unfinished) \
                         else study.ask(distributions)
                     values = {p.key: p.suggest(trial) for p in tune.params}
