@@ -23,6 +23,8 @@ import typing
 
 import numpy as np
 
+from .flows import error_at
+
 
 class LawError(RuntimeError):
     """A threshold law that raised, or gave NaN, during a run."""
@@ -345,18 +347,6 @@ class SeybothThreshold(GroupThreshold):
 LANDING = 1e-13   # how far past a crossing a foresight lands, relative to max(1, t)
 SCAN_STEP = 1e-3  # s: a user law's scan step where it gives no bound on its rate
 BOUNDED_STEPS = 10_000_000   # steps of a user law's search before a touch counts as a crossing
-
-
-def threshold_and_rate(form, s) -> tuple[float, float]:
-    """The threshold c0 + A exp(-c (s - o)) of form = (c0, A, c, o) at s, and its rate."""
-    c0, big_a, c, o = form
-    ex = big_a * math.exp(-c * (s - o))
-    return c0 + ex, -c * ex
-
-
-def error_at(s, t, e, a, b):
-    """e_i(s) from e_i(t) = e while mu_i = a + b t: de_i/dt = -mu_i (eq. 13)."""
-    return e - (s - t) * (a + 0.5 * b * (s + t))
 
 
 def march(form, s, t, e, a, b, horizon, steps):
