@@ -73,7 +73,8 @@ def test_trigger_times_match_the_analytic_crossing():
 
 def test_error_keeps_its_precision_when_gamma_is_large():
     """gamma = 1e9: gamma-hat - gamma would carry errors of ulp(1e9) ~ 1e-7; e_i, reset
-    at every broadcast and integrated from there, keeps full relative precision."""
+    anchored anew at every broadcast and evaluated from there, keeps full relative
+    precision."""
     mu = 3e-9
     threshold = ExponentialThreshold(alpha=1.0, beta=1e-3, l_ii=np.array([1.0]), restarting=True)
     simulator, _, broadcaster = clock_and_broadcaster(mu, threshold, gamma0=1e9)
@@ -101,7 +102,7 @@ def test_a_threshold_of_1e_13_is_met_where_foreseen():
 def test_clock_waits_for_its_start_and_starts_exactly():
     """A lone UAV (no neighbours, so mu = 0): gamma holds at 0 until t_start = 1.3, then
     runs at rate 1 from exactly there, and the first packet is (0, 1.3, 1), under a
-    plain AdvanceTo (the start fires within an isolation window; gamma is filled in)."""
+    plain AdvanceTo (the start's kink is in gamma's closed form)."""
     threshold = ExponentialThreshold(alpha=10.0, beta=0.1, l_ii=np.array([1.0]), restarting=True)
     simulator, clock, broadcaster = clock_and_broadcaster(0.0, threshold, start=1.3)
     context = simulator.get_mutable_context()
