@@ -120,7 +120,7 @@ def make_network(scenario: Scenario, groups: list[Group]):
     """The network of scenario.network: ideal, or with delay and loss."""
     net = scenario.network
     if net.model == "ideal":
-        return IdealNetwork(groups)
+        return IdealNetwork(groups, areas=scenario.coordination.protocol != "continuous")
     return LossyNetwork(scenario.graph(), groups, offset=OFFSET * isolation_window(scenario),
                         delay=net.delay, jitter=net.jitter, loss=net.loss, burst=net.burst,
                         seed=net.seed)
@@ -142,12 +142,18 @@ def make_group(scenario: Scenario, group: Group, physics: TransportPlant | None 
     broadcaster = builder.AddNamedSystem("broadcaster", make_broadcaster(scenario, group))
     consensus = builder.AddNamedSystem("consensus", ConsensusLaw(group, scenario.coordination.k))
     mu = consensus.GetOutputPort("mu_affine")
-    for name in ("mu_affine", "mu_since"):
+    for name in ("mu_affine", "mu_since", "mu_area"):
         for system in (clock, broadcaster):
             if system.HasInputPort(name):
                 builder.Connect(consensus.GetOutputPort(name), system.GetInputPort(name))
     builder.Connect(clock.GetOutputPort("gamma"), broadcaster.GetInputPort("gamma"))
     builder.Connect(broadcaster.GetOutputPort("packets"), consensus.GetInputPort("own_packets"))
+    if broadcaster.HasOutputPort("estimate_area"):      # a sample-and-hold broadcaster
+        builder.Connect(broadcaster.GetOutputPort("estimate_area"),
+                        consensus.GetInputPort("own_areas"))
+        builder.ExportOutput(broadcaster.GetOutputPort("estimate_area"), "estimate_area")
+        for name in ("packets", "sampled_area"):
+            builder.Connect(broadcaster.GetOutputPort(name), clock.GetInputPort(name))
     inbox = builder.ExportInput(consensus.GetInputPort("inbox"), "inbox")
     if broadcaster.HasInputPort("inbox"):
         builder.ConnectInput(inbox, broadcaster.GetInputPort("inbox"))
@@ -294,6 +300,9 @@ def add_coordination(builder: DiagramBuilder, scenario: Scenario, *, prefix: str
         builder.Connect(network.GetOutputPort(f"{g.name}_inbox"), member.GetInputPort("inbox"))
         builder.Connect(member.GetOutputPort("packets"),
                         network.GetInputPort(f"{g.name}_packets"))
+        if network.HasInputPort(f"{g.name}_estimate_area"):
+            builder.Connect(member.GetOutputPort("estimate_area"),
+                            network.GetInputPort(f"{g.name}_estimate_area"))
     schedule = None
     if members[0].HasInputPort("team_next_broadcast"):
         deliveries = network.HasOutputPort("next_delivery")

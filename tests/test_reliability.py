@@ -199,13 +199,13 @@ def test_an_error_inside_a_run_is_a_failed_run_with_everything_saved(tmp_path, c
     status `failed` with the message, exit 3, no traceback, and the broadcasts and the log
     up to then saved."""
     from stcpf_drake.coordination import ConsensusLaw
-    calc = ConsensusLaw._calc_mu_affine
+    calc = ConsensusLaw._calc_flow
 
-    def failing(self, context, output):
+    def failing(self, context):
         if context.get_time() > 5.0:
             raise ValueError("a fault injected into the consensus law")
-        calc(self, context, output)
-    monkeypatch.setattr(ConsensusLaw, "_calc_mu_affine", failing)
+        return calc(self, context)
+    monkeypatch.setattr(ConsensusLaw, "_calc_flow", failing)
     run = simulate(load_scenario("paper_simulation"))
     assert run.status == "failed" and "a fault injected into the consensus law" in run.message
     assert 5.0 < run.t_end < 6.0 and run.series["t"][-1] <= run.t_end

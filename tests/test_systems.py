@@ -14,6 +14,8 @@ from stcpf_drake.coordination import (BroadcastRecord, ConsensusLaw, Exponential
                                       IdealNetwork, MissionClocks, ThresholdTrigger,
                                       TriggeredBroadcaster, TriggerSchedule, make_groups)
 from stcpf_drake.coordination.triggers import march
+from stcpf_drake.coordination.flows import mu_area_at
+from stcpf_drake.coordination.packet import AREA, ARRIVAL, ENTRY_SIZE
 from stcpf_drake.graph import CommunicationGraph
 
 WINDOW = 1e-8
@@ -31,15 +33,18 @@ def clock_and_broadcaster(mu, threshold, start=0.0, gamma0=None):
     builder = DiagramBuilder()
     mu_affine = builder.AddSystem(ConstantVectorSource([mu, 0.0]))
     since = builder.AddSystem(ConstantVectorSource([0.0]))
+    area = builder.AddSystem(ConstantVectorSource([0.0]))      # the integral of mu to 0
     clock = builder.AddSystem(MissionClocks(group))
     broadcaster = builder.AddSystem(TriggeredBroadcaster(
         group, ThresholdTrigger(threshold), isolation=WINDOW))
     schedule = builder.AddSystem(TriggerSchedule(["uav1"]))
-    builder.Connect(mu_affine.get_output_port(), clock.GetInputPort("mu_affine"))
-    builder.Connect(mu_affine.get_output_port(), broadcaster.GetInputPort("mu_affine"))
     for system in (clock, broadcaster):
+        builder.Connect(mu_affine.get_output_port(), system.GetInputPort("mu_affine"))
         builder.Connect(since.get_output_port(), system.GetInputPort("mu_since"))
+        builder.Connect(area.get_output_port(), system.GetInputPort("mu_area"))
     builder.Connect(clock.GetOutputPort("gamma"), broadcaster.GetInputPort("gamma"))
+    for name in ("packets", "sampled_area"):
+        builder.Connect(broadcaster.GetOutputPort(name), clock.GetInputPort(name))
     builder.Connect(broadcaster.GetOutputPort("next_broadcast"),
                     schedule.GetInputPort("uav1_next_broadcast"))
     builder.Connect(schedule.GetOutputPort("next_broadcast"),
@@ -48,8 +53,7 @@ def clock_and_broadcaster(mu, threshold, start=0.0, gamma0=None):
     context = simulator.get_mutable_context()
     context.SetAccuracy(1e-6)
     if gamma0 is not None:
-        simulator.Initialize()
-        clock.set_gamma(clock.GetMyMutableContextFromRoot(context), [gamma0])
+        clock.set_initial_gamma(clock.GetMyMutableContextFromRoot(context), [gamma0])
     return simulator, clock, broadcaster
 
 
@@ -126,12 +130,15 @@ def test_ideal_network_delivers_the_neighbours_packets_to_each_group():
         for g in groups:
             network.GetInputPort(f"{g.name}_packets").FixValue(
                 context, np.concatenate([packets[j] for j in g.uavs]))
+            network.GetInputPort(f"{g.name}_estimate_area").FixValue(context, -0.5 * g.uavs)
         inbox = np.concatenate([network.GetOutputPort(f"{g.name}_inbox").Eval(context)
-                                for g in groups]).reshape(-1, 4)
-        # links in CSR order: 2->1, 1->2, 3->2, 2->3; the arrival is the packet's own t_k
+                                for g in groups]).reshape(-1, ENTRY_SIZE)
+        # links in CSR order: 2->1, 1->2, 3->2, 2->3; the arrival is the packet's own t_k,
+        # the area the sender's own
         np.testing.assert_array_equal(inbox[:, :3], [packets[2], packets[1], packets[3],
                                                      packets[2]])
-        np.testing.assert_array_equal(inbox[:, 3], [2.0, 1.0, 3.0, 2.0])
+        np.testing.assert_array_equal(inbox[:, ARRIVAL], [2.0, 1.0, 3.0, 2.0])
+        np.testing.assert_array_equal(inbox[:, AREA], [-1.0, -0.5, -1.5, -1.0])
 
 
 @pytest.mark.parametrize("layout", ["per_uav", "team"])
@@ -150,6 +157,7 @@ def test_consensus_law_is_minus_k_l_gamma_hat(layout):
     net_context = network.CreateDefaultContext()
     for g in groups:
         network.GetInputPort(f"{g.name}_packets").FixValue(net_context, packets[g.uavs - 1].reshape(-1))
+        network.GetInputPort(f"{g.name}_estimate_area").FixValue(net_context, np.zeros(g.n))
     got = []
     for g in groups:
         law = ConsensusLaw(g, k)
@@ -296,3 +304,54 @@ def test_a_bundled_diagram_has_no_continuous_state_but_the_continuous_protocols(
     diagram = build(scenario).diagram
     expected = scenario.n if scenario.coordination.protocol == "continuous" else 0
     assert diagram.num_continuous_states() == expected
+
+
+@pytest.mark.parametrize("layout", ["per_uav", "team"])
+def test_mu_area_is_the_integral_of_mu_over_the_packets_history(layout):
+    """The consensus law's `mu_area` (with `flows.mu_area_at`) against quadrature of eq.
+    (4)'s mu_i = -k sum_j l_ij gamma-hat_j(s) over a random history of packets, each UAV
+    silent until its first: the areas carry the history, whatever packets came when."""
+    from scipy.integrate import quad
+    rng = np.random.default_rng(5)
+    graph = CommunicationGraph.generate(6, "random_geometric", radius=0.9, seed=4)
+    groups = make_groups(graph, np.zeros(6), layout)
+    k, t_end = 0.6, 7.5
+    history = {j: [] for j in range(1, 7)}            # (t_k, gamma_k) of each packet
+    for j in history:
+        times = np.sort(rng.uniform(0.0, 7.0, rng.integers(0, 5)))
+        history[j] = [(t, t - rng.uniform(0, 2)) for t in times]
+
+    def hat(j, s):
+        held = [p for p in history[j] if p[0] <= s]
+        return held[-1][1] + s - held[-1][0] if held else 0.0
+
+    def mu(i, s):
+        return -k * sum(graph.laplacian[i - 1, j - 1] * hat(j, s) for j in history)
+
+    def lead_area(j, t):                                # of gamma-hat_j - s up to t
+        return quad(lambda s: hat(j, s) - s, 0.0, t, points=[p[0] for p in history[j]],
+                    limit=200, epsabs=1e-13)[0]
+
+    packets = np.array([[*(history[j][-1][::-1]), len(history[j])] if history[j] else
+                        [0.0, 0.0, 0.0] for j in history])
+    areas = np.array([lead_area(j, history[j][-1][0]) if history[j] else 0.0 for j in history])
+    network = IdealNetwork(groups)
+    net_context = network.CreateDefaultContext()
+    for g in groups:
+        network.GetInputPort(f"{g.name}_packets").FixValue(net_context,
+                                                           packets[g.uavs - 1].reshape(-1))
+        network.GetInputPort(f"{g.name}_estimate_area").FixValue(net_context, areas[g.uavs - 1])
+    for g in groups:
+        law = ConsensusLaw(g, k)
+        context = law.CreateDefaultContext()
+        law.GetInputPort("own_packets").FixValue(context, packets[g.uavs - 1].reshape(-1))
+        law.GetInputPort("own_areas").FixValue(context, areas[g.uavs - 1])
+        law.GetInputPort("inbox").FixValue(
+            context, network.GetOutputPort(f"{g.name}_inbox").Eval(net_context))
+        ab = law.GetOutputPort("mu_affine").Eval(context).reshape(-1, 2)
+        got = mu_area_at(t_end, law.GetOutputPort("mu_since").Eval(context),
+                         law.GetOutputPort("mu_area").Eval(context), ab[:, 0], ab[:, 1])
+        points = sorted(p[0] for j in history for p in history[j])
+        expected = [quad(lambda s: mu(i, s), 0.0, t_end, points=points, limit=200,
+                         epsabs=1e-13)[0] for i in g.uavs]
+        np.testing.assert_allclose(got, expected, atol=1e-10)

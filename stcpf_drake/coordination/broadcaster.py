@@ -14,10 +14,10 @@ from pydrake.systems.framework import (EventStatus, LeafSystem,
                                        UnrestrictedUpdateEvent, ValueProducer,
                                        WitnessFunctionDirection)
 
-from .flows import (FlowAnchors, error_at, eta_at, mu_integral, q_coefficients,
+from .flows import (FlowAnchors, error_at, eta_at, mu_area_at, mu_integral, q_coefficients,
                     threshold_and_rate)
 from .group import Group
-from .packet import COUNT, ENTRY_SIZE, GAMMA_K, PACKET_SIZE, T_K
+from .packet import COUNT, ENTRY_SIZE, GAMMA_K, PACKET_SIZE, T_K, estimate_area
 from .triggers import LawError, LawRow, RowView, march
 
 ACTIVE_MARGIN = 1e-3     # s: a witness is watched this close to the team's next broadcast
@@ -79,13 +79,18 @@ class BroadcastRecord:
 
 class SampleAndHold(LeafSystem):
     """Holds the last packet of each UAV i of a group and its error e_i (eq. 13):
-    e_i(t_k) = 0 and de_i/dt = -mu_i, e_i = gamma-hat_i - gamma_i. No continuous state:
-    e_i is quadratic in t between two changes of mu_i (`flows.error_at`) from its value
-    at its row's anchor (`flows.FlowAnchors`), and its anchor is reset at every
-    broadcast, so e_i keeps full relative precision however large gamma grows and however
-    small the threshold it meets. Subclasses decide when to broadcast.
+    e_i(t_k) = 0 and de_i/dt = -mu_i, e_i = gamma-hat_i - gamma_i. Subclasses decide
+    when to broadcast.
 
-    Inputs `gamma`, `mu_affine`, `mu_since`; outputs `packets` and `error`. Every
+    No continuous state: e_i(t) = -(the integral of mu_i from t_k to t), from the
+    consensus law's closed form of that integral (`mu_area`, `flows.mu_area_at`) less its
+    value at t_k, sampled at the broadcast. Nothing moves when a neighbour's packet comes,
+    and e_i keeps full relative precision however large gamma grows.
+
+    Inputs `gamma`, `mu_affine`, `mu_since`, `mu_area`; outputs `packets`, `error`,
+    `sampled_area` (the integral of mu_i up to each row's t_k, for the clocks) and
+    `estimate_area` (the area of each row's own estimate up to t_k,
+    `packet.estimate_area`, for the consensus law and the ideal network). Every
     broadcast is also recorded in abstract state (`broadcasts`). `silent_from`: {row:
     time} of injected radio failures, after which that UAV sends nothing.
     """
@@ -97,28 +102,37 @@ class SampleAndHold(LeafSystem):
         self._gamma = self.DeclareVectorInputPort("gamma", n)
         self._mu = self.DeclareVectorInputPort("mu_affine", 2 * n)
         self._since = self.DeclareVectorInputPort("mu_since", n)
-        self._anchors = self._declare_anchors()
+        self._area = self.DeclareVectorInputPort("mu_area", n)
         self._packets = self.DeclareDiscreteState(PACKET_SIZE * n)
+        # [the own estimate's area at t_k | the integral of mu_i up to t_k], per row
+        self._areas = self.DeclareDiscreteState(2 * n)
         self._silent = self.DeclareDiscreteState(n)
         self._record = self.DeclareAbstractState(AbstractValue.Make(BroadcastRecord(n)))
+        self._declare_flow_state()
         self.DeclareStateOutputPort("packets", self._packets)
+        areas = {self.discrete_state_ticket(self._areas)}
+        for name, rows in (("estimate_area", slice(0, n)), ("sampled_area", slice(n, 2 * n))):
+            self.DeclareVectorOutputPort(
+                name, n, lambda context, output, rows=rows: output.SetFromVector(
+                    context.get_discrete_state(self._areas).value()[rows]),
+                prerequisites_of_calc=areas)
         self.DeclareVectorOutputPort(
             "error", n, lambda context, output: output.SetFromVector(self._errors(context)),
-            prerequisites_of_calc={self.time_ticket(), self._anchors.ticket})
+            prerequisites_of_calc={self.time_ticket()} | self._flow_tickets())
         for row, at in (silent_from or {}).items():
             self.DeclarePeriodicUnrestrictedUpdateEvent(
                 math.inf, at, lambda context, state, row=row: state.get_mutable_discrete_state(
                     self._silent).SetAtIndex(row, 1.0))
 
-    def _declare_anchors(self) -> FlowAnchors:
-        """The rows' anchors: e_i there (the dynamic law adds its own)."""
-        return FlowAnchors(self, self._n, np.zeros(self._n), self._mu, self._since,
-                           self._moved)
+    def _declare_flow_state(self):
+        """Declares what a subclass holds per row besides the packet (the dynamic law's
+        eta_i)."""
 
-    def _moved(self, context, rows, since, old):
-        """The anchored values of `rows` at `since` under the flow of `old`."""
-        t0, a, b, values = old
-        return error_at(since, t0[rows], values[0, rows], a[rows], b[rows])[None, :]
+    def _flow_tickets(self) -> set:
+        """What e_i's flow depends on besides time: the packets, their samples, mu_i."""
+        return {self.discrete_state_ticket(self._packets),
+                self.discrete_state_ticket(self._areas), self._mu.ticket(),
+                self._since.ticket(), self._area.ticket()}
 
     def broadcasts(self, context) -> list[np.ndarray]:
         """Per UAV of the group, the (k, 2) rows (t_k, gamma_i(t_k)) of every broadcast so
@@ -130,10 +144,17 @@ class SampleAndHold(LeafSystem):
     def _packet_table(self, context) -> np.ndarray:
         return context.get_discrete_state(self._packets).value().reshape(-1, PACKET_SIZE)
 
+    def _mu_area(self, context, t, rows=slice(None)) -> np.ndarray:
+        """The integral of mu_i from 0 to t of `rows`."""
+        mu = self._mu.Eval(context)
+        return mu_area_at(t, self._since.Eval(context)[rows], self._area.Eval(context)[rows],
+                          mu[0::2][rows], mu[1::2][rows])
+
     def _errors(self, context, rows=slice(None)) -> np.ndarray:
-        """e_i now of `rows` (all by default)."""
-        t0, a, b, values = self._anchors.get(context)
-        return error_at(context.get_time(), t0[rows], values[0, rows], a[rows], b[rows])
+        """e_i now of `rows` (all by default): 0 before the first packet."""
+        sampled = context.get_discrete_state(self._areas).value()[self._n:][rows]
+        sent = self._packet_table(context)[rows, COUNT] > 0.0
+        return np.where(sent, sampled - self._mu_area(context, context.get_time(), rows), 0.0)
 
     def _silenced(self, context) -> np.ndarray:
         return context.get_discrete_state(self._silent).value() > 0.0
@@ -143,39 +164,41 @@ class SampleAndHold(LeafSystem):
 
     def _send(self, context, state, rows, t_k):
         """Sends the packets (gamma_i(t_k), t_k, k + 1) of `rows` (not those whose radio has
-        failed) and moves their anchors there with e_i = 0; returns the rows that sent.
+        failed), with e_i = 0 from t_k on; returns the rows that sent.
 
         t_k may lie before now (the instant the trigger condition was met, inside the
         Simulator's isolation window): the packet is dated there, with gamma_i(t_k) found
-        back from now (mu_i is affine over the window). A UAV's first packet is
-        (0, t_start, 1) (t_1 = t_start, eq. 2)."""
+        back from now (mu_i is affine over the window). A UAV's first packet is dated
+        t_start (t_1 = t_start, eq. 2)."""
         silent = context.get_discrete_state(self._silent).value()
         rows = np.array([int(row) for row in rows if not silent[row]], dtype=int)
         if not len(rows):
             return rows.tolist()
         t = context.get_time()
         mu, gamma = self._mu.Eval(context), self._gamma.Eval(context)
-        table = context.get_discrete_state(self._packets).value()
-        counts = table[COUNT::PACKET_SIZE].copy()
-        packets = state.get_mutable_discrete_state(self._packets).get_mutable_value()
-        record = context.get_abstract_state(self._record).get_value()
+        table = self._packet_table(context)
+        old = table[rows].copy()
         when = np.broadcast_to(t_k, (len(rows),)).astype(float)
-        for row, at in zip(rows.tolist(), when.tolist()):
-            back = mu_integral(mu[2 * row], mu[2 * row + 1], at, t)
-            value = 0.0 if counts[row] == 0.0 else gamma[row] - (t - at) - back
+        values = gamma[rows] - (t - when) - mu_integral(mu[2 * rows], mu[2 * rows + 1], when, t)
+        packets = state.get_mutable_discrete_state(self._packets).get_mutable_value()
+        areas = state.get_mutable_discrete_state(self._areas).get_mutable_value()
+        n = self._n
+        areas[rows] = estimate_area(old[:, GAMMA_K], old[:, T_K], old[:, COUNT],
+                                    np.where(old[:, COUNT] > 0.0, old[:, T_K], 0.0),
+                                    areas[rows], when)
+        areas[n + rows] = self._mu_area(context, when, rows)
+        counts = table[:, COUNT].copy()
+        record = context.get_abstract_state(self._record).get_value()
+        for row, at, value in zip(rows.tolist(), when.tolist(), values.tolist()):
             packets[PACKET_SIZE * row:PACKET_SIZE * (row + 1)] = (value, at, counts[row] + 1)
             record = record.appended(row, counts, at, value)
             counts[row] += 1
         state.get_mutable_abstract_state(self._record).set_value(record)
-        anchors = self._anchors.current(context)          # any change pending, committed
-        split = self._anchors.split(anchors)              # views into `anchors`
-        moved = self._moved(context, rows, when, split)
-        moved[0] = 0.0                                   # e_i(t_k) = 0
-        t0, _, _, values = split
-        t0[rows] = when
-        values[:, rows] = moved
-        state.get_mutable_discrete_state(self._anchors.index).SetFromVector(anchors)
+        self._sent(context, state, rows, when)
         return rows.tolist()
+
+    def _sent(self, context, state, rows, when):
+        """What a subclass holds per row besides the packet, moved to a broadcast at `when`."""
 
 
 class ForesightTable:
@@ -306,7 +329,7 @@ class TriggeredBroadcaster(SampleAndHold):
                 n, 7 if self._reads_packets else 6)),
                                        calc=self._calc_foresight),
             {self.discrete_state_ticket(self._packets), self.discrete_state_ticket(self._guard),
-             self.discrete_state_ticket(self._silent), self._anchors.ticket}
+             self.discrete_state_ticket(self._silent)} | self._flow_tickets()
             | self._declare_law_inputs())
         self.DeclareVectorOutputPort(
             "next_broadcast", 1, lambda context, output: output.SetAtIndex(
@@ -317,7 +340,7 @@ class TriggeredBroadcaster(SampleAndHold):
             "watch", ValueProducer(allocate=lambda: AbstractValue.Make((np.zeros(0, int), 0.0)),
                                    calc=lambda context, value: value.set_value(
                                        self._calc_watch(context))),
-            {self._foresight.ticket(), self._team_next.ticket(), self._anchors.ticket}
+            {self._foresight.ticket(), self._team_next.ticket()} | self._flow_tickets()
             | self._watch_prerequisites())
         self._trigger = self.MakeWitnessFunction(
             "eq. (5) trigger", WitnessFunctionDirection.kPositiveThenNonPositive,
@@ -402,13 +425,13 @@ class TriggeredBroadcaster(SampleAndHold):
         dated = self._foresight.Eval(context).dated
         table = context.get_discrete_state(self._packets).value()
         dwells = self._dwells(context)
-        errors, mu = self._errors(context), self._mu.Eval(context)
+        mu = self._mu.Eval(context)
         out = []
-        for row in rows.tolist():
+        for row, e in zip(rows.tolist(), self._errors(context, rows).tolist()):
             when = dated[row]
             if when != when:                      # NaN: a crossing of the law's witness
                 t_k = table[PACKET_SIZE * row + T_K]
-                when = max(self._crossing_row(context, row, t, t_k, errors[row], mu[2 * row],
+                when = max(self._crossing_row(context, row, t, t_k, e, mu[2 * row],
                                               mu[2 * row + 1]), t_k + dwells[row])
             out.append(min(when, t))
         return np.array(out)
@@ -466,8 +489,8 @@ class TriggeredBroadcaster(SampleAndHold):
         t = context.get_time()
         table = context.get_discrete_state(self._packets).value()
         silent = context.get_discrete_state(self._silent).value()
-        dwells, errors, mu = self._dwells(context), self._errors(context), self._mu.Eval(context)
-        for row in rows.tolist():
+        dwells, mu = self._dwells(context), self._mu.Eval(context)
+        for row, e in zip(rows.tolist(), self._errors(context, rows).tolist()):
             if silent[row]:
                 foresight.set(row, np.inf)
                 continue
@@ -475,7 +498,7 @@ class TriggeredBroadcaster(SampleAndHold):
                 start = self._starts[row]
                 foresight.set(row, max(start, t) + self._offset, dated=start)
                 continue
-            t_k, e = table[PACKET_SIZE * row + T_K], errors[row]
+            t_k = table[PACKET_SIZE * row + T_K]
             a, b = mu[2 * row], mu[2 * row + 1]
             expiry = t_k + dwells[row]
             if expiry > t:
@@ -517,9 +540,10 @@ class TriggeredBroadcaster(SampleAndHold):
                      self._flows(context, rows))
 
     def _flows(self, context, rows):
-        """(t0, e0, a, b) of `rows`: e_i = error_at(t, t0, e0, a, b)."""
-        t0, a, b, values = self._anchors.get(context)
-        return t0[rows], values[0, rows], a[rows], b[rows]
+        """(t0, e0, a, b) of `rows`: e_i = error_at(t, t0, e0, a, b), from now."""
+        mu = self._mu.Eval(context)
+        return (np.full(len(rows), context.get_time()), self._errors(context, rows),
+                mu[0::2][rows], mu[1::2][rows])
 
     def _due(self, context) -> np.ndarray:
         return self._watch.Eval(context).rows
@@ -719,14 +743,28 @@ class DynamicTriggeredBroadcaster(TriggeredBroadcaster):
             prerequisites_of_calc={self.time_ticket(), self._anchors.ticket})
         self.DeclarePeriodicPublishEvent(scan, 0.0, lambda context: None)
 
-    def _declare_anchors(self) -> FlowAnchors:
-        """Per row: e_i, eta_i, whether UAV i has sent (eta_i moves from then on) and
-        q_i's coefficients; a row is anchored anew when mu_i or its date change (q_i
-        changes with the packets that date mu_i)."""
+    def _declare_flow_state(self):
+        """Per row, anchors (`flows.FlowAnchors`) of e_i, eta_i, whether UAV i has sent
+        (eta_i moves from then on) and q_i's coefficients; a row is anchored anew when mu_i
+        or its date change (q_i changes with the packets that date mu_i)."""
         n = self._n
         values0 = np.concatenate([np.zeros(n), np.full(n, float(self._eta0)), np.zeros(4 * n)])
-        return FlowAnchors(self, n, values0, self._mu, self._since, self._moved,
-                           dated_key=True)
+        self._anchors = FlowAnchors(self, n, values0, self._mu, self._since, self._moved,
+                                    dated_key=True)
+
+    def _flow_tickets(self) -> set:
+        return super()._flow_tickets() | {self._anchors.ticket}
+
+    def _sent(self, context, state, rows, when):
+        """The anchors of `rows` moved to their broadcasts, with e_i = 0 there."""
+        anchors = self._anchors.current(context)          # any change pending, committed
+        split = self._anchors.split(anchors)              # views into `anchors`
+        moved = self._moved(context, rows, when, split)
+        moved[0] = 0.0                                   # e_i(t_k) = 0
+        t0, _, _, values = split
+        t0[rows] = when
+        values[:, rows] = moved
+        state.get_mutable_discrete_state(self._anchors.index).SetFromVector(anchors)
 
     def _takes_inbox(self) -> bool:
         return True                               # q_i is made of the neighbours' packets

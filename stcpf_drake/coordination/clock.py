@@ -3,24 +3,27 @@ from __future__ import annotations
 
 import numpy as np
 from pydrake.common.value import AbstractValue
-from pydrake.systems.framework import (BasicVector, LeafSystem, UnrestrictedUpdateEvent,
-                                       ValueProducer, WitnessFunctionDirection)
+from pydrake.systems.framework import (BasicVector, LeafSystem, NumericParameterIndex,
+                                       UnrestrictedUpdateEvent, ValueProducer,
+                                       WitnessFunctionDirection)
 
-from .flows import FlowAnchors, gamma_at, gamma_rate_at, mu_integral
+from .flows import gamma_rate_at, mu_area_at, mu_integral
 from .group import Group
+from .packet import COUNT, GAMMA_K, PACKET_SIZE, T_K
 
 
 class MissionClocks(LeafSystem):
     """gamma_i, eq. (2): d gamma_i/dt = 0 before t_start_i, 1 + mu_i after, for every UAV
-    of a group. Inputs `mu_affine` (mu_i = a_i + b_i t, from the consensus law) and
-    `mu_since` (when each mu_i took its value); outputs `gamma`, `started` and
-    `gamma_rate` (d gamma_i/dt now).
+    of a group. Inputs `mu_affine` (mu_i = a_i + b_i t), `mu_since` and `mu_area` (the
+    integral of mu_i, from the consensus law), `packets` and `sampled_area` (UAV i's last
+    broadcast (gamma_i(t_k), t_k, k) and the integral of mu_i up to t_k, held by its
+    broadcaster); outputs `gamma`, `started` and `gamma_rate` (d gamma_i/dt now).
 
-    No continuous state: between two packets mu_i is affine, so gamma_i is a quadratic
-    in t (`flows.gamma_at`, the start's kink included) from gamma_i at its row's anchor,
-    held in discrete state and moved to mu_i's date whenever mu_i changes
-    (`flows.FlowAnchors`). The clocks integrate eq. (2) exactly, whichever way the
-    Simulator is driven.
+    No continuous state, and no state that moves when a packet comes: gamma_i(t) =
+    gamma_i(t_k) + (t - t_k) + the integral of mu_i from t_k, in closed form from the
+    sample the broadcaster holds (before the first packet, from gamma_i = `initial`
+    (parameter, 0 by default) at t_start). The clocks integrate eq. (2) exactly,
+    whichever way the Simulator is driven.
     """
 
     def __init__(self, group: Group):
@@ -28,9 +31,14 @@ class MissionClocks(LeafSystem):
         self._starts = np.asarray(group.start_times, dtype=float)
         n = group.n
         self._mu = self.DeclareVectorInputPort("mu_affine", 2 * n)
-        since = self.DeclareVectorInputPort("mu_since", n)
-        self._anchors = FlowAnchors(self, n, np.zeros(n), self._mu, since, self._moved)
-        flow = {self.time_ticket(), self._anchors.ticket}
+        self._since = self.DeclareVectorInputPort("mu_since", n)
+        self._area = self.DeclareVectorInputPort("mu_area", n)
+        self._packets = self.DeclareVectorInputPort("packets", PACKET_SIZE * n)
+        self._sampled = self.DeclareVectorInputPort("sampled_area", n)
+        self._initial = self.DeclareNumericParameter(BasicVector(np.zeros(n)))
+        flow = {self.time_ticket(), self.numeric_parameter_ticket(NumericParameterIndex(self._initial))} | {
+            port.ticket() for port in (self._mu, self._since, self._area, self._packets,
+                                       self._sampled)}
         self.DeclareVectorOutputPort("gamma", n, lambda context, output: output.SetFromVector(
             self.gamma(context)), prerequisites_of_calc=flow)
         self.DeclareVectorOutputPort(
@@ -39,28 +47,29 @@ class MissionClocks(LeafSystem):
             prerequisites_of_calc={self.time_ticket()})
         self.DeclareVectorOutputPort(
             "gamma_rate", n, lambda context, output: output.SetFromVector(self._rate(context)),
-            prerequisites_of_calc=flow)
-
-    def _moved(self, context, rows, since, old):
-        t0, a, b, values = old
-        return gamma_at(since, t0[rows], values[0, rows], a[rows], b[rows],
-                        self._starts[rows])[None, :]
+            prerequisites_of_calc={self.time_ticket(), self._mu.ticket()})
 
     def gamma(self, context) -> np.ndarray:
         """gamma_i of every row at the context's time."""
-        t0, a, b, values = self._anchors.get(context)
-        return gamma_at(context.get_time(), t0, values[0], a, b, self._starts)
+        t = context.get_time()
+        mu = self._mu.Eval(context)
+        a, b = mu[0::2], mu[1::2]
+        since, area = self._since.Eval(context), self._area.Eval(context)
+        packets = self._packets.Eval(context)
+        sent = packets[COUNT::PACKET_SIZE] > 0.0
+        t0 = np.where(sent, packets[T_K::PACKET_SIZE], self._starts)
+        g0 = np.where(sent, packets[GAMMA_K::PACKET_SIZE],
+                      context.get_numeric_parameter(self._initial).value())
+        w0 = np.where(sent, self._sampled.Eval(context), mu_area_at(t0, since, area, a, b))
+        return np.where(t > t0, g0 + (t - t0) + (mu_area_at(t, since, area, a, b) - w0), g0)
 
-    def set_gamma(self, context, gamma):
-        """Sets gamma_i of every row at the context's time (a run's initial condition)."""
-        x = context.get_mutable_discrete_state(self._anchors.index).get_mutable_value()
-        t0, _, _, values = self._anchors.split(x)
-        t0[:] = context.get_time()
-        values[0] = gamma
+    def set_initial_gamma(self, context, gamma):
+        """Sets gamma_i before t_start (parameter `initial`; eq. (2) takes 0)."""
+        context.get_mutable_numeric_parameter(self._initial).SetFromVector(gamma)
 
     def _rate(self, context) -> np.ndarray:
-        _, a, b, _ = self._anchors.get(context)
-        return gamma_rate_at(context.get_time(), a, b, self._starts)
+        mu = self._mu.Eval(context)
+        return gamma_rate_at(context.get_time(), mu[0::2], mu[1::2], self._starts)
 
 
 class ContinuousMissionClocks(LeafSystem):

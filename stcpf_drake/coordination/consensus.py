@@ -2,10 +2,11 @@
 from __future__ import annotations
 
 import numpy as np
-from pydrake.systems.framework import LeafSystem
+from pydrake.common.value import AbstractValue
+from pydrake.systems.framework import LeafSystem, ValueProducer
 
 from .group import Group
-from .packet import ARRIVAL, COUNT, ENTRY_SIZE, GAMMA_K, PACKET_SIZE, T_K
+from .packet import ARRIVAL, AREA, COUNT, ENTRY_SIZE, GAMMA_K, PACKET_SIZE, T_K, estimate_area
 
 
 class ConsensusLaw(LeafSystem):
@@ -13,19 +14,20 @@ class ConsensusLaw(LeafSystem):
     unweighted graph: mu_i = -k (l_ii gamma-hat_i - sum_{j in N_i} gamma-hat_j).
 
     The sum includes j = i: UAV i uses the estimate of its own last broadcast
-    (`own_packets`), not its true gamma_i. `inbox` holds, link by link in the team's CSR
-    order, the packet each UAV of the group has from each neighbour.
+    (`own_packets`, with `own_areas`, the area of that estimate, `packet.estimate_area`),
+    not its true gamma_i. `inbox` holds, link by link in the team's CSR order, the entry
+    each UAV of the group has from each neighbour.
 
     gamma-hat_j(t) = gamma_j(t_k) + (t - t_k) grows at rate 1 once UAV j has sent a
-    packet and is 0 before, so between two packets mu_i is affine in t. The output
-    `mu_affine` = [a_1, b_1, a_2, b_2, ...] gives mu_i(t) = a_i + b_i t; it depends on the
-    packets only, so Drake recomputes it when a packet changes, not at every integrator
-    stage. With continuously fresh packets this is eq. (3).
-
-    The output `mu_since` dates each row's mu_i: the latest time stamp among the packets
-    it is made of (the UAV's own t_k, each neighbour's arrival). A packet is applied at
-    the event that sends or delivers it, up to an isolation window after its time stamp;
-    the clocks and errors take mu_i's change from this date, as the exact solution does.
+    packet and is 0 before, so between two packets mu_i is affine in t. Outputs, each
+    changing with the packets only (Drake recomputes them when a packet changes, not at
+    every step):
+    - `mu_affine` = [a_1, b_1, a_2, b_2, ...]: mu_i(t) = a_i + b_i t;
+    - `mu_since`: the latest time stamp among the packets mu_i is made of (the UAV's own
+      t_k, each neighbour's arrival; 0 before any);
+    - `mu_area`: the integral of mu_i from 0 to mu_since, from the entries' areas, so
+      that the integral to any later t is `flows.mu_area_at`, exact.
+    With continuously fresh packets this is eq. (3).
     """
 
     def __init__(self, group: Group, k: float):
@@ -34,31 +36,51 @@ class ConsensusLaw(LeafSystem):
         self._degree = np.asarray(group.degrees, dtype=float)
         self._row = np.asarray(group.link_row)
         self._own = self.DeclareVectorInputPort("own_packets", PACKET_SIZE * group.n)
+        self._own_areas = self.DeclareVectorInputPort("own_areas", group.n)
         self._inbox = self.DeclareVectorInputPort("inbox", ENTRY_SIZE * group.n_links)
+        packets = {self._own.ticket(), self._inbox.ticket()}
+        flow = self.DeclareCacheEntry(
+            "mu flow", ValueProducer(
+                allocate=lambda: AbstractValue.Make(np.zeros((3, group.n))),
+                calc=lambda context, value: value.set_value(self._calc_flow(context))),
+            packets)
+        for name, rows in (("mu_affine", slice(0, 2)), ("mu_since", 2)):
+            self.DeclareVectorOutputPort(
+                name, (2 if name == "mu_affine" else 1) * group.n,
+                lambda context, output, rows=rows: output.SetFromVector(
+                    flow.Eval(context)[rows].T.reshape(-1)),
+                prerequisites_of_calc={flow.ticket()})
+        self._flow = flow
         self.DeclareVectorOutputPort(
-            "mu_affine", 2 * group.n, self._calc_mu_affine,
-            prerequisites_of_calc={self._own.ticket(), self._inbox.ticket()})
-        self.DeclareVectorOutputPort(
-            "mu_since", group.n, self._calc_mu_since,
-            prerequisites_of_calc={self._own.ticket(), self._inbox.ticket()})
+            "mu_area", group.n, lambda context, output: output.SetFromVector(
+                self._calc_area(context)),
+            prerequisites_of_calc={flow.ticket(), self._own_areas.ticket()})
 
-    def _calc_mu_since(self, context, output):
-        own = self._own.Eval(context)
-        inbox = self._inbox.Eval(context)
-        since = np.where(own[COUNT::PACKET_SIZE] > 0.0, own[T_K::PACKET_SIZE], -np.inf)
-        heard = inbox[COUNT::ENTRY_SIZE] > 0.0
-        np.maximum.at(since, self._row[heard], inbox[ARRIVAL::ENTRY_SIZE][heard])
-        output.SetFromVector(since)
-
-    def _calc_mu_affine(self, context, output):
-        own = self._own.Eval(context)
-        inbox = self._inbox.Eval(context)
+    def _calc_flow(self, context) -> np.ndarray:
+        """Rows a_i, b_i and mu_since_i."""
+        own = self._own.Eval(context).reshape(-1, PACKET_SIZE)
+        inbox = self._inbox.Eval(context).reshape(-1, ENTRY_SIZE)
+        sent = own[:, COUNT] > 0.0
+        heard = inbox[:, COUNT] > 0.0
         # gamma-hat_j(t) = sent_j ((gamma_k - t_k) + t): collect intercepts and slopes.
-        sent = own[COUNT::PACKET_SIZE] > 0.0
-        heard = inbox[COUNT::ENTRY_SIZE] > 0.0
-        offsets = (inbox[GAMMA_K::ENTRY_SIZE] - inbox[T_K::ENTRY_SIZE]) * heard
-        mu = np.empty(2 * self._n)
-        mu[0::2] = self._degree * (own[GAMMA_K::PACKET_SIZE] - own[T_K::PACKET_SIZE]) * sent \
-            - np.bincount(self._row, offsets, self._n)
-        mu[1::2] = self._degree * sent - np.bincount(self._row, heard, self._n)
-        output.SetFromVector(-self._k * mu)
+        out = np.empty((3, self._n))
+        out[0] = -self._k * (self._degree * (own[:, GAMMA_K] - own[:, T_K]) * sent
+                             - np.bincount(self._row, (inbox[:, GAMMA_K] - inbox[:, T_K])
+                                           * heard, self._n))
+        out[1] = -self._k * (self._degree * sent - np.bincount(self._row, heard, self._n))
+        out[2] = np.where(sent, own[:, T_K], 0.0)
+        np.maximum.at(out[2], self._row, inbox[:, ARRIVAL])
+        return out
+
+    def _calc_area(self, context) -> np.ndarray:
+        """-k sum_j l_ij (the area of gamma-hat_j - s up to mu_since_i), sum_j l_ij = 0."""
+        own = self._own.Eval(context).reshape(-1, PACKET_SIZE)
+        inbox = self._inbox.Eval(context).reshape(-1, ENTRY_SIZE)
+        since = self._flow.Eval(context)[2]
+        sent = own[:, COUNT] > 0.0
+        mine = estimate_area(own[:, GAMMA_K], own[:, T_K], own[:, COUNT],
+                             np.where(sent, own[:, T_K], 0.0), self._own_areas.Eval(context),
+                             since)
+        theirs = estimate_area(inbox[:, GAMMA_K], inbox[:, T_K], inbox[:, COUNT],
+                               inbox[:, ARRIVAL], inbox[:, AREA], since[self._row])
+        return -self._k * (self._degree * mine - np.bincount(self._row, theirs, self._n))

@@ -31,11 +31,10 @@ def mu_integral(a, b, t_a, t_b):
     return (t_b - t_a) * (a + 0.5 * b * (t_a + t_b))
 
 
-def gamma_at(t, t0, g0, a, b, start):
-    """gamma_i(t), eq. (2), from gamma_i(t0) = g0 with mu_i = a + b t since t0: it holds
-    until t_start, then grows at 1 + mu_i."""
-    s0 = np.maximum(t0, start)
-    return np.where(t > s0, g0 + (t - s0) + mu_integral(a, b, s0, t), g0)
+def mu_area_at(t, since, area, a, b):
+    """The integral of mu_i from 0 to t, from its value `area` at `since` (the consensus
+    law's `mu_area` and `mu_since`) and mu_i = a + b t since then."""
+    return area + mu_integral(a, b, since, t)
 
 
 def gamma_rate_at(t, a, b, start):

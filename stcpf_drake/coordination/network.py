@@ -14,57 +14,69 @@ from pydrake.systems.framework import (EventStatus, LeafSystem, UnrestrictedUpda
                                        WitnessFunctionDirection)
 
 from .group import Group, TeamLinks
-from .packet import COUNT, ENTRY_SIZE, PACKET_SIZE, T_K
+from .packet import (AREA, ARRIVAL, COUNT, ENTRY_SIZE, GAMMA_K, PACKET_SIZE, T_K,
+                     estimate_area)
 
 
 class _Senders:
-    """Where each UAV's packet comes in: the input port of its group and its row there."""
+    """Where each UAV's packet comes in: the input port of its group and its row there;
+    with `areas`, also the area of each UAV's own estimate (`{group}_estimate_area`)."""
 
-    def __init__(self, system: LeafSystem, groups: list[Group]):
+    def __init__(self, system: LeafSystem, groups: list[Group], areas: bool = False):
         self.ports = [system.DeclareVectorInputPort(f"{g.name}_packets", PACKET_SIZE * g.n)
                       for g in groups]
+        self.area_ports = [system.DeclareVectorInputPort(f"{g.name}_estimate_area", g.n)
+                           for g in groups] if areas else []
         self.port_of = np.concatenate([np.full(g.n, k) for k, g in enumerate(groups)])
         self.row_of = np.concatenate([np.arange(g.n) for g in groups])
 
     def tickets(self, uavs) -> set:
-        return {self.ports[k].ticket() for k in set(self.port_of[np.asarray(uavs) - 1])}
+        groups = set(self.port_of[np.asarray(uavs) - 1])
+        return {ports[k].ticket() for k in groups
+                for ports in (self.ports, self.area_ports) if ports}
 
     def packets(self, context, uavs=None) -> np.ndarray:
         """(len(uavs), 3) packets of the given 1-based ids (all UAVs if None)."""
-        if len(self.ports) == 1:
-            table = self.ports[0].Eval(context).reshape(-1, PACKET_SIZE)
+        return self._rows(context, self.ports, PACKET_SIZE, uavs)
+
+    def areas(self, context, uavs) -> np.ndarray:
+        """The own estimates' areas of the given 1-based ids."""
+        return self._rows(context, self.area_ports, 1, uavs).reshape(-1)
+
+    def _rows(self, context, ports, width, uavs) -> np.ndarray:
+        if len(ports) == 1:
+            table = ports[0].Eval(context).reshape(-1, width)
             return table if uavs is None else table[np.asarray(uavs) - 1]
         ids = np.arange(1, len(self.port_of) + 1) if uavs is None else np.asarray(uavs)
-        return np.array([self.ports[self.port_of[j - 1]].Eval(context).reshape(
-            -1, PACKET_SIZE)[self.row_of[j - 1]] for j in ids]).reshape(-1, PACKET_SIZE)
+        return np.array([ports[self.port_of[j - 1]].Eval(context).reshape(
+            -1, width)[self.row_of[j - 1]] for j in ids]).reshape(-1, width)
 
 
 class IdealNetwork(LeafSystem):
     """The ideal network of the paper: every packet arrives at once, none is lost.
 
     Each inbox depends on its senders' packets only, so Drake recomputes it when one of
-    them changes; an entry's arrival time is the packet's own t_k.
+    them changes; an entry's arrival time is the packet's own t_k, and what the receiver
+    has heard of the sender is what the sender itself estimates: the entry's area is the
+    sender's `estimate_area`. With `areas` False (continuous communication, eq. 3,
+    where no sender holds one) the areas are NaN.
     """
 
-    def __init__(self, groups: list[Group]):
+    def __init__(self, groups: list[Group], areas: bool = True):
         super().__init__()
-        self._senders = _Senders(self, groups)
+        self._senders = _Senders(self, groups, areas=areas)
         for g in groups:
-            # entry (gamma_k, t_k, k, t_k) of each link from its sender's packet
-            take = (PACKET_SIZE * (g.link_sender - 1)[:, None]
-                    + np.array([0, 1, 2, T_K])).reshape(-1)
             self.DeclareVectorOutputPort(
                 f"{g.name}_inbox", ENTRY_SIZE * g.n_links,
-                lambda context, output, g=g, take=take: output.SetFromVector(
-                    self._inbox(context, g, take)),
+                lambda context, output, g=g: output.SetFromVector(self._inbox(context, g)),
                 prerequisites_of_calc=self._senders.tickets(g.link_sender) or
                 {self.nothing_ticket()})
 
-    def _inbox(self, context, group: Group, take: np.ndarray) -> np.ndarray:
-        if len(self._senders.ports) == 1:             # the team's packets, all in one
-            return self._senders.ports[0].Eval(context)[take]
+    def _inbox(self, context, group: Group) -> np.ndarray:
         packets = self._senders.packets(context, group.link_sender)
-        return np.column_stack([packets, packets[:, T_K]]).reshape(-1)
+        areas = self._senders.areas(context, group.link_sender) if self._senders.area_ports \
+            else np.full(len(packets), np.nan)
+        return np.column_stack([packets, packets[:, T_K], areas]).reshape(-1)
 
 
 class InFlight:
@@ -91,6 +103,17 @@ class InFlight:
         """The rows arrived by t (in arrival order), and what is still in flight."""
         k = int(np.searchsorted(self.rows[:, 0], t, side="right"))
         return self.rows[:k], (self if k == 0 else InFlight(self.rows[k:]))
+
+
+def delivered(held, packet, arrival):
+    """The inbox entry (gamma_k, t_k, k, arrival, area) that replaces `held` when `packet`
+    (gamma_k, t_k, k) arrives at `arrival`: the area of what the receiver heard grows
+    under the entry it held until then (`packet.estimate_area`). Rows or one entry."""
+    held, packet = np.asarray(held, dtype=float), np.asarray(packet, dtype=float)
+    area = estimate_area(held[..., GAMMA_K], held[..., T_K], held[..., COUNT],
+                         held[..., ARRIVAL], held[..., AREA], arrival)
+    return np.concatenate([packet, np.stack([np.broadcast_to(arrival, np.shape(area)), area],
+                                            axis=-1)], axis=-1)
 
 
 def burst_key(burst) -> tuple | None:
@@ -203,8 +226,8 @@ class LossyNetwork(LeafSystem):
         if not fresh:
             return entries
         entries = entries.copy()
-        entries[links[fresh], :PACKET_SIZE] = packets[fresh]
-        entries[links[fresh], PACKET_SIZE] = packets[fresh, T_K]
+        entries[links[fresh]] = delivered(entries[links[fresh]], packets[fresh],
+                                          packets[fresh, T_K])
         return entries
 
     def _next_delivery(self, context) -> float:
@@ -240,7 +263,7 @@ class LossyNetwork(LeafSystem):
             for arrival, link, gamma_k, t_k, count in arrived:
                 k = int(link)
                 if count > held[k, COUNT]:
-                    held[k] = (gamma_k, t_k, count, arrival)
+                    held[k] = delivered(held[k], (gamma_k, t_k, count), arrival)
         state.get_mutable_abstract_state(self._flight).set_value(flight)
         return EventStatus.Succeeded()
 

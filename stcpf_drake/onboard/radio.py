@@ -23,6 +23,7 @@ from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import EventStatus, LeafSystem
 
 from ..coordination.group import Group
+from ..coordination.network import delivered
 from ..coordination.packet import COUNT, ENTRY_SIZE, GAMMA_K, PACKET_SIZE, T_K
 from .wire import DROP_REASONS, IGNORED, Heard, Wire
 
@@ -123,9 +124,10 @@ class PacketReceiver(LeafSystem):
     against what it holds): a packet of a neighbour whose sequence number is above the
     last one taken from it, not dated more than `tolerance` mission seconds past its
     arrival and with a count k above the one held replaces that neighbour's entry
-    (gamma_k, t_k, k, arrival); the entry's arrival is the mission time it is taken, so
-    the consensus law extrapolates it with its own t_k (eq. 4), as after a delay. The
-    same k again is a repeat, ignored; anything else is dropped and counted by reason.
+    (gamma_k, t_k, k, arrival, area, `network.delivered`); the entry's arrival is the
+    mission time it is taken, so the consensus law extrapolates it with its own t_k
+    (eq. 4), as after a delay. The same k again is a repeat, ignored; anything else is
+    dropped and counted by reason.
 
     Outputs `inbox` (ENTRY_SIZE per link, in the team's CSR order: neighbours by id),
     `verdicts` (how many datagrams had each verdict, VERDICTS order) and `welcomes` (how
@@ -199,7 +201,8 @@ class PacketReceiver(LeafSystem):
             heard = self._wire.read(data)
             verdict = self._verdict(heard, arrival, last_seq, held)
             if verdict == "accepted":
-                held[self._link_of[heard.sender]] = (heard.gamma_k, heard.t_k, heard.k, t)
+                link = self._link_of[heard.sender]
+                held[link] = delivered(held[link], (heard.gamma_k, heard.t_k, heard.k), t)
             if verdict == "hello" or verdict == "accepted" and heard.k == 1:
                 welcomes = state.get_mutable_discrete_state(self._welcomes)
                 welcomes.SetAtIndex(0, welcomes.value()[0] + 1)
