@@ -202,7 +202,11 @@ class Coordination:
 
     gamma, gamma_rate: per UAV (UAV i at index i - 1), the output ports of gamma_i
     (eq. 2) and d gamma_i/dt, each of size 1: what a UAV's path following takes (its
-    desired path p_i^d(gamma_i), eq. 1, and the set point's speed along it).
+    desired path p_i^d(gamma_i), eq. 1, and the set point's speed along it). In the team
+    layout they come from a Demultiplexer of the team's vector (`gamma_split`,
+    `gamma_rate_split`) that is added to the builder the first time they are asked for
+    (before `Build`): a split of N outputs that nothing reads would still be notified
+    at every change of time, and cost a large team more than its events.
     groups, members: the groups of UAVs and the sub-diagram of each (clocks,
     broadcaster, consensus); network; schedule (None where no broadcast is foreseen);
     threshold: each UAV's threshold law (None where the protocol has none).
@@ -218,9 +222,34 @@ class Coordination:
     members: list[Diagram]
     network: object
     schedule: object
-    gamma: list
-    gamma_rate: list
+    builder: DiagramBuilder = dataclasses.field(repr=False)
+    prefix: str = ""
     threshold: object = None
+    _ports: dict = dataclasses.field(default_factory=dict, repr=False)
+
+    @property
+    def gamma(self) -> list:
+        return self._rows("gamma")
+
+    @property
+    def gamma_rate(self) -> list:
+        return self._rows("gamma_rate")
+
+    def _rows(self, name: str) -> list:
+        if self.layout == "per_uav":
+            return [member.GetOutputPort(name) for member in self.members]
+        if name not in self._ports:
+            if self.builder.already_built():
+                raise RuntimeError(
+                    f"coordination.{name}: in the team layout the per-UAV ports are made "
+                    "the first time they are asked for, which must be before "
+                    "builder.Build(); ask for them while wiring the vehicles")
+            n = self.scenario.n
+            split = self.builder.AddNamedSystem(f"{self.prefix}{name}_split",
+                                                Demultiplexer(n, 1))
+            self.builder.Connect(self.members[0].GetOutputPort(name), split.get_input_port())
+            self._ports[name] = [split.get_output_port(i) for i in range(n)]
+        return self._ports[name]
 
     def member(self, group: Group) -> Diagram:
         return self.members[self.groups.index(group)]
@@ -273,7 +302,8 @@ def add_coordination(builder: DiagramBuilder, scenario: Scenario, *, prefix: str
     `AddMultibodyPlant(config, builder)` adds a plant): each group's clocks (eq. 2),
     broadcaster (eq. 5) and consensus law (eq. 4) in a sub-diagram of its own, the
     `network` between them and the `schedule` of the next self-triggered broadcast; in
-    the team layout also `gamma_split` and `gamma_rate_split`, which give each UAV's row.
+    the team layout also `gamma_split` and `gamma_rate_split`, which give each UAV's row,
+    once `Coordination.gamma` or `gamma_rate` are asked for.
     Returns the `Coordination`: per UAV the output ports `gamma` and `gamma_rate`, to wire
     to vehicles of any kind, and the readers of the broadcasts.
 
@@ -317,16 +347,8 @@ def add_coordination(builder: DiagramBuilder, scenario: Scenario, *, prefix: str
         if deliveries:
             builder.Connect(network.GetOutputPort("next_delivery"),
                             schedule.GetInputPort("next_delivery"))
-    ports = {}
-    for name in ("gamma", "gamma_rate"):
-        if layout == "per_uav":
-            ports[name] = [member.GetOutputPort(name) for member in members]
-            continue
-        split = builder.AddNamedSystem(f"{prefix}{name}_split", Demultiplexer(scenario.n, 1))
-        builder.Connect(members[0].GetOutputPort(name), split.get_input_port())
-        ports[name] = [split.get_output_port(i) for i in range(scenario.n)]
-    return Coordination(scenario, layout, groups, members, network, schedule, ports["gamma"],
-                        ports["gamma_rate"], team_threshold(scenario))
+    return Coordination(scenario, layout, groups, members, network, schedule, builder, prefix,
+                        team_threshold(scenario))
 
 
 @dataclasses.dataclass

@@ -123,14 +123,24 @@ def test_l1_gain_of_the_closed_loop_is_as_the_bound_says():
 
 def test_build_is_add_coordination_with_a_log():
     """build() takes the coordination from add_coordination: the same readers, and each
-    UAV's ports come from its group (the team layout's through its split)."""
-    for layout in ("per_uav", "team"):
-        built = build(load_scenario("paper_simulation", overrides={"team.layout": layout}))
-        c = built.coordination
-        assert len(c.gamma) == len(c.gamma_rate) == 3
-        names = {p.get_system().get_name() for p in c.gamma}
-        assert names == ({"uav1", "uav2", "uav3"} if layout == "per_uav" else {"gamma_split"})
-        assert built.hint_port() is c.schedule.GetOutputPort("next_event")
+    UAV's ports come from its group, the team layout's through a split made when they
+    are first asked for (a coordination-only Diagram has none), before Build only."""
+    from pydrake.systems.framework import DiagramBuilder
+    built = build(load_scenario("paper_simulation"))
+    c = built.coordination
+    assert {p.get_system().get_name() for p in c.gamma} == {"uav1", "uav2", "uav3"}
+    assert built.hint_port() is c.schedule.GetOutputPort("next_event")
+    team = load_scenario("paper_simulation", overrides={"team.layout": "team"})
+    built = build(team)
+    assert not any(s.get_name().endswith("_split") for s in built.diagram.GetSystems())
+    with pytest.raises(RuntimeError, match="before builder.Build"):
+        built.coordination.gamma
+    builder = DiagramBuilder()
+    c = add_coordination(builder, team)
+    assert len(c.gamma) == len(c.gamma_rate) == 3 and c.gamma is c.gamma
+    assert {p.get_system().get_name() for p in c.gamma} == {"gamma_split"}
+    assert {"gamma_split", "gamma_rate_split"} <= {
+        s.get_name() for s in builder.Build().GetSystems()}
 
 
 def test_a_prefix_keeps_the_names_of_the_users_systems_free():

@@ -179,7 +179,6 @@ def test_diagram_reads_like_the_paper():
                                                          "consensus"}
     team = build_diagram(load_scenario("paper_simulation", overrides={"team.layout": "team"}))
     assert {s.get_name() for s in team.GetSystems()} == {"team", "network", "schedule",
-                                                         "gamma_split", "gamma_rate_split",
                                                          "telemetry", "log"}
     telemetry = team.GetSubsystemByName("telemetry")
     assert telemetry.get_input_port(0).get_name() == "team_gamma"

@@ -116,9 +116,16 @@ class SampleAndHold(LeafSystem):
                 name, n, lambda context, output, rows=rows: output.SetFromVector(
                     context.get_discrete_state(self._areas).value()[rows]),
                 prerequisites_of_calc=areas)
+        # e_i(t) = -(c_i + the integral of mu_i from mu_since_i to t): rows since, c, a, b
+        # (all 0 before a UAV's first packet, where e_i = 0)
+        self._error_flow = self.DeclareCacheEntry(
+            "error flow", ValueProducer(
+                allocate=lambda: AbstractValue.Make(np.zeros((4, n))),
+                calc=lambda context, value: value.set_value(self._calc_error_flow(context))),
+            self._flow_tickets())
         self.DeclareVectorOutputPort(
             "error", n, lambda context, output: output.SetFromVector(self._errors(context)),
-            prerequisites_of_calc={self.time_ticket()} | self._flow_tickets())
+            prerequisites_of_calc={self.time_ticket(), self._error_flow.ticket()})
         for row, at in (silent_from or {}).items():
             self.DeclarePeriodicUnrestrictedUpdateEvent(
                 math.inf, at, lambda context, state, row=row: state.get_mutable_discrete_state(
@@ -150,11 +157,17 @@ class SampleAndHold(LeafSystem):
         return mu_area_at(t, self._since.Eval(context)[rows], self._area.Eval(context)[rows],
                           mu[0::2][rows], mu[1::2][rows])
 
+    def _calc_error_flow(self, context) -> np.ndarray:
+        sent = self._packet_table(context)[:, COUNT] > 0.0
+        mu = self._mu.Eval(context)
+        since = self._since.Eval(context)
+        return np.where(sent, [since, self._area.Eval(context) - context.get_discrete_state(
+            self._areas).value()[self._n:], mu[0::2], mu[1::2]], 0.0)
+
     def _errors(self, context, rows=slice(None)) -> np.ndarray:
         """e_i now of `rows` (all by default): 0 before the first packet."""
-        sampled = context.get_discrete_state(self._areas).value()[self._n:][rows]
-        sent = self._packet_table(context)[rows, COUNT] > 0.0
-        return np.where(sent, sampled - self._mu_area(context, context.get_time(), rows), 0.0)
+        since, c, a, b = self._error_flow.Eval(context)[:, rows]
+        return -(c + mu_integral(a, b, since, context.get_time()))
 
     def _silenced(self, context) -> np.ndarray:
         return context.get_discrete_state(self._silent).value() > 0.0

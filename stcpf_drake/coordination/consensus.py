@@ -35,6 +35,8 @@ class ConsensusLaw(LeafSystem):
         self._k, self._n = float(k), group.n
         self._degree = np.asarray(group.degrees, dtype=float)
         self._row = np.asarray(group.link_row)
+        # the rows that have links and the first link of each (links are in CSR order)
+        self._heard, self._first = np.unique(self._row, return_index=True)
         self._own = self.DeclareVectorInputPort("own_packets", PACKET_SIZE * group.n)
         self._own_areas = self.DeclareVectorInputPort("own_areas", group.n)
         self._inbox = self.DeclareVectorInputPort("inbox", ENTRY_SIZE * group.n_links)
@@ -69,7 +71,9 @@ class ConsensusLaw(LeafSystem):
                                            * heard, self._n))
         out[1] = -self._k * (self._degree * sent - np.bincount(self._row, heard, self._n))
         out[2] = np.where(sent, own[:, T_K], 0.0)
-        np.maximum.at(out[2], self._row, inbox[:, ARRIVAL])
+        if len(self._row):          # the links come receiver by receiver (CSR)
+            latest = np.maximum.reduceat(inbox[:, ARRIVAL], self._first)
+            out[2, self._heard] = np.maximum(out[2, self._heard], latest)
         return out
 
     def _calc_area(self, context) -> np.ndarray:
