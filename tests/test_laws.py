@@ -115,3 +115,54 @@ def test_dynamic_law_matches_an_independent_solution_on_random_teams(seed):
     for got, want in zip(run.broadcasts, events):
         np.testing.assert_allclose(got[:, 0], np.array(want)[:, 0], atol=1e-9)
     np.testing.assert_allclose(run.final_gamma, gamma, atol=1e-9)
+
+
+def test_a_team_large_enough_to_compile_matches_the_exact_solution():
+    """A ring of 24 UAVs (48 links: the team layout's consensus and foresight run
+    compiled, `kernels.compile_for`) against the exact solution."""
+    from stcpf_drake.coordination import kernels
+    n = 24
+    scenario = load_scenario(None, data=(
+        f"duration: 8.0\nteam: {{layout: team, generate: {{size: {n}, graph: ring, "
+        "start_spread: 3.0, seed: 2}}\noutput: {compare_continuous: false}"))
+    assert 2 * len(scenario.team.edges) >= kernels.COMPILE_FROM_LINKS
+    run = simulate(scenario)
+    assert kernels.compiled() and run.status == "completed", run.message
+    assert_same_events(run, *reference(scenario))
+
+
+def test_compiled_kernels_give_what_their_python_gives():
+    """Each compiled kernel against the plain Python it was compiled from, on random
+    rows."""
+    from stcpf_drake.coordination import kernels
+    kernels.compile_for(kernels.COMPILE_FROM_LINKS)
+    rng = np.random.default_rng(7)
+    n, links = 9, 30
+    own = np.column_stack([rng.uniform(0, 5, n), rng.uniform(0, 3, n),
+                           rng.integers(0, 3, n)]).astype(float)
+    inbox = np.column_stack([rng.uniform(0, 5, links), rng.uniform(0, 3, links),
+                             rng.integers(0, 3, links), rng.uniform(3, 4, links),
+                             rng.uniform(-9, 9, links)]).astype(float)
+    row = np.sort(rng.integers(0, n, links)).astype(np.int64)
+    degree = np.bincount(row, minlength=n).astype(float)
+    np.testing.assert_allclose(kernels.consensus_affine(own, inbox, row, degree, 0.7),
+                               kernels.consensus_affine.py_func(own, inbox, row, degree, 0.7),
+                               rtol=1e-14, atol=1e-14)
+    since = rng.uniform(4, 5, n)
+    areas = rng.uniform(-9, 9, n)
+    np.testing.assert_allclose(
+        kernels.consensus_area(own, areas, inbox, row, degree, 0.7, since),
+        kernels.consensus_area.py_func(own, areas, inbox, row, degree, 0.7, since),
+        rtol=1e-13, atol=1e-13)
+    form = [rng.uniform(0, 0.1, n), rng.uniform(0.1, 1, n), rng.uniform(0.1, 2, n),
+            rng.uniform(0, 3, n)]
+    e, a, b = rng.uniform(-0.1, 0.1, n), rng.uniform(-1, 1, n), rng.uniform(-0.1, 0.1, n)
+    got = kernels.march_rows(*form, 3.0, 3.0, e, a, b, 60.0)
+    want = kernels.march_rows.py_func(*form, 3.0, 3.0, e, a, b, 60.0)
+    np.testing.assert_allclose(got[0], want[0], rtol=1e-14)
+    np.testing.assert_array_equal(got[1], want[1])
+    for m in range(n):
+        one = kernels.march.py_func((form[0][m], form[1][m], form[2][m], form[3][m]), 3.0,
+                                    3.0, e[m], a[m], b[m], 60.0, 200)
+        assert kernels.march((form[0][m], form[1][m], form[2][m], form[3][m]), 3.0, 3.0, e[m],
+                             a[m], b[m], 60.0, 200) == pytest.approx(one, rel=1e-13)

@@ -14,6 +14,7 @@ from pydrake.systems.framework import (EventStatus, LeafSystem,
                                        UnrestrictedUpdateEvent, ValueProducer,
                                        WitnessFunctionDirection)
 
+from . import kernels
 from .flows import (FlowAnchors, error_at, eta_at, mu_area_at, mu_integral, q_coefficients,
                     threshold_and_rate)
 from .group import Group
@@ -319,6 +320,7 @@ class TriggeredBroadcaster(SampleAndHold):
         self._reads_packets = bool(getattr(getattr(law, "threshold", None), "uses_packets",
                                            False))
         self._link_row = np.asarray(group.link_row)
+        kernels.compile_for(group.n_links)
         self._isolation = isolation
         self._offset = OFFSET * isolation
         self._starts = np.asarray(group.start_times, dtype=float)
@@ -499,6 +501,7 @@ class TriggeredBroadcaster(SampleAndHold):
         whose event went to another UAV first, or an arrival that made the dynamic law's
         condition true) is due now: sent `offset` later, dated where its witness crossed.
         One whose crossing is older than LATE windows was missed: an error."""
+        rows = self._foresee_at_once(context, foresight, rows)
         t = context.get_time()
         table = context.get_discrete_state(self._packets).value()
         silent = context.get_discrete_state(self._silent).value()
@@ -530,6 +533,32 @@ class TriggeredBroadcaster(SampleAndHold):
                                                             max(t, expiry))
             foresight.set(row, time if instant != instant else time + self._offset,
                           instant, exact, state)
+
+    def _foresee_at_once(self, context, foresight, rows) -> np.ndarray:
+        """The first step of the march of the rows of a closed-form law that have sent, can
+        send, have no dwell in force and whose condition does not hold yet, all at once
+        (`kernels.march_rows`, as `march` row by row) where it is compiled; returns the
+        other rows."""
+        law = self._law
+        if not (kernels.compiled() and isinstance(law, ThresholdTrigger)
+                and law.threshold.closed) or self._reads_packets or not len(rows):
+            return rows
+        t = context.get_time()
+        table = self._packet_table(context)
+        t_k = table[rows, T_K]
+        plain = (table[rows, COUNT] > 0.0) & ~self._silenced(context)[rows] \
+            & (t_k + self._dwells(context)[rows] <= t)
+        mine, t_k = rows[plain], t_k[plain]
+        mu = self._mu.Eval(context)
+        e, a, b = self._errors(context, mine), mu[2 * mine], mu[2 * mine + 1]
+        form = law.threshold.forms(t_k, mine)
+        s, crossed = kernels.march_rows(*form, t, t, e, a, b, self._horizon)
+        done = ~(crossed & (s < math.inf))            # a condition met already: row by row
+        forms = list(zip(*(f.tolist() for f in form)))
+        for k in np.flatnonzero(done).tolist():
+            foresight.set(int(mine[k]), float(s[k]), np.nan, bool(crossed[k]),
+                          (forms[k], t, float(e[k]), float(a[k]), float(b[k])))
+        return np.concatenate([rows[~plain], mine[~done]])
 
     # -- events ---------------------------------------------------------------------------
 

@@ -6,7 +6,8 @@ from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import LeafSystem, ValueProducer
 
 from .group import Group
-from .packet import ARRIVAL, AREA, COUNT, ENTRY_SIZE, GAMMA_K, PACKET_SIZE, T_K, estimate_area
+from . import kernels
+from .packet import ENTRY_SIZE, PACKET_SIZE
 
 
 class ConsensusLaw(LeafSystem):
@@ -34,9 +35,8 @@ class ConsensusLaw(LeafSystem):
         super().__init__()
         self._k, self._n = float(k), group.n
         self._degree = np.asarray(group.degrees, dtype=float)
-        self._row = np.asarray(group.link_row)
-        # the rows that have links and the first link of each (links are in CSR order)
-        self._heard, self._first = np.unique(self._row, return_index=True)
+        self._row = np.asarray(group.link_row, dtype=np.int64)
+        kernels.compile_for(group.n_links)
         self._own = self.DeclareVectorInputPort("own_packets", PACKET_SIZE * group.n)
         self._own_areas = self.DeclareVectorInputPort("own_areas", group.n)
         self._inbox = self.DeclareVectorInputPort("inbox", ENTRY_SIZE * group.n_links)
@@ -59,32 +59,16 @@ class ConsensusLaw(LeafSystem):
             prerequisites_of_calc={flow.ticket(), self._own_areas.ticket()})
 
     def _calc_flow(self, context) -> np.ndarray:
-        """Rows a_i, b_i and mu_since_i."""
-        own = self._own.Eval(context).reshape(-1, PACKET_SIZE)
-        inbox = self._inbox.Eval(context).reshape(-1, ENTRY_SIZE)
-        sent = own[:, COUNT] > 0.0
-        heard = inbox[:, COUNT] > 0.0
-        # gamma-hat_j(t) = sent_j ((gamma_k - t_k) + t): collect intercepts and slopes.
-        out = np.empty((3, self._n))
-        out[0] = -self._k * (self._degree * (own[:, GAMMA_K] - own[:, T_K]) * sent
-                             - np.bincount(self._row, (inbox[:, GAMMA_K] - inbox[:, T_K])
-                                           * heard, self._n))
-        out[1] = -self._k * (self._degree * sent - np.bincount(self._row, heard, self._n))
-        out[2] = np.where(sent, own[:, T_K], 0.0)
-        if len(self._row):          # the links come receiver by receiver (CSR)
-            latest = np.maximum.reduceat(inbox[:, ARRIVAL], self._first)
-            out[2, self._heard] = np.maximum(out[2, self._heard], latest)
-        return out
+        """Rows a_i, b_i and mu_since_i (`kernels.consensus_affine`)."""
+        return np.array(kernels.consensus_affine(
+            self._own.Eval(context).reshape(-1, PACKET_SIZE),
+            self._inbox.Eval(context).reshape(-1, ENTRY_SIZE), self._row, self._degree,
+            self._k))
 
     def _calc_area(self, context) -> np.ndarray:
-        """-k sum_j l_ij (the area of gamma-hat_j - s up to mu_since_i), sum_j l_ij = 0."""
-        own = self._own.Eval(context).reshape(-1, PACKET_SIZE)
-        inbox = self._inbox.Eval(context).reshape(-1, ENTRY_SIZE)
-        since = self._flow.Eval(context)[2]
-        sent = own[:, COUNT] > 0.0
-        mine = estimate_area(own[:, GAMMA_K], own[:, T_K], own[:, COUNT],
-                             np.where(sent, own[:, T_K], 0.0), self._own_areas.Eval(context),
-                             since)
-        theirs = estimate_area(inbox[:, GAMMA_K], inbox[:, T_K], inbox[:, COUNT],
-                               inbox[:, ARRIVAL], inbox[:, AREA], since[self._row])
-        return -self._k * (self._degree * mine - np.bincount(self._row, theirs, self._n))
+        """-k sum_j l_ij (the area of gamma-hat_j - s up to mu_since_i), sum_j l_ij = 0
+        (`kernels.consensus_area`)."""
+        return kernels.consensus_area(self._own.Eval(context).reshape(-1, PACKET_SIZE),
+                              self._own_areas.Eval(context),
+                              self._inbox.Eval(context).reshape(-1, ENTRY_SIZE), self._row,
+                              self._degree, self._k, self._flow.Eval(context)[2])

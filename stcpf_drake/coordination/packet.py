@@ -15,6 +15,7 @@ PACKET_SIZE = 3
 GAMMA_K, T_K, COUNT = range(PACKET_SIZE)
 ENTRY_SIZE = 5
 ARRIVAL, AREA = 3, 4
+LANDING = 1e-13   # how far past a crossing a foresight lands, relative to max(1, t)
 
 
 def estimate(gamma_k, t_k, count, t):
@@ -27,6 +28,8 @@ def estimate(gamma_k, t_k, count, t):
     return np.where(np.asarray(count) > 0, gamma_k + (t - t_k), 0.0)
 
 
+
+
 def estimate_area(gamma_k, t_k, count, since, area, t):
     """The area of an estimate's lead over time, the integral of gamma-hat_j(s) - s from
     0 to t, from its value `area` at `since` (the packet's arrival, at or after t_k), the
@@ -35,6 +38,7 @@ def estimate_area(gamma_k, t_k, count, since, area, t):
 
     With eq. (4) on an unweighted graph, sum_j l_ij (gamma-hat_j - s) = sum_j l_ij
     gamma-hat_j, so the integral of mu_i is -k sum_j l_ij of these areas, each of the size
-    of a lag times the time (not of gamma squared). Floats or numpy arrays."""
-    lead = np.where(np.asarray(count) > 0, gamma_k - t_k, -0.5 * (t + since))
-    return area + (t - since) * lead
+    of a lag times the time (not of gamma squared). Floats or numpy arrays (and Numba's
+    compiled loops, `kernels`)."""
+    sent = count > 0.0
+    return area + (t - since) * (sent * (gamma_k - t_k) - (1.0 - sent) * 0.5 * (t + since))

@@ -24,6 +24,8 @@ import typing
 import numpy as np
 
 from .flows import error_at
+from .kernels import march  # noqa: F401 - the closed-form march (see kernels.py)
+from .packet import LANDING
 
 
 class LawError(RuntimeError):
@@ -126,6 +128,9 @@ class RestartingClock:
     def form(self, t_k, view):
         return 0.0, float(self.alpha / math.sqrt(view.degree)), 0.5 * self.beta, float(t_k)
 
+    def forms(self, t_k, degrees):
+        return 0.0, self.alpha / np.sqrt(degrees), 0.5 * self.beta, t_k
+
 
 @dataclasses.dataclass(frozen=True)
 class AsPrinted:
@@ -142,6 +147,9 @@ class AsPrinted:
     def form(self, t_k, view):
         return 0.0, float(self.alpha / math.sqrt(view.degree)), 0.5 * self.beta, 0.0
 
+    def forms(self, t_k, degrees):
+        return 0.0, self.alpha / np.sqrt(degrees), 0.5 * self.beta, 0.0
+
 
 @dataclasses.dataclass(frozen=True)
 class Seyboth:
@@ -157,6 +165,9 @@ class Seyboth:
 
     def form(self, t_k, view):
         return float(self.c0), float(self.c1), float(self.rate), 0.0
+
+    def forms(self, t_k, degrees):
+        return self.c0, self.c1, self.rate, 0.0
 
 
 # The built-in threshold laws by their scenario names, each with the TriggerConfig keys
@@ -306,6 +317,17 @@ class GroupThreshold:
             return self.law.form(t_k, view)
         return LawRow(self.law, self.name, t_k, view)
 
+    def forms(self, t_k: np.ndarray, rows: np.ndarray) -> tuple:
+        """The forms (c0, A, c, o) of a closed law for `rows` whose last packets were sent
+        at `t_k`, as four arrays (`march_rows`'s): at once for a law with `forms(t_k,
+        degrees)`, else row by row."""
+        if hasattr(self.law, "forms"):
+            return tuple(np.broadcast_to(np.asarray(f, dtype=float), np.shape(t_k)).copy()
+                         for f in self.law.forms(t_k, self.degrees[rows]))
+        return tuple(np.array(f, dtype=float) for f in zip(*(
+            self.form(float(tk), int(row)) for tk, row in zip(t_k, rows)))) \
+            if len(rows) else (np.zeros(0),) * 4
+
     def __call__(self, t, t_k, rows=slice(None)):
         """The threshold at t for packets sent at t_k (arrays broadcast together) of the
         rows `rows` (an index, or an array of them broadcast with t), for a law that does
@@ -344,44 +366,8 @@ class SeybothThreshold(GroupThreshold):
         super().__init__(Seyboth(c0, c1, decay), l_ii)
 
 
-LANDING = 1e-13   # how far past a crossing a foresight lands, relative to max(1, t)
 SCAN_STEP = 1e-3  # s: a user law's scan step where it gives no bound on its rate
 BOUNDED_STEPS = 10_000_000   # steps of a user law's search before a touch counts as a crossing
-
-
-def march(form, s, t, e, a, b, horizon, steps):
-    """Up to `steps` steps towards the first crossing, at or after s, of
-    threshold - |e_i| (one row, floats): e_i(t) = e, mu_i = a + b t, the threshold
-    c0 + A exp(-c (s - o)) with form = (c0, A, c, o). Returns (s, crossed): crossed is
-    True when s lands LANDING (relative) past the crossing, or is inf (none before
-    `horizon`); else no crossing lies before s, a lower bound to go on from.
-
-    The steps cannot pass a crossing. With sigma the sign of e_i at s, e_i quadratic and
-    the threshold convex, w(s + h) >= w(s) - P h - Q h^2, P = sigma de_i/ds - dthr/ds,
-    Q = |b| / 2, while |e_i| + sigma (de_i/ds) h >= 0 (up to where e_i would reach zero);
-    each step goes to the first root of that bound, or to that zero. Near a crossing the
-    steps converge as Newton's would; where one falls below round-off the march moves
-    LANDING on and stops there if w <= 0 (past a mere touch of zero it goes on)."""
-    c0, big_a, c, o = form
-    q = 0.5 * abs(b)
-    for _ in range(steps):
-        if s > horizon:
-            return math.inf, True
-        ex = big_a * math.exp(-c * (s - o))
-        err = e - (s - t) * (a + 0.5 * b * (s + t))
-        slope = -(a + b * s)                                # de_i/ds
-        w = c0 + ex - abs(err)
-        landing = LANDING * max(1.0, abs(s))
-        if w <= 0.0:
-            return s + landing, True
-        directed = slope if err > 0.0 or (err == 0.0 and slope >= 0.0) else -slope
-        p = directed + c * ex
-        disc = math.sqrt(p * p + 4.0 * q * w)
-        h = 2.0 * w / (p + disc) if p + disc > 0.0 else math.inf
-        if directed < 0.0:
-            h = min(h, abs(err) / -directed)
-        s += max(h, landing)
-    return s, False
 
 
 def march_bounded(threshold, min_rate, s, t, e, a, b, horizon, steps):
