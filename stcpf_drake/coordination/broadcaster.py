@@ -15,8 +15,8 @@ from pydrake.systems.framework import (EventStatus, LeafSystem,
                                        WitnessFunctionDirection)
 
 from . import kernels
-from .flows import (FlowAnchors, error_at, eta_at, mu_area_at, mu_integral, q_coefficients,
-                    threshold_and_rate)
+from .flows import (FlowAnchors, error_at, eta_at, gamma_since, mu_area_at, mu_integral,
+                    q_coefficients, threshold_and_rate)
 from .group import Group
 from .packet import COUNT, ENTRY_SIZE, GAMMA_K, PACKET_SIZE, T_K, estimate_area
 from .triggers import LawError, LawRow, RowView, march
@@ -188,19 +188,26 @@ class SampleAndHold(LeafSystem):
         rows = np.array([int(row) for row in rows if not silent[row]], dtype=int)
         if not len(rows):
             return rows.tolist()
-        t = context.get_time()
-        mu, gamma = self._mu.Eval(context), self._gamma.Eval(context)
         table = self._packet_table(context)
         old = table[rows].copy()
-        when = np.broadcast_to(t_k, (len(rows),)).astype(float)
-        values = gamma[rows] - (t - when) - mu_integral(mu[2 * rows], mu[2 * rows + 1], when, t)
+        when = np.full(len(rows), t_k, dtype=float) if np.ndim(t_k) == 0 else \
+            np.asarray(t_k, dtype=float)
         packets = state.get_mutable_discrete_state(self._packets).get_mutable_value()
         areas = state.get_mutable_discrete_state(self._areas).get_mutable_value()
         n = self._n
+        sampled = self._mu_area(context, when, rows)
+        sent = old[:, COUNT] > 0.0
+        # gamma_i(t_k) from the last sample (the clock's closed form, eq. 2); a first
+        # packet from the clock itself (its initial value)
+        values = gamma_since(when, old[:, GAMMA_K], old[:, T_K], sampled, areas[n + rows])
+        if not sent.all():
+            t, mu, gamma = context.get_time(), self._mu.Eval(context), self._gamma.Eval(context)
+            first = ~sent
+            values[first] = (gamma[rows] - (t - when) - mu_integral(
+                mu[2 * rows], mu[2 * rows + 1], when, t))[first]
         areas[rows] = estimate_area(old[:, GAMMA_K], old[:, T_K], old[:, COUNT],
-                                    np.where(old[:, COUNT] > 0.0, old[:, T_K], 0.0),
-                                    areas[rows], when)
-        areas[n + rows] = self._mu_area(context, when, rows)
+                                    np.where(sent, old[:, T_K], 0.0), areas[rows], when)
+        areas[n + rows] = sampled
         counts = table[:, COUNT].copy()
         record = context.get_abstract_state(self._record).get_value()
         for row, at, value in zip(rows.tolist(), when.tolist(), values.tolist()):

@@ -7,7 +7,7 @@ from pydrake.systems.framework import (BasicVector, LeafSystem, NumericParameter
                                        UnrestrictedUpdateEvent, ValueProducer,
                                        WitnessFunctionDirection)
 
-from .flows import gamma_rate_at, mu_area_at, mu_integral
+from .flows import gamma_rate_at, gamma_since, mu_area_at, mu_integral
 from .group import Group
 from .packet import COUNT, GAMMA_K, PACKET_SIZE, T_K
 
@@ -61,7 +61,7 @@ class MissionClocks(LeafSystem):
         g0 = np.where(sent, packets[GAMMA_K::PACKET_SIZE],
                       context.get_numeric_parameter(self._initial).value())
         w0 = np.where(sent, self._sampled.Eval(context), mu_area_at(t0, since, area, a, b))
-        return np.where(t > t0, g0 + (t - t0) + (mu_area_at(t, since, area, a, b) - w0), g0)
+        return np.where(t > t0, gamma_since(t, g0, t0, mu_area_at(t, since, area, a, b), w0), g0)
 
     def set_initial_gamma(self, context, gamma):
         """Sets gamma_i before t_start (parameter `initial`; eq. (2) takes 0)."""

@@ -37,6 +37,12 @@ def mu_area_at(t, since, area, a, b):
     return area + mu_integral(a, b, since, t)
 
 
+def gamma_since(t, g0, t0, w, w0):
+    """gamma_i(t), eq. (2) after t_start, from gamma_i(t0) = g0, where w and w0 are the
+    integrals of mu_i from 0 to t and to t0 (`mu_area_at`)."""
+    return g0 + (t - t0) + (w - w0)
+
+
 def gamma_rate_at(t, a, b, start):
     """d gamma_i/dt at t, eq. (2): 0 before t_start, 1 + mu_i after."""
     return np.where(t >= start, 1.0 + a + b * t, 0.0)
