@@ -58,17 +58,20 @@ class ConsensusLaw(LeafSystem):
                 self._calc_area(context)),
             prerequisites_of_calc={flow.ticket(), self._own_areas.ticket()})
 
+    def _tables(self, context) -> tuple[np.ndarray, np.ndarray]:
+        """The own packets (n, 3) and the inbox (L, 5), read-only views of the inputs."""
+        return (self._own.EvalBasicVector(context).get_value().reshape(-1, PACKET_SIZE),
+                self._inbox.EvalBasicVector(context).get_value().reshape(-1, ENTRY_SIZE))
+
     def _calc_flow(self, context) -> np.ndarray:
         """Rows a_i, b_i and mu_since_i (`kernels.consensus_affine`)."""
-        return np.array(kernels.consensus_affine(
-            self._own.Eval(context).reshape(-1, PACKET_SIZE),
-            self._inbox.Eval(context).reshape(-1, ENTRY_SIZE), self._row, self._degree,
-            self._k))
+        return np.array(kernels.consensus_affine(*self._tables(context), self._row,
+                                                 self._degree, self._k))
 
     def _calc_area(self, context) -> np.ndarray:
         """-k sum_j l_ij (the area of gamma-hat_j - s up to mu_since_i), sum_j l_ij = 0
         (`kernels.consensus_area`)."""
-        return kernels.consensus_area(self._own.Eval(context).reshape(-1, PACKET_SIZE),
-                              self._own_areas.Eval(context),
-                              self._inbox.Eval(context).reshape(-1, ENTRY_SIZE), self._row,
-                              self._degree, self._k, self._flow.Eval(context)[2])
+        own, inbox = self._tables(context)
+        return kernels.consensus_area(own, self._own_areas.EvalBasicVector(context).get_value(),
+                                      inbox, self._row, self._degree, self._k,
+                                      self._flow.Eval(context)[2])

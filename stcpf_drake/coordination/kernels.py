@@ -40,6 +40,18 @@ def consensus_affine(own, inbox, row, degree, k):
     return -k * a, -k * b, since
 
 
+def ideal_inbox(out, packets, areas, index):
+    """Writes into `out` the ideal network's entry (gamma_k, t_k, k, t_k, area) of each
+    link, from row index[m] of the senders' packets (m, 3) and areas (`IdealNetwork`)."""
+    for m in range(len(index)):
+        p = index[m]
+        out[5 * m] = packets[p, 0]
+        out[5 * m + 1] = packets[p, 1]
+        out[5 * m + 2] = packets[p, 2]
+        out[5 * m + 3] = packets[p, 1]
+        out[5 * m + 4] = areas[p]
+
+
 def consensus_area(own, own_areas, inbox, row, degree, k, since):
     """-k sum_j l_ij (the area of gamma-hat_j - s up to since_i) per row (`ConsensusLaw`)."""
     n = own.shape[0]
@@ -114,16 +126,19 @@ def compile_for(n_links: int):
     if _compiled or n_links < COMPILE_FROM_LINKS:
         return
     import numba
-    f, table, index = numba.float64, numba.float64[:, :], numba.int64[:]
-    vector = f[:]
+    f, flag, index = numba.float64, numba.boolean, numba.types.Array(numba.int64, 1, "C",
+                                                                      readonly=True)
+    vector, out = numba.types.Array(f, 1, "C", readonly=True), f[:]  # inputs, outputs
+    table = numba.types.Array(f, 2, "C", readonly=True)
     signatures = [
         ("estimate_area", f(f, f, f, f, f, f)),
-        ("march", numba.types.Tuple((f, numba.boolean))(numba.types.UniTuple(f, 4), f, f, f,
-                                                        f, f, f, numba.int64)),
-        ("march_rows", numba.types.Tuple((vector, numba.boolean[:]))(
-            vector, vector, vector, vector, f, f, vector, vector, vector, f)),
-        ("consensus_affine", numba.types.UniTuple(vector, 3)(table, table, index, vector, f)),
-        ("consensus_area", vector(table, vector, table, index, vector, f, vector)),
+        ("march", numba.types.Tuple((f, flag))(numba.types.UniTuple(f, 4), f, f, f, f, f, f,
+                                               numba.int64)),
+        ("march_rows", numba.types.Tuple((out, flag[:]))(vector, vector, vector, vector, f, f,
+                                                         vector, vector, vector, f)),
+        ("ideal_inbox", numba.void(out, table, vector, index)),
+        ("consensus_affine", numba.types.UniTuple(out, 3)(table, table, index, vector, f)),
+        ("consensus_area", out(table, vector, table, index, vector, f, vector)),
     ]
     for name, signature in signatures:       # callees first: each is then found compiled
         globals()[name] = numba.njit(signature, cache=True)(globals()[name])

@@ -13,6 +13,7 @@ from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import (EventStatus, LeafSystem, UnrestrictedUpdateEvent,
                                        WitnessFunctionDirection)
 
+from . import kernels
 from .group import Group, TeamLinks
 from .packet import (AREA, ARRIVAL, COUNT, ENTRY_SIZE, GAMMA_K, PACKET_SIZE, T_K,
                      estimate_area)
@@ -43,6 +44,21 @@ class _Senders:
         """The own estimates' areas of the given 1-based ids."""
         return self._rows(context, self.area_ports, 1, uavs).reshape(-1)
 
+    def gathered(self, context, uavs) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(packets, areas, index): tables of the packets (m, 3) and areas (NaN without
+        area ports) holding those of the 1-based ids `uavs`, and each id's row in them;
+        where the team's packets come in one port, read-only views of it."""
+        if len(self.ports) == 1:
+            packets = self.ports[0].EvalBasicVector(context).get_value().reshape(
+                -1, PACKET_SIZE)
+            index = np.asarray(uavs, dtype=np.int64) - 1
+            areas = self.area_ports[0].EvalBasicVector(context).get_value() \
+                if self.area_ports else None
+        else:
+            packets, index = self.packets(context, uavs), np.arange(len(uavs), dtype=np.int64)
+            areas = self.areas(context, uavs) if self.area_ports else None
+        return packets, np.full(len(packets), np.nan) if areas is None else areas, index
+
     def _rows(self, context, ports, width, uavs) -> np.ndarray:
         if len(ports) == 1:
             table = ports[0].Eval(context).reshape(-1, width)
@@ -65,18 +81,14 @@ class IdealNetwork(LeafSystem):
     def __init__(self, groups: list[Group], areas: bool = True):
         super().__init__()
         self._senders = _Senders(self, groups, areas=areas)
+        kernels.compile_for(sum(g.n_links for g in groups))
         for g in groups:
             self.DeclareVectorOutputPort(
                 f"{g.name}_inbox", ENTRY_SIZE * g.n_links,
-                lambda context, output, g=g: output.SetFromVector(self._inbox(context, g)),
+                lambda context, output, g=g: kernels.ideal_inbox(
+                    output.get_mutable_value(), *self._senders.gathered(context, g.link_sender)),
                 prerequisites_of_calc=self._senders.tickets(g.link_sender) or
                 {self.nothing_ticket()})
-
-    def _inbox(self, context, group: Group) -> np.ndarray:
-        packets = self._senders.packets(context, group.link_sender)
-        areas = self._senders.areas(context, group.link_sender) if self._senders.area_ports \
-            else np.full(len(packets), np.nan)
-        return np.column_stack([packets, packets[:, T_K], areas]).reshape(-1)
 
 
 class InFlight:
