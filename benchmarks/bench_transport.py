@@ -95,8 +95,9 @@ def physics_and_control_diagram(scenario, clocks=False):
     gamma_i(t) (`coordinated_clocks`), so that the team flies the mission as in the full
     run. With `clocks`, gamma_i comes from the coordination's own mission clock
     (`MissionClocks` of the UAV's group of one, eq. 2, in closed form), its mu_i the
-    replayed rate less 1 and mu_i's date held by C++ ZeroOrderHolds (so mu_i changes at
-    the log period, not at every step)."""
+    replayed rate less 1, and its packet (gamma_i(s), s, 1) and mu_i's date s held by C++
+    ZeroOrderHolds at the log period (so the clock integrates mu_i from each sample s and
+    its inputs change at the log period, not at every step)."""
     builder = DiagramBuilder()
     physics = add_physics(builder, scenario)
     plant = physics.plant
@@ -113,11 +114,17 @@ def physics_and_control_diagram(scenario, clocks=False):
             mu = PiecewisePolynomial.ZeroOrderHold(t, np.vstack([
                 [rate_of_t.value(s)[0, 0] - 1.0 for s in t], np.zeros(len(t))]))
             now = PiecewisePolynomial.FirstOrderHold([t[0], t[-1]], [[t[0], t[-1]]])
-            for name, source, width in (("mu_affine", mu, 2), ("mu_since", now, 1)):
-                held = sub.AddSystem(ZeroOrderHold(period, width))   # mu_i and its date
+            packet = PiecewisePolynomial.FirstOrderHold(t, np.vstack([
+                [gamma_of_t.value(s)[0, 0] for s in t], t, np.ones(len(t))]))
+            for name, source, width in (("mu_affine", mu, 2), ("mu_since", now, 1),
+                                        ("packets", packet, 3)):
+                held = sub.AddSystem(ZeroOrderHold(period, width))   # held at the log period
                 sub.Connect(sub.AddSystem(TrajectorySource(source)).get_output_port(),
                             held.get_input_port())
                 sub.Connect(held.get_output_port(), clock.GetInputPort(name))
+            zero = sub.AddSystem(ConstantVectorSource([0.0]))   # the integrals from s
+            for name in ("mu_area", "sampled_area"):
+                sub.Connect(zero.get_output_port(), clock.GetInputPort(name))
             gamma = clock.GetOutputPort("gamma")
         else:
             gamma = sub.AddSystem(TrajectorySource(gamma_of_t)).get_output_port()

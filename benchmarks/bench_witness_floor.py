@@ -14,6 +14,10 @@ wall second and Simulator steps per event (median of --repeats), for the same nu
 events as the 100-UAV ring of bench_scaling (3 227 in 60 s). No coordination logic runs:
 the no-continuous-state figure is the floor under any per-event figure of bench_scaling
 (`no_continuous_state_floor_us`, which bench_scaling measures again beside its cases).
+A third case ("coordination's systems") wires empty systems with the ports, state, caches
+and witness of the team layout's clocks, broadcaster, consensus law, ideal network and
+schedule as `add_coordination` wires them, an N-UAV ring's links: what the systems'
+boundaries cost an event before any of their work.
 
     python benchmarks/bench_witness_floor.py [--sizes 3 100 1000] [--repeats 5]
 """
@@ -28,8 +32,10 @@ from pathlib import Path
 
 import numpy as np
 from pydrake.systems.analysis import ApplySimulatorConfig, Simulator, SimulatorConfig
+from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import (DiagramBuilder, EventStatus, LeafSystem,
-                                       UnrestrictedUpdateEvent, WitnessFunctionDirection)
+                                       UnrestrictedUpdateEvent, ValueProducer,
+                                       WitnessFunctionDirection)
 
 HERE = Path(__file__).resolve().parent
 EVENTS, DURATION = 3227, 60.0
@@ -67,17 +73,150 @@ class EmptyBroadcaster(LeafSystem):
         return EventStatus.Succeeded()
 
 
-def one(n: int, continuous: bool = True) -> dict:
-    """Runs EVENTS events for N states; returns the figures."""
+def _vector_output(system, name, size, inputs, extra=()):
+    """An output of zeros that Drake recomputes when `inputs` (ports) or `extra`
+    (tickets) change."""
+    zeros = np.zeros(size)
+    return system.DeclareVectorOutputPort(
+        name, size, lambda context, output: output.SetFromVector(zeros),
+        prerequisites_of_calc={port.ticket() for port in inputs} | set(extra))
+
+
+class EmptyClock(LeafSystem):
+    """The mission clocks' ports (`MissionClocks`), every output zeros."""
+
+    def __init__(self, n: int):
+        super().__init__()
+        inputs = [self.DeclareVectorInputPort(name, size) for name, size in (
+            ("mu_affine", 2 * n), ("mu_since", n), ("mu_area", n), ("packets", 3 * n),
+            ("sampled_area", n))]
+        _vector_output(self, "gamma", n, inputs, {self.time_ticket()})
+
+
+class EmptyConsensus(LeafSystem):
+    """The consensus law's ports (`ConsensusLaw`): one cache entry of the packets, three
+    outputs from it."""
+
+    def __init__(self, n: int, links: int):
+        super().__init__()
+        inputs = [self.DeclareVectorInputPort(name, size) for name, size in (
+            ("own_packets", 3 * n), ("own_areas", n), ("inbox", 5 * links))]
+        flow = self.DeclareCacheEntry(
+            "mu flow", ValueProducer(allocate=lambda: AbstractValue.Make(np.zeros(4 * n)),
+                                     calc=lambda context, value: [p.Eval(context)
+                                                                  for p in inputs]),
+            {p.ticket() for p in inputs})
+        for name, size in (("mu_affine", 2 * n), ("mu_since", n), ("mu_area", n)):
+            _vector_output(self, name, size, [], {flow.ticket()})
+
+
+class EmptyNetwork(LeafSystem):
+    """The ideal network's ports (`IdealNetwork`): the inbox from the packets."""
+
+    def __init__(self, n: int, links: int):
+        super().__init__()
+        inputs = [self.DeclareVectorInputPort(name, size) for name, size in (
+            ("packets", 3 * n), ("estimate_area", n))]
+        _vector_output(self, "inbox", 5 * links, inputs)
+
+
+class EmptySchedule(LeafSystem):
+    """The schedule's ports (`TriggerSchedule`): the team's next event."""
+
+    def __init__(self):
+        super().__init__()
+        port = self.DeclareVectorInputPort("next_broadcast", 1)
+        for name in ("next_broadcast", "next_event"):
+            self.DeclareVectorOutputPort(
+                name, 1, lambda context, output: output.SetFromVector(port.Eval(context)),
+                prerequisites_of_calc={port.ticket()})
+
+
+class ShapedBroadcaster(EmptyBroadcaster):
+    """`EmptyBroadcaster` with a triggered broadcaster's ports, state and caches
+    (`TriggeredBroadcaster`): packets and samples in discrete state, a foresight and a
+    watch recomputed after each event, the witness read from the watch, and an event that
+    writes one row's packet."""
+
+    def __init__(self, n: int, period: float):
+        super().__init__(n, period, continuous=False)
+        inputs = [self.DeclareVectorInputPort(name, size) for name, size in (
+            ("gamma", n), ("mu_affine", 2 * n), ("mu_since", n), ("mu_area", n),
+            ("team_next_broadcast", 1))]
+        self._packets = self.DeclareDiscreteState(3 * n)
+        self._areas = self.DeclareDiscreteState(2 * n)
+        self.DeclareStateOutputPort("packets", self._packets)
+        for name in ("estimate_area", "sampled_area"):
+            _vector_output(self, name, n, [], {self.discrete_state_ticket(self._areas)})
+        state = {self.discrete_state_ticket(i) for i in (self._packets, self._areas, self._next)}
+        self._foresight = self.DeclareCacheEntry(
+            "foresight", ValueProducer(
+                allocate=lambda: AbstractValue.Make(0.0), calc=lambda context, value: (
+                    [p.Eval(context) for p in inputs[1:4]], value.set_value(
+                        float(context.get_discrete_state(self._next)[0])))),
+            state | {p.ticket() for p in inputs[1:4]})
+        self.DeclareVectorOutputPort(
+            "next_broadcast", 1, lambda context, output: output.SetAtIndex(
+                0, self._foresight.Eval(context)), prerequisites_of_calc={
+                self._foresight.ticket()})
+        self._watch = self.DeclareCacheEntry(
+            "watch", ValueProducer(
+                allocate=lambda: AbstractValue.Make(0.0), calc=lambda context, value: (
+                    inputs[4].Eval(context), value.set_value(self._foresight.Eval(context)))),
+            {self._foresight.ticket(), inputs[4].ticket()})
+        self._watched = [self.MakeWitnessFunction(
+            "next event", WitnessFunctionDirection.kPositiveThenNonPositive,
+            lambda context: self._watch.Eval(context) - context.get_time(),
+            UnrestrictedUpdateEvent(self._fire))]
+        _vector_output(self, "error", n, [], {self.time_ticket(), self._foresight.ticket()})
+
+    def _fire(self, context, event, state):
+        packets = state.get_mutable_discrete_state(self._packets)
+        packets.SetAtIndex(2, packets.value()[2] + 1.0)
+        return super()._fire(context, event, state)
+
+
+def shaped(builder: DiagramBuilder, n: int, links: int):
+    """The team layout's coordination wired as `builder.add_coordination` wires it, every
+    system empty; returns the broadcaster and the port of the run loop's hints."""
+    clock = builder.AddSystem(EmptyClock(n))
+    broadcaster = builder.AddSystem(ShapedBroadcaster(n, DURATION / EVENTS))
+    consensus = builder.AddSystem(EmptyConsensus(n, links))
+    network = builder.AddSystem(EmptyNetwork(n, links))
+    schedule = builder.AddSystem(EmptySchedule())
+    for name in ("mu_affine", "mu_since", "mu_area"):
+        for system in (clock, broadcaster):
+            builder.Connect(consensus.GetOutputPort(name), system.GetInputPort(name))
+    for a, out, b, into in (
+            (clock, "gamma", broadcaster, "gamma"),
+            (broadcaster, "packets", clock, "packets"),
+            (broadcaster, "sampled_area", clock, "sampled_area"),
+            (broadcaster, "packets", consensus, "own_packets"),
+            (broadcaster, "estimate_area", consensus, "own_areas"),
+            (broadcaster, "packets", network, "packets"),
+            (broadcaster, "estimate_area", network, "estimate_area"),
+            (network, "inbox", consensus, "inbox"),
+            (broadcaster, "next_broadcast", schedule, "next_broadcast"),
+            (schedule, "next_broadcast", broadcaster, "team_next_broadcast")):
+        builder.Connect(a.GetOutputPort(out), b.GetInputPort(into))
+    return broadcaster, schedule.GetOutputPort("next_event")
+
+
+def one(n: int, continuous: bool = True, shape: bool = False) -> dict:
+    """Runs EVENTS events for N states; returns the figures. With `shape`, the systems
+    of the coordination's team layout (a ring's links), every one empty."""
     builder = DiagramBuilder()
-    system = builder.AddSystem(EmptyBroadcaster(n, DURATION / EVENTS, continuous))
+    if shape:
+        system, hint = shaped(builder, n, 2 * n)
+    else:
+        system = builder.AddSystem(EmptyBroadcaster(n, DURATION / EVENTS, continuous))
+        hint = system.GetOutputPort("next_event")
     diagram = builder.Build()
     simulator = Simulator(diagram)
     ApplySimulatorConfig(CONFIG, simulator)
     context = simulator.get_mutable_context()
     context.SetAccuracy(CONFIG.accuracy)
-    hint = system.GetOutputPort("next_event")
-    sub = system.GetMyContextFromRoot(context)
+    sub = hint.get_system().GetMyContextFromRoot(context)
     lead = 0.45 * 0.01 * CONFIG.accuracy * CONFIG.max_step_size
     stop = None
 
@@ -103,7 +242,8 @@ def one(n: int, continuous: bool = True) -> dict:
             simulator.AdvancePendingEvents()
     wall = time.perf_counter() - start
     events = simulator.get_num_unrestricted_updates()
-    return {"n": n, "continuous": continuous, "events": events, "wall_time_s": wall,
+    return {"n": n, "continuous": continuous and not shape, "shape": shape,
+            "events": events, "wall_time_s": wall,
             "us_per_event": 1e6 * wall / events, "events_per_wall_s": events / wall,
             "steps_per_event": simulator.get_num_steps_taken() / events}
 
@@ -119,14 +259,16 @@ def main():
     parser.add_argument("--sizes", type=int, nargs="+", default=[3, 100, 1000])
     parser.add_argument("--repeats", type=int, default=5)
     args = parser.parse_args()
-    runs = {(n, c): [] for n in args.sizes for c in (True, False)}
+    kinds = {"continuous": {"continuous": True}, "discrete": {"continuous": False},
+             "coordination's systems": {"shape": True}}
+    runs = {(n, kind): [] for n in args.sizes for kind in kinds}
     for _ in range(args.repeats):
-        for n, continuous in runs:
-            runs[n, continuous].append(one(n, continuous))
+        for n, kind in runs:
+            runs[n, kind].append(one(n, **kinds[kind]))
     cases = []
-    for (n, continuous), figures in runs.items():
+    for (n, kind), figures in runs.items():
         median = statistics.median(f["us_per_event"] for f in figures)
-        cases.append({"n": n, "state": "continuous" if continuous else "discrete",
+        cases.append({"n": n, "state": kind,
                       "events": figures[0]["events"], "us_per_event_median": median,
                       "us_per_event_all": [f["us_per_event"] for f in figures],
                       "events_per_wall_s": 1e6 / median,
@@ -136,7 +278,7 @@ def main():
                                "cases": cases}, indent=2) + "\n")
     print(f"an empty witness-decided event, {EVENTS} events, medians of {args.repeats}")
     for c in cases:
-        print(f"N = {c['n']:5d}, {c['state']:10s} state: {c['us_per_event_median']:6.0f} us an event, "
+        print(f"N = {c['n']:5d}, {c['state']:22s}: {c['us_per_event_median']:6.0f} us an event, "
               f"{c['events_per_wall_s']:6.0f} events a wall second, "
               f"{c['steps_per_event']:.2f} Simulator steps an event")
     print(f"wrote {out.relative_to(HERE.parent)}")

@@ -3,10 +3,12 @@
 Between two events every packet a UAV holds is fixed, so mu_i (eq. 4) is affine in t
 (each gamma-hat_j grows at rate 1), gamma_i (eq. 2) and e_i (eq. 13) are quadratic, every
 threshold of `triggers.py` is c0 + A exp(-c (t - o)), and the dynamic law's internal
-variable eta_i is a linear ODE forced by a polynomial. Each system holds the values of
-its rows at their last event (the anchor t0 and the coefficients of mu_i there) and
-evaluates these functions at the time asked: its outputs, its witness, its foresight and
-the analysis of a logged run use the same formulas.
+variable eta_i is a linear ODE forced by a polynomial. The integral of mu_i comes from
+the areas the inbox entries carry (the consensus law's `mu_area`, `mu_area_at`), so the
+clocks and the errors are closed forms of the packets held and their samples; the dynamic
+law holds eta_i at its rows' last events (`FlowAnchors`). Each system evaluates these
+functions at the time asked: its outputs, its witness, its foresight and the analysis of
+a logged run use the same formulas.
 
 Everything works on floats and numpy arrays of rows alike.
 """

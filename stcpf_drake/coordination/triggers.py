@@ -38,15 +38,15 @@ class RowView:
 
     uav: its id (1-based); degree: l_ii (a float, or an array of them where a state-free
     law is evaluated over many rows at once); own: its last packet (gamma_i(t_k), t_k, k);
-    inbox: (|N_i|, 4) its neighbours' packets (gamma_j(t_k), t_k, k, arrival), k = 0 where
-    none has come yet. own and inbox are filled for a law with `uses_packets = True` only
+    inbox: (|N_i|, 5) its neighbours' packets (gamma_j(t_k), t_k, k, arrival, area: see
+    `packet.estimate_area`), k = 0 where none has come yet. own and inbox are filled for a law with `uses_packets = True` only
     (else own is zeros and inbox empty). Between two packets the view is fixed.
     """
 
     uav: int
     degree: typing.Any
     own: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(3))
-    inbox: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros((0, 4)))
+    inbox: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros((0, 5)))
 
     def estimate(self, t):
         """gamma-hat_i(t) = gamma_i(t_k) + (t - t_k), 0 before the first packet."""
@@ -322,8 +322,9 @@ class GroupThreshold:
         at `t_k`, as four arrays (`march_rows`'s): at once for a law with `forms(t_k,
         degrees)`, else row by row."""
         if hasattr(self.law, "forms"):
-            return tuple(np.broadcast_to(np.asarray(f, dtype=float), np.shape(t_k)).copy()
-                         for f in self.law.forms(t_k, self.degrees[rows]))
+            shape = np.shape(t_k)
+            return tuple(f if np.shape(f) == shape else np.full(shape, f) for f in (
+                np.asarray(f, dtype=float) for f in self.law.forms(t_k, self.degrees[rows])))
         return tuple(np.array(f, dtype=float) for f in zip(*(
             self.form(float(tk), int(row)) for tk, row in zip(t_k, rows)))) \
             if len(rows) else (np.zeros(0),) * 4
