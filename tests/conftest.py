@@ -2,3 +2,16 @@ import sys
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).parent))
+
+
+def pytest_configure(config):
+    """Fills Numba's on-disk cache of the compiled row work (`coordination/kernels.py`)
+    once, in the process that starts the test workers, before any of them runs: a fresh
+    checkout otherwise compiles it inside whichever test first builds a large team, seconds
+    of both cores that the real-time onboard tests beside it would feel. The workers load
+    it where a test needs it, and run small teams uncompiled as a user's run does."""
+    if hasattr(config, "workerinput"):         # a pytest-xdist worker
+        return
+    import subprocess
+    subprocess.run([sys.executable, "-c", "from stcpf_drake.coordination import kernels; "
+                    "kernels.compile_for(kernels.COMPILE_FROM_LINKS)"], check=True)
