@@ -635,8 +635,6 @@ def regular_polygon(n: int, transport) -> list[list[float]]:
             for i in range(n)]
 
 
-# Integration schemes exact for an integrand affine in t (order 2 and up).
-EXACT_FOR_CLOCKS = ("runge_kutta2", "runge_kutta3", "runge_kutta5", "bogacki_shampine3", "radau3")
 # Drake runs these at a fixed step (max_step_size) whatever use_error_control says.
 FIXED_STEP_SCHEMES = ("explicit_euler", "runge_kutta2", "semi_explicit_euler")
 
@@ -729,13 +727,6 @@ def validate(scenario: Scenario) -> Scenario:
     sim = scenario.simulator
     _check(sim.integration_scheme in GetIntegrationSchemes(), "simulator.integration_scheme",
            sim.integration_scheme, f"allowed: {', '.join(GetIntegrationSchemes())}")
-    if c.protocol == "self_triggered" and c.trigger.check == "witness" \
-            and c.trigger.law != "dynamic":
-        _check(sim.integration_scheme in EXACT_FOR_CLOCKS, "simulator.integration_scheme",
-               sim.integration_scheme,
-               "each UAV's trigger witness is watched around its foreseen crossing, which "
-               "takes the clocks integrated exactly (their rate is affine in t between "
-               f"packets); allowed: {', '.join(EXACT_FOR_CLOCKS)}")
     _positive("simulator.accuracy", sim.accuracy)
     _positive("simulator.max_step_size", sim.max_step_size)
     _check(sim.start_time == 0, "simulator.start_time", sim.start_time,

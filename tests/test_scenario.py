@@ -1,3 +1,4 @@
+import numpy as np
 import pytest
 
 from stcpf_drake.scenario import ScenarioError, bundled_scenarios, load_scenario
@@ -57,11 +58,23 @@ def test_override_and_path(tmp_path):
     ("duration: fast", "fast"),
     ("simulator: {accuracy: 0.0}", "simulator.accuracy"),
     ("simulator: {integration_scheme: magic}", "simulator.integration_scheme"),
-    ("simulator: {integration_scheme: explicit_euler}", "integrated exactly"),
 ])
 def test_bad_input_names_the_key(yaml, key):
     with pytest.raises(ScenarioError, match=key):
         load_scenario(BASE, data=yaml)
+
+
+def test_any_integration_scheme_gives_the_same_events():
+    """The coordination has no continuous state, so the integration scheme (here the
+    first-order explicit Euler, which would not integrate an affine rate exactly) changes
+    none of its events (but for round-off: a fixed-step scheme's isolation window is
+    another)."""
+    from stcpf_drake import simulate
+    runs = [simulate(load_scenario("paper_simulation", overrides={
+        "simulator.integration_scheme": scheme})) for scheme in ("runge_kutta3", "explicit_euler")]
+    assert runs[1].statistics["derivative_evaluations"] == 0
+    for a, b in zip(*(run.broadcasts for run in runs)):
+        np.testing.assert_allclose(a, b, rtol=0.0, atol=1e-12)
 
 
 @pytest.mark.parametrize("text", ["duration: 30.0}", "team: [1, 2", "coordination: {k: }}",

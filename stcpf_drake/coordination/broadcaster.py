@@ -200,11 +200,10 @@ class SampleAndHold(LeafSystem):
         # gamma_i(t_k) from the last sample (the clock's closed form, eq. 2); a first
         # packet from the clock itself (its initial value)
         values = gamma_since(when, old[:, GAMMA_K], old[:, T_K], sampled, areas[n + rows])
-        if not sent.all():
-            t, mu, gamma = context.get_time(), self._mu.Eval(context), self._gamma.Eval(context)
-            first = ~sent
-            values[first] = (gamma[rows] - (t - when) - mu_integral(
-                mu[2 * rows], mu[2 * rows + 1], when, t))[first]
+        if not sent.all():       # gamma_i(t_start) back from now, as the clock went on
+            t, first = context.get_time(), ~sent
+            values[first] = (self._gamma.Eval(context)[rows] - (
+                (t - when) + (self._mu_area(context, t, rows) - sampled)))[first]
         areas[rows] = estimate_area(old[:, GAMMA_K], old[:, T_K], old[:, COUNT],
                                     np.where(sent, old[:, T_K], 0.0), areas[rows], when)
         areas[n + rows] = sampled
