@@ -354,3 +354,34 @@ def test_mu_area_is_the_integral_of_mu_over_the_packets_history(layout):
         expected = [quad(lambda s: mu(i, s), 0.0, t_end, points=points, limit=200,
                          epsabs=1e-13)[0] for i in g.uavs]
         np.testing.assert_allclose(got, expected, atol=1e-10)
+
+
+def test_a_first_packet_on_the_control_tick_carries_gamma_at_that_tick():
+    """Eq. (5) checked on a 0.1 s tick: a UAV that starts at 0.23 s first broadcasts at the
+    tick of 0.3 s, and its packet holds gamma_i there, 0.07 s of its clock (mu = 0: a lone
+    UAV), so that gamma-hat_i = gamma_i from then on."""
+    from stcpf_drake.coordination import ControlTickBroadcaster
+    group = lone_uav(0.23)
+    builder = DiagramBuilder()
+    zero = builder.AddSystem(ConstantVectorSource([0.0]))
+    mu = builder.AddSystem(ConstantVectorSource([0.0, 0.0]))
+    clock = builder.AddSystem(MissionClocks(group))
+    broadcaster = builder.AddSystem(ControlTickBroadcaster(
+        group, ExponentialThreshold(alpha=0.5, beta=2.0, l_ii=np.array([1.0]), restarting=True),
+        tick=0.1))
+    for system in (clock, broadcaster):
+        builder.Connect(mu.get_output_port(), system.GetInputPort("mu_affine"))
+        for name in ("mu_since", "mu_area"):
+            builder.Connect(zero.get_output_port(), system.GetInputPort(name))
+    builder.Connect(clock.GetOutputPort("gamma"), broadcaster.GetInputPort("gamma"))
+    for name in ("packets", "sampled_area"):
+        builder.Connect(broadcaster.GetOutputPort(name), clock.GetInputPort(name))
+    simulator = Simulator(builder.Build())
+    simulator.AdvanceTo(0.35)
+    context = simulator.get_context()
+    packet = broadcaster.GetOutputPort("packets").Eval(broadcaster.GetMyContextFromRoot(context))
+    np.testing.assert_allclose(packet, [0.07, 0.3, 1.0], atol=1e-12)
+    gamma = clock.GetOutputPort("gamma").Eval(clock.GetMyContextFromRoot(context))
+    np.testing.assert_allclose(gamma, [0.12], atol=1e-12)
+    error = broadcaster.GetOutputPort("error").Eval(broadcaster.GetMyContextFromRoot(context))
+    np.testing.assert_allclose(error, [0.0], atol=1e-12)
