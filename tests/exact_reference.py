@@ -172,7 +172,6 @@ def solve_dynamic(start_times, edges, k, duration, *, sigma, theta, delta, beta,
 
     n = len(start_times)
     lap = laplacian(n, edges)
-    deg = np.diag(lap).copy()
     neighbours = [[j for j in range(n) if lap[i, j] < 0] for i in range(n)]
     g_k, t_k = np.zeros(n), np.zeros(n)
     sent = np.zeros(n, dtype=bool)
