@@ -179,11 +179,22 @@ def test_same_scenario_same_events_bit_for_bit_from_the_api_and_the_cli(tmp_path
 
 
 def listening_sockets() -> int:
+    """The TCP sockets this process listens on (the machine's others, such as a notebook
+    kernel in another test worker, are not counted)."""
+    mine = set()
+    for fd in os.listdir("/proc/self/fd"):
+        try:
+            target = os.readlink(f"/proc/self/fd/{fd}")
+        except OSError:
+            continue
+        if target.startswith("socket:["):
+            mine.add(target[len("socket:["):-1])
     count = 0
     for name in ("/proc/net/tcp", "/proc/net/tcp6"):
         if os.path.exists(name):
             with open(name) as f:
-                count += sum(1 for line in f.readlines()[1:] if line.split()[3] == "0A")
+                count += sum(1 for line in f.readlines()[1:]
+                             if line.split()[3] == "0A" and line.split()[9] in mine)
     return count
 
 
