@@ -36,7 +36,8 @@ class MissionClocks(LeafSystem):
         self._packets = self.DeclareVectorInputPort("packets", PACKET_SIZE * n)
         self._sampled = self.DeclareVectorInputPort("sampled_area", n)
         self._initial = self.DeclareNumericParameter(BasicVector(np.zeros(n)))
-        flow = {self.time_ticket(), self.numeric_parameter_ticket(NumericParameterIndex(self._initial))} | {
+        flow = {self.time_ticket(),
+                self.numeric_parameter_ticket(NumericParameterIndex(self._initial))} | {
             port.ticket() for port in (self._mu, self._since, self._area, self._packets,
                                        self._sampled)}
         self.DeclareVectorOutputPort("gamma", n, lambda context, output: output.SetFromVector(

@@ -37,31 +37,28 @@ class _Senders:
                 for ports in (self.ports, self.area_ports) if ports}
 
     def packets(self, context, uavs=None) -> np.ndarray:
-        """(len(uavs), 3) packets of the given 1-based ids (all UAVs if None)."""
+        """(len(uavs), 3) packets of the given 1-based ids (all UAVs if None; read-only
+        where the team's packets come in one port)."""
         return self._rows(context, self.ports, PACKET_SIZE, uavs)
 
-    def areas(self, context, uavs) -> np.ndarray:
-        """The own estimates' areas of the given 1-based ids."""
+    def areas(self, context, uavs=None) -> np.ndarray:
+        """The own estimates' areas of the given 1-based ids (all UAVs if None)."""
         return self._rows(context, self.area_ports, 1, uavs).reshape(-1)
 
     def gathered(self, context, uavs) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(packets, areas, index): tables of the packets (m, 3) and areas (NaN without
         area ports) holding those of the 1-based ids `uavs`, and each id's row in them;
         where the team's packets come in one port, read-only views of it."""
-        if len(self.ports) == 1:
-            packets = self.ports[0].EvalBasicVector(context).get_value().reshape(
-                -1, PACKET_SIZE)
-            index = np.asarray(uavs, dtype=np.int64) - 1
-            areas = self.area_ports[0].EvalBasicVector(context).get_value() \
-                if self.area_ports else None
-        else:
-            packets, index = self.packets(context, uavs), np.arange(len(uavs), dtype=np.int64)
-            areas = self.areas(context, uavs) if self.area_ports else None
-        return packets, np.full(len(packets), np.nan) if areas is None else areas, index
+        # one port: the whole tables, indexed; else the rows of `uavs`, in order
+        rows, index = (None, np.asarray(uavs, dtype=np.int64) - 1) if len(self.ports) == 1 \
+            else (uavs, np.arange(len(uavs), dtype=np.int64))
+        packets = self.packets(context, rows)
+        areas = self.areas(context, rows) if self.area_ports else np.full(len(packets), np.nan)
+        return packets, areas, index
 
     def _rows(self, context, ports, width, uavs) -> np.ndarray:
-        if len(ports) == 1:
-            table = ports[0].Eval(context).reshape(-1, width)
+        if len(ports) == 1:           # a read-only view of the port, or its rows of `uavs`
+            table = ports[0].EvalBasicVector(context).get_value().reshape(-1, width)
             return table if uavs is None else table[np.asarray(uavs) - 1]
         ids = np.arange(1, len(self.port_of) + 1) if uavs is None else np.asarray(uavs)
         return np.array([ports[self.port_of[j - 1]].Eval(context).reshape(

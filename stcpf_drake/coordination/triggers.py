@@ -39,8 +39,9 @@ class RowView:
     uav: its id (1-based); degree: l_ii (a float, or an array of them where a state-free
     law is evaluated over many rows at once); own: its last packet (gamma_i(t_k), t_k, k);
     inbox: (|N_i|, 5) its neighbours' packets (gamma_j(t_k), t_k, k, arrival, area: see
-    `packet.estimate_area`), k = 0 where none has come yet. own and inbox are filled for a law with `uses_packets = True` only
-    (else own is zeros and inbox empty). Between two packets the view is fixed.
+    `packet.estimate_area`), k = 0 where none has come yet. own and inbox are filled for
+    a law with `uses_packets = True` only (else own is zeros and inbox empty). Between two
+    packets the view is fixed.
     """
 
     uav: int
