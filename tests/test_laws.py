@@ -157,10 +157,48 @@ def test_compiled_kernels_give_what_their_python_gives():
     form = [rng.uniform(0, 0.1, n), rng.uniform(0.1, 1, n), rng.uniform(0.1, 2, n),
             rng.uniform(0, 3, n)]
     e, a, b = rng.uniform(-0.1, 0.1, n), rng.uniform(-1, 1, n), rng.uniform(-0.1, 0.1, n)
-    got = kernels.march_rows(*form, 3.0, 3.0, e, a, b, 60.0)
-    want = kernels.march_rows.py_func(*form, 3.0, 3.0, e, a, b, 60.0)
-    np.testing.assert_allclose(got[0], want[0], rtol=1e-14)
-    np.testing.assert_array_equal(got[1], want[1])
+    table = own.copy()
+    table[:, 1] = rng.uniform(0, 2.5, n)
+    silent, dwells = (rng.uniform(size=n) < 0.2).astype(float), np.where(
+        rng.uniform(size=n) < 0.2, 1.0, 0.0)
+    error_flow = np.array([table[:, 1], rng.uniform(-0.1, 0.1, n), a, b])
+    rows = np.array([0, 2, 3, 5, 6, 8], dtype=np.int64)
+    results = []
+    for foresee, refine in ((kernels.foresee_plain, kernels.refine),
+                            (kernels.foresee_plain.py_func, kernels.refine.py_func)):
+        arrays = (np.full(n, np.inf), np.full(n, np.nan), np.ones(n, dtype=bool),
+                  np.zeros((4, n)), np.zeros((4, n)))
+        left = foresee(rows, 3.0, table, silent, dwells, error_flow,
+                       *(f[rows] for f in form), 60.0, *arrays)
+        time, _, exact, marched, flow = arrays
+        soonest = refine(time, exact, marched, flow, 60.0, 200, 1e-3)
+        results.append((left, soonest, *arrays))
+    got, want = results
+    assert len(want[0]) and len(want[0]) < len(rows)     # some rows marched, some not
+    np.testing.assert_array_equal(got[0], want[0])
+    assert got[1] == pytest.approx(want[1], rel=1e-14)
+    for mine, theirs in zip(got[2:], want[2:]):
+        np.testing.assert_allclose(mine, theirs, rtol=1e-14)
+    mu, sampled = np.ravel([a, b], order="F"), rng.uniform(-9, 9, n)
+    starts, initial = rng.uniform(0, 4, n), rng.uniform(0, 1, n)
+    flows = [np.zeros((4, n)), np.zeros((4, n))]
+    kernels.error_flow(own, since, areas, sampled, mu, flows[0])
+    kernels.error_flow.py_func(own, since, areas, sampled, mu, flows[1])
+    np.testing.assert_array_equal(*flows)
+    np.testing.assert_allclose(kernels.errors_at(5.5, flows[0], rows),
+                               kernels.errors_at.py_func(5.5, flows[0], rows), rtol=1e-14)
+    for t in (2.0, 5.5):
+        np.testing.assert_allclose(
+            kernels.gamma_rows(t, own, starts, initial, sampled, mu, since, areas),
+            kernels.gamma_rows.py_func(t, own, starts, initial, sampled, mu, since, areas),
+            rtol=1e-14)
+    for changed in (kernels.changed_rows, kernels.changed_rows.py_func):
+        key = np.full((6, n), np.nan)
+        mu = np.ravel([a, b], order="F")
+        assert changed(key, table, dwells, silent, mu, np.zeros(0)).tolist() == list(range(n))
+        table[4, 1] += 1.0
+        assert changed(key, table, dwells, silent, mu, np.zeros(0)).tolist() == [4]
+        table[4, 1] -= 1.0
     for m in range(n):
         one = kernels.march.py_func((form[0][m], form[1][m], form[2][m], form[3][m]), 3.0,
                                     3.0, e[m], a[m], b[m], 60.0, 200)

@@ -15,7 +15,7 @@ from pydrake.systems.framework import (EventStatus, LeafSystem,
                                        WitnessFunctionDirection)
 
 from . import kernels
-from .flows import (FlowAnchors, error_at, eta_at, gamma_since, mu_area_at, mu_integral,
+from .flows import (FlowAnchors, error_at, eta_at, gamma_since, mu_area_at,
                     q_coefficients, threshold_and_rate)
 from .group import Group
 from .packet import COUNT, ENTRY_SIZE, GAMMA_K, PACKET_SIZE, T_K, estimate_area
@@ -29,6 +29,7 @@ ACTIVE_MARGIN = 1e-3     # s: a witness is watched this close to the team's next
 OFFSET = 0.125
 MARCH_STEPS = 200        # steps of a foresight's march before a touch counts as a crossing
 LATE = 4.0               # isolation windows after which an unsent crossing was missed
+_NONE = np.zeros(0)       # an empty row of floats, where a kernel's input does not apply
 
 
 class MissedBroadcast(RuntimeError):
@@ -119,10 +120,10 @@ class SampleAndHold(LeafSystem):
                 prerequisites_of_calc=areas)
         # e_i(t) = -(c_i + the integral of mu_i from mu_since_i to t): rows since, c, a, b
         # (all 0 before a UAV's first packet, where e_i = 0)
+        self._all = np.arange(n)
         self._error_flow = self.DeclareCacheEntry(
-            "error flow", ValueProducer(
-                allocate=lambda: AbstractValue.Make(np.zeros((4, n))),
-                calc=lambda context, value: value.set_value(self._calc_error_flow(context))),
+            "error flow", ValueProducer(allocate=lambda: AbstractValue.Make(np.zeros((4, n))),
+                                        calc=self._calc_error_flow),
             self._flow_tickets())
         self.DeclareVectorOutputPort(
             "error", n, lambda context, output: output.SetFromVector(self._errors(context)),
@@ -152,29 +153,19 @@ class SampleAndHold(LeafSystem):
     def _packet_table(self, context) -> np.ndarray:
         return context.get_discrete_state(self._packets).value().reshape(-1, PACKET_SIZE)
 
-    def _mu_area(self, context, t, rows=slice(None)) -> np.ndarray:
-        """The integral of mu_i from 0 to t of `rows`."""
-        mu = self._mu.Eval(context)
-        return mu_area_at(t, self._since.Eval(context)[rows], self._area.Eval(context)[rows],
-                          mu[0::2][rows], mu[1::2][rows])
+    def _calc_error_flow(self, context, value):
+        kernels.error_flow(self._packet_table(context), self._since.Eval(context),
+                           self._area.Eval(context),
+                           context.get_discrete_state(self._areas).value()[self._n:],
+                           self._mu.Eval(context), value.get_mutable_value())
 
-    def _calc_error_flow(self, context) -> np.ndarray:
-        sent = self._packet_table(context)[:, COUNT] > 0.0
-        mu = self._mu.Eval(context)
-        since = self._since.Eval(context)
-        return np.where(sent, [since, self._area.Eval(context) - context.get_discrete_state(
-            self._areas).value()[self._n:], mu[0::2], mu[1::2]], 0.0)
-
-    def _errors(self, context, rows=slice(None)) -> np.ndarray:
+    def _errors(self, context, rows=None) -> np.ndarray:
         """e_i now of `rows` (all by default): 0 before the first packet."""
-        since, c, a, b = self._error_flow.Eval(context)[:, rows]
-        return -(c + mu_integral(a, b, since, context.get_time()))
+        return kernels.errors_at(context.get_time(), self._error_flow.Eval(context),
+                                 self._all if rows is None else rows)
 
     def _silenced(self, context) -> np.ndarray:
         return context.get_discrete_state(self._silent).value() > 0.0
-
-    def _mu_rows(self, context) -> np.ndarray:
-        return self._mu.Eval(context).reshape(-1, 2)
 
     def _send(self, context, state, rows, t_k):
         """Sends the packets (gamma_i(t_k), t_k, k + 1) of `rows` (not those whose radio has
@@ -185,35 +176,37 @@ class SampleAndHold(LeafSystem):
         back from now (mu_i is affine over the window). A UAV's first packet is dated
         t_start (t_1 = t_start, eq. 2)."""
         silent = context.get_discrete_state(self._silent).value()
-        rows = np.array([int(row) for row in rows if not silent[row]], dtype=int)
-        if not len(rows):
-            return rows.tolist()
+        rows = np.asarray(rows).tolist()
+        when = [float(t_k)] * len(rows) if np.ndim(t_k) == 0 else np.asarray(t_k).tolist()
+        sending = [(row, at) for row, at in zip(rows, when) if not silent[row]]
+        if not sending:
+            return []
+        t, n = context.get_time(), self._n
         table = self._packet_table(context)
-        old = table[rows].copy()
-        when = np.full(len(rows), t_k, dtype=float) if np.ndim(t_k) == 0 else \
-            np.asarray(t_k, dtype=float)
+        counts = table[:, COUNT].copy()
+        mu, since, area = (port.Eval(context) for port in (self._mu, self._since, self._area))
         packets = state.get_mutable_discrete_state(self._packets).get_mutable_value()
         areas = state.get_mutable_discrete_state(self._areas).get_mutable_value()
-        n = self._n
-        sampled = self._mu_area(context, when, rows)
-        sent = old[:, COUNT] > 0.0
-        # gamma_i(t_k) from the last sample (the clock's closed form, eq. 2); a first
-        # packet from the clock itself (its initial value)
-        values = gamma_since(when, old[:, GAMMA_K], old[:, T_K], sampled, areas[n + rows])
-        if not sent.all():       # gamma_i(t_start) back from now, as the clock went on
-            t, first = context.get_time(), ~sent
-            values[first] = (self._gamma.Eval(context)[rows] - (
-                (t - when) + (self._mu_area(context, t, rows) - sampled)))[first]
-        areas[rows] = estimate_area(old[:, GAMMA_K], old[:, T_K], old[:, COUNT],
-                                    np.where(sent, old[:, T_K], 0.0), areas[rows], when)
-        areas[n + rows] = sampled
-        counts = table[:, COUNT].copy()
         record = context.get_abstract_state(self._record).get_value()
-        for row, at, value in zip(rows.tolist(), when.tolist(), values.tolist()):
-            packets[PACKET_SIZE * row:PACKET_SIZE * (row + 1)] = (value, at, counts[row] + 1)
+        gamma = None
+        for row, at in sending:
+            gamma_k, t_old, count = table[row].tolist()
+            a, b = mu[2 * row:2 * row + 2].tolist()
+            sampled = mu_area_at(at, since[row], area[row], a, b)
+            if count > 0.0:     # gamma_i(t_k) from the last sample (the clock's closed form)
+                value = gamma_since(at, gamma_k, t_old, sampled, areas[n + row])
+            else:               # a first packet: gamma_i(t_start) back from now, as the clock
+                gamma = self._gamma.Eval(context) if gamma is None else gamma    # went on
+                value = gamma[row] - ((t - at) + (mu_area_at(t, since[row], area[row], a, b)
+                                                  - sampled))
+            areas[row] = estimate_area(gamma_k, t_old, count, t_old if count > 0.0 else 0.0,
+                                       areas[row], at)
+            areas[n + row] = sampled
+            packets[PACKET_SIZE * row:PACKET_SIZE * (row + 1)] = (value, at, count + 1.0)
             record = record.appended(row, counts, at, value)
             counts[row] += 1
         state.get_mutable_abstract_state(self._record).set_value(record)
+        rows, when = (np.array(column) for column in zip(*sending))
         self._sent(context, state, rows, when)
         return rows.tolist()
 
@@ -230,7 +223,10 @@ class ForesightTable:
     then is the row foreseen again. A row's `time` is either exact (`exact`) or a lower
     bound (a point of its march so far); rows are marched on only while they could be
     among the group's earliest, within ACTIVE_MARGIN, so an event that changes mu_i of
-    many rows costs one step of the march for each, not a whole foresight.
+    many rows costs one step of the march for each, not a whole foresight. The march of
+    a closed-form law goes on from its threshold's `form` (c0, A, c, o) and e_i's `flow`
+    (t, e, a, b), a column of each per row; that of a law known by its values from the
+    row's `march` state (a `LawRow`, t, e, a, b).
 
     Two kinds of exact foresight: a crossing of the law's witness (`dated` NaN; the
     broadcast is dated at its tangent's root when it fires, and `time` lands just past
@@ -240,12 +236,15 @@ class ForesightTable:
     be missed by a step that ends past it.
     """
 
-    def __init__(self, n: int, key_rows: int = 6):
+    def __init__(self, n: int, key_rows: int = 6, by_values: bool = False):
+        self.by_values = by_values     # the law is known by its values (`LawRow`s)
         self.key = np.full((key_rows, n), np.nan)
         self.time = np.full(n, np.inf)
         self.dated = np.full(n, np.nan)
         self.exact = np.ones(n, dtype=bool)
-        self.march = [None] * n        # (form, t, e, a, b) of a row being marched
+        self.form = np.zeros((4, n))
+        self.flow = np.zeros((4, n))
+        self.march = [None] * n        # (LawRow, t, e, a, b) of a row being marched
         self.soonest = np.inf          # the earliest exact time, once refined
 
     def earliest(self) -> float:
@@ -254,24 +253,38 @@ class ForesightTable:
     def set(self, row: int, time: float, dated: float = np.nan, exact: bool = True,
             march_state=None):
         self.time[row], self.dated[row], self.exact[row] = time, dated, exact
-        self.march[row] = march_state
+        self.march[row] = None
+        if march_state is not None:
+            form, *flow = march_state
+            if isinstance(form, LawRow):
+                self.march[row] = march_state
+            else:
+                self.form[:, row], self.flow[:, row] = form, flow
+
+    def states(self, rows) -> list:
+        """The march state (form, t, e, a, b) of each of `rows`: e_i = error_at(s, t, e, a,
+        b) and the threshold's form (c0, A, c, o), or the `LawRow` of a law known by its
+        values."""
+        if self.by_values:
+            return [self.march[row] for row in rows.tolist()]
+        return list(zip(zip(*self.form[:, rows].tolist()), *self.flow[:, rows].tolist()))
 
     def refine(self, horizon: float):
         """Marches every row that is not exact and could be within ACTIVE_MARGIN of the
         earliest exact one until it is exact or too late to matter."""
+        if not self.by_values:
+            self.soonest = kernels.refine(self.time, self.exact, self.form, self.flow,
+                                          horizon, MARCH_STEPS, ACTIVE_MARGIN)
+            return
         while True:
             self.soonest = float(np.min(self.time, where=self.exact, initial=np.inf))
             behind = np.flatnonzero(~self.exact & (self.time <= self.soonest + ACTIVE_MARGIN))
             if not len(behind):
                 return
-            for row in behind:
+            for row in behind.tolist():
                 form, t, e, a, b = self.march[row]
-                if isinstance(form, LawRow):         # a law known by its values
-                    self.time[row], _ = form.march(self.time[row], t, e, a, b, horizon)
-                else:
-                    self.time[row], _ = march(form, self.time[row], t, e, a, b, horizon,
-                                              MARCH_STEPS)
-                self.exact[row] = True   # a touch still creeping after MARCH_STEPS counts
+                self.time[row], _ = form.march(self.time[row], t, e, a, b, horizon)
+                self.exact[row] = True   # a touch still creeping after its steps counts
 
 
 class TriggeredBroadcaster(SampleAndHold):
@@ -347,7 +360,7 @@ class TriggeredBroadcaster(SampleAndHold):
         # and the flow's anchor stay as they are, so Drake may cache it on those alone.
         self._foresight = self.DeclareCacheEntry(
             "foresight", ValueProducer(allocate=lambda: AbstractValue.Make(ForesightTable(
-                n, 7 if self._reads_packets else 6)),
+                n, 7 if self._reads_packets else 6, self._by_values())),
                                        calc=self._calc_foresight),
             {self.discrete_state_ticket(self._packets), self.discrete_state_ticket(self._guard),
              self.discrete_state_ticket(self._silent)} | self._flow_tickets()
@@ -482,21 +495,17 @@ class TriggeredBroadcaster(SampleAndHold):
 
     # -- foresight ------------------------------------------------------------------------
 
-    def _keys(self, context) -> np.ndarray:
-        """What each row's foresight depends on besides the flow: (6, n)."""
-        table = self._packet_table(context)
-        keys = [table[:, T_K], table[:, COUNT], self._dwells(context),
-                context.get_discrete_state(self._silent).value(), *self._mu_rows(context).T]
-        if self._reads_packets:        # a packet in the inbox dates mu_i anew
-            keys.append(self._since.Eval(context))
-        return np.vstack(keys)
+    def _by_values(self) -> bool:
+        """Whether the law is known by its values (`triggers.LawRow`), not a closed form."""
+        return isinstance(self._law, ThresholdTrigger) and not self._law.threshold.closed
 
     def _calc_foresight(self, context, value):
         foresight = value.get_mutable_value()
-        keys = self._keys(context)
-        changed = np.flatnonzero((keys != foresight.key).any(axis=0))
+        changed = kernels.changed_rows(
+            foresight.key, self._packet_table(context), self._dwells(context),
+            context.get_discrete_state(self._silent).value(), self._mu.Eval(context),
+            self._since.Eval(context) if self._reads_packets else _NONE)
         if len(changed):
-            foresight.key[:, changed] = keys[:, changed]
             self._foresee(context, foresight, changed)
         foresight.refine(self._horizon)
 
@@ -508,6 +517,8 @@ class TriggeredBroadcaster(SampleAndHold):
         condition true) is due now: sent `offset` later, dated where its witness crossed.
         One whose crossing is older than LATE windows was missed: an error."""
         rows = self._foresee_at_once(context, foresight, rows)
+        if not len(rows):
+            return
         t = context.get_time()
         table = context.get_discrete_state(self._packets).value()
         silent = context.get_discrete_state(self._silent).value()
@@ -542,56 +553,32 @@ class TriggeredBroadcaster(SampleAndHold):
 
     def _foresee_at_once(self, context, foresight, rows) -> np.ndarray:
         """The first step of the march of the rows of a closed-form law that have sent, can
-        send, have no dwell in force and whose condition does not hold yet, all at once
-        (`kernels.march_rows`, as `march` row by row) where it is compiled; returns the
-        other rows."""
+        send, have no dwell in force and whose condition does not hold yet, all in one
+        (`kernels.foresee_plain`, as `march` row by row); returns the other rows."""
         law = self._law
-        if not (kernels.compiled() and isinstance(law, ThresholdTrigger)
-                and law.threshold.closed) or self._reads_packets or not len(rows):
+        if not (isinstance(law, ThresholdTrigger) and law.threshold.closed) \
+                or self._reads_packets:
             return rows
-        t = context.get_time()
         table = self._packet_table(context)
-        t_k = table[rows, T_K]
-        plain = (table[rows, COUNT] > 0.0) & ~self._silenced(context)[rows] \
-            & (t_k + self._dwells(context)[rows] <= t)
-        mine, t_k = rows[plain], t_k[plain]
-        mu = self._mu.Eval(context)
-        e, a, b = self._errors(context, mine), mu[2 * mine], mu[2 * mine + 1]
-        form = law.threshold.forms(t_k, mine)
-        s, crossed = kernels.march_rows(*form, t, t, e, a, b, self._horizon)
-        done = ~(crossed & (s < math.inf))            # a condition met already: row by row
-        forms = list(zip(*(f.tolist() for f in form)))
-        for k in np.flatnonzero(done).tolist():
-            foresight.set(int(mine[k]), float(s[k]), np.nan, bool(crossed[k]),
-                          (forms[k], t, float(e[k]), float(a[k]), float(b[k])))
-        return np.concatenate([rows[~plain], mine[~done]])
+        return kernels.foresee_plain(
+            rows, context.get_time(), table, context.get_discrete_state(self._silent).value(),
+            self._dwells(context), self._error_flow.Eval(context),
+            *law.threshold.forms(table[rows, T_K], rows), self._horizon, foresight.time,
+            foresight.dated, foresight.exact, foresight.form, foresight.flow)
 
     # -- events ---------------------------------------------------------------------------
 
     def _watch_prerequisites(self) -> set:
         return {self.discrete_state_ticket(self._packets), self.discrete_state_ticket(self._guard)}
 
-    def _law_forms(self, context, t_k, rows):
-        """The law's threshold c0 + A exp(-c (t - o)) as (c0, A, c, o), one form per row
-        (a `LawRow` for a law known by its values)."""
-        return [self._law.threshold.form(tk, row, self._view(context, row))
-                for tk, row in zip(t_k.tolist(), rows.tolist())]
-
     def _calc_watch(self, context) -> "Watch":
         foresight = self._foresight.Eval(context)
         limit = self._team_next.Eval(context)[0] + ACTIVE_MARGIN
-        rows = np.flatnonzero(foresight.exact & (foresight.time <= limit))
+        rows = np.flatnonzero(foresight.exact & (foresight.time <= limit)
+                              & (foresight.time < np.inf))
         table = self._packet_table(context)
         return Watch(rows, foresight.time[rows], foresight.dated[rows], table[rows, T_K],
-                     self._dwells(context)[rows], self._isolation,
-                     lambda t_k, rows: self._law_forms(context, t_k, rows),
-                     self._flows(context, rows))
-
-    def _flows(self, context, rows):
-        """(t0, e0, a, b) of `rows`: e_i = error_at(t, t0, e0, a, b), from now."""
-        mu = self._mu.Eval(context)
-        return (np.full(len(rows), context.get_time()), self._errors(context, rows),
-                mu[0::2][rows], mu[1::2][rows])
+                     self._dwells(context)[rows], self._isolation, foresight.states)
 
     def _due(self, context) -> np.ndarray:
         return self._watch.Eval(context).rows
@@ -655,29 +642,30 @@ class Watch:
     """The UAVs of a group that are due (`rows`), as the witness needs them: the time
     before which none of them can broadcast (`start`), the foreseen times of those watched
     at an instant known in advance (`timed`, as `time - t`), and of the others, which
-    cross the law's witness (`crossing`), each (row, the threshold's form, the end of its
-    dwell, and e_i's flow (t0, e0, a, b) from `flows`). Plain floats: a witness is
-    evaluated many times an event, for a few UAVs."""
+    cross the law's witness (`crossing`), each (the threshold's form, the end of its
+    dwell, and e_i's flow (t0, e0, a, b): e_i = error_at(t, t0, e0, a, b)), the form and
+    the flow from `states(rows)`, the foresight's march states. Plain floats: a witness
+    is evaluated many times an event, for a few UAVs."""
 
-    def __init__(self, rows, time, dated, t_k, dwell, isolation, forms, flows):
+    def __init__(self, rows, time, dated, t_k, dwell, isolation, states):
         self.rows = rows
-        self.start = float(time.min()) - isolation if len(rows) else np.inf
-        known = ~np.isnan(dated)
-        self.timed = time[known].tolist()
-        crossing = np.flatnonzero(~known)
+        times, ends = time.tolist(), (t_k + dwell).tolist()
+        self.start = min(times) - isolation if times else np.inf
+        dated = dated.tolist()
+        known = [k for k, when in enumerate(dated) if when == when]          # not NaN
+        crossing = [k for k, when in enumerate(dated) if when != when]
+        self.timed = [times[k] for k in known]
         self.crossing_rows = rows[crossing]
         self.order = np.concatenate([rows[known], self.crossing_rows])   # as `gaps` gives
-        self.crossing = list(zip(forms(t_k[crossing], self.crossing_rows),
-                                 (t_k + dwell)[crossing].tolist(),
-                                 *(np.asarray(f)[crossing].tolist() for f in flows))) \
-            if len(crossing) else []
+        self.crossing = [(form, ends[k], t0, e0, a, b) for (form, t0, e0, a, b), k in zip(
+            states(self.crossing_rows), crossing)]
         # Past a crossing foreseen (where the law's w_i is <= 0), w_i is taken as
         # min(w_i, foreseen - t): the law's own crossing, found first, decides, and a
         # Simulator step that ends well past it still sees w_i <= 0, whatever e_i does
         # later (a step of a system with no continuous state can be long).
         self.timers = [moment if entry[0] is not None and moment < math.inf
                        and self._law_gap(entry, moment) <= 0.0 else math.inf
-                       for entry, moment in zip(self.crossing, time[crossing].tolist())]
+                       for entry, moment in zip(self.crossing, (times[k] for k in crossing))]
 
     @staticmethod
     def _law_gap(entry, t) -> float:
@@ -902,8 +890,7 @@ class DynamicTriggeredBroadcaster(TriggeredBroadcaster):
         rows = np.union1d(np.flatnonzero(self._live(context)), due).astype(int)
         watch = Watch(rows, foresight.time[rows], foresight.dated[rows],
                       self._packet_table(context)[rows, T_K], self._dwells(context)[rows],
-                      self._isolation, lambda t_k, rows: [None] * len(rows),
-                      self._flows(context, rows))
+                      self._isolation, lambda rows: [(None, 0.0, 0.0, 0.0, 0.0)] * len(rows))
         watch.start = -np.inf
         return watch
 

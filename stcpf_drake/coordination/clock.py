@@ -7,9 +7,10 @@ from pydrake.systems.framework import (BasicVector, LeafSystem, NumericParameter
                                        UnrestrictedUpdateEvent, ValueProducer,
                                        WitnessFunctionDirection)
 
-from .flows import gamma_rate_at, gamma_since, mu_area_at, mu_integral
+from . import kernels
+from .flows import gamma_rate_at, mu_integral
 from .group import Group
-from .packet import COUNT, GAMMA_K, PACKET_SIZE, T_K
+from .packet import PACKET_SIZE
 
 
 class MissionClocks(LeafSystem):
@@ -51,18 +52,12 @@ class MissionClocks(LeafSystem):
             prerequisites_of_calc={self.time_ticket(), self._mu.ticket()})
 
     def gamma(self, context) -> np.ndarray:
-        """gamma_i of every row at the context's time."""
-        t = context.get_time()
-        mu = self._mu.Eval(context)
-        a, b = mu[0::2], mu[1::2]
-        since, area = self._since.Eval(context), self._area.Eval(context)
-        packets = self._packets.Eval(context)
-        sent = packets[COUNT::PACKET_SIZE] > 0.0
-        t0 = np.where(sent, packets[T_K::PACKET_SIZE], self._starts)
-        g0 = np.where(sent, packets[GAMMA_K::PACKET_SIZE],
-                      context.get_numeric_parameter(self._initial).value())
-        w0 = np.where(sent, self._sampled.Eval(context), mu_area_at(t0, since, area, a, b))
-        return np.where(t > t0, gamma_since(t, g0, t0, mu_area_at(t, since, area, a, b), w0), g0)
+        """gamma_i of every row at the context's time (`kernels.gamma_rows`)."""
+        return kernels.gamma_rows(
+            context.get_time(), self._packets.Eval(context).reshape(-1, PACKET_SIZE),
+            self._starts, context.get_numeric_parameter(self._initial).value(),
+            *(port.Eval(context) for port in (self._sampled, self._mu, self._since,
+                                                self._area)))
 
     def set_initial_gamma(self, context, gamma):
         """Sets gamma_i before t_start (parameter `initial`; eq. (2) takes 0)."""

@@ -6,14 +6,19 @@ whatever its size, and the consensus law and a dense graph's foresight take doze
 them. These functions are plain Python that Numba can compile: a team with at least
 `COMPILE_FROM_LINKS` links has them compiled (`numba.njit`, cached on disk beside this
 module, in `__pycache__`) when its systems are made, before its run starts; a small team
-runs them as they are, without loading Numba.
+runs them as they are, without loading Numba. The formulas they share with the systems
+(`flows.py`, `packet.estimate_area`) are compiled from the same code. Numba's cache sees
+a change of the file a function is in, not of its callees': after changing one of those,
+delete the cache (`__pycache__/kernels.*.nb*` and `flows.*`, `packet.*` beside it).
 """
 from __future__ import annotations
 
 import math
+import types
 
 import numpy as np
 
+from .flows import gamma_since, mu_area_at, mu_integral
 from .packet import LANDING, estimate_area
 
 COMPILE_FROM_LINKS = 32
@@ -67,6 +72,46 @@ def consensus_area(own, own_areas, inbox, row, degree, k, since):
     return -k * out
 
 
+def gamma_rows(t, packets, starts, initial, sampled, mu, since, area):
+    """gamma_i of every row at t, eq. (2) in closed form (`MissionClocks`): from the last
+    packet (gamma_i(t_k), t_k, k) and the integral of mu_i up to t_k (`sampled`), or before
+    the first from gamma_i = `initial` at t_start; mu = [a_1, b_1, ...], mu_i's date and
+    the integral of mu_i up to it (`since`, `area`: the consensus law's)."""
+    n = len(starts)
+    out = np.empty(n)
+    for i in range(n):
+        a, b = mu[2 * i], mu[2 * i + 1]
+        if packets[i, 2] > 0.0:
+            t0, g0, w0 = packets[i, 1], packets[i, 0], sampled[i]
+        else:
+            t0, g0 = starts[i], initial[i]
+            w0 = mu_area_at(t0, since[i], area[i], a, b)
+        out[i] = gamma_since(t, g0, t0, mu_area_at(t, since[i], area[i], a, b), w0) \
+            if t > t0 else g0
+    return out
+
+
+def error_flow(packets, since, area, sampled, mu, out):
+    """Writes into `out` (4, n) e_i's flow of every row, e_i(t) = -(c_i + the integral of
+    mu_i from since_i to t), as rows since, c, a, b; all 0 before a UAV's first packet,
+    where e_i = 0 (`SampleAndHold`)."""
+    for i in range(packets.shape[0]):
+        sent = packets[i, 2] > 0.0
+        out[0, i] = since[i] if sent else 0.0
+        out[1, i] = area[i] - sampled[i] if sent else 0.0
+        out[2, i] = mu[2 * i] if sent else 0.0
+        out[3, i] = mu[2 * i + 1] if sent else 0.0
+
+
+def errors_at(t, flow, rows):
+    """e_i at t of `rows` from their flows (`error_flow`)."""
+    out = np.empty(len(rows))
+    for m in range(len(rows)):
+        i = rows[m]
+        out[m] = -(flow[1, i] + mu_integral(flow[2, i], flow[3, i], flow[0, i], t))
+    return out
+
+
 def march(form, s, t, e, a, b, horizon, steps):
     """Up to `steps` steps towards the first crossing, at or after s, of
     threshold - |e_i| (one row, floats): e_i(t) = e, mu_i = a + b t, the threshold
@@ -102,15 +147,74 @@ def march(form, s, t, e, a, b, horizon, steps):
     return s, False
 
 
-def march_rows(c0, big_a, c, o, s, t, e, a, b, horizon):
-    """One step of `march` from s for each of many rows (their forms as four arrays):
-    (s, crossed) arrays."""
-    n = len(e)
-    out, crossed = np.empty(n), np.zeros(n, dtype=np.bool_)
-    for m in range(n):
-        out[m], crossed[m] = march((c0[m], big_a[m], c[m], o[m]), s, t, e[m], a[m], b[m],
-                                   horizon, 1)
-    return out, crossed
+def changed_rows(key, table, dwells, silent, mu, since):
+    """The rows whose foresight key changed, written anew into `key` (k, n): per row
+    t_k, k, the dwell in force, the radio's silence, mu_i's a and b (`mu` interleaved)
+    and, where k = 7, mu_i's date `since`."""
+    n = table.shape[0]
+    out = np.empty(n, dtype=np.int64)
+    found = 0
+    for i in range(n):
+        now = (table[i, 1], table[i, 2], dwells[i], silent[i], mu[2 * i], mu[2 * i + 1])
+        moved = False
+        for r in range(6):
+            if key[r, i] != now[r]:
+                key[r, i] = now[r]
+                moved = True
+        if key.shape[0] > 6 and key[6, i] != since[i]:
+            key[6, i] = since[i]
+            moved = True
+        if moved:
+            out[found] = i
+            found += 1
+    return out[:found]
+
+
+def foresee_plain(rows, t, table, silent, dwells, error_flow, c0, big_a, c, o, horizon,
+                  time, dated, exact, form, flow):
+    """The first step of the march (`march`, from now) of each of `rows` that has sent,
+    can send, has no dwell in force and whose condition does not hold yet, written into
+    a foresight's arrays (`time`, `dated` (NaN: a crossing of the law's witness), `exact`,
+    and the march's `form` and `flow` (t, e, a, b), (4, n) each); returns the other rows. The forms c0 + A exp(-c (t - o)) are given per
+    entry of `rows`, e_i's flow (since, c, a, b) per row (`SampleAndHold`'s error flow)."""
+    left = np.empty(len(rows), dtype=np.int64)
+    found = 0
+    for m in range(len(rows)):
+        i = rows[m]
+        if table[i, 2] > 0.0 and silent[i] == 0.0 and table[i, 1] + dwells[i] <= t:
+            a, b = error_flow[2, i], error_flow[3, i]
+            e = -(error_flow[1, i] + mu_integral(a, b, error_flow[0, i], t))
+            s, crossed = march((c0[m], big_a[m], c[m], o[m]), t, t, e, a, b, horizon, 1)
+            if not (crossed and s < math.inf):
+                time[i], dated[i], exact[i] = s, math.nan, crossed
+                form[0, i], form[1, i], form[2, i], form[3, i] = c0[m], big_a[m], c[m], o[m]
+                flow[0, i], flow[1, i], flow[2, i], flow[3, i] = t, e, a, b
+                continue
+        left[found] = i
+        found += 1
+    return left[:found]
+
+
+def refine(time, exact, form, flow, horizon, steps, margin):
+    """Marches every row of a foresight that is not exact and lies within `margin` of its
+    earliest exact one, until it is exact (`steps` steps of `march`) or too late to
+    matter; returns that earliest exact time."""
+    n = len(time)
+    while True:
+        soonest = math.inf
+        for i in range(n):
+            if exact[i] and time[i] < soonest:
+                soonest = time[i]
+        moved = False
+        for i in range(n):
+            if not exact[i] and time[i] <= soonest + margin:
+                time[i] = march((form[0, i], form[1, i], form[2, i], form[3, i]), time[i],
+                                flow[0, i], flow[1, i], flow[2, i], flow[3, i], horizon,
+                                steps)[0]
+                exact[i] = True     # a touch still creeping after `steps` counts
+                moved = True
+        if not moved:
+            return soonest
 
 
 def compiled() -> bool:
@@ -129,17 +233,30 @@ def compile_for(n_links: int):
     f, flag, index = numba.float64, numba.boolean, numba.types.Array(numba.int64, 1, "C",
                                                                       readonly=True)
     vector, out = numba.types.Array(f, 1, "C", readonly=True), f[:]  # inputs, outputs
-    table = numba.types.Array(f, 2, "C", readonly=True)
+    table, out2 = numba.types.Array(f, 2, "C", readonly=True), f[:, :]
+    index_out = numba.int64[:]
     signatures = [
         ("estimate_area", f(f, f, f, f, f, f)),
+        ("mu_integral", f(f, f, f, f)),
+        ("mu_area_at", f(f, f, f, f, f)),
+        ("gamma_since", f(f, f, f, f, f)),
+        ("gamma_rows", out(f, table, vector, vector, vector, vector, vector, vector)),
+        ("error_flow", numba.void(table, vector, vector, vector, vector, out2)),
+        ("errors_at", out(f, table, index)),
         ("march", numba.types.Tuple((f, flag))(numba.types.UniTuple(f, 4), f, f, f, f, f, f,
                                                numba.int64)),
-        ("march_rows", numba.types.Tuple((out, flag[:]))(vector, vector, vector, vector, f, f,
-                                                         vector, vector, vector, f)),
+        ("changed_rows", index_out(out2, table, vector, vector, vector, vector)),
+        ("foresee_plain", index_out(index, f, table, vector, vector, table, vector, vector,
+                                    vector, vector, f, out, out, flag[:], out2,
+                                    out2)),
+        ("refine", f(out, flag[:], table, table, f, numba.int64, f)),
         ("ideal_inbox", numba.void(out, table, vector, index)),
         ("consensus_affine", numba.types.UniTuple(out, 3)(table, table, index, vector, f)),
         ("consensus_area", out(table, vector, table, index, vector, f, vector)),
     ]
     for name, signature in signatures:       # callees first: each is then found compiled
-        globals()[name] = numba.njit(signature, cache=True)(globals()[name])
+        plain = globals()[name]
+        if plain.__globals__ is not globals():   # flows' and packet's: their code, our names
+            plain = types.FunctionType(plain.__code__, globals(), name)
+        globals()[name] = numba.njit(signature, cache=True)(plain)
     _compiled = True

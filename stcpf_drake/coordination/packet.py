@@ -28,8 +28,6 @@ def estimate(gamma_k, t_k, count, t):
     return np.where(np.asarray(count) > 0, gamma_k + (t - t_k), 0.0)
 
 
-
-
 def estimate_area(gamma_k, t_k, count, since, area, t):
     """The area of an estimate's lead over time, the integral of gamma-hat_j(s) - s from
     0 to t, from its value `area` at `since` (the packet's arrival, at or after t_k), the

@@ -320,12 +320,13 @@ class GroupThreshold:
 
     def forms(self, t_k: np.ndarray, rows: np.ndarray) -> tuple:
         """The forms (c0, A, c, o) of a closed law for `rows` whose last packets were sent
-        at `t_k`, as four arrays (`march_rows`'s): at once for a law with `forms(t_k,
-        degrees)`, else row by row."""
+        at `t_k`, as four arrays (`kernels.foresee_plain`'s): at once for a law with
+        `forms(t_k, degrees)`, else row by row."""
         if hasattr(self.law, "forms"):
             shape = np.shape(t_k)
-            return tuple(f if np.shape(f) == shape else np.full(shape, f) for f in (
-                np.asarray(f, dtype=float) for f in self.law.forms(t_k, self.degrees[rows])))
+            return tuple(np.full(shape, f, dtype=float) if np.ndim(f) == 0 else
+                         np.ascontiguousarray(f, dtype=float)
+                         for f in self.law.forms(t_k, self.degrees[rows]))
         return tuple(np.array(f, dtype=float) for f in zip(*(
             self.form(float(tk), int(row)) for tk, row in zip(t_k, rows)))) \
             if len(rows) else (np.zeros(0),) * 4
