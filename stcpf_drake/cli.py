@@ -136,7 +136,8 @@ def _run(args) -> int:
         signal.signal(signal.SIGTERM, signal.SIG_DFL)
     s = outcome.summary
     _print_summary(s)
-    print(f"results in {out}/")
+    print(f"results in {out}/" + (f" (the replay: {out}/replay.html)"
+                                  if (out / "replay.html").exists() else ""))
     if s["status"] != "completed":
         print(f"{s['status']}: {s['reason']}", file=sys.stderr)
         return EXIT_INTERRUPTED if s["status"] == "interrupted" else EXIT_STOPPED

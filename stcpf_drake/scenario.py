@@ -7,6 +7,7 @@ rejected by `yaml_load_typed` itself.
 """
 
 import dataclasses
+import difflib
 import math
 import typing
 from importlib import resources
@@ -534,9 +535,11 @@ def scenario_path(name_or_path: str | Path) -> Path:
     """A bundled scenario's file, or the given path if it exists."""
     path = resolve_file(name_or_path, "scenarios")
     if path is None:
+        close = difflib.get_close_matches(str(name_or_path), bundled_scenarios(), n=1)
+        hint = f"did you mean {close[0]!r}? " if close else ""
         raise ScenarioError(
             f"no scenario file {str(name_or_path)!r} and no bundled scenario of that name; "
-            f"bundled: {', '.join(bundled_scenarios())}")
+            f"{hint}bundled: {', '.join(bundled_scenarios())}")
     return path
 
 

@@ -487,6 +487,7 @@ def test_the_wire_tells_each_invalid_packet_by_its_reason():
     (["launch", "paper_simulation", "--clock-tolerance", "-0.1"], "--clock-tolerance -0.1"),
     (["launch", "paper_simulation", "--lcm-url", "udpm://999.0.0.1:7667"], "--lcm-url"),
     (["launch", "no_such_scenario"], "no bundled scenario of that name"),
+    (["launch", "paper_simulaton"], "did you mean 'paper_simulation'?"),
     (["launch", "paper_simulation", "--set", "duration=-3"], "duration"),
 ])
 def test_bad_input_is_refused_with_a_message_and_writes_nothing(tmp_path, capfd, argv, message):

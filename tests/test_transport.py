@@ -268,6 +268,15 @@ def test_a_broken_cable_stops_the_run_and_keeps_its_results(tmp_path, capsys):
     assert (out / "physics.npz").exists()
 
 
+def test_the_command_line_names_the_replay_it_wrote(tmp_path, capsys):
+    path, out = tmp_path / "replay.yaml", tmp_path / "out"
+    path.write_text(short("duration: 1.0\nteam: {start_times: [0.5, 0.6, 0.7]}\n"
+                          "transport: {meshcat: true}").to_yaml())
+    assert main(["run", str(path), "--out", str(out), "--no-figures"]) == 0
+    assert f"(the replay: {out}/replay.html)" in capsys.readouterr().out
+    assert (out / "replay.html").exists()
+
+
 def test_meshcat_replay_is_one_offline_html_file(tmp_path):
     from stcpf_drake.results import run_scenario
     scenario = short("duration: 2.0\nteam: {start_times: [1.0, 1.5, 1.9]}\n"
