@@ -118,9 +118,9 @@ class SampleAndHold(LeafSystem):
                 name, n, lambda context, output, rows=rows: output.SetFromVector(
                     context.get_discrete_state(self._areas).value()[rows]),
                 prerequisites_of_calc=areas)
+        self._all = np.arange(n)
         # e_i(t) = -(c_i + the integral of mu_i from mu_since_i to t): rows since, c, a, b
         # (all 0 before a UAV's first packet, where e_i = 0)
-        self._all = np.arange(n)
         self._error_flow = self.DeclareCacheEntry(
             "error flow", ValueProducer(allocate=lambda: AbstractValue.Make(np.zeros((4, n))),
                                         calc=self._calc_error_flow),

@@ -103,12 +103,16 @@ def error_flow(packets, since, area, sampled, mu, out):
         out[3, i] = mu[2 * i + 1] if sent else 0.0
 
 
+def error_of(flow, i, t):
+    """e_i at t of row i from its flow (`error_flow`)."""
+    return -(flow[1, i] + mu_integral(flow[2, i], flow[3, i], flow[0, i], t))
+
+
 def errors_at(t, flow, rows):
     """e_i at t of `rows` from their flows (`error_flow`)."""
     out = np.empty(len(rows))
     for m in range(len(rows)):
-        i = rows[m]
-        out[m] = -(flow[1, i] + mu_integral(flow[2, i], flow[3, i], flow[0, i], t))
+        out[m] = error_of(flow, rows[m], t)
     return out
 
 
@@ -175,15 +179,15 @@ def foresee_plain(rows, t, table, silent, dwells, error_flow, c0, big_a, c, o, h
     """The first step of the march (`march`, from now) of each of `rows` that has sent,
     can send, has no dwell in force and whose condition does not hold yet, written into
     a foresight's arrays (`time`, `dated` (NaN: a crossing of the law's witness), `exact`,
-    and the march's `form` and `flow` (t, e, a, b), (4, n) each); returns the other rows. The forms c0 + A exp(-c (t - o)) are given per
-    entry of `rows`, e_i's flow (since, c, a, b) per row (`SampleAndHold`'s error flow)."""
+    and the march's `form` and `flow` (t, e, a, b), (4, n) each); returns the other rows.
+    The forms c0 + A exp(-c (t - o)) are given per entry of `rows`, e_i's flow (since, c,
+    a, b) per row (`error_flow`)."""
     left = np.empty(len(rows), dtype=np.int64)
     found = 0
     for m in range(len(rows)):
         i = rows[m]
         if table[i, 2] > 0.0 and silent[i] == 0.0 and table[i, 1] + dwells[i] <= t:
-            a, b = error_flow[2, i], error_flow[3, i]
-            e = -(error_flow[1, i] + mu_integral(a, b, error_flow[0, i], t))
+            a, b, e = error_flow[2, i], error_flow[3, i], error_of(error_flow, i, t)
             s, crossed = march((c0[m], big_a[m], c[m], o[m]), t, t, e, a, b, horizon, 1)
             if not (crossed and s < math.inf):
                 time[i], dated[i], exact[i] = s, math.nan, crossed
@@ -242,6 +246,7 @@ def compile_for(n_links: int):
         ("gamma_since", f(f, f, f, f, f)),
         ("gamma_rows", out(f, table, vector, vector, vector, vector, vector, vector)),
         ("error_flow", numba.void(table, vector, vector, vector, vector, out2)),
+        ("error_of", f(table, numba.int64, f)),
         ("errors_at", out(f, table, index)),
         ("march", numba.types.Tuple((f, flag))(numba.types.UniTuple(f, 4), f, f, f, f, f, f,
                                                numba.int64)),
