@@ -26,17 +26,15 @@ import numpy as np
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE.parent / "tests"))
 
-from exact_reference import solve, threshold_function  # noqa: E402
+from exact_reference import solve, threshold_of  # noqa: E402
 
 from stcpf_drake import load_scenario, simulate  # noqa: E402
 
 
 def event_time_error(run) -> float:
     s = run.scenario
-    tr = s.coordination.trigger
     exact, _ = solve(s.team.start_times, s.team.edges, s.coordination.k, s.duration,
-                     threshold_function(tr.law, alpha=tr.alpha, beta=tr.beta, c0=tr.c0,
-                                        c1=tr.c1, rate=tr.rate))
+                     threshold_of(s.coordination.trigger))
     worst = 0.0
     for got, want in zip(run.broadcasts, exact):
         want = np.array(want)

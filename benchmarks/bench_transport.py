@@ -53,7 +53,7 @@ from stcpf_drake.physics.assembly import add_physics
 from stcpf_drake.results import coordination_alone, other_check, run_scenario, write_results
 
 HERE = Path(__file__).resolve().parent
-BEADS = {"transport.cable.model": "beads", "transport.cable.segments": "8"}
+BEADS = {"transport.cable.model": "!Beads {segments: 8}"}
 
 
 def _rotors(builder, physics, hover_law):

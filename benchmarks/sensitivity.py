@@ -36,6 +36,7 @@ import numpy as np
 from stcpf_drake import load_scenario, simulate
 from stcpf_drake.analysis.metrics import summary
 from stcpf_drake.analysis.transport import lift_off_time, transport_summary
+from stcpf_drake.coordination.config import SelfTriggered
 from stcpf_drake.results import other_check
 
 HERE = Path(__file__).resolve().parent
@@ -124,7 +125,7 @@ def figures(scenario) -> dict[str, float]:
     out = coordination_figures(run)
     if scenario.transport is not None:
         out |= transport_figures(run)
-        if scenario.coordination.protocol == "self_triggered":
+        if isinstance(scenario.coordination, SelfTriggered):
             out |= coordination_figures(simulate(other_check(scenario)), "other check: ")
     return out
 

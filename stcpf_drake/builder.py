@@ -28,18 +28,16 @@ from pydrake.systems.framework import Diagram, DiagramBuilder
 from pydrake.systems.primitives import Demultiplexer, PassThrough, VectorLogSink
 
 from .control.flight import FLIGHT_TELEMETRY, add_flight
-from .coordination import (ConsensusLaw, ContinuousBroadcaster, ContinuousMissionClocks,
-                           ControlTickBroadcaster,
-                           DynamicTriggeredBroadcaster, Group, IdealNetwork, LossyNetwork,
-                           MissionClocks, PeriodicTrigger, ThresholdTrigger,
-                           TriggeredBroadcaster, TriggerSchedule, make_groups)
+from .coordination import (ConsensusLaw, ContinuousMissionClocks, Group, MissionClocks,
+                           TriggerSchedule, make_groups)
+from .coordination.config import Continuous
 from .coordination.broadcaster import OFFSET
 from .coordination.packet import COUNT, GAMMA_K, PACKET_SIZE, T_K, estimate
 from .coordination.flows import mu_at
-from .coordination.triggers import GroupThreshold
 from .physics import TransportPlant
 from .physics.assembly import add_physics, collect_physics
-from .scenario import LAWS, Scenario, at_fixed_step, make_law, validate
+from .checks import at_fixed_step
+from .scenario import Scenario, validate
 from .telemetry import LogLayout, TelemetryBus
 
 # Teams larger than this run in the `team` layout under `team.layout: auto`. The team
@@ -69,61 +67,30 @@ def layout_of(scenario: Scenario) -> str:
     return layout
 
 
-def make_threshold(scenario: Scenario, degrees, uavs=None) -> GroupThreshold:
-    """The threshold law of eq. (5) selected by coordination.trigger (a built-in one, or
-    the user's, `scenario.make_law`), for UAVs of the given degrees l_ii (and ids)."""
-    tr = scenario.coordination.trigger
-    law = make_law(tr)
-    return GroupThreshold(law, np.atleast_1d(np.asarray(degrees, dtype=float)), uavs,
-                          name=None if tr.law in LAWS else tr.law)
-
-
 def team_threshold(scenario: Scenario):
     """The threshold law of every UAV (rows = UAV ids - 1), or None where the protocol
     has none."""
-    c = scenario.coordination
-    if c.protocol != "self_triggered" or c.trigger.law == "dynamic":
-        return None
-    return make_threshold(scenario, scenario.graph().degrees)
+    return scenario.coordination.threshold(scenario.graph().degrees)
 
 
 def make_broadcaster(scenario: Scenario, group: Group):
-    c = scenario.coordination
+    """The group's broadcaster, as the scenario's protocol makes it, silent from each
+    radio failure of its UAVs on."""
     silent = {}
     for failure in scenario.faults.radio_failures:
         if failure.uav in group.uavs:
             row = group.rows(failure.uav)
             silent[row] = min(silent.get(row, math.inf), failure.at)
-    if c.protocol == "continuous":
-        return ContinuousBroadcaster(group)
-    isolation = isolation_window(scenario)
-    if c.protocol == "periodic":
-        return TriggeredBroadcaster(group, PeriodicTrigger(c.period), isolation=isolation,
-                                    horizon=scenario.duration, silent_from=silent)
-    tr = c.trigger
-    if tr.law == "dynamic":
-        return DynamicTriggeredBroadcaster(
-            group, sigma=tr.sigma, theta=tr.theta, delta=tr.delta, beta=tr.beta,
-            eta0=tr.eta0, window=isolation, scan=scenario.simulator.max_step_size, dwell=tr.dwell,
-            horizon=scenario.duration, silent_from=silent)
-    law = make_threshold(scenario, group.degrees, group.uavs)
-    if tr.check == "control_tick":
-        return ControlTickBroadcaster(group, law, tr.tick, silent_from=silent)
-    ch = c.chattering
-    return TriggeredBroadcaster(
-        group, ThresholdTrigger(law), isolation=isolation, dwell=tr.dwell, max_rate=ch.max_rate,
-        window=ch.window, action=ch.action, chatter_dwell=ch.dwell, horizon=scenario.duration,
-        silent_from=silent)
+    return scenario.coordination.broadcaster(
+        group, isolation=isolation_window(scenario), horizon=scenario.duration,
+        scan=scenario.simulator.max_step_size, silent_from=silent)
 
 
 def make_network(scenario: Scenario, groups: list[Group]):
     """The network of scenario.network: ideal, or with delay and loss."""
-    net = scenario.network
-    if net.model == "ideal":
-        return IdealNetwork(groups, areas=scenario.coordination.protocol != "continuous")
-    return LossyNetwork(scenario.graph(), groups, offset=OFFSET * isolation_window(scenario),
-                        delay=net.delay, jitter=net.jitter, loss=net.loss, burst=net.burst,
-                        seed=net.seed)
+    return scenario.network.make(scenario.graph(), groups,
+                                 offset=OFFSET * isolation_window(scenario),
+                                 protocol=scenario.coordination)
 
 
 def make_group(scenario: Scenario, group: Group, physics: TransportPlant | None = None
@@ -136,7 +103,7 @@ def make_group(scenario: Scenario, group: Group, physics: TransportPlant | None 
     `next_broadcast`, `gamma_rate`, the telemetry fields and, with physics, `rotor_forces`.
     """
     builder = DiagramBuilder()
-    continuous = scenario.coordination.protocol == "continuous"
+    continuous = isinstance(scenario.coordination, Continuous)
     clock = builder.AddNamedSystem("mission_clock", ContinuousMissionClocks(
         group, OFFSET * isolation_window(scenario)) if continuous else MissionClocks(group))
     broadcaster = builder.AddNamedSystem("broadcaster", make_broadcaster(scenario, group))

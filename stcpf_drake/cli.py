@@ -108,8 +108,7 @@ def _print_summary(s: dict):
 def _run(args) -> int:
     from .results import prepare_folder, run_scenario, write_failure
     scenario = load_scenario(args.scenario, overrides=_overrides(args.set))
-    from .coordination.triggers import zeno_condition
-    zeno = zeno_condition(scenario.coordination, scenario.graph().rho2)
+    zeno = scenario.coordination.zeno(scenario.graph().rho2)
     if zeno["holds"] is False:
         print(f"warning: this trigger is not known to be Zeno-free: {zeno['condition']}",
               file=sys.stderr)

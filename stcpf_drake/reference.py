@@ -1,5 +1,6 @@
 """The scenario reference (docs/scenarios.md), generated from the schema: one section per
-dataclass of `scenario.py` (and Drake's bound configs inside it), its docstring, and for
+dataclass of the scenario (`scenario.py`, the coordination's and the transport's configs,
+Drake's bound configs inside them), one per variant of a Union, its docstring, and for
 each key its type, its allowed names, its default and the docstring's line about it.
 `stcpf-drake scenarios --reference` prints it."""
 from __future__ import annotations
@@ -10,6 +11,8 @@ import re
 import typing
 
 from . import scenario as schema_module
+from .coordination import config as coordination_config
+from .physics import config as physics_config
 from .scenario import Scenario, _choices
 from .schema import _optional, _variants, describe, fields_of
 
@@ -23,14 +26,25 @@ _ENTRY = re.compile(r"(?:^|;\s+)((?:[a-z_][a-z0-9_]*)(?:, [a-z_][a-z0-9_]*)*): "
 HEADER = """\
 # Scenario reference
 
-Generated from the docstrings of the scenario's dataclasses (`stcpf_drake/scenario.py`) by
+Generated from the docstrings of the scenario's dataclasses (`stcpf_drake/scenario.py`,
+`stcpf_drake/coordination/config.py`, `stcpf_drake/physics/config.py`) by
 `stcpf-drake scenarios --reference > docs/scenarios.md`; a test fails when this file
 differs from what they give. A scenario is a YAML file read by Drake's `yaml_load_typed` into these
 dataclasses: a misspelt key is an error, and every key can be overridden with
 `--set key.path=value`. The defaults are the simulation of Section IV; a bundled scenario
 (`stcpf-drake scenarios`) sets the keys it changes. What is checked before a run, and the
 messages of a bad scenario: [the user guide](guide.md#scenarios).
+
+A variant (the protocol, the threshold law, how the trigger is checked, the network, the
+cable model) is written as a YAML tag, `coordination: !Periodic {period: 0.1}`, and has a
+section of its own below: it holds only its own keys, and a key of another variant is
+refused, naming whose it is. A layer on top of a scenario (a file, `--set`) that leaves the
+tag out keeps the variant the scenario has; `--set 'coordination.trigger=!Seyboth {c0:
+0.01}'` changes it (a bare `!Seyboth` takes its defaults), keeping the keys the two share.
 """
+
+# The modules whose dataclasses' docstrings document the scenario.
+_MODULES = {m.__name__ for m in (schema_module, coordination_config, physics_config)}
 
 
 def _dataclass_in(schema):
@@ -48,7 +62,7 @@ def _dataclass_in(schema):
 
 
 def _doc(schema) -> str:
-    return inspect.getdoc(schema) if schema.__module__ == schema_module.__name__ else ""
+    return inspect.getdoc(schema) if schema.__module__ in _MODULES else ""
 
 
 def _entries(doc: str) -> tuple[str, dict[str, tuple[list[str], str]]]:
@@ -114,8 +128,15 @@ def _cell(text: str) -> str:
     return text.replace("|", "\\|")
 
 
-def _heading(key: str, schema) -> str:
+def _heading(key: str, schema, variant: bool = False) -> str:
+    if variant:
+        return f"`{key}: !{schema.__name__}`"
     return f"`{key}`: {schema.__name__}" if key else f"The top level: {schema.__name__}"
+
+
+def _tagged_variants(schema):
+    """The dataclass alternatives of a Union of variants, or []."""
+    return [v for v in _variants(schema) or () if fields_of(v) is not None]
 
 
 def _anchor(heading: str) -> str:
@@ -123,19 +144,33 @@ def _anchor(heading: str) -> str:
     return re.sub(r"[^\w\- ]", "", heading.lower()).replace(" ", "-")
 
 
-def _section(key: str, schema, default, out: list[str]):
+def _section(key: str, schema, default, out: list[str], variant: bool = False):
     fields = fields_of(schema)
     name = schema.__name__
     prose, entries = _entries(_doc(schema))
-    out.append(f"## {_heading(key, schema)}\n")
+    out.append(f"## {_heading(key, schema, variant)}\n")
     if prose:
         out.append(prose + "\n")
     if name in DRAKE_DOCS:
         out.append(f"Drake's [`{name}`]({DRAKE_DOCS[name]}); the scenario's default:\n")
+    if not fields:
+        out.append("No keys.\n")
+        return
     out.append("| key | type | default | meaning |\n| --- | --- | --- | --- |")
     below = []
     for field, field_type in fields.items():
         value = getattr(default, field)
+        child = f"{key}.{field}" if key else field
+        variants = _tagged_variants(field_type)
+        if variants:
+            links = ", ".join(f"[!{v.__name__}](#{_anchor(_heading(child, v, True))})"
+                              for v in variants)
+            meaning = _meaning(field, entries, True)
+            out.append(f"| `{field}` | one of {links} | `!{type(value).__name__}` | "
+                       f"{_cell(meaning)} |")
+            below += [(child, v, value if isinstance(value, v) and type(value) is v else v(),
+                       True) for v in variants]
+            continue
         allowed = _choices(schema, field)
         kind = describe(field_type, allowed) if allowed else describe(field_type)
         inner = _dataclass_in(field_type)
@@ -151,12 +186,12 @@ def _section(key: str, schema, default, out: list[str]):
                 value = value[0] if value else inner()
             elif value is None or not isinstance(value, inner):
                 value = inner()
-            below.append((child, inner, value))
+            below.append((child, inner, value, False))
         meaning = _meaning(field, entries, inner is not None)
         out.append(f"| `{field}` | {_cell(kind)} | {_cell(shown)} | {_cell(meaning)} |")
     out.append("")
-    for args in below:
-        _section(*args, out)
+    for child, inner, value, variant in below:
+        _section(child, inner, value, out, variant)
 
 
 def reference() -> str:

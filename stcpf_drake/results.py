@@ -43,6 +43,8 @@ from pydrake.common.yaml import yaml_load
 
 from .analysis.metrics import max_disagreement, summary
 from .analysis.transport import transport_summary
+from .coordination.config import (Continuous, ControlTick, Ideal, Lossy, SelfTriggered,
+                                  Witness)
 from .provenance import provenance
 from .scenario import Scenario, ScenarioError, load_scenario
 from .simulation import Run, simulate
@@ -84,8 +86,8 @@ def continuous_reference(scenario: Scenario) -> Scenario:
     """The same team under the continuous protocol (3), k_c = k, on the ideal network
     (continuous communication has no packets to delay or lose), with no physics."""
     reference = coordination_alone(scenario)
-    reference.coordination.protocol = "continuous"
-    reference.network = type(scenario.network)()
+    reference.coordination = Continuous(k=scenario.coordination.k)
+    reference.network = Ideal()
     return reference
 
 
@@ -93,8 +95,8 @@ def other_check(scenario: Scenario) -> Scenario:
     """The coordination alone, its trigger checked the other way (witness <-> control
     tick): the physics feeds nothing back into gamma, so this gives the other counts."""
     other = coordination_alone(scenario)
-    trigger = other.coordination.trigger
-    trigger.check = "control_tick" if trigger.check == "witness" else "witness"
+    other.coordination.check = ControlTick() if isinstance(other.coordination.check, Witness) \
+        else Witness()
     return other
 
 
@@ -163,7 +165,7 @@ def run_scenario(scenario: Scenario, out_dir: str | Path | None = None, *,
     whole = run.status != "interrupted"
     reference = None
     if whole and scenario.output.compare_continuous and \
-            scenario.coordination.protocol != "continuous":
+            not isinstance(scenario.coordination, Continuous):
         reference = simulate(continuous_reference(scenario))
     result = summary(run)
     if reference is not None:
@@ -173,12 +175,12 @@ def run_scenario(scenario: Scenario, out_dir: str | Path | None = None, *,
         }
     if scenario.transport is not None:
         result["transport"] = transport_summary(run)
-        if whole and scenario.coordination.protocol == "self_triggered":
+        if whole and isinstance(scenario.coordination, SelfTriggered):
             other = simulate(other_check(scenario))
             result["broadcasts_by_check"] = {
-                scenario.coordination.trigger.check: result["broadcasts"],
-                other.scenario.coordination.trigger.check: [len(b) for b in other.broadcasts]}
-    if scenario.network.model == "lossy":
+                scenario.coordination.check.name: result["broadcasts"],
+                other.scenario.coordination.check.name: [len(b) for b in other.broadcasts]}
+    if isinstance(scenario.network, Lossy):
         from .analysis.network import packet_summary
         result["packets"] = packet_summary(run)
     result["scenario"] = yaml_load(data=scenario.to_yaml())
@@ -291,7 +293,7 @@ def write_results(out_dir: str | Path, outcome: Outcome) -> Path:
         _atomic_write(out / "physics.npz", buffer.getvalue())
         _atomic_write(out / "cable_events.csv", cable_events_csv(run).encode())
         _atomic_write(out / "table1.md", table_one_markdown(outcome.summary).encode())
-    if run.scenario.network.model == "lossy":
+    if isinstance(run.scenario.network, Lossy):
         from .analysis.network import COLUMNS, packet_log
         rows = [",".join(COLUMNS)] + [",".join(repr(float(v)) for v in r) for r in packet_log(run)]
         _atomic_write(out / "packets.csv", ("\n".join(rows) + "\n").encode())

@@ -14,7 +14,7 @@ A sweep file:
 
     description: "what the study shows"   # optional, listed by `stcpf-drake studies`
     base: paper_simulation             # a bundled scenario or a path
-    overrides: {network.model: lossy}  # applied to every run (optional)
+    overrides: {network: !Lossy {seed: 1}}  # applied to every run (optional)
     grid:                              # every combination (or `random`, below)
       network.delay: [0.0, 0.1, 0.3]
       network.loss: [0.0, 0.25, 0.5]
@@ -103,6 +103,13 @@ def metrics_row(scenario_yaml: str) -> dict:
 
 
 def _text(value) -> str:
+    """A sweep file's value as the YAML text of an override (a variant with its tag)."""
+    if isinstance(value, dict):
+        tag = value.get("_tag", "")
+        keys = ", ".join(f"{k}: {_text(v)}" for k, v in value.items() if k != "_tag")
+        return f"{tag} {{{keys}}}".strip()
+    if isinstance(value, list):
+        return "[" + ", ".join(_text(v) for v in value) + "]"
     return json.dumps(value) if isinstance(value, str) else repr(value)
 
 

@@ -59,6 +59,7 @@ import numpy as np
 from pydrake.common.yaml import yaml_load
 
 from .results import FolderError, _atomic_write
+from .coordination.config import Continuous, Ideal, Periodic
 from .scenario import ScenarioError, load_scenario, scenario_path
 from .sweep import (FAILED, _rewrite, _run_dask, _run_local, _text, broadcasts_total,
                     deferred_stops, point_row, read_table, run_yaml)
@@ -78,15 +79,14 @@ STUDY = "tune"
 
 
 def _periodic(scenario):
-    scenario.coordination.protocol = "periodic"
-    scenario.coordination.period = 0.1
+    scenario.coordination = Periodic(k=scenario.coordination.k, period=0.1)
 
 
 def _continuous(scenario):
     """The continuous protocol (3) on the ideal network, as results.continuous_reference
     has it (no packets to delay or lose), with the scenario's physics, if any."""
-    scenario.coordination.protocol = "continuous"
-    scenario.network = type(scenario.network)()
+    scenario.coordination = Continuous(k=scenario.coordination.k)
+    scenario.network = Ideal()
 
 
 # The reference runs of pareto.png: the scenario as given, 10 Hz periodic broadcasting

@@ -8,6 +8,8 @@ to round-off.
 """
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 
 
@@ -19,6 +21,26 @@ def laplacian(n, edges):
         lap[i - 1, i - 1] += 1.0
         lap[j - 1, j - 1] += 1.0
     return lap
+
+
+LAW_TAGS = {"restarting_clock": "!RestartingClock", "as_printed": "!AsPrinted",
+            "seyboth": "!Seyboth"}
+
+
+def random_law(rng, law: str) -> str:
+    """A random threshold law of eq. (5)'s kind as a scenario writes it, its parameters
+    drawn from `rng` (alpha, beta, c0, c1, rate, in that order, whichever the law reads)."""
+    alpha, beta = rng.uniform(0.2, 1.0), rng.uniform(0.5, 3.0)
+    c0, c1, rate = rng.uniform(0.005, 0.05), rng.uniform(0.1, 0.8), rng.uniform(0.1, 1.0)
+    keys = f"c0: {c0:.3f}, c1: {c1:.3f}, rate: {rate:.3f}" if law == "seyboth" else \
+        f"alpha: {alpha:.3f}, beta: {beta:.3f}"
+    return f"{LAW_TAGS[law]} {{{keys}}}"
+
+
+def threshold_of(trigger):
+    """thr(t, t_k, l_ii) of a scenario's law (its config: RestartingClock, AsPrinted,
+    Seyboth), by its name and keys."""
+    return threshold_function(trigger.name, **dataclasses.asdict(trigger))
 
 
 def threshold_function(law, alpha=0.5, beta=2.0, c0=0.0, c1=0.5, rate=0.5):

@@ -108,7 +108,7 @@ def test_a_bead_cable_holding_a_payload_matches_the_catenary_and_the_balances():
     tensions are those of the elastic catenary between its ends (within 2 %), the ropes carry
     the payload's weight, and each UAV's thrust is its weight plus its rope's pull."""
     scenario = load_scenario("paper_experiment", data=HOVER + """
-  cable: {model: beads, segments: 8, density: 0.1, length: 10.0}
+  cable: {model: !Beads {segments: 8, density: 0.1}, length: 10.0}
 """)
     run = simulate(scenario)
     p = run.physics
@@ -143,7 +143,7 @@ def test_a_light_bead_cable_flies_the_massless_cables_payload():
              "output: {figures: false, compare_continuous: false}\n")
     massless = simulate(load_scenario("paper_experiment", data=short))
     light = simulate(load_scenario("paper_experiment", data=short + """
-transport: {cable: {model: beads, segments: 8, density: 1.0e-4}}
+transport: {cable: {model: !Beads {segments: 8, density: 1.0e-4}}}
 """))
     assert massless.status == light.status == "completed"
     lifted = massless.physics["payload_position"][2] > 0.3
@@ -152,7 +152,7 @@ transport: {cable: {model: beads, segments: 8, density: 1.0e-4}}
     assert difference.max() < 0.15
 
 
-@pytest.mark.parametrize("model", ["massless", "beads"])
+@pytest.mark.parametrize("model", ["!Massless {}", "!Beads {segments: 4}"])
 def test_reeling_in_2_m_lifts_the_hanging_payload_by_2_m(model):
     """Reeled in from 10 to 8 m at 0.2 m/s, nearly vertical cables (UAVs 1 m apart) lift the
     payload by the geometry's 2.003 m within the cable's stretch; each cable then carries
@@ -160,7 +160,7 @@ def test_reeling_in_2_m_lifts_the_hanging_payload_by_2_m(model):
     scenario = load_scenario("paper_experiment", data=HOVER.replace("duration: 6.0",
                                                                     "duration: 16.0")
                              .replace("[5.0, 5.5]", "[15.0, 15.5]") + f"""
-  cable: {{model: {model}, segments: 4, length: !Reel {{start: 10.0, rate: -0.2, begin: 2.0,
+  cable: {{model: {model}, length: !Reel {{start: 10.0, rate: -0.2, begin: 2.0,
            end: 12.0}}}}
 """)
     run = simulate(scenario)
@@ -186,11 +186,14 @@ def test_reeling_in_2_m_lifts_the_hanging_payload_by_2_m(model):
     ("transport: {cable: {length: [[5.0, 14.0], [1.0, 13.0]]}}", "increasing order"),
     ("transport: {cable: {length: [[5.0]]}}", r"transport.cable.length\[0\]"),
     ("transport: {cable: {length: [[0.0, 14.0], [20.0, 1.0]]}}", "plant step of at most 0.006"),
-    ("transport: {cable: {model: beads, segments: 0}}", "transport.cable.segments"),
-    ("transport: {cable: {model: beads, density: -1.0}}", "transport.cable.density"),
-    ("transport: {cable: {model: chain}}", "transport.cable.model"),
-    ("transport: {cable: {model: beads}, plant: {time_step: 0.0}}", "needs a discrete plant"),
-    ("transport: {cable: {model: beads, density: 2.0}}", "kg of rope"),
+    ("transport: {cable: {model: !Beads {segments: 0}}}", "transport.cable.model.segments"),
+    ("transport: {cable: {model: !Beads {density: -1.0}}}", "transport.cable.model.density"),
+    ("transport: {cable: {model: !Chain {}}}", "transport.cable.model = !Chain: no such variant"),
+    ("transport: {cable: {model: beads}}", "did you mean `transport.cable.model: !Beads {}`"),
+    ("transport: {cable: {model: !Massless {segments: 4}}}",
+     "segments is a key of the beads cable model"),
+    ("transport: {cable: {model: !Beads {}}, plant: {time_step: 0.0}}", "needs a discrete plant"),
+    ("transport: {cable: {model: !Beads {density: 2.0}}}", "kg of rope"),
 ])
 def test_a_bad_cable_is_refused_naming_the_key(yaml, key):
     with pytest.raises(ScenarioError, match=key):
@@ -247,7 +250,7 @@ def test_the_replay_draws_every_piece_of_a_bead_cable(tmp_path):
 duration: 1.0
 team: {start_times: [0.5, 0.6, 0.7]}
 output: {compare_continuous: false, figures: false}
-transport: {meshcat: true, cable: {model: beads, segments: 3}}
+transport: {meshcat: true, cable: {model: !Beads {segments: 3}}}
 """)
     outcome = run_scenario(scenario, tmp_path)
     assert outcome.summary["status"] == "completed"

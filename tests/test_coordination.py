@@ -3,7 +3,7 @@ import numpy as np
 import pytest
 from scipy.linalg import expm
 
-from exact_reference import laplacian, random_connected_edges, solve, threshold_function
+from exact_reference import laplacian, random_connected_edges, random_law, solve, threshold_of
 from stcpf_drake import load_scenario, simulate
 from stcpf_drake.analysis import lyapunov, tau_inf
 from stcpf_drake.simulation import isolation_window
@@ -18,11 +18,9 @@ def paper_run():
 
 
 def reference_of(scenario):
-    tr = scenario.coordination.trigger
-    thr = threshold_function(tr.law, alpha=tr.alpha, beta=tr.beta, c0=tr.c0, c1=tr.c1,
-                             rate=tr.rate)
-    return solve(scenario.team.start_times, scenario.team.edges, scenario.coordination.k,
-                 scenario.duration, thr, dwell=tr.dwell)
+    c = scenario.coordination
+    return solve(scenario.team.start_times, scenario.team.edges, c.k, scenario.duration,
+                 threshold_of(c.trigger), dwell=c.dwell)
 
 
 def assert_events_match(run, reference_events, tol=1e-6):
@@ -56,10 +54,8 @@ def test_random_cases_match_exact_solution(seed):
     starts = np.round(np.sort(rng.uniform(0.0, 6.0, n)), 3).tolist()
     yaml = (f"duration: 15.0\nteam: {{start_times: {starts}, "
             f"edges: {random_connected_edges(rng, n)}}}\n"
-            f"coordination: {{k: {rng.uniform(0.2, 1.5):.3f}, trigger: {{law: {law}, "
-            f"alpha: {rng.uniform(0.2, 1.0):.3f}, beta: {rng.uniform(0.5, 3.0):.3f}, "
-            f"c0: {rng.uniform(0.005, 0.05):.3f}, c1: {rng.uniform(0.1, 0.8):.3f}, "
-            f"rate: {rng.uniform(0.1, 1.0):.3f}}}}}\n")
+            f"coordination: {{k: {rng.uniform(0.2, 1.5):.3f}, "
+            f"trigger: {random_law(rng, law)}}}\n")
     scenario = load_scenario(None, data=yaml)
     run = simulate(scenario)
     events, gamma = reference_of(scenario)
@@ -175,20 +171,19 @@ def test_a_fresh_run_is_the_same_run(paper_run):
 
 def test_dynamic_law_reaches_consensus_and_reports_its_zeno_condition():
     from stcpf_drake.analysis import summary
-    run = simulate(load_scenario("paper_simulation", data="coordination: {trigger: {law: dynamic}}"))
+    run = simulate(load_scenario("paper_simulation", data="coordination: {trigger: !Dynamic {}}"))
     assert run.status == "completed"
     assert np.ptp(run.final_gamma) < 1e-3
     s = summary(run)
     assert s["zeno"]["holds"] is True and "Yi" in s["zeno"]["condition"]
     bad = load_scenario("paper_simulation", data=(
-        "coordination: {trigger: {law: dynamic, theta: 0.1, delta: 0.0, beta: 2.0}}"))
-    from stcpf_drake.coordination.triggers import zeno_condition
-    assert zeno_condition(bad.coordination, 1.0)["holds"] is False
+        "coordination: {trigger: !Dynamic {theta: 0.1, delta: 0.0, beta: 2.0}}"))
+    assert bad.coordination.zeno(1.0)["holds"] is False
 
 
 def test_dwell_law_keeps_every_interval_above_the_dwell():
     run = simulate(load_scenario("paper_simulation", data=(
-        "duration: 12.0\ncoordination: {trigger: {law: as_printed, dwell: 0.05}}")))
+        "duration: 12.0\ncoordination: {trigger: !AsPrinted {}, dwell: 0.05}")))
     assert run.status == "completed"
     for events in run.broadcasts:
         assert np.diff(events[:, 0]).min() >= 0.05 - 1e-9

@@ -10,16 +10,19 @@ from pathlib import Path
 import pytest
 
 import stcpf_drake
+import stcpf_drake.coordination.config as coordination_config
+import stcpf_drake.physics.config as physics_config
 import stcpf_drake.scenario as scenario_module
 from stcpf_drake.cli import main
 from stcpf_drake.reference import reference
 
-DATACLASSES = [c for _, c in inspect.getmembers(scenario_module, inspect.isclass)
-               if dataclasses.is_dataclass(c) and c.__module__ == scenario_module.__name__]
+DATACLASSES = [c for module in (scenario_module, coordination_config, physics_config)
+               for _, c in inspect.getmembers(module, inspect.isclass)
+               if dataclasses.is_dataclass(c) and c.__module__ == module.__name__]
 
 
 def test_every_scenario_section_is_a_documented_dataclass():
-    assert len(DATACLASSES) >= 19
+    assert len(DATACLASSES) >= 30
 
 
 @pytest.mark.parametrize("cls", DATACLASSES, ids=lambda c: c.__name__)
@@ -56,16 +59,19 @@ def test_the_scenario_reference_has_a_row_for_every_key_of_every_section():
     text = reference()
     for cls in DATACLASSES:
         heading = next((line for line in text.splitlines()
-                        if line.startswith("## ") and line.endswith(f" {cls.__name__}")), None)
+                        if line.startswith("## ") and (line.endswith(f" {cls.__name__}")
+                                                       or line.endswith(f" !{cls.__name__}`"))),
+                       None)
         assert heading is not None, f"no section for {cls.__name__}"
         section = text.split(heading + "\n", 1)[1].split("\n## ", 1)[0]
         for field in dataclasses.fields(cls):
             assert f"| `{field.name}` |" in section, (cls.__name__, field.name)
             # the docstring's own words about the key, or a pointer to the entry naming it
-    trigger = text.split("TriggerConfig\n", 1)[1].split("\n## ", 1)[0]
-    assert "| `law` | one of as_printed, restarting_clock, seyboth, dynamic | `restarting_clock` |" \
-        in trigger
-    assert "| `tick` | a number | `0.1` | the control tick, s. |" in trigger
+    self_triggered = text.split("## `coordination: !SelfTriggered`\n", 1)[1].split("\n## ", 1)[0]
+    assert "| `trigger` | one of [!RestartingClock](#coordinationtrigger-restartingclock), " \
+        "[!AsPrinted]" in self_triggered
+    tick = text.split("## `coordination.check: !ControlTick`\n", 1)[1].split("\n## ", 1)[0]
+    assert "| `tick` | a number | `0.1` | the control tick, s. |" in tick
 
 
 def test_the_readme_keeps_the_set_up_and_test_commands():

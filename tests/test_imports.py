@@ -108,7 +108,8 @@ def test_the_detector_finds_a_circle_deferred_into_a_function(tmp_path):
 def test_no_module_of_the_package_imports_itself_back():
     graph = import_graph(PACKAGE)
     assert {"stcpf_drake.scenario", "stcpf_drake.physics.plant", "stcpf_drake.cli"} <= set(graph)
-    assert "stcpf_drake.physics.plant" in graph["stcpf_drake.scenario"]
+    assert "stcpf_drake.physics.config" in graph["stcpf_drake.scenario"]
+    assert "stcpf_drake.physics.plant" in graph["stcpf_drake.physics.config"]
     assert circles(graph) == []
 
 

@@ -4,33 +4,38 @@ laws and periodic broadcasting, and a solve_ivp one for the dynamic law."""
 import numpy as np
 import pytest
 
-from exact_reference import random_connected_edges, solve, solve_dynamic, threshold_function
+from exact_reference import (random_connected_edges, random_law, solve, solve_dynamic,
+                             threshold_of)
+from stcpf_drake.coordination.config import Periodic
 from stcpf_drake import load_scenario, simulate
 
 
-def random_team(seed, law, duration=12.0, extra=""):
+def random_team(seed, law, duration=12.0):
+    """A random team under `law` (a threshold law's name, `dynamic` or `periodic`)."""
     rng = np.random.default_rng(seed)
     n = int(rng.integers(3, 9))
     starts = np.round(np.sort(rng.uniform(0.0, 5.0, n)), 3).tolist()
+    edges = random_connected_edges(rng, n)
+    k, period = rng.uniform(0.2, 1.5), rng.uniform(0.05, 0.3)
+    if law == "periodic":
+        coordination = f"!Periodic {{k: {k:.3f}, period: {period:.3f}}}"
+    elif law == "dynamic":
+        rng.uniform(0.2, 1.0)
+        coordination = f"{{k: {k:.3f}, trigger: !Dynamic {{beta: {rng.uniform(0.5, 3.0):.3f}}}}}"
+    else:
+        coordination = f"{{k: {k:.3f}, trigger: {random_law(rng, law)}}}"
     return load_scenario(None, data=(
-        f"duration: {duration}\nteam: {{start_times: {starts}, "
-        f"edges: {random_connected_edges(rng, n)}}}\n"
-        f"coordination: {{k: {rng.uniform(0.2, 1.5):.3f}, period: {rng.uniform(0.05, 0.3):.3f}, "
-        f"trigger: {{law: {law}, alpha: {rng.uniform(0.2, 1.0):.3f}, "
-        f"beta: {rng.uniform(0.5, 3.0):.3f}, c0: {rng.uniform(0.005, 0.05):.3f}, "
-        f"c1: {rng.uniform(0.1, 0.8):.3f}, rate: {rng.uniform(0.1, 1.0):.3f}}}}}\n"
-        "output: {compare_continuous: false}\n" + extra))
+        f"duration: {duration}\nteam: {{start_times: {starts}, edges: {edges}}}\n"
+        f"coordination: {coordination}\noutput: {{compare_continuous: false}}\n"))
 
 
 def reference(scenario):
-    c, tr = scenario.coordination, scenario.coordination.trigger
-    if c.protocol == "periodic":
+    c = scenario.coordination
+    if isinstance(c, Periodic):
         return solve(scenario.team.start_times, scenario.team.edges, c.k, scenario.duration,
                      None, period=c.period)
-    thr = threshold_function(tr.law, alpha=tr.alpha, beta=tr.beta, c0=tr.c0, c1=tr.c1,
-                             rate=tr.rate)
-    return solve(scenario.team.start_times, scenario.team.edges, c.k, scenario.duration, thr,
-                 dwell=tr.dwell)
+    return solve(scenario.team.start_times, scenario.team.edges, c.k, scenario.duration,
+                 threshold_of(c.trigger), dwell=c.dwell)
 
 
 def late(t):
@@ -55,9 +60,9 @@ def assert_same_events(run, events, gamma):
 # the clocks, errors and thresholds are closed-form flows and each mu_i changes at its
 # packet's own time stamp, as in the reference, whatever the isolation window.
 CASES = [("restarting_clock", {}), ("seyboth", {}),
-         ("as_printed", {"coordination.trigger.dwell": "0.05"}),
-         ("restarting_clock", {"coordination.trigger.dwell": "0.3"}),
-         ("restarting_clock", {"coordination.protocol": "periodic"})]
+         ("as_printed", {"coordination.dwell": "0.05"}),
+         ("restarting_clock", {"coordination.dwell": "0.3"}),
+         ("periodic", {})]
 
 
 @pytest.mark.parametrize("layout", ["per_uav", "team"])
@@ -74,10 +79,11 @@ def test_each_law_matches_the_exact_solution_on_random_teams(case, layout):
 
 
 def dynamic_reference(scenario):
-    tr = scenario.coordination.trigger
-    return solve_dynamic(scenario.team.start_times, scenario.team.edges, scenario.coordination.k,
+    c = scenario.coordination
+    tr = c.trigger
+    return solve_dynamic(scenario.team.start_times, scenario.team.edges, c.k,
                          scenario.duration, sigma=tr.sigma, theta=tr.theta, delta=tr.delta,
-                         beta=tr.beta, eta0=tr.eta0, dwell=tr.dwell)
+                         beta=tr.beta, eta0=tr.eta0, dwell=c.dwell)
 
 
 @pytest.mark.parametrize("layout", ["per_uav", "team"])
@@ -86,7 +92,7 @@ def test_dynamic_law_matches_an_independent_solution_and_fires_with_its_neighbou
     of the same law gives; at 8.341 s UAV 2's packet makes UAV 3's condition hold at once,
     and UAV 3 broadcasts at that same instant."""
     scenario = load_scenario("paper_simulation", data=(
-        "coordination: {trigger: {law: dynamic}}\noutput: {compare_continuous: false}\n"),
+        "coordination: {trigger: !Dynamic {}}\noutput: {compare_continuous: false}\n"),
         overrides={"team.layout": layout})
     events, _ = dynamic_reference(scenario)
     assert [len(e) for e in events] == [35, 21, 29]

@@ -3,7 +3,7 @@ give the same events; and both give the exact solution's."""
 import numpy as np
 import pytest
 
-from exact_reference import solve, threshold_function
+from exact_reference import solve, threshold_of
 from stcpf_drake import ScenarioError, load_scenario, simulate
 
 
@@ -36,10 +36,9 @@ def assert_same(a, b, tol=1e-9):
 
 VARIANTS = {
     "ideal": {},
-    "lossy": {"network.model": "lossy", "network.delay": "0.1", "network.jitter": "0.05",
-              "network.loss": "0.2", "network.seed": "3"},
-    "dwell": {"coordination.trigger.law": "as_printed", "coordination.trigger.dwell": "0.05"},
-    "dynamic": {"coordination.trigger.law": "dynamic"},
+    "lossy": {"network": "!Lossy {delay: 0.1, jitter: 0.05, loss: 0.2, seed: 3}"},
+    "dwell": {"coordination.trigger": "!AsPrinted", "coordination.dwell": "0.05"},
+    "dynamic": {"coordination.trigger": "!Dynamic"},
 }
 
 
@@ -56,10 +55,9 @@ def test_both_layouts_give_the_same_events(variant, size, seed):
 @pytest.mark.parametrize("size, seed", [(5, 4), (9, 5), (12, 6)])
 def test_both_layouts_give_the_exact_events(size, seed):
     scenario = team(seed, size)
-    tr = scenario.coordination.trigger
     events, gamma = solve(scenario.team.start_times, scenario.team.edges,
                           scenario.coordination.k, scenario.duration,
-                          threshold_function(tr.law, alpha=tr.alpha, beta=tr.beta))
+                          threshold_of(scenario.coordination.trigger))
     for run in both(scenario):
         for got, want in zip(run.broadcasts, events):
             want = np.array(want)

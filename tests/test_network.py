@@ -6,11 +6,12 @@ from exact_reference import solve, threshold_function
 from stcpf_drake import load_scenario, simulate
 from stcpf_drake.analysis.metrics import max_disagreement
 from stcpf_drake.analysis.network import packet_log, packet_summary
+from stcpf_drake.coordination.config import Continuous, Ideal
 
 
 def test_lossless_network_with_no_delay_reproduces_the_ideal_events_exactly():
     ideal = simulate(load_scenario("paper_simulation"))
-    lossy = simulate(load_scenario("paper_simulation", data="network: {model: lossy}"))
+    lossy = simulate(load_scenario("paper_simulation", data="network: !Lossy {}"))
     # the same events to round-off, which the late, ill-conditioned events amplify
     for a, b in zip(ideal.broadcasts, lossy.broadcasts):
         assert a.shape == b.shape
@@ -20,7 +21,7 @@ def test_lossless_network_with_no_delay_reproduces_the_ideal_events_exactly():
 @pytest.mark.parametrize("delay", [0.1, 0.3])
 def test_fixed_delay_matches_an_independent_delayed_consensus_solution(delay):
     run = simulate(load_scenario("paper_simulation",
-                                 data=f"network: {{model: lossy, delay: {delay}}}"))
+                                 data=f"network: !Lossy {{delay: {delay}}}"))
     exact, gamma = solve([2.0, 4.0, 7.0], [(1, 2), (2, 3)], 0.5, 30.0,
                          threshold_function("restarting_clock"), delay=delay)
     for got, want in zip(run.broadcasts, exact):
@@ -34,7 +35,7 @@ def test_fixed_delay_matches_an_independent_delayed_consensus_solution(delay):
 @pytest.mark.parametrize("loss", [0.2, 0.5])
 def test_loss_rate_is_binomial_and_consensus_holds(loss):
     scenario = load_scenario("paper_simulation", data=(
-        f"duration: 60.0\nnetwork: {{model: lossy, loss: {loss}, seed: 11}}"))
+        f"duration: 60.0\nnetwork: !Lossy {{loss: {loss}, seed: 11}}"))
     run = simulate(scenario)
     log = packet_log(run)
     n, lost = len(log), log[:, 4].sum()
@@ -48,7 +49,7 @@ def test_loss_rate_is_binomial_and_consensus_holds(loss):
 
 def test_jitter_reorders_and_older_packets_are_discarded():
     run = simulate(load_scenario("periodic", data=(
-        "duration: 10.0\nnetwork: {model: lossy, delay: 0.05, jitter: 0.3, seed: 2}")))
+        "duration: 10.0\nnetwork: !Lossy {delay: 0.05, jitter: 0.3, seed: 2}")))
     log = packet_log(run)
     assert log[:, 7].sum() > 0                        # some arrived after a newer one
     assert np.all((log[:, 5] >= 0.05) & (log[:, 5] < 0.35))
@@ -56,7 +57,7 @@ def test_jitter_reorders_and_older_packets_are_discarded():
 
 def test_bursty_loss_clusters():
     run = simulate(load_scenario("periodic", data=(
-        "duration: 30.0\nnetwork: {model: lossy, seed: 5, burst: {p_good_to_bad: 0.05, "
+        "duration: 30.0\nnetwork: !Lossy {seed: 5, burst: {p_good_to_bad: 0.05, "
         "p_bad_to_good: 0.2, loss_good: 0.0, loss_bad: 0.9}}")))
     log = packet_log(run)
     link = log[(log[:, 0] == 1) & (log[:, 1] == 2)][:, 4]
@@ -66,18 +67,18 @@ def test_bursty_loss_clusters():
 
 
 def test_same_seed_same_packets():
-    s = load_scenario("paper_simulation", data="network: {model: lossy, loss: 0.3, seed: 4}")
+    s = load_scenario("paper_simulation", data="network: !Lossy {loss: 0.3, seed: 4}")
     np.testing.assert_array_equal(packet_log(simulate(s)), packet_log(simulate(s)))
 
 
 def test_a_lossy_run_is_compared_with_the_continuous_protocol_on_the_ideal_network(tmp_path):
     from stcpf_drake import run_scenario
     scenario = load_scenario("paper_simulation", overrides={
-        "network.model": "lossy", "network.delay": "0.1", "duration": "12.0"})
+        "network": "!Lossy {delay: 0.1}", "duration": "12.0"})
     outcome = run_scenario(scenario, tmp_path)
     assert outcome.run.status == "completed"
-    assert outcome.reference.scenario.network.model == "ideal"
-    assert outcome.reference.scenario.coordination.protocol == "continuous"
+    assert isinstance(outcome.reference.scenario.network, Ideal)
+    assert isinstance(outcome.reference.scenario.coordination, Continuous)
     assert "continuous_reference" in outcome.summary
     assert (tmp_path / "fig4_gamma.png").exists()
 
@@ -93,15 +94,15 @@ def test_any_number_of_packets_in_flight_matches_an_independent_delayed_solution
     come often): every packet on every link arrives, however many are on their way, and the
     events and the final gamma are those of an exact delayed solution."""
     if protocol == "periodic":
-        extra, thr, period = "coordination: {protocol: periodic, period: 0.02}", None, 0.02
+        extra, thr, period = "coordination: !Periodic {period: 0.02}", None, 0.02
         delay = in_flight * 0.02
     else:
-        extra, period = "coordination: {trigger: {alpha: 0.02, beta: 0.5}}", None
+        extra, period = "coordination: {trigger: !RestartingClock {alpha: 0.02, beta: 0.5}}", None
         thr = threshold_function("restarting_clock", alpha=0.02, beta=0.5)
         delay = in_flight * 0.055           # the mean interval of this team's broadcasts
     scenario = load_scenario("paper_simulation", data=(
         f"duration: 12.0\n{extra}\noutput: {{compare_continuous: false}}\n"
-        f"network: {{model: lossy, delay: {delay}}}"))
+        f"network: !Lossy {{delay: {delay}}}"))
     run = simulate(scenario)
     assert run.status == "completed", run.message
     exact, gamma = solve([2.0, 4.0, 7.0], [(1, 2), (2, 3)], 0.5, 12.0, thr, delay=delay,

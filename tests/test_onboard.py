@@ -480,7 +480,7 @@ def test_the_wire_tells_each_invalid_packet_by_its_reason():
     (["onboard", "paper_simulation", "--uav", "1", "--channel", ""], "--channel ''"),
     (["onboard", "paper_simulation", "--uav", "1", "--key-file", "/no/such/key"],
      "--key-file /no/such/key: cannot be read"),
-    (["onboard", "continuous", "--uav", "1"], "coordination.protocol = 'continuous'"),
+    (["onboard", "continuous", "--uav", "1"], "coordination = !Continuous"),
     (["onboard", "transport_six", "--uav", "1"], "transport"),
     (["launch", "paper_simulation", "--rate", "-1"], "--rate -1.0"),
     (["launch", "paper_simulation", "--lead-in", "nan"], "--lead-in nan"),

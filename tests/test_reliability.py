@@ -30,8 +30,10 @@ def yaml_value(v):
         return json.dumps(v)
     if isinstance(v, list):
         return "[" + ", ".join(yaml_value(x) for x in v) + "]"
-    if isinstance(v, dict):
-        return "{" + ", ".join(f"{k}: {yaml_value(x)}" for k, x in v.items()) + "}"
+    if isinstance(v, dict):                  # a variant's tag, as yaml_load reads it: _tag
+        tag = f"{v['_tag']} " if "_tag" in v else ""
+        return tag + "{" + ", ".join(f"{k}: {yaml_value(x)}" for k, x in v.items()
+                                     if k != "_tag") + "}"
     return str(v)
 
 
@@ -40,19 +42,22 @@ def valid_scenarios(draw):
     n = draw(st.integers(2, 6))
     order = draw(st.permutations(range(1, n + 1)))
     edges = {tuple(sorted((order[i], order[draw(st.integers(0, i - 1))]))) for i in range(1, n)}
-    protocol = draw(st.sampled_from(["self_triggered", "self_triggered", "periodic", "continuous"]))
-    law = draw(st.sampled_from(["restarting_clock", "seyboth"]))
+    protocol = draw(st.sampled_from(["!SelfTriggered", "!SelfTriggered", "!Periodic",
+                                     "!Continuous"]))
+    coordination = {"_tag": protocol, "k": draw(st.floats(0.1, 2.0))}
+    if protocol == "!Periodic":
+        coordination["period"] = draw(st.floats(0.05, 0.5))
+    elif protocol == "!SelfTriggered":
+        coordination["trigger"] = draw(st.sampled_from([
+            {"_tag": "!RestartingClock", "alpha": draw(st.floats(0.1, 2.0)),
+             "beta": draw(st.floats(0.2, 4.0))},
+            {"_tag": "!Seyboth", "c0": draw(st.floats(0.005, 0.1)),
+             "c1": draw(st.floats(0.05, 1.0)), "rate": draw(st.floats(0.05, 1.0))}]))
     return {
         "duration": draw(st.floats(6.0, 10.0)),
         "team": {"start_times": [draw(st.floats(0.0, 5.0)) for _ in range(n)],
                  "edges": [list(e) for e in sorted(edges)]},
-        "coordination": {"protocol": protocol, "k": draw(st.floats(0.1, 2.0)),
-                         "period": draw(st.floats(0.05, 0.5)),
-                         "trigger": {"law": law, "alpha": draw(st.floats(0.1, 2.0)),
-                                     "beta": draw(st.floats(0.2, 4.0)),
-                                     "c0": draw(st.floats(0.005, 0.1)),
-                                     "c1": draw(st.floats(0.05, 1.0)),
-                                     "rate": draw(st.floats(0.05, 1.0))}},
+        "coordination": coordination,
         "output": {"compare_continuous": False, "figures": False},
     }
 
@@ -74,6 +79,9 @@ BAD = {
     ("coordination", "protocol"): ["", "gossip", 3, []],
     ("coordination", "k"): ["big", 0.0, -1.0, math.nan, math.inf, [1.0]],
     ("coordination", "trigger", "law"): ["x", 1, ""],
+    ("coordination", "trigger", "c0"): [0.1],
+    ("coordination", "period"): [0.1],
+    ("network", "delay"): [0.1],
     ("coordination", "trigger", "alpha"): [0.0, -1.0, math.nan, math.inf, "a"],
     ("coordination", "trigger", "beta"): [0.0, -2.0, math.nan],
     ("coordination", "chattering", "max_rate"): [0.0, -5.0, math.nan],

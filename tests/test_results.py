@@ -5,13 +5,14 @@ import importlib.metadata
 import json
 import subprocess
 from pathlib import Path
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
 
 import stcpf_drake
 from stcpf_drake import load_run, load_scenario, run_scenario
-from stcpf_drake.analysis.compare import compare_runs, match_events
+from stcpf_drake.analysis.compare import compare_runs, match_events, scenario_differences
 from stcpf_drake.analysis.metrics import summary
 from stcpf_drake.analysis.transport import transport_summary
 from stcpf_drake.cli import EXIT_BAD_INPUT, EXIT_STOPPED, main
@@ -30,7 +31,7 @@ def counts_in(folder: Path) -> list[int]:
 
 def test_a_rerun_replaces_the_previous_run_and_keeps_other_files(tmp_path, capsys):
     out = tmp_path / "run"
-    assert main(["run", "paper_simulation", "--out", str(out), "--set", "network.model=lossy",
+    assert main(["run", "paper_simulation", "--out", str(out), "--set", "network=!Lossy",
                  "--set", "network.loss=0.2"]) == 0
     assert {"packets.csv", "fig4_gamma.png"} <= {p.name for p in out.iterdir()}
     (out / "notes.txt").write_text("mine")
@@ -177,6 +178,16 @@ def test_compare_a_run_with_itself_shows_no_difference(tmp_path, capsys):
     assert c["final_gamma"] == [0.0] * 3 and c["max_gamma_difference"] == [0.0] * 3
     assert main(["compare", str(tmp_path), str(tmp_path)]) == 0
     assert "scenario keys that differ: none" in capsys.readouterr().out
+
+
+def test_compare_names_a_changed_variant_by_its_tag_and_its_keys_by_path():
+    a = load_scenario("paper_simulation")
+    b = load_scenario("paper_simulation", overrides={"coordination": "!Periodic {period: 0.2}"})
+    differences = scenario_differences(SimpleNamespace(scenario=a), SimpleNamespace(scenario=b))
+    assert ("coordination", "!SelfTriggered", "!Periodic") in differences
+    assert ("coordination.period", None, 0.2) in differences
+    assert ("coordination.trigger.alpha", 0.5, None) in differences
+    assert not any(key.endswith("_tag") or key == "coordination.k" for key, _, _ in differences)
 
 
 def test_compare_two_variants_reports_their_counts_and_differences(tmp_path, capsys):

@@ -22,9 +22,9 @@ def test_paper_simulation_values():
 
 
 def test_override_and_path(tmp_path):
-    s = load_scenario(BASE, overrides={"coordination.trigger.law": "seyboth",
+    s = load_scenario(BASE, overrides={"coordination.trigger": "!Seyboth",
                                        "team.start_times": "[0.0, 1.0, 2.0]"})
-    assert s.coordination.trigger.law == "seyboth" and s.team.start_times == [0.0, 1.0, 2.0]
+    assert s.coordination.trigger.name == "seyboth" and s.team.start_times == [0.0, 1.0, 2.0]
     path = tmp_path / "mine.yaml"
     path.write_text(s.to_yaml())
     assert load_scenario(path).to_yaml() == s.to_yaml()
@@ -44,11 +44,17 @@ def test_override_and_path(tmp_path):
     ("coordination: {k: .nan}", "coordination.k"),
     ("coordination: {trigger: {alpha: 0.0}}", "coordination.trigger.alpha"),
     ("coordination: {trigger: {beta: -2.0}}", "coordination.trigger.beta"),
-    ("coordination: {trigger: {law: seyboth, rate: 0.0}}", "coordination.trigger.rate"),
-    ("coordination: {trigger: {law: seyboth, c0: 0.0, c1: 0.0}}", "c0 \\+ c1"),
-    ("coordination: {protocol: gossip}", "coordination.protocol.*allowed"),
-    ("coordination: {trigger: {law: magic}}", "coordination.trigger.law.*allowed"),
-    ("coordination: {protocol: periodic, period: 0.0}", "coordination.period"),
+    ("coordination: {trigger: !Seyboth {rate: 0.0}}", "coordination.trigger.rate"),
+    ("coordination: {trigger: !Seyboth {c0: 0.0, c1: 0.0}}", "c0 \\+ c1"),
+    ("coordination: !Gossip {}", "coordination = !Gossip: no such variant.*!Periodic"),
+    ("coordination: {trigger: !Magic {}}", "coordination.trigger = !Magic.*!Seyboth"),
+    ("coordination: !Periodic {period: 0.0}", "coordination.period"),
+    ("coordination: {protocol: periodic}", "coordination.protocol: no longer a key"),
+    ("coordination: {trigger: {law: seyboth}}", "coordination.trigger.law: no longer a key"),
+    ("coordination: {trigger: {c0: 0.3}}", "c0 is a key of the seyboth law.*this scenario's law"),
+    ("coordination: !Periodic {trigger: !Seyboth {}}", "trigger is a key of the self_triggered"),
+    ("network: {delay: 0.1}", "delay is a key of the lossy network.*is ideal"),
+    ("network: {model: lossy}", "network.model: no longer a key"),
     ("coordination: {chattering: {action: ignore}}", "coordination.chattering.action"),
     ("coordination: {trigger: {alpah: 0.5}}", "alpah"),
     ("duraton: 30.0", "duraton"),
@@ -104,3 +110,32 @@ def test_a_file_with_no_key_is_refused_not_run_as_the_defaults(tmp_path, text):
     assert "paper_simulation" in message and "at least one key" in message
     path.write_text(text.replace("{}", "") + "duration: 12.5\n")    # one key: it loads
     assert load_scenario(path).duration == 12.5
+
+
+@pytest.mark.parametrize("key, variant", [
+    ("coordination.trigger.sigma", "the dynamic law"),
+    ("coordination.trigger.c0", "the seyboth law"),
+    ("coordination.trigger.tick", "the control_tick check"),
+    ("coordination.period", "the periodic protocol"),
+    ("network.delay", "the lossy network"),
+])
+def test_a_key_of_another_variant_is_refused_on_the_command_line(capsys, key, variant):
+    """Each is a key the run would not read: exit 2 before anything runs, naming the key,
+    the variant that has it and the one the scenario has."""
+    from stcpf_drake.cli import EXIT_BAD_INPUT, main
+    assert main(["run", BASE, "--set", f"{key}=0.3", "--out", "unused"]) == EXIT_BAD_INPUT
+    err = capsys.readouterr().err
+    assert f"{key}: {key.rsplit('.', 1)[1]} is a key of {variant}" in err
+    assert "this scenario's" in err and "Traceback" not in err
+
+
+def test_a_key_of_another_variant_is_refused_in_a_sweep_and_a_tune(tmp_path, capsys):
+    from stcpf_drake.cli import EXIT_BAD_INPUT, main
+    sweep = tmp_path / "sweep.yaml"
+    sweep.write_text(f"base: {BASE}\ngrid:\n  coordination.trigger.sigma: [0.1, 0.2]\n")
+    assert main(["sweep", str(sweep), "--out", str(tmp_path / "s")]) == EXIT_BAD_INPUT
+    assert "sigma is a key of the dynamic law" in capsys.readouterr().err
+    assert main(["tune", BASE, "--param", "coordination.trigger.c0=0.1:1", "--trials", "2",
+                 "--out", str(tmp_path / "t")]) == EXIT_BAD_INPUT
+    assert "c0 is a key of the seyboth law" in capsys.readouterr().err
+    assert not (tmp_path / "s").exists() or not any((tmp_path / "s").iterdir())

@@ -23,12 +23,15 @@ TABLE = [
     ("team.generate.graph", "[ring]", "team.generate.graph", "['ring']",
      "one of path, ring, complete, random_geometric"),
     ("coordination.trigger", "restarting_clock", "coordination.trigger", "'restarting_clock'",
-     "did you mean coordination.trigger.law: restarting_clock?"),
+     "did you mean `coordination.trigger: !RestartingClock {}`?"),
     ("coordination.k", "big", "coordination.k", "'big'", "a number"),
-    ("coordination.protocol", "3", "coordination.protocol", "3",
-     "one of continuous, periodic, self_triggered"),
-    ("coordination.trigger.law", "[seyboth]", "coordination.trigger.law", "['seyboth']",
-     "one of as_printed, restarting_clock, seyboth, dynamic"),
+    ("coordination", "periodic", "coordination", "'periodic'",
+     "did you mean `coordination: !Periodic {}`?"),
+    ("coordination.trigger", "[seyboth]", "coordination.trigger", "['seyboth']",
+     "expected one of the variants !RestartingClock {alpha, beta}, !AsPrinted"),
+    ("coordination.check", "!ControlTick {tick: soon}", "coordination.check.tick", "'soon'",
+     "a number"),
+    ("coordination", "!Periodic {period: often}", "coordination.period", "'often'", "a number"),
     ("coordination.chattering.action", "1", "coordination.chattering.action", "1",
      "one of stop, dwell"),
     ("coordination.chattering.window", "wide", "coordination.chattering.window", "'wide'",
@@ -40,12 +43,14 @@ TABLE = [
      "one of bogacki_shampine3,"),
     ("output.figures", "3", "output.figures", "3", "true or false"),
     ("output.log_period", "often", "output.log_period", "'often'", "a number"),
-    ("network.model", "[lossy]", "network.model", "['lossy']", "one of ideal, lossy"),
-    ("network.delay", "slow", "network.delay", "'slow'", "a number"),
-    ("network.burst", "3", "network.burst", "3",
+    ("network", "[lossy]", "network", "['lossy']",
+     "expected one of the variants !Ideal {}, !Lossy {delay,"),
+    ("network", "!Lossy {delay: slow}", "network.delay", "'slow'", "a number"),
+    ("network", "!Lossy {burst: 3}", "network.burst", "3",
      "null or a mapping of the keys {p_good_to_bad, p_bad_to_good, loss_good, loss_bad}"),
-    ("network.burst", "{loss_bad: high}", "network.burst.loss_bad", "'high'", "a number"),
-    ("network.seed", "1.5", "network.seed", "1.5", "a whole number"),
+    ("network", "!Lossy {burst: {loss_bad: high}}", "network.burst.loss_bad", "'high'",
+     "a number"),
+    ("network", "!Lossy {seed: 1.5}", "network.seed", "1.5", "a whole number"),
     ("faults.radio_failures", "{uav: 1}", "faults.radio_failures", "{'uav': 1}",
      "a list of mappings {uav, at}"),
     ("faults.radio_failures", "[{uav: x}]", "faults.radio_failures[0].uav", "'x'",
@@ -138,11 +143,24 @@ def fields_of(schema) -> dict:
 NUMBER, WHOLE = ("a number",), ("a whole number",)
 
 
+def variants_of(kind) -> list:
+    """The dataclass alternatives of a Union of variants (each named by its YAML tag)."""
+    args = typing.get_args(kind) if typing.get_origin(kind) is typing.Union else ()
+    return [a for a in args if dataclasses.is_dataclass(a)] if type(None) not in args else []
+
+
 def leaves(schema, prefix=""):
     """(path, yaml of a wrong value, the path the message names, the value as shown, what
-    is allowed) for every scalar field of the schema, through optionals and lists."""
+    is allowed) for every scalar field of the schema, through optionals, lists and every
+    variant of a Union (given with its tag)."""
     for name, kind in fields_of(schema).items():
         path = f"{prefix}{name}"
+        if variants_of(kind):
+            for variant in variants_of(kind):
+                for sub, value, where, shown, allowed in leaves(variant):
+                    yield path, f"!{variant.__name__} {nested(sub, value)}", f"{path}.{where}", \
+                        shown, allowed
+            continue
         optional = typing.get_origin(kind) is typing.Union and \
             typing.get_args(kind)[-1] is type(None)
         if typing.get_origin(kind) is typing.Union:
@@ -158,6 +176,8 @@ def leaves(schema, prefix=""):
                     NUMBER if typing.get_args(item)[0] is float else WHOLE
             elif item in (float, int):
                 yield path, "[abc]", f"{path}[0]", "'abc'", NUMBER if item is float else WHOLE
+            elif item is str:
+                yield path, "[[abc]]", f"{path}[0]", "['abc']", ("a string",)
             else:                                          # a list of mappings
                 for sub, value, where, shown, allowed in leaves(item):
                     yield path, f"[{nested(sub, value)}]", f"{path}[0].{where}", shown, allowed
@@ -181,7 +201,10 @@ def test_every_scalar_of_the_schema_is_walked():
     assert len(LEAVES) > 90
     assert {"team.edges", "transport.formation", "faults.radio_failures",
             "transport.plant.time_step", "simulator.accuracy",
-            "network.burst.loss_bad"} <= {key for key, *_ in LEAVES}
+            "network"} <= {key for key, *_ in LEAVES}
+    assert {"network.burst.loss_bad", "coordination.trigger.c0", "coordination.check.tick",
+            "coordination.period", "transport.cable.model.segments"} <= \
+        {where for _, _, where, *_ in LEAVES}
 
 
 @pytest.mark.parametrize("key, value, path, shown, allowed", LEAVES,
@@ -194,23 +217,30 @@ def test_every_key_of_the_schema_names_itself_on_a_wrong_type(key, value, path, 
     assert any("expected " + word in message for word in allowed), message
 
 
-def levels(schema, prefix=""):
-    """Every mapping of the schema: its path and its keys."""
+def levels(schema, prefix="", wrap=lambda inner: inner):
+    """Every mapping of the schema that has keys: its path, its keys, and how to write a
+    mapping there (`wrap` of the mapping's YAML: the tags of the variants on the way)."""
     keys = fields_of(schema)
-    yield prefix.rstrip("."), list(keys)
+    if keys:
+        yield prefix.rstrip("."), list(keys), wrap
     for name, kind in keys.items():
-        args = typing.get_args(kind)
-        if typing.get_origin(kind) is typing.Union:
-            kind = args[0]
-        if kind in (SimulatorConfig, MultibodyPlantConfig) or dataclasses.is_dataclass(kind):
-            yield from levels(kind, f"{prefix}{name}.")
+        path = f"{prefix}{name}"
+        for variant in variants_of(kind) or [kind]:
+            if typing.get_origin(variant) is typing.Union:
+                variant = typing.get_args(variant)[0]
+            if variant in (SimulatorConfig, MultibodyPlantConfig) or \
+                    dataclasses.is_dataclass(variant):
+                tag = f"!{variant.__name__} " if variants_of(kind) else ""
+                yield from levels(variant, f"{path}.", lambda inner, wrap=wrap, name=name,
+                                  tag=tag: wrap(f"{{{name}: {tag}{inner}}}"))
 
 
-@pytest.mark.parametrize("path, keys", list(levels(Scenario)), ids=lambda v: str(v)[:30])
-def test_an_unknown_key_lists_the_allowed_keys_and_the_closest(path, keys):
+@pytest.mark.parametrize("path, keys, wrap", list(levels(Scenario)),
+                         ids=lambda v: str(v)[:30] if not callable(v) else "")
+def test_an_unknown_key_lists_the_allowed_keys_and_the_closest(path, keys, wrap):
     misspelt = keys[0][:-1] + keys[0][-1] * 2            # one letter doubled
     with pytest.raises(ScenarioError) as error:
-        load_scenario(None, data=nested(f"{path}.{misspelt}" if path else misspelt, "1"))
+        load_scenario(None, data=wrap(f"{{{misspelt}: 1}}"))
     message = str(error.value)
     assert f"{path + '.' if path else ''}{misspelt}: unknown key" in message, message
     assert f"did you mean {keys[0]!r}" in message

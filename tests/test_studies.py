@@ -6,7 +6,7 @@ from concurrent.futures import ProcessPoolExecutor
 import numpy as np
 import pytest
 
-from exact_reference import solve, threshold_function
+from exact_reference import solve, threshold_of
 from stcpf_drake import load_scenario
 from stcpf_drake.sweep import _scenario_text, load_sweep, points, read_table, run_id, run_sweep
 
@@ -16,9 +16,7 @@ def exact(scenario_yaml: str, delay: float = 0.0):
     scenario = load_scenario(None, data=scenario_yaml)
     c = scenario.coordination
     events, gamma = solve(scenario.team.start_times, scenario.team.edges, c.k,
-                          scenario.duration, threshold_function(
-                              c.trigger.law, alpha=c.trigger.alpha, beta=c.trigger.beta),
-                          delay=delay)
+                          scenario.duration, threshold_of(c.trigger), delay=delay)
     return [len(e) for e in events], gamma
 
 

@@ -284,8 +284,8 @@ def test_progress_does_not_change_a_run():
     the control tick's checks coincide with the arrivals of a 0.1 s network delay, which
     an AdvanceTo cut at a progress report used to order the other way."""
     scenario = load_scenario("experiment_timing", overrides={
-        "team.edges": "[[1, 2], [2, 3], [1, 3]]", "coordination.trigger.check": "control_tick",
-        "network.model": "lossy", "network.delay": "0.1"})
+        "team.edges": "[[1, 2], [2, 3], [1, 3]]", "coordination.check": "!ControlTick",
+        "network": "!Lossy {delay: 0.1}"})
     seen = []
     quiet, reported = simulate(scenario), simulate(scenario, progress=lambda t, T: seen.append(t))
     assert len(seen) >= 50 and seen == sorted(seen) and seen[-1] == scenario.duration
@@ -301,7 +301,7 @@ def test_a_bundled_diagram_has_no_continuous_state_but_the_continuous_protocols(
     continuous plant, `transport.plant.time_step: 0`, would add its own)."""
     scenario = load_scenario(name, overrides={"team.layout": layout})
     diagram = build(scenario).diagram
-    expected = scenario.n if scenario.coordination.protocol == "continuous" else 0
+    expected = scenario.n if scenario.coordination.name == "continuous" else 0
     assert diagram.num_continuous_states() == expected
 
 

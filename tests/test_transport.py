@@ -70,7 +70,8 @@ def test_the_payload_stays_where_it_was_put_while_no_cable_pulls(model):
     less than 0.5 N it moves less than 1 cm (a sphere rolled 0.94 m with massless cables,
     0.06 m with beads), and it stands on its bottom face, its weight on the ground."""
     scenario = load_scenario("paper_experiment", overrides={
-        "duration": "53.0", "output.figures": "false", "transport.cable.model": model})
+        "duration": "53.0", "output.figures": "false",
+        "transport.cable.model": f"!{model.capitalize()}"})
     run = simulate(scenario)
     p, rest = run.physics, resting_height(scenario.transport)
     moved, samples = drift_on_the_ground(p, rest)

@@ -12,13 +12,14 @@ import user_laws
 from exact_reference import random_connected_edges, solve
 from stcpf_drake import ScenarioError, load_scenario, simulate
 from stcpf_drake.cli import EXIT_BAD_INPUT, main
+from stcpf_drake.coordination.config import OwnLaw
 from stcpf_drake.coordination.triggers import march_bounded, scan
 
 QUIET = {"output.compare_continuous": "false"}
 
 
 def with_law(law: str, params: str, base="paper_simulation", **overrides):
-    return load_scenario(base, data=f'coordination: {{trigger: {{law: "{law}", '
+    return load_scenario(base, data=f'coordination: {{trigger: !OwnLaw {{law: "{law}", '
                          f'params: {params}}}}}', overrides={**QUIET, **overrides})
 
 
@@ -50,10 +51,10 @@ def test_a_user_law_on_a_random_team_with_a_dwell():
     starts = np.round(np.sort(rng.uniform(0.0, 4.0, n)), 3).tolist()
     team = (f"duration: 12.0\nteam: {{start_times: {starts}, "
             f"edges: {random_connected_edges(rng, n)}, layout: team}}\n"
-            "coordination: {k: 0.9, trigger: {alpha: 0.7, beta: 1.5, dwell: 0.2}}\n")
+            "coordination: {k: 0.9, trigger: {alpha: 0.7, beta: 1.5}, dwell: 0.2}\n")
     builtin = simulate(load_scenario(None, data=team, overrides=QUIET))
     user = simulate(load_scenario(None, data=team, overrides={
-        **QUIET, "coordination.trigger.law": "user_laws:RestartingClock",
+        **QUIET, "coordination.trigger": '!OwnLaw {law: "user_laws:RestartingClock"}',
         "coordination.trigger.params": "{alpha: 0.7, beta: 1.5}"}))
     assert user.status == "completed", user.message
     assert max_gap(user.broadcasts, builtin.broadcasts) < 1e-9
@@ -96,8 +97,7 @@ def test_a_law_class_given_from_python():
         pass
 
     scenario = load_scenario("paper_simulation", overrides={**QUIET, "duration": "12"})
-    scenario.coordination.trigger.law = Local
-    scenario.coordination.trigger.params = {"c0": 0.01, "sigma": 0.2}
+    scenario.coordination.trigger = OwnLaw(law=Local, params={"c0": 0.01, "sigma": 0.2})
     run = simulate(scenario)
     assert run.status == "completed", run.message
     assert scenario.coordination.trigger.law.endswith(":test_a_law_class_given_from_python"
@@ -136,31 +136,35 @@ def test_the_bounded_search_cannot_step_over_a_narrow_crossing():
     assert crossed and gap(s) <= 0.0 and min(gap(x) for x in grid) > 0.0
 
 
-@pytest.mark.parametrize("trigger, key, words", [
-    ('{law: "no_such_module:Law"}', "coordination.trigger.law", "no_such_module"),
-    ('{law: "user_laws:Absent"}', "coordination.trigger.law", "has no 'Absent'"),
-    ('{law: "user_laws:NoThreshold", params: {c0: 1}}', "coordination.trigger.law",
-     "no method threshold"),
-    ('{law: "math:pi"}', "coordination.trigger.law", "not a class"),
-    ('{law: "user_laws:Mixed", params: {c0: 0.01, sigma: 0.2, sigam: 1}}',
+@pytest.mark.parametrize("coordination, key, words", [
+    ('trigger: !OwnLaw {law: "no_such_module:Law"}', "coordination.trigger.law",
+     "no_such_module"),
+    ('trigger: !OwnLaw {law: "user_laws:Absent"}', "coordination.trigger.law",
+     "has no 'Absent'"),
+    ('trigger: !OwnLaw {law: "user_laws:NoThreshold", params: {c0: 1}}',
+     "coordination.trigger.law", "no method threshold"),
+    ('trigger: !OwnLaw {law: "math:pi"}', "coordination.trigger.law", "not a class"),
+    ('trigger: !OwnLaw {law: "user_laws:Mixed", params: {c0: 0.01, sigma: 0.2, sigam: 1}}',
      "coordination.trigger.params.sigam", "its parameters are: c0, sigma"),
-    ('{law: "user_laws:Mixed", params: {c0: 0.01}}', "coordination.trigger.params.sigma",
-     "missing"),
-    ('{law: "user_laws:Mixed", params: {c0: 0.01, sigma: abc}}',
+    ('trigger: !OwnLaw {law: "user_laws:Mixed", params: {c0: 0.01}}',
+     "coordination.trigger.params.sigma", "missing"),
+    ('trigger: !OwnLaw {law: "user_laws:Mixed", params: {c0: 0.01, sigma: abc}}',
      "coordination.trigger.params.sigma", "expected a number"),
-    ('{law: seyboth, params: {c0: 0.1}}', "coordination.trigger.params", "takes no params"),
-    ('{law: "user_laws:Mixed", params: {c0: 0.01, sigma: 0.2}, check: control_tick}',
-     "coordination.trigger.check", "witness only"),
-    ('{law: magic}', "coordination.trigger.law", '"module:Class"'),
+    ('trigger: !Seyboth {params: {c0: 0.1}}', "coordination.trigger.params",
+     "params is a key of the own law"),
+    ('trigger: !OwnLaw {law: "user_laws:Mixed", params: {c0: 0.01, sigma: 0.2}}, '
+     'check: !ControlTick {}', "coordination.check", "witness only"),
+    ('trigger: !OwnLaw {law: magic}', "coordination.trigger.law", '"module:Class"'),
 ])
-def test_a_bad_law_is_a_scenario_error_naming_the_key(trigger, key, words, tmp_path, capsys):
+def test_a_bad_law_is_a_scenario_error_naming_the_key(coordination, key, words, tmp_path,
+                                                      capsys):
     with pytest.raises(ScenarioError) as error:
-        load_scenario("paper_simulation", data=f"coordination: {{trigger: {trigger}}}")
+        load_scenario("paper_simulation", data=f"coordination: {{{coordination}}}")
     assert str(error.value).split(" = ")[0].split(": ")[-1] == key or \
         f"{key}:" in str(error.value), str(error.value)
     assert words in str(error.value)
     path = tmp_path / "bad.yaml"
-    path.write_text(f"coordination: {{trigger: {trigger}}}\n")
+    path.write_text(f"coordination: {{{coordination}}}\n")
     assert main(["run", str(path), "--out", str(tmp_path / "out")]) == EXIT_BAD_INPUT
     assert key in capsys.readouterr().err
     assert not (tmp_path / "out").exists()
@@ -185,7 +189,7 @@ def test_a_law_that_fails_during_a_run_fails_it_naming_the_law_and_the_time(law,
 def test_a_user_law_checked_on_the_control_tick():
     """Eq. (5) evaluated every tick, as the experiment ran it: the user's restarting clock
     sends what the built-in sends, and one that gives NaN fails the run at that tick."""
-    tick = {"coordination.trigger.check": "control_tick"}
+    tick = {"coordination.check": "!ControlTick"}
     builtin = simulate(load_scenario("paper_simulation", overrides={**QUIET, **tick}))
     user = simulate(with_law("user_laws:RestartingClock", "{alpha: 0.5, beta: 2.0}", **tick))
     assert user.status == "completed" and max_gap(user.broadcasts, builtin.broadcasts) == 0.0
@@ -193,3 +197,28 @@ def test_a_user_law_checked_on_the_control_tick():
     assert failed.status == "failed"
     assert "the trigger law user_laws:NaNAfter gave NaN for UAV 1 at t = 5.100000000 s" \
         in failed.message
+
+
+def test_a_law_is_found_beside_the_scenario_file_that_names_it(tmp_path, monkeypatch):
+    """A module next to the scenario file, the command run from elsewhere: the law is
+    imported from the file's folder, and the run's scenario says where it looked."""
+    folder = tmp_path / "study"
+    folder.mkdir()
+    (folder / "beside_laws.py").write_text(
+        "import numpy as np\n\n\nclass Fixed:\n    def __init__(self, c0):\n"
+        "        self.c0 = c0\n\n    def threshold(self, t, t_k, view):\n"
+        "        return self.c0 + 0.0 * np.asarray(t)\n\n    def form(self, t_k, view):\n"
+        "        return self.c0, 0.0, 0.0, 0.0\n")
+    (folder / "mine.yaml").write_text(
+        "duration: 10.0\ncoordination: {trigger: !OwnLaw {law: \"beside_laws:Fixed\", "
+        "params: {c0: 0.05}}}\noutput: {compare_continuous: false}\n")
+    elsewhere = tmp_path / "elsewhere"
+    elsewhere.mkdir()
+    monkeypatch.chdir(elsewhere)
+    monkeypatch.setattr("sys.path", list(__import__("sys").path))
+    scenario = load_scenario(folder / "mine.yaml")
+    assert scenario.coordination.trigger.search_path == [str(folder.resolve())]
+    fixed = simulate(scenario)
+    seyboth = simulate(load_scenario("paper_simulation", overrides={
+        **QUIET, "duration": "10", "coordination.trigger": "!Seyboth {c0: 0.05, c1: 0.0}"}))
+    assert fixed.status == "completed" and max_gap(fixed.broadcasts, seyboth.broadcasts) == 0.0

@@ -12,11 +12,14 @@ from ..tables import aligned
 
 
 def _flat(data, prefix: str = "") -> dict:
+    """Dotted keys to values; a variant's tag is the value of its own key
+    (`coordination: !Periodic`)."""
     if not isinstance(data, dict):
         return {prefix: data}
     out = {}
     for key, value in data.items():
-        out |= _flat(value, f"{prefix}.{key}" if prefix else key)
+        out |= {prefix: value} if key == "_tag" else _flat(
+            value, f"{prefix}.{key}" if prefix else key)
     return out
 
 

@@ -5,7 +5,8 @@ import math
 
 import numpy as np
 
-from ..coordination.triggers import zeno_bound, zeno_condition
+from ..coordination.config import RestartingClock, SelfTriggered
+from ..coordination.triggers import zeno_bound
 from ..simulation import Run
 
 
@@ -51,8 +52,8 @@ def tau_inf(run: Run) -> list[float | None]:
     """The Zeno bound of eq. (14) per UAV, with M = sup V over the run once all
     UAVs have started (the regime of Section III); None where the law has none."""
     c = run.scenario.coordination
-    if c.protocol != "self_triggered" or c.trigger.law not in ("as_printed",
-                                                                "restarting_clock"):
+    # eq. (14) is the bound of eq. (5)'s laws, on either clock (AsPrinted is one).
+    if not isinstance(c, SelfTriggered) or not isinstance(c.trigger, RestartingClock):
         return [None] * run.n
     start = all_started_index(run)
     if start >= len(run.series["t"]):
@@ -76,7 +77,7 @@ def summary(run: Run) -> dict:
         "min_inter_event": [None if g is None or len(g) == 0 else float(g.min()) for g in gaps],
         "tau_inf": tau_inf(run),
         "dwell_imposed_at": run.dwell_imposed,
-        "zeno": zeno_condition(run.scenario.coordination, run.scenario.graph().rho2),
+        "zeno": run.scenario.coordination.zeno(run.scenario.graph().rho2),
         "broadcasts_per_second": None if None in counts or run.t_end <= 0 else
         sum(counts) / run.t_end,
         "sim_time_s": float(run.t_end),

@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..coordination.config import Ideal
 from ..coordination.network import burst_key, packet_fate
 from ..simulation import Run
 
@@ -23,7 +24,7 @@ def packet_log(run: Run) -> np.ndarray:
             sent = run.broadcasts[j - 1]
             chain, newest, link = 0, 0, []
             for count, (t_k, _) in enumerate(sent, start=1):
-                if scenario.network.model == "ideal":
+                if isinstance(net, Ideal):
                     lost, delay = False, 0.0
                 else:
                     lost, delay, chain = packet_fate(net.seed, net.loss, net.delay, net.jitter,

@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import matplotlib.pyplot as plt
 
+from ..coordination.config import ControlTick, Ideal, OwnLaw, SelfTriggered
 from ..simulation import Run
 
 _LABELS = {"self_triggered": "self-triggered", "periodic": "periodic", "continuous": "continuous"}
@@ -10,12 +11,12 @@ _LABELS = {"self_triggered": "self-triggered", "periodic": "periodic", "continuo
 
 def _protocol(run: Run) -> str:
     c = run.scenario.coordination
-    name = _LABELS[c.protocol]
-    if c.protocol == "self_triggered":
-        law = c.trigger.law if ":" in c.trigger.law else c.trigger.law.replace("_", " ")
-        tick = f", checked every {c.trigger.tick:g} s" if c.trigger.check == "control_tick" else ""
+    name = _LABELS[c.name]
+    if isinstance(c, SelfTriggered):
+        law = c.trigger.law if isinstance(c.trigger, OwnLaw) else c.trigger.name.replace("_", " ")
+        tick = f", checked every {c.check.tick:g} s" if isinstance(c.check, ControlTick) else ""
         name = f"{name} ({law}{tick})"
-    if run.scenario.network.model != "ideal":
+    if not isinstance(run.scenario.network, Ideal):
         name += ", lossy network"
     return name
 
@@ -34,7 +35,7 @@ def figure_gamma(run: Run, reference: Run | None = None, zoom: tuple[float, floa
         keep = (t >= zoom[0]) & (t <= zoom[1])
         for i in range(r.n):
             network = " (ideal network)" if r is reference and \
-                run.scenario.network.model != "ideal" else ""
+                not isinstance(run.scenario.network, Ideal) else ""
             axes[0].plot(t, gamma[i], style, color=f"C{i % 10}", lw=1.4,
                          label=f"$\\gamma_{{{i + 1}}}$ {_protocol(r)}{network}")
             axes[1].plot(t[keep], gamma[i, keep] - gamma[:, keep].mean(axis=0), style,

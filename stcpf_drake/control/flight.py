@@ -6,6 +6,7 @@ from pydrake.multibody.plant import Propeller
 from pydrake.systems.framework import DiagramBuilder, OutputPort
 from pydrake.systems.primitives import Demultiplexer
 
+from ..coordination.config import Continuous
 from ..mission import desired_path
 from ..physics.plant import TransportPlant, mission_path
 from .follower import PathFollower, VelocityTracker
@@ -22,7 +23,7 @@ def add_flight(builder: DiagramBuilder, scenario, physics: TransportPlant, uav: 
     transport, control = scenario.transport, scenario.transport.control
     desired = builder.AddNamedSystem("desired_path", desired_path(
         mission_path(transport), transport.formation[uav - 1],
-        continuous_diagram=scenario.coordination.protocol == "continuous"
+        continuous_diagram=isinstance(scenario.coordination, Continuous)
         or transport.plant.time_step == 0))
     split = builder.AddNamedSystem("desired_split", Demultiplexer([3, 3]))   # p_i^d, tangent
     follower = builder.AddNamedSystem("path_follower", PathFollower(

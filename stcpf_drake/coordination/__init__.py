@@ -12,7 +12,7 @@ from .packet import estimate
 from .schedule import TriggerSchedule
 from .triggers import (AsPrinted, ExponentialThreshold, GroupThreshold, LawError,
                        RestartingClock, RowView, Seyboth, SeybothThreshold, ThresholdLaw,
-                       zeno_bound, zeno_condition)
+                       zeno_bound)
 
 __all__ = [
     "AsPrinted", "GroupThreshold", "LawError", "RestartingClock", "RowView", "Seyboth",
@@ -22,5 +22,4 @@ __all__ = [
     "LossyNetwork", "MissedBroadcast", "MissionClocks", "PeriodicTrigger", "SampleAndHold",
     "SeybothThreshold", "TeamLinks", "ThresholdTrigger", "TriggerSchedule",
     "TriggeredBroadcaster", "estimate", "make_groups", "mu_at", "mu_integral", "zeno_bound",
-    "zeno_condition",
 ]

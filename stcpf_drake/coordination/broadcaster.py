@@ -627,7 +627,7 @@ class TriggeredBroadcaster(SampleAndHold):
                 f"coordination.chattering.max_rate = {self._max_rate:g}); the threshold there "
                 f"is {self._threshold_at(context, t, previous, row):.3g}. Set "
                 "coordination.chattering.action: dwell to go on under a minimum inter-event "
-                "time, or choose a Zeno-free law (restarting_clock).")
+                "time, or choose a Zeno-free law (coordination.trigger: !RestartingClock).")
         return EventStatus.Succeeded()
 
     def _active(self, context) -> bool:

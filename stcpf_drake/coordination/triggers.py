@@ -85,8 +85,8 @@ class RowView:
 class ThresholdLaw(typing.Protocol):
     """A triggering law of eq. (5)'s kind: UAV i broadcasts when |e_i| reaches
     `threshold(t, t_k, view)` (t >= t_k the absolute time, t_k its last broadcast, `view`
-    a `RowView`). A scenario names one by import path, `coordination.trigger.law:
-    "module:Class"`, its constructor's keywords in `coordination.trigger.params`.
+    a `RowView`). A scenario names one by import path, `coordination.trigger: !OwnLaw
+    {law: "module:Class", params: {...}}`, `params` its constructor's keywords.
 
     Required: `threshold(t, t_k, view)` -> float (array-valued where t, t_k or
     view.degree are arrays, as numpy gives; a law that is not is evaluated element by
@@ -171,38 +171,35 @@ class Seyboth:
         return self.c0, self.c1, self.rate, 0.0
 
 
-# The built-in threshold laws by their scenario names, each with the TriggerConfig keys
-# it takes its parameters from.
-BUILTIN_LAWS = {"restarting_clock": (RestartingClock, ("alpha", "beta")),
-                "as_printed": (AsPrinted, ("alpha", "beta")),
-                "seyboth": (Seyboth, ("c0", "c1", "rate"))}
-
-
 def law_path(law) -> str:
     """The "module:Class" import path of a law class."""
     return f"{law.__module__}:{law.__qualname__}"
 
 
-def import_law(path: str):
+def import_law(path: str, folders=()):
     """The class at the import path "module:Class" (a ValueError saying why not). The
-    current directory is searched after sys.path."""
+    `folders` (those of the scenario file that names it) and then the current directory
+    are searched after sys.path."""
     module_name, _, attribute = path.partition(":")
     if not module_name or not attribute:
         raise ValueError("expected an import path \"module:Class\"")
-    try:
-        module = importlib.import_module(module_name)
-    except ModuleNotFoundError as error:
-        if error.name != module_name.split(".")[0] or os.getcwd() in sys.path:
-            raise ValueError(f"importing {module_name!r} failed: {error}") from None
-        sys.path.append(os.getcwd())
+    searched = []
+    for folder in [*folders, os.getcwd(), None]:
         try:
             module = importlib.import_module(module_name)
-        except ImportError as again:
-            raise ValueError(f"no module named {module_name!r} on the Python path or in the "
-                             f"current directory ({again})") from None
-    except Exception as error:     # noqa: BLE001 - a module that raises while imported
-        raise ValueError(f"importing {module_name!r} failed: {type(error).__name__}: "
-                         f"{error}") from None
+            break
+        except ModuleNotFoundError as error:
+            if error.name != module_name.split(".")[0] or folder is None:
+                where = f" on the Python path or in {', '.join(searched)}" if searched else ""
+                raise ValueError(f"no module named {module_name!r}{where} ({error})"
+                                 if error.name == module_name.split(".")[0] else
+                                 f"importing {module_name!r} failed: {error}") from None
+            if folder not in sys.path:
+                sys.path.append(folder)
+            searched.append(folder)
+        except Exception as error:     # noqa: BLE001 - a module that raises while imported
+            raise ValueError(f"importing {module_name!r} failed: {type(error).__name__}: "
+                             f"{error}") from None
     found = module
     for part in attribute.split("."):
         if not hasattr(found, part):
@@ -443,33 +440,3 @@ def zeno_bound(*, k: float, alpha: float, beta: float, l_ii: float, n: int,
         else:
             hi = mid
     return 0.5 * (lo + hi)
-
-
-def zeno_condition(coordination, rho2: float) -> dict:
-    """The condition under which the scenario's trigger is free of Zeno behaviour, and
-    whether this scenario meets it (None where no such guarantee is known)."""
-    tr = coordination.trigger
-    if coordination.protocol != "self_triggered":
-        return {"condition": f"{coordination.protocol}: broadcasts are not triggered by the "
-                "error", "holds": True}
-    if tr.dwell > 0:
-        return {"condition": f"dwell {tr.dwell:g} s > 0: intervals are at least the dwell",
-                "holds": True}
-    if tr.law == "restarting_clock":
-        return {"condition": "restarting clock: intervals are at least tau_inf > 0, eq. (14)",
-                "holds": True}
-    if tr.law == "as_printed":
-        return {"condition": "as printed: none; the threshold decays with absolute time and "
-                "the intervals with it (set trigger.dwell > 0)", "holds": False}
-    if tr.law not in ("seyboth", "dynamic"):
-        return {"condition": f"{tr.law}: a law of the user's, no guarantee known (set "
-                "trigger.dwell > 0 for one)", "holds": None}
-    if tr.law == "seyboth":
-        holds = tr.c0 > 0 or (0 < tr.rate < rho2)
-        return {"condition": f"Seyboth et al. 2013: c0 > 0, or c0 = 0 and 0 < rate < rho2(L) "
-                f"= {rho2:.3g}", "holds": bool(holds)}
-    holds = tr.beta > 0 and 0 <= tr.delta <= 1 and tr.theta > (1 - tr.delta) / tr.beta \
-        and tr.eta0 > 0
-    return {"condition": "dynamic (Yi et al. 2019): beta > 0, delta in [0, 1], "
-            f"theta > (1 - delta) / beta = {(1 - tr.delta) / tr.beta:.3g}, eta0 > 0",
-            "holds": bool(holds)}

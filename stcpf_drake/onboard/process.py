@@ -37,9 +37,10 @@ import lcm as lcm_
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import VectorLogSink
 
-from ..builder import TELEMETRY, Built, isolation_window, make_group, make_threshold
+from ..builder import TELEMETRY, Built, isolation_window, make_group
 from ..coordination import TriggerSchedule, make_groups
 from ..provenance import provenance
+from ..coordination.config import Continuous, ControlTick
 from ..results import _atomic_write, _write_summary, prepare_folder
 from ..scenario import Scenario, ScenarioError, validate
 from ..simulation import advance, make_simulator
@@ -87,10 +88,10 @@ def check_onboard(scenario: Scenario, uav: int) -> Scenario:
     validate(scenario)
     if not 1 <= uav <= scenario.n:
         raise ScenarioError(f"--uav {uav}: the team has UAVs 1 to {scenario.n}")
-    if scenario.coordination.protocol == "continuous":
-        raise ScenarioError("coordination.protocol = 'continuous': its packets are continuous "
-                            "in time and cannot go on a radio; run periodic or "
-                            "self_triggered onboard")
+    if isinstance(scenario.coordination, Continuous):
+        raise ScenarioError("coordination = !Continuous: its packets are continuous in time "
+                            "and cannot go on a radio; run !Periodic or !SelfTriggered "
+                            "onboard")
     if scenario.transport is not None:
         raise ScenarioError("transport: an onboard process runs the coordination alone (the "
                             "vehicle is the real one); remove the transport section")
@@ -144,9 +145,7 @@ def build_onboard(scenario: Scenario, uav: int, *, wire: Wire, lcm, link: Link,
     builder.Connect(telemetry.get_output_port(), log.get_input_port())
     diagram = builder.Build()
     diagram.set_name(f"stcpf_onboard_uav{uav}")
-    c = scenario.coordination
-    threshold = None if c.protocol != "self_triggered" or c.trigger.law == "dynamic" else \
-        make_threshold(scenario, group.degrees, group.uavs)
+    threshold = scenario.coordination.threshold(group.degrees, group.uavs)
     return Built(diagram, scenario, "per_uav", [group], layout, threshold), tape
 
 
@@ -245,9 +244,8 @@ class Loop:
         scenario = built.scenario
         self.duration = scenario.duration
         self.lead = 0.45 * isolation_window(scenario)
-        trigger = scenario.coordination.trigger
-        self.tick = trigger.tick if scenario.coordination.protocol == "self_triggered" and \
-            trigger.check == "control_tick" else None
+        check = getattr(scenario.coordination, "check", None)
+        self.tick = check.tick if isinstance(check, ControlTick) else None
         self.port = built.hint_port()
         self.hints = self.port.get_system().GetMyContextFromRoot(self.context) \
             if self.port is not None else None

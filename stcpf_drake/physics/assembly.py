@@ -10,6 +10,7 @@ from pydrake.systems.primitives import Adder, TrajectorySource, VectorLogSink
 from .aero import AerodynamicDrag, wind_trajectory
 from .cables import (BeadCables, BeadChains, Faults, TensionOnlyCables,
                      WitnessedTensionOnlyCables, attachment)
+from .config import Massless
 from .plant import TransportPlant, add_transport_plant, rope
 from .reel import add_rest_lengths
 
@@ -23,19 +24,19 @@ def _cables(physics: TransportPlant, scenario):
     common = dict(nq=nq, nv=nv, breaks={b.cable - 1: b.at for b in scenario.faults.cable_breaks},
                   stop_on_break=scenario.faults.on_cable_break == "stop")
     cable = transport.cable
-    if cable.model == "massless" and transport.plant.time_step == 0.0:
+    if isinstance(cable.model, Massless) and transport.plant.time_step == 0.0:
         return WitnessedTensionOnlyCables(physics.cables, rope(transport), faults, **common)
-    if cable.model == "massless":
+    if isinstance(cable.model, Massless):
         return TensionOnlyCables(physics.cables, rope(transport), faults,
                                  period=transport.plant.time_step, **common)
     x = plant.GetPositionsAndVelocities(plant.CreateDefaultContext()).tolist()
     ends = np.array([[attachment(c.uav.frame(x, nq), c.p_uav)[:3],
                       attachment(c.payload.frame(x, nq), c.p_payload)[:3]]
                      for c in physics.cables])
-    chains = BeadChains(len(physics.cables), cable.segments, rope(transport))
+    chains = BeadChains(len(physics.cables), cable.model.segments, rope(transport))
     L = np.full(len(physics.cables), cable.initial_length)
     initial = chains.relax(ends, chains.straight(ends, L), L)
-    return BeadCables(physics.cables, rope(transport), faults, beads=cable.segments,
+    return BeadCables(physics.cables, rope(transport), faults, beads=cable.model.segments,
                       period=transport.plant.time_step, initial=initial, **common)
 
 

@@ -211,4 +211,4 @@ def rope(transport) -> Rope:
     """The rope of every cable: EA, the damping per unit length (c L at t = 0), density."""
     cable = transport.cable
     return Rope(axial_stiffness(cable), cable_damping(transport) * cable.initial_length,
-                cable.density, cable.breaking_strain)
+                cable.model.density, cable.breaking_strain)

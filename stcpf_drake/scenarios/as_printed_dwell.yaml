@@ -5,8 +5,7 @@ duration: 30.0
 team:
   start_times: [2.0, 4.0, 7.0]
   edges: [[1, 2], [2, 3]]
-coordination:
-  protocol: self_triggered
+coordination: !SelfTriggered
   k: 0.5
-  trigger: {law: as_printed, alpha: 0.5, beta: 2.0}
+  trigger: !AsPrinted {alpha: 0.5, beta: 2.0}
   chattering: {max_rate: 100.0, window: 0.5, action: dwell, dwell: 0.01}

@@ -4,6 +4,5 @@ duration: 30.0
 team:
   start_times: [2.0, 4.0, 7.0]
   edges: [[1, 2], [2, 3]]
-coordination:
-  protocol: continuous
+coordination: !Continuous
   k: 0.5

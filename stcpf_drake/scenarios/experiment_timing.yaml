@@ -4,10 +4,9 @@ duration: 160.0
 team:
   start_times: [37.4, 43.5, 49.7]
   edges: [[1, 2], [2, 3]]
-coordination:
-  protocol: self_triggered
+coordination: !SelfTriggered
   k: 0.5
-  trigger: {law: restarting_clock, alpha: 0.5, beta: 2.0}
+  trigger: !RestartingClock {alpha: 0.5, beta: 2.0}
 output:
   compare_continuous: false
   figures: false

@@ -6,10 +6,10 @@ duration: 160.0
 team:
   start_times: [37.4, 43.5, 49.7]
   edges: [[1, 2], [2, 3]]
-coordination:
-  protocol: self_triggered
+coordination: !SelfTriggered
   k: 0.5
-  trigger: {law: restarting_clock, alpha: 0.5, beta: 2.0, check: witness, tick: 0.1}
+  trigger: !RestartingClock {alpha: 0.5, beta: 2.0}
+  check: !Witness {}           # or !ControlTick {tick: 0.1}, as the experiment ran it
 # Nothing is integrated (the Diagram has no continuous state): a fixed-step scheme sets
 # the witnesses' isolation window, 0.01 * accuracy * max_step_size (1e-9 s).
 simulator: {integration_scheme: runge_kutta2}

@@ -6,7 +6,6 @@ duration: 30.0
 team:
   start_times: [2.0, 4.0, 7.0]   # one per UAV; UAV ids are 1-based in every output
   edges: [[1, 2], [2, 3]]       # undirected communication graph
-coordination:
-  protocol: self_triggered       # continuous | periodic | self_triggered
+coordination: !SelfTriggered    # !SelfTriggered | !Periodic | !Continuous
   k: 0.5
-  trigger: {law: restarting_clock, alpha: 0.5, beta: 2.0}
+  trigger: !RestartingClock {alpha: 0.5, beta: 2.0}

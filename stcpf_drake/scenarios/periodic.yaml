@@ -5,7 +5,6 @@ duration: 30.0
 team:
   start_times: [2.0, 4.0, 7.0]
   edges: [[1, 2], [2, 3]]
-coordination:
-  protocol: periodic
+coordination: !Periodic
   k: 0.5
   period: 0.1

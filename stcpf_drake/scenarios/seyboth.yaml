@@ -5,7 +5,6 @@ duration: 30.0
 team:
   start_times: [2.0, 4.0, 7.0]
   edges: [[1, 2], [2, 3]]
-coordination:
-  protocol: self_triggered
+coordination: !SelfTriggered
   k: 0.5
-  trigger: {law: seyboth, c0: 0.001, c1: 0.5, rate: 0.5}
+  trigger: !Seyboth {c0: 0.001, c1: 0.5, rate: 0.5}

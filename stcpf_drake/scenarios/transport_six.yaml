@@ -5,10 +5,9 @@ description: "Six tethered quadrotors on a ring, a 3.4 kg payload, the Section V
 duration: 140.0
 team:
   generate: {size: 6, graph: ring, start_spread: 6.0, seed: 2}
-coordination:
-  protocol: self_triggered
+coordination: !SelfTriggered
   k: 0.5
-  trigger: {law: restarting_clock, alpha: 0.5, beta: 2.0}
+  trigger: !RestartingClock {alpha: 0.5, beta: 2.0}
 # Nothing is integrated (the Diagram has no continuous state): a fixed-step scheme sets
 # the witnesses' isolation window, 0.01 * accuracy * max_step_size (1e-9 s).
 simulator: {integration_scheme: runge_kutta2}

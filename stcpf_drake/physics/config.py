@@ -1,0 +1,453 @@
+"""The tethered transport of Section V as typed configs: the quadrotors, the payload, the
+cables and their models, the path, the control, the wind, the plant; each checks its own
+values, and `TransportConfig.validate` what the team can physically do (lift the payload,
+reach it with the cables, keep the cables stable at the plant step), with the physics'
+own models."""
+import dataclasses
+import math
+import typing
+
+import numpy as np
+from pydrake.multibody.plant import MultibodyPlantConfig
+
+from ..checks import at_fixed_step, check, non_negative, one_of, positive
+from .cables import coupling_radius, largest_stable_step
+from .plant import (CORNER_RADIUS, initial_positions, mission_path, payload_attachments,
+                    resting_height, rope)
+from .quadrotor import GRAVITY, QuadrotorModel
+
+RAMPS = ("printed", "raised_cosine")
+MAX_BEADS = 200
+CONTACT_MODELS = ("point", "hydroelastic", "hydroelastic_with_fallback")
+PAYLOAD_STARTS = ("ground", "hanging")
+REPLAY_CAMERAS = ("follow", "fixed")
+
+
+@dataclasses.dataclass
+class QuadrotorConfig:
+    """A DJI Matrice 210 class quadrotor, X configuration, four rotors
+    (`transport.quadrotor`).
+
+    mass: kg; wheelbase: the rotor-to-rotor diagonal, m.
+    max_takeoff_mass, thrust_to_weight: each rotor's thrust limit is
+      thrust_to_weight * max_takeoff_mass * g / 4 (max_takeoff_mass > mass).
+    yaw_moment_ratio: rotor drag torque per newton of thrust, m.
+    attachment: the cable's attachment point below the body origin, m.
+    """
+
+    mass: float = 4.6
+    wheelbase: float = 0.643
+    max_takeoff_mass: float = 6.14
+    thrust_to_weight: float = 1.6
+    yaw_moment_ratio: float = 0.016
+    attachment: float = 0.15
+
+
+@dataclasses.dataclass
+class PayloadConfig:
+    """The payload, a uniform solid box (`transport.payload`), upright: on the ground it
+    rests on its bottom face, so it stays where it is put while the cables are slack.
+
+    mass: kg; size: its edges [x, y, z], m.
+    point_mass: tie every cable to its centre of mass (no cable then turns it: it flies as
+      a point mass); otherwise cable i is tied `attach_radius` (m, on the top face: at most
+      half its shorter edge) from the top face's centre toward UAV i.
+    start: `ground` (at rest on the ground, as in Section V) or `hanging` (at rest on
+      taut cables under the UAVs).
+    """
+
+    RETIRED_KEYS: typing.ClassVar[dict] = {
+        "radius": "the payload is a box: give its edges, size: [x, y, z] in metres"}
+
+    mass: float = 1.7
+    size: list[float] = dataclasses.field(default_factory=lambda: [0.3, 0.3, 0.3])
+    point_mass: bool = False
+    attach_radius: float = 0.1
+    start: str = "ground"
+
+
+@dataclasses.dataclass
+class Reel:
+    """A cable reeled at a constant `rate` (m/s, < 0 reels in) from t = `begin` to `end` s,
+    `start` m long before."""
+
+    start: float = 14.0
+    rate: float = 0.0
+    begin: float = 0.0
+    end: float = math.inf
+
+
+@dataclasses.dataclass
+class Massless:
+    """A massless rope (`transport.cable.model: !Massless`): one tension-only
+    spring-damper between the UAV and the payload."""
+
+    name: typing.ClassVar[str] = "massless"
+    kind: typing.ClassVar[str] = "cable model"
+
+    def validate(self, key: str, plant_step: float):
+        pass
+
+    @property
+    def density(self) -> float:
+        return 0.0
+
+
+@dataclasses.dataclass
+class Beads:
+    """A rope with mass (`transport.cable.model: !Beads`): `segments` point-mass beads
+    joined by segments + 1 tension-only spring-dampers with the rope's EA and damping per
+    unit length, stepped with the plant.
+
+    segments: the number of beads, 1 to 200.
+    density: the rope's mass per length, kg/m.
+    """
+
+    name: typing.ClassVar[str] = "beads"
+    kind: typing.ClassVar[str] = "cable model"
+
+    segments: int = 8
+    density: float = 0.010
+
+    def validate(self, key: str, plant_step: float):
+        check(isinstance(self.segments, int) and 1 <= self.segments <= MAX_BEADS,
+              f"{key}.segments", self.segments,
+              f"the number of beads: an integer from 1 to {MAX_BEADS}")
+        positive(f"{key}.density", self.density)
+        check(plant_step > 0.0, "transport.plant.time_step", plant_step,
+              "the beads are stepped with the plant: cable.model !Beads needs a discrete "
+              "plant (time_step > 0)")
+
+
+# The cable models: the alternatives of the Union, the first one the default.
+CABLE_MODELS = (Massless, Beads)
+CableModel = typing.Union[CABLE_MODELS]
+
+
+@dataclasses.dataclass
+class CableConfig:
+    """A tension-only rope, one per UAV (`transport.cable`). The default is a 4 mm braided
+    nylon (polyamide) rope: E = 2 GPa effective, EA = 25 kN, so 1.8 kN/m over 14 m.
+
+    length: m, or a schedule: a list of [t, L] points (joined linearly, held before the
+      first and after the last) or a `!Reel {start, rate, begin, end}`.
+    rope_length: the rope the winch holds, m (null: the length at t = 0).
+    diameter: m; youngs_modulus: Pa.
+    damping_ratio: damping as a fraction of critical for the payload's share at the
+      initial length.
+    breaking_strain: the strain (d - L) / L at which it breaks.
+    model: `!Massless {}` (one spring-damper) or `!Beads {segments, density}` (a chain of
+      point-mass beads).
+    """
+
+    RETIRED_KEYS: typing.ClassVar[dict] = {
+        "segments": "a key of the bead model: model: !Beads {segments: 8}",
+        "density": "a key of the bead model: model: !Beads {density: 0.01}"}
+
+    length: typing.Union[list[list[float]], float, int, Reel] = 14.0
+    diameter: float = 0.004
+    youngs_modulus: float = 2.0e9
+    damping_ratio: float = 0.1
+    breaking_strain: float = 0.15
+    model: CableModel = dataclasses.field(default_factory=Massless)
+    rope_length: typing.Optional[float] = None
+
+    @property
+    def initial_length(self) -> float:
+        """The length at t = 0 (NaN for a schedule too malformed to tell)."""
+        if isinstance(self.length, Reel):
+            return self.length.start
+        if isinstance(self.length, list):
+            first = self.length[0] if self.length else None
+            return float(first[1]) if isinstance(first, list) and len(first) == 2 else math.nan
+        return float(self.length)
+
+    def length_points(self, duration: float) -> list[tuple[float, float]]:
+        """The schedule L(t) over [0, duration] as [t, L] points joined linearly (L held
+        before the first and after the last)."""
+        length = self.length
+        if isinstance(length, Reel):
+            end = min(length.end, duration)
+            points = [(0.0, length.start)]
+            if length.begin < end:
+                points += [(length.begin, length.start),
+                           (end, length.start + length.rate * (end - length.begin))]
+            return points
+        if isinstance(length, list):
+            return [(float(t), float(L)) for t, L in length]
+        return [(0.0, float(length))]
+
+
+@dataclasses.dataclass
+class PathConfig:
+    """The mission path of Section V (`transport.path`).
+
+    start_altitude: the path starts at [0, 0, start_altitude], m.
+    ramp: `printed` (the speed ramps as printed, cos(2 (gamma - a) / pi)) or
+      `raised_cosine` (the exact half period over 5 s).
+    radius: the radius of the circle the path turns on, m.
+    """
+
+    start_altitude: float = 12.3
+    ramp: str = "printed"
+    radius: float = 30.0
+
+
+@dataclasses.dataclass
+class ControlConfig:
+    """Path following, Problem 1 (`transport.control`).
+
+    period, position_gain, max_speed: the outer loop runs every `period` s:
+      v_cmd = dp_d/dgamma * dgamma/dt + position_gain * (p_d - p), at most max_speed m/s.
+    inner_period, velocity_gain, velocity_integral_gain, max_tilt_deg: the inner loop,
+      every `inner_period` s (<= period), tracks v_cmd with a PI velocity loop, its tilt
+      limited to max_tilt_deg (< 80),
+    attitude_frequency, attitude_damping: over a geometric SO(3) attitude controller
+      (Lee et al. 2010) of this natural frequency (rad/s) and damping ratio.
+    """
+
+    period: float = 0.1
+    position_gain: float = 0.8
+    max_speed: float = 4.0
+    inner_period: float = 0.01
+    velocity_gain: float = 2.5
+    velocity_integral_gain: float = 0.6
+    max_tilt_deg: float = 30.0
+    attitude_frequency: float = 12.0
+    attitude_damping: float = 0.9
+
+
+@dataclasses.dataclass
+class WindConfig:
+    """Wind (`transport.wind`): the force on a body is drag_area * |w - v| (w - v), with
+    drag_area = rho Cd A / 2 (kg/m).
+
+    mean: the steady wind [x, y, z], m/s.
+    gust_intensity, gust_time_constant: first-order (Dryden-like) gusts of this standard
+      deviation (m/s) and time constant (s).
+    uav_drag_area, payload_drag_area: kg/m (the payload's: the default 0.3 m cube face on,
+      Cd 1.05, rho 1.225 kg/m^3).
+    seed: seeds the gusts.
+    """
+
+    mean: list[float] = dataclasses.field(default_factory=lambda: [0.0, 0.0, 0.0])
+    gust_intensity: float = 0.0
+    gust_time_constant: float = 2.0
+    uav_drag_area: float = 0.15
+    payload_drag_area: float = 0.058
+    seed: int = 0
+
+
+def _default_plant_config() -> MultibodyPlantConfig:
+    # A discrete (SAP) plant at 10 ms: the stiff rope and the resting contact cost a
+    # continuous, error-controlled plant more, smaller steps (benchmarks/bench_transport.py).
+    # Its output ports are not sampled, so its step is a discrete update: a sampled plant
+    # steps in an unrestricted update, and Drake then applies every unrestricted update
+    # of the step, the coordination's per-step ones included, whose outputs (each UAV's
+    # foresight, consensus and inbox) it would recompute at every plant step.
+    return MultibodyPlantConfig(time_step=0.01, contact_model="point",
+                                discrete_contact_approximation="lagged",
+                                use_sampled_output_ports=False)
+
+
+@dataclasses.dataclass
+class TransportConfig:
+    """The tethered transport of Section V in a MultibodyPlant (`transport`; absent: the
+    coordination alone).
+
+    plant: Drake's MultibodyPlantConfig (time_step, contact_model, ...).
+    quadrotor, payload, cable, path, control, wind: the QuadrotorConfig, PayloadConfig,
+      CableConfig, PathConfig, ControlConfig and WindConfig.
+    formation: the offsets r_i of eq. (1), one [x, y, z] per UAV, m.
+    meshcat: record the flight and save replay.html.
+    replay_camera: `follow` (the camera follows the team through the flight) or `fixed`
+      (it keeps the start view).
+    min_altitude: a UAV lower than this ends the run, m.
+    """
+
+    plant: MultibodyPlantConfig = dataclasses.field(default_factory=_default_plant_config)
+    quadrotor: QuadrotorConfig = dataclasses.field(default_factory=QuadrotorConfig)
+    payload: PayloadConfig = dataclasses.field(default_factory=PayloadConfig)
+    cable: CableConfig = dataclasses.field(default_factory=CableConfig)
+    # The equilateral triangle of side 12 m about the payload that Section V describes.
+    # (The printed r_1 = [0, 6 sqrt 3, 0], r_2,3 = [-+6, -3 sqrt 3, 0] are 12, 16.7 and
+    # 16.7 m apart; their y is 1.5 times that of the triangle the text describes.)
+    formation: list[list[float]] = dataclasses.field(default_factory=lambda: [
+        [0.0, 4.0 * math.sqrt(3.0), 0.0], [-6.0, -2.0 * math.sqrt(3.0), 0.0],
+        [6.0, -2.0 * math.sqrt(3.0), 0.0]])
+    path: PathConfig = dataclasses.field(default_factory=PathConfig)
+    control: ControlConfig = dataclasses.field(default_factory=ControlConfig)
+    wind: WindConfig = dataclasses.field(default_factory=WindConfig)
+    meshcat: bool = False
+    replay_camera: str = "follow"     # follow (the team, through the flight) | fixed
+    min_altitude: float = 0.3
+
+    def validate(self, n: int, duration: float, simulator):
+        validate_transport(self, n, duration, simulator)
+
+
+
+def validate_transport(t: TransportConfig, n: int, duration: float, simulator):
+    """The checks of the `transport` section (physics of Section V) for a team of n over
+    `duration` s, with the physics' own models: the team's lift, the cables' reach and
+    their stability at the plant step."""
+    one_of("transport.path.ramp", t.path.ramp, RAMPS)
+    _validate_cable(t, duration)
+    check(len(t.formation) == n, "transport.formation", f"{len(t.formation)} offsets",
+          f"give one offset r_i per UAV ({n}, one per team.start_times), or none with "
+          "team.generate for a regular polygon")
+    for i, r in enumerate(t.formation):
+        check(len(r) == 3 and all(math.isfinite(v) for v in r), f"transport.formation[{i}]",
+              r, "an offset is [x, y, z] in metres")
+    q, p, cable = t.quadrotor, t.payload, t.cable
+    length = cable.initial_length
+    for key, value in (("quadrotor.mass", q.mass), ("quadrotor.wheelbase", q.wheelbase),
+                       ("quadrotor.max_takeoff_mass", q.max_takeoff_mass),
+                       ("quadrotor.thrust_to_weight", q.thrust_to_weight),
+                       ("payload.mass", p.mass),
+                       ("cable.diameter", cable.diameter),
+                       ("cable.youngs_modulus", cable.youngs_modulus),
+                       ("cable.breaking_strain", cable.breaking_strain),
+                       ("path.radius", t.path.radius),
+                       ("control.period", t.control.period),
+                       ("control.inner_period", t.control.inner_period),
+                       ("control.position_gain", t.control.position_gain),
+                       ("control.max_speed", t.control.max_speed),
+                       ("control.velocity_gain", t.control.velocity_gain),
+                       ("control.attitude_frequency", t.control.attitude_frequency),
+                       ("control.attitude_damping", t.control.attitude_damping),
+                       ("control.max_tilt_deg", t.control.max_tilt_deg),
+                       ("wind.gust_time_constant", t.wind.gust_time_constant)):
+        positive(f"transport.{key}", value)
+    for key, value in (("quadrotor.yaw_moment_ratio", q.yaw_moment_ratio),
+                       ("quadrotor.attachment", q.attachment),
+                       ("payload.attach_radius", p.attach_radius),
+                       ("cable.damping_ratio", cable.damping_ratio),
+                       ("control.velocity_integral_gain", t.control.velocity_integral_gain),
+                       ("wind.gust_intensity", t.wind.gust_intensity),
+                       ("wind.uav_drag_area", t.wind.uav_drag_area),
+                       ("wind.payload_drag_area", t.wind.payload_drag_area),
+                       ("plant.time_step", t.plant.time_step)):
+        non_negative(f"transport.{key}", value)
+    check(q.max_takeoff_mass > q.mass, "transport.quadrotor.max_takeoff_mass",
+          q.max_takeoff_mass, f"must exceed the quadrotor's mass ({q.mass} kg)")
+    check(t.control.max_tilt_deg < 80, "transport.control.max_tilt_deg", t.control.max_tilt_deg,
+          "must be below 80 degrees")
+    check(t.control.inner_period <= t.control.period, "transport.control.inner_period",
+          t.control.inner_period, f"must not exceed control.period ({t.control.period} s)")
+    check(len(p.size) == 3 and all(math.isfinite(v) and v > 2 * CORNER_RADIUS for v in p.size),
+          "transport.payload.size", p.size,
+          f"the box's edges [x, y, z] in metres, each finite and more than {2 * CORNER_RADIUS:g}")
+    half = min(p.size[0], p.size[1]) / 2.0
+    check(p.point_mass or p.attach_radius <= half, "transport.payload.attach_radius",
+          p.attach_radius, f"must lie on the payload's top face: at most {half:g} m, half its "
+          "shorter edge (transport.payload.size)")
+    check(len(t.wind.mean) == 3 and all(math.isfinite(v) for v in t.wind.mean),
+          "transport.wind.mean", t.wind.mean, "a wind velocity is [x, y, z] in m/s")
+    check(p.start in PAYLOAD_STARTS, "transport.payload.start", p.start,
+          f"allowed: {', '.join(PAYLOAD_STARTS)}")
+    check(t.replay_camera in REPLAY_CAMERAS, "transport.replay_camera", t.replay_camera,
+          f"allowed: {', '.join(REPLAY_CAMERAS)}")
+    check(t.plant.contact_model in CONTACT_MODELS, "transport.plant.contact_model",
+          t.plant.contact_model, f"allowed: {', '.join(CONTACT_MODELS)}")
+    model = QuadrotorModel.from_config(q)
+    ropes = n * cable.model.density * cable.initial_length
+    team_weight = (n * q.mass + p.mass + ropes) * GRAVITY
+    capacity = n * 4 * model.max_rotor_thrust
+    check(team_weight < capacity, "transport.payload.mass", p.mass,
+          f"the team cannot lift it: {n} UAVs of {q.mass} kg, the payload"
+          f"{f' and {ropes:.2f} kg of rope' if ropes else ''} weigh "
+          f"{team_weight:.0f} N, the rotors give at most {capacity:.0f} N "
+          "(quadrotor.thrust_to_weight x max_takeoff_mass)")
+    below = np.array([0.0, 0.0, -q.attachment])
+    start = np.asarray(mission_path(t).position(0.0))
+    uavs = [start + np.asarray(r, dtype=float) for r in t.formation]
+    resting = np.array([0.0, 0.0, resting_height(t)])
+    for i, (uav, attach) in enumerate(zip(uavs, payload_attachments(t))):
+        a = uav + below
+        b = resting + attach
+        horizontal = math.hypot(a[0] - b[0], a[1] - b[1])
+        check(length > horizontal, "transport.cable.length", cable.length,
+              f"shorter than the {horizontal:.2f} m from UAV {i + 1}'s formation offset to its "
+              "attachment on the payload: the payload could never leave the ground")
+        check(uav[2] > t.min_altitude, "transport.path.start_altitude", t.path.start_altitude,
+              f"UAV {i + 1} would start below transport.min_altitude ({t.min_altitude} m)")
+        if p.start == "ground":
+            distance = float(np.linalg.norm(a - b))
+            highest = b[2] + math.sqrt(length ** 2 - horizontal ** 2) + q.attachment
+            check(distance <= length, "transport.path.start_altitude",
+                  t.path.start_altitude,
+                  f"cable {i + 1} would start stretched ({distance:.2f} m > {length:g} m) "
+                  f"over the payload on the ground; start at most {highest:.2f} m high")
+    if p.start == "hanging":
+        z = initial_positions(t)[1][2]
+        rest = resting_height(t)
+        check(z > rest, "transport.path.start_altitude", t.path.start_altitude,
+              f"too low for the payload to hang: it would be {rest - z:.2f} m into the "
+              "ground; use payload.start: ground or fly higher")
+    _validate_stability(t, n, duration)
+    if t.plant.time_step == 0:
+        check(not at_fixed_step(simulator), "simulator.integration_scheme", simulator.integration_scheme,
+              "a continuous plant (transport.plant.time_step: 0) needs an error-controlled "
+              "integrator: set simulator.integration_scheme: runge_kutta3 (with "
+              "use_error_control: true)")
+
+
+def _validate_cable(t: TransportConfig, duration: float):
+    """The cable's model and its length schedule: positive, within the rope's length."""
+    cable = t.cable
+    cable.model.validate("transport.cable.model", t.plant.time_step)
+    length = cable.length
+    if isinstance(length, Reel):
+        for key in ("start", "rate", "begin", "end"):
+            value = getattr(length, key)
+            check(isinstance(value, (int, float)) and not math.isnan(value)
+                  and (key == "end" or math.isfinite(value)), f"transport.cable.length.{key}",
+                  value, "must be a number")
+        positive("transport.cable.length.start", length.start)
+        check(length.begin >= 0.0, "transport.cable.length.begin", length.begin,
+              "must be >= 0 s")
+        check(length.end > length.begin, "transport.cable.length.end", length.end,
+              f"must be after begin ({length.begin} s)")
+    elif isinstance(length, list):
+        check(len(length) > 0, "transport.cable.length", length,
+              "a schedule needs at least one [t, L] point")
+        for i, point in enumerate(length):
+            check(len(point) == 2 and all(math.isfinite(v) for v in point),
+                  f"transport.cable.length[{i}]", point, "a point is [t, L]: a time in s and "
+                  "a length in m, both finite")
+            check(point[0] >= 0.0 and (i == 0 or point[0] >= length[i - 1][0]),
+                  f"transport.cable.length[{i}]", point,
+                  "times must be >= 0 and in increasing order")
+    else:
+        positive("transport.cable.length", length)
+    points = cable.length_points(duration)
+    rope_length = cable.initial_length if cable.rope_length is None else cable.rope_length
+    if cable.rope_length is not None:
+        positive("transport.cable.rope_length", cable.rope_length)
+    for when, L in points:
+        check(L > 0.0, "transport.cable.length", length,
+              f"asks for a length of {L:g} m at t = {when:g} s: a cable must be longer than 0")
+        check(L <= rope_length, "transport.cable.length", length,
+              f"asks for {L:g} m at t = {when:g} s, more than the rope's {rope_length:g} m "
+              "(transport.cable.rope_length; null: the length at t = 0)")
+
+
+def _validate_stability(t: TransportConfig, n: int, duration: float):
+    """The pull of a cable is applied for a whole plant step: at the shortest length the
+    schedule asks, a cable and its share of the payload must be stable at that step."""
+    cable = t.cable
+    h = t.plant.time_step
+    if h > 0.0:
+        shortest = min(L for _, L in cable.length_points(duration))
+        beads = cable.model.segments if isinstance(cable.model, Beads) else 0
+        share = t.payload.mass / n
+        if coupling_radius(rope(t), shortest, beads, share, h) > 1.0:
+            what = f"{beads} beads" if beads else "a massless cable"
+            check(False, "transport.plant.time_step", h,
+                  f"{what} of {shortest:g} m (the shortest the length schedule asks) with its "
+                  f"share of the payload ({share:.3g} kg) is unstable at this step: the pull "
+                  "of a cable is applied for a whole plant step; it needs a plant step of at "
+                  f"most {largest_stable_step(rope(t), shortest, beads, share):.4g} s "
+                  "(or a longer, softer cable)")
+
