@@ -335,6 +335,9 @@ def load_outcome(folder: str | Path) -> Outcome:
     """A results folder read back: the Run rebuilt from its files (bit for bit the values
     saved), the continuous reference of Fig. 4 if it was run, and summary.json."""
     out = Path(folder)
+    if not out.is_dir():
+        raise FolderError(f"{out}: " + ("not a folder" if out.exists() else "no such folder")
+                          + "; give a results folder written by `stcpf-drake run`")
     summary_ = _read(out, "summary.json")
     if summary_.get("status") == "failed" and "traceback" in summary_:
         raise FolderError(f"{out} holds a run that failed before it produced results: "

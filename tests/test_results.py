@@ -212,6 +212,17 @@ def test_plot_and_compare_of_a_folder_without_a_run_say_so(tmp_path, capsys, com
     assert "holds no complete run" in err and "Traceback" not in err
 
 
+@pytest.mark.parametrize("command", [["plot"], ["compare", "."]])
+def test_plot_and_compare_of_a_folder_that_does_not_exist_say_so(tmp_path, capsys, command):
+    missing, file = tmp_path / "nope", tmp_path / "a_file"
+    file.write_text("")
+    for path, says in ((missing, "no such folder"), (file, "not a folder")):
+        assert main(command[:1] + [str(path)] + command[1:]) == EXIT_BAD_INPUT
+        err = capsys.readouterr().err
+        assert f"{path}: {says}" in err and "summary.json" not in err
+        assert "Traceback" not in err
+
+
 def test_an_unexpected_error_in_a_run_is_a_failed_status_not_a_traceback(tmp_path, capsys,
                                                                         monkeypatch):
     import stcpf_drake.results as results
