@@ -28,8 +28,10 @@ def _interrupt(signum, frame):
 
 
 class Progress:
-    """Shows t / duration on stderr: redrawn in place on a terminal, a line
-    every few seconds otherwise; silent for runs shorter than a second."""
+    """Shows t / duration and the wall time elapsed since it was made (the run's build
+    included, unlike the Simulator's wall time of the summary) on stderr: redrawn in
+    place on a terminal, a line every few seconds otherwise; silent for runs shorter than
+    a second."""
 
     def __init__(self, stream=sys.stderr, every: float = 1.0):
         self._stream, self._every = stream, every
@@ -43,7 +45,7 @@ class Progress:
             return
         self._last, self._shown = now, True
         line = f"  t = {t:8.2f} / {duration:g} s  ({100 * t / duration:5.1f} %)  " \
-               f"wall {now - self._start:6.1f} s"
+               f"elapsed {now - self._start:6.1f} s"
         self._stream.write(("\r" + line) if self._tty else line + "\n")
         self._stream.flush()
 
@@ -66,7 +68,8 @@ LISTED_UAVS = 12      # the summary printed lists each UAV's figures up to this 
 
 
 def _print_summary(s: dict):
-    print(f"{s['status']}: {s['sim_time_s']:g} s simulated in {s['wall_time_s']:.3f} s wall")
+    print(f"{s['status']}: {s['sim_time_s']:g} s simulated, Simulator wall time "
+          f"{s['wall_time_s']:.3f} s (its advance alone)")
     counts, gamma = s["broadcasts"], s["final_gamma"]
     if len(gamma) <= LISTED_UAVS:
         if counts[0] is not None:

@@ -234,11 +234,11 @@ def _counts(row: dict) -> str:
 def table_text(path: str | Path, table: str | Path) -> str:
     """A sweep's table as aligned text, one line per point in the sweep's order (points
     not run yet left out): its inputs, status, broadcasts, max |gamma_i - gamma_j| over
-    the last 10 % and wall time."""
+    the last 10 % and the Simulator's wall time of its run."""
     overlays = points(load_sweep(path))
     rows = {r["run_id"]: r for r in read_table(table)}
     keys = list(dict.fromkeys(k for o in overlays for k in o))
-    header = keys + ["status", "broadcasts", "max disagreement", "wall (s)"]
+    header = keys + ["status", "broadcasts", "max disagreement", "Simulator wall (s)"]
     lines = []
     for overlay in overlays:
         row = rows.get(run_id(overlay))
@@ -301,7 +301,7 @@ def run_sweep(path: str | Path, out: str | Path, *, workers: int | None = None,
         elif _counts(metrics):
             outcome += f", broadcasts {_counts(metrics)}"
         stream.write(f"  [{k}/{len(todo)}] {_describe_point(overlay)}: {outcome} "
-                     f"({time.perf_counter() - start:.1f} s)\n")
+                     f"({time.perf_counter() - start:.1f} s into the sweep)\n")
         stream.flush()
 
     tasks = [(rid, texts[rid][1]) for rid in todo]

@@ -367,10 +367,11 @@ def _outcome(summary: dict, names: list[str]) -> str:
                      for n, v in ((n, objective(summary, n)) for n in names))
 
 
-def run_references(tune: Tune, out: Path, stream) -> dict:
+def run_references(tune: Tune, out: Path, stream, start: float) -> dict:
     """The reference runs of pareto.png (REFERENCES): name -> its run's summary (a failed
     row if it failed), from out/references.json where it holds them for these same
-    scenarios, else run now and saved there (those that did not fail)."""
+    scenarios, else run now and saved there (those that did not fail). The progress
+    counts the seconds from `start` (time.perf_counter), the study's."""
     path = out / "references.json"
     try:
         saved = json.loads(path.read_text())
@@ -385,7 +386,6 @@ def run_references(tune: Tune, out: Path, stream) -> dict:
     digests = {name: hashlib.sha1(text.encode()).hexdigest() for name, text in texts.items()}
     found = {name: saved[name]["summary"] for name in texts if name in saved
              and saved[name].get("scenario_sha1") == digests[name]}
-    start = time.perf_counter()
     names = {f"reference-{name}-{digests[name][:8]}": name for name in texts}
 
     def record(rid, summary, _):
@@ -394,7 +394,7 @@ def run_references(tune: Tune, out: Path, stream) -> dict:
         stream.write(f"  reference {REFERENCES[name][0]}: " + (
             f"failed: {summary['reason']}" if summary["status"] == FAILED else
             f"{summary['status']}, {_outcome(summary, tune.objectives)}")
-            + f" ({time.perf_counter() - start:.1f} s)\n")
+            + f" ({time.perf_counter() - start:.1f} s into the study)\n")
         stream.flush()
 
     _run(tune, [(rid, texts[name]) for rid, name in names.items() if name not in found],
@@ -509,12 +509,13 @@ def run_tune(tune: Tune, out: str | Path, stream=None) -> TuneResult:
     and the result says it was interrupted. Progress goes to `stream` (default stderr)."""
     from optuna.trial import Trial, TrialState
     stream = stream or sys.stderr
+    start = time.perf_counter()
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     with _locked(out):
         _held_study(tune, out)               # a study of another search: refused first
         stream.write(f"tune: references ({', '.join(v[0] for v in REFERENCES.values())})\n")
-        references = run_references(tune, out, stream)
+        references = run_references(tune, out, stream, start)
         _check_objectives(tune, references)
         study = open_study(tune, out)
         unfinished = study.get_trials(deepcopy=False, states=(TrialState.RUNNING,))
@@ -528,7 +529,7 @@ def run_tune(tune: Tune, out: str | Path, stream=None) -> TuneResult:
                      f"{', '.join(tune.objectives)}; constraints "
                      f"{', '.join(tune.constraints) or 'none'}\n")
         distributions = {p.key: p.distribution() for p in tune.params}
-        pending, count, start = {}, [0], time.perf_counter()
+        pending, count = {}, [0]
 
         def finish(trial, summary):
             """Tells the study how a trial ended: complete with its objectives and
@@ -558,7 +559,7 @@ def run_tune(tune: Tune, out: str | Path, stream=None) -> TuneResult:
                        + (f"; breaks {', '.join(broken)}" if broken else ""))
             stream.write(f"  [{count[0]}/{todo}] trial {trial.number}: "
                          f"{_describe(trial.params)}: {outcome} "
-                         f"({time.perf_counter() - start:.1f} s)\n")
+                         f"({time.perf_counter() - start:.1f} s into the study)\n")
             stream.flush()
 
         def tasks():

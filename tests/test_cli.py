@@ -1,13 +1,15 @@
 import csv
+import io
 import json
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import numpy as np
 import pytest
 
-from stcpf_drake.cli import EXIT_BAD_INPUT, EXIT_STOPPED, main
+from stcpf_drake.cli import EXIT_BAD_INPUT, EXIT_STOPPED, Progress, main
 from stcpf_drake.scenario import bundled_scenarios
 from stcpf_drake.sweep import bundled_studies
 
@@ -30,7 +32,23 @@ def test_run_writes_every_output(tmp_path, capsys):
         assert series[key].shape[-1] == series["t"].shape[0]
     assert (out / "fig4_gamma.png").stat().st_size > 10_000
     assert (out / "fig5_broadcasts.png").stat().st_size > 5_000
-    assert "18 / 19 / 12" in capsys.readouterr().out
+    printed = capsys.readouterr().out
+    assert "18 / 19 / 12" in printed
+    assert printed.startswith(f"completed: 30 s simulated, Simulator wall time "
+                              f"{summary['wall_time_s']:.3f} s (its advance alone)\n")
+
+
+def test_the_progress_names_its_clock_the_elapsed_time():
+    """The progress counts the wall time since the run began (its build included), which
+    is not the Simulator's wall time the summary gives: it says `elapsed`."""
+    stream = io.StringIO()
+    stream.isatty = lambda: True          # redrawn at once, as on a terminal
+    progress = Progress(stream, every=0.0)
+    time.sleep(0.15)
+    progress(12.0, 30.0)
+    line = stream.getvalue().lstrip("\r")
+    assert line.startswith("  t =    12.00 / 30 s  ( 40.0 %)  elapsed ")
+    assert float(line.split("elapsed")[1].split()[0]) >= 0.1 and "wall" not in line
 
 
 def test_bad_scenario_exits_with_the_key_and_runs_nothing(tmp_path, capsys):

@@ -2,6 +2,7 @@
 import csv
 import multiprocessing
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -28,10 +29,16 @@ def rows(table):
         return list(csv.DictReader(f))
 
 
-def test_a_sweep_has_one_row_per_point(tmp_path):
+def test_a_sweep_has_one_row_per_point(tmp_path, capsys):
     path = tmp_path / "s.yaml"
     path.write_text(GRID)
     table = run_sweep(path, tmp_path / "out", workers=2)
+    # the progress: a line a point, with the seconds since the sweep started
+    progress = re.findall(r"^  \[(\d)/6\] .*: completed, broadcasts .* \((\d+\.\d) s into "
+                          r"the sweep\)$", capsys.readouterr().err, flags=re.M)
+    assert [int(k) for k, _ in progress] == list(range(1, 7))
+    elapsed = [float(s) for _, s in progress]
+    assert elapsed == sorted(elapsed)
     got = rows(table)
     assert len(got) == 6 and len({r["run_id"] for r in got}) == 6
     assert {(r["coordination.trigger.alpha"], r["coordination.k"]) for r in got} == {
@@ -215,7 +222,8 @@ def test_a_point_that_raises_is_a_failed_row_and_the_others_run(tmp_path, monkey
     assert "coordination.trigger.alpha=0.3, duration=8.0: failed: ValueError" in captured.err
     table = captured.out.splitlines()
     assert table[0].split() == ["coordination.trigger.alpha", "duration", "status",
-                                "broadcasts", "max", "disagreement", "wall", "(s)"]
+                                "broadcasts", "max", "disagreement", "Simulator", "wall",
+                                "(s)"]
     assert [line.split()[:3] for line in table[1:5]] == [
         ["0.3", "8.0", "failed"], ["0.3", "12.0", "completed"], ["0.5", "8.0", "failed"],
         ["0.5", "12.0", "completed"]]

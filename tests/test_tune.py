@@ -103,6 +103,7 @@ def test_a_rerun_with_more_trials_runs_only_the_missing_ones(study, tmp_path, ca
     err = capsys.readouterr().err
     assert "20 done, 3 to run" in err and "  reference" not in err    # references kept
     assert err.count("] trial ") == 3
+    assert len(re.findall(r"\] trial .* \(\d+\.\d s into the study\)$", err, flags=re.M)) == 3
     after = rows(again / "trials.csv")
     assert after[:20] == before
     assert len(after) == 23 and len({(r["coordination.k"], r["coordination.trigger.alpha"])
@@ -245,13 +246,16 @@ def test_a_tune_file_is_read_like_a_sweep_file(tmp_path):
         load_tune(str(path))
 
 
-def test_a_trial_breaking_the_zeno_condition_is_kept_off_the_front(tmp_path):
+def test_a_trial_breaking_the_zeno_condition_is_kept_off_the_front(tmp_path, capsys):
     # Seyboth's threshold with c0 = 0 is Zeno-free for rate < rho2(L); the path graph
     # 1-2-3 has Laplacian eigenvalues 0, 1, 3, so rho2 = 1.
     tune = load_tune("seyboth", params=["coordination.trigger.rate=0.2:2"], trials=8,
                      sets={"coordination.trigger.c0": "0", "duration": "15"}, workers=2,
                      sampler="random", seed=1)
     result = run_tune(tune, tmp_path)
+    err = capsys.readouterr().err     # the references and the trials on the study's clock
+    assert len(re.findall(r"^  reference .* \((\d+\.\d) s into the study\)$", err,
+                          flags=re.M)) == 3
     trials = [r for r in result.trials if r["state"] == "COMPLETE"]
     assert {float(r["coordination.trigger.rate"]) < 1 for r in trials} == {True, False}
     for r in trials:
