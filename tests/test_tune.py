@@ -159,15 +159,15 @@ def test_sigterm_keeps_the_finished_trials_and_a_rerun_counts_each_once(study, t
 
 def test_a_refused_or_failing_trial_is_failed_and_the_study_goes_on(study, tmp_path,
                                                                    monkeypatch):
-    from stcpf_drake import tune as tuning
-    original = tuning.run_yaml
+    from stcpf_drake.tune import runner
+    original = runner.run_yaml
 
     def fails_at_large_alpha(text):
         if load_scenario(None, data=text).coordination.trigger.alpha > 0.7:
             raise RuntimeError("a run that raises")
         return original(text)
 
-    monkeypatch.setattr(tuning, "run_yaml", fails_at_large_alpha)
+    monkeypatch.setattr(runner, "run_yaml", fails_at_large_alpha)
     tune = load_tune("paper_simulation", params=["coordination.k=-0.5:1.5",
                                                  "coordination.trigger.alpha=0.05:0.95"],
                      sets={"duration": str(DURATION)}, trials=12, workers=2, sampler="random")
