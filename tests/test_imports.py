@@ -118,3 +118,19 @@ def test_the_physics_imports_nothing_of_the_scenario():
                if name == "stcpf_drake.physics" or name.startswith("stcpf_drake.physics.")}
     assert len(physics) > 5
     assert {name for name in physics if "stcpf_drake.scenario" in graph[name]} == set()
+
+
+def test_a_tune_study_is_specified_run_and_reported_by_modules_of_their_own():
+    """stcpf_drake.tune: the specification imports neither the runner nor the report, the
+    report not the runner; each public name of the package is defined in the module of its
+    job and imported from the package."""
+    import stcpf_drake.tune as tune
+    graph = import_graph(PACKAGE)
+    spec, runner, report = (f"stcpf_drake.tune.{m}" for m in ("spec", "runner", "report"))
+    assert not {runner, report} & graph[spec] and runner not in graph[report]
+    assert {spec, report} <= graph[runner]
+    homes = {"load_tune": spec, "parse_param": spec, "objective": spec, "Tune": spec,
+             "run_tune": runner, "open_study": runner, "front_text": report,
+             "dominates": report, "TuneResult": report, "figure_pareto": report}
+    assert {name: getattr(tune, name).__module__ for name in homes} == homes
+    assert all(hasattr(tune, name) for name in tune.__all__)
