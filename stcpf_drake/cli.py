@@ -21,6 +21,7 @@ from .provenance import DRAKE_VERSION, __version__
 from .scenario import ScenarioError, bundled_scenarios, load_scenario, scenario_path
 
 EXIT_BAD_INPUT, EXIT_STOPPED, EXIT_INTERRUPTED = 2, 3, 130
+STUDY_FILES = "docs/studies.md in the package's source"   # the sweep and tune files' keys
 
 
 def _interrupt(signum, frame):
@@ -412,7 +413,7 @@ def _parser() -> argparse.ArgumentParser:
                "(exit 130); a rerun skips the rows done. A point that raises is a row with "
                "status `failed` and its reason; the others run, and the exit status is 3.")
     sweep.add_argument("sweep", help=f"a bundled study ({', '.join(studies)}) or a sweep YAML "
-                                     "file (format: stcpf_drake/sweep.py)")
+                                     f"file (its keys: {STUDY_FILES})")
     sweep.add_argument("--out", help="folder of the table (default: results/sweeps/<file>)")
     sweep.add_argument("--workers", type=_positive_int,
                        help="processes (default: the file's, or one per core)")
@@ -433,7 +434,7 @@ def _parser() -> argparse.ArgumentParser:
         epilog="A rerun into the same folder continues the study: it runs only the trials "
                "missing to --trials. Ctrl-C or SIGTERM keeps every finished trial (exit 130). "
                "A trial whose parameters are refused or whose run fails is a failed trial; "
-               "the study goes on. Tune file format: stcpf_drake/tune.py.")
+               f"the study goes on. The tune file's keys: {STUDY_FILES}.")
     tune.add_argument("scenario", help="a bundled scenario, a scenario YAML file, or a tune "
                                        "file (with `base` and `params`)")
     tune.add_argument("--param", action="append", default=[], metavar="KEY=LO:HI[:log]",

@@ -10,20 +10,7 @@ A point that raises (or whose worker dies) is a row with status `failed` and the
 its `reason`; the other points run. A rerun skips failed rows too, unless asked to retry
 them. Ctrl-C stops the local workers at once: the rows finished by then are in the table.
 
-A sweep file:
-
-    description: "what the study shows"   # optional, listed by `stcpf-drake studies`
-    base: paper_simulation             # a bundled scenario or a path
-    overrides: {network.model: lossy}  # applied to every run (optional)
-    grid:                              # every combination (or `random`, below)
-      network.delay: [0.0, 0.1, 0.3]
-      network.loss: [0.0, 0.25, 0.5]
-    # or a list of such grids, whose points are taken in turn:
-    # grid: [{team.generate.size: [3, 10]}, {team.generate.size: [1000], duration: [5.0]}]
-    random: {samples: 20, seed: 0, keys: {coordination.k: [0.2, 2.0]}}   # uniform ranges
-    workers: 2
-    engine: local                      # local | dask
-    scheduler: null                    # a Dask scheduler address; null: a local cluster
+The sweep file's keys and the table's columns: docs/studies.md.
 """
 from __future__ import annotations
 

@@ -95,3 +95,25 @@ def test_the_pictures_are_the_ones_make_images_draws():
     script = (ROOT / "docs" / "make_images.py").read_text()
     for image in (ROOT / "docs" / "images").glob("*.png"):
         assert f'"{image.name}"' in script, image.name
+
+
+def _section(text: str, heading: str) -> str:
+    return text.split(f"\n## {heading}\n", 1)[1].split("\n## ", 1)[0]
+
+
+def test_every_key_of_a_sweep_file_and_a_tune_file_is_documented(capsys):
+    """docs/studies.md has a row for each key the sweep and tune files take, the guide and
+    the README lead there, and `sweep --help` and `tune --help` name it."""
+    from stcpf_drake.sweep import SWEEP_KEYS
+    from stcpf_drake.tune import TUNE_KEYS
+    text = (ROOT / "docs" / "studies.md").read_text()
+    for heading, keys in (("Sweep file", SWEEP_KEYS), ("Tune file", TUNE_KEYS)):
+        rows = re.findall(r"^\| `([a-z_]+)` \|", _section(text, heading), flags=re.M)
+        assert sorted(rows) == sorted(keys), heading
+    for page in ("README.md", "docs/guide.md"):
+        assert "studies.md)" in (ROOT / page).read_text(), page
+    for command in ("sweep", "tune"):
+        with pytest.raises(SystemExit):
+            main([command, "--help"])
+        shown = " ".join(capsys.readouterr().out.split())
+        assert "docs/studies.md" in shown and "stcpf_drake/" not in shown, command
