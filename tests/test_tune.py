@@ -1,4 +1,5 @@
 """Tuning: the Pareto front of broadcasts against consensus error, a resumable study."""
+import contextlib
 import csv
 import json
 import re
@@ -263,3 +264,30 @@ def test_a_trial_breaking_the_zeno_condition_is_kept_off_the_front(tmp_path, cap
         assert (r["feasible"] == "true") == (r["violates"] == "")
     feasible = {r["number"] for r in trials if r["feasible"] == "true"}
     assert result.pareto and {r["number"] for r in result.pareto} <= feasible
+
+
+@pytest.mark.parametrize("ends", ["done", "error", "interrupt"])
+def test_the_study_lock_is_removed_however_the_study_ends(study, tmp_path, monkeypatch, ends):
+    """A study holds FOLDER/.study.lock while it runs (another one there is refused) and
+    leaves no lock file behind, whether it ends, raises or is interrupted."""
+    from stcpf_drake.results import FolderError
+    from stcpf_drake.tune import runner
+    tune, _, out = study
+    folder = tmp_path / "again"
+    shutil.copytree(out, folder)          # its 20 trials done: a rerun runs none
+    with runner._locked(folder):
+        assert (folder / ".study.lock").exists()
+        with pytest.raises(FolderError, match="another `stcpf-drake tune` is running"):
+            run_tune(tune, folder)
+    assert not (folder / ".study.lock").exists()
+    stop = {"error": RuntimeError("a fault while writing"), "interrupt": KeyboardInterrupt()}
+
+    def fails(*args):
+        raise stop[ends]
+
+    if ends != "done":
+        monkeypatch.setattr(runner, "write_outputs", fails)
+    with pytest.raises(type(stop[ends])) if ends != "done" else contextlib.nullcontext():
+        run_tune(tune, folder)
+    assert not (folder / ".study.lock").exists()
+    assert sorted(p.name for p in folder.iterdir() if p.name.startswith(".")) == []

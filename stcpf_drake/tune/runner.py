@@ -9,6 +9,7 @@ import functools
 import hashlib
 import json
 import math
+import os
 import sys
 import time
 from pathlib import Path
@@ -23,6 +24,7 @@ from .spec import MISSING, REFERENCES, Tune, describe, numbers, objective, viola
 
 NSGA2_POPULATION = 20
 STUDY = "tune"
+LOCK = ".study.lock"
 
 
 def _run(tune: Tune, tasks, record):
@@ -155,13 +157,29 @@ def open_study(tune: Tune, out: Path):
 
 @contextlib.contextmanager
 def _locked(out: Path):
-    with open(out / ".study.lock", "w") as lock:
+    """Holds out/.study.lock, one study in a folder at a time, and removes it however the
+    study ends. A lock taken on a file its holder removed in the meantime is taken again
+    on the file now there, so two studies never hold two files of that name."""
+    path = out / LOCK
+    while True:
+        lock = open(path, "a")
         try:
             fcntl.flock(lock, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except BlockingIOError:
+            lock.close()
             raise FolderError(f"another `stcpf-drake tune` is running on {out}; wait for it "
                               "or give another --out") from None
+        try:
+            if os.stat(path).st_ino == os.fstat(lock.fileno()).st_ino:
+                break
+        except FileNotFoundError:
+            pass
+        lock.close()
+    try:
         yield
+    finally:
+        path.unlink()      # while held: a study that opened it meanwhile takes a new one
+        lock.close()
 
 
 def run_tune(tune: Tune, out: str | Path, stream=None) -> TuneResult:
