@@ -1,10 +1,11 @@
 """Parameter sweeps: a base scenario run over a grid or a random sample of overlays.
 
 Each run needs only its scenario, sent as YAML text, not a Drake object, so any process
-pool can take it: local worker processes by default, or Dask distributed (`engine: dask`,
-with a scheduler address or a local cluster on 127.0.0.1). Rows are appended to the table as
-the runs finish, one whole line each, keyed by a hash of the run's overlay, so re-running a
-sweep skips what is done and the table ends with exactly one row per point.
+pool can take it: local worker processes by default, each a fresh interpreter (see SPAWN),
+or Dask distributed (`engine: dask`, with a scheduler address or a local cluster on
+127.0.0.1). Rows are appended to the table as the runs finish, one whole line each, keyed by
+a hash of the run's overlay, so re-running a sweep skips what is done and the table ends
+with exactly one row per point.
 
 A point that raises (or whose worker dies) is a row with status `failed` and the error as
 its `reason`; the other points run. A rerun skips failed rows too, unless asked to retry
@@ -17,6 +18,7 @@ from __future__ import annotations
 import contextlib
 import csv
 import ctypes
+import functools
 import hashlib
 import io
 import itertools
@@ -25,9 +27,11 @@ import logging
 import multiprocessing
 import multiprocessing.connection
 import os
+import re
 import signal
 import sys
 import time
+import warnings
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 from typing import Callable
@@ -36,7 +40,7 @@ import numpy as np
 
 from .results import run_scenario
 from .scenario import (Scenario, ScenarioError, bundled, load_scenario, read_yaml_file,
-                       resolve_file)
+                       resolve_file, validate)
 from .tables import aligned
 
 SWEEP_KEYS = {"description", "base", "overrides", "grid", "random", "workers", "engine",
@@ -64,14 +68,55 @@ def broadcasts_total(summary: dict) -> int | None:
     return None if counts is None or None in counts else sum(counts)
 
 
+# Workers start as fresh interpreters, never as forks of this process: it may run threads
+# (a notebook's kernel, a test runner, Dask), and a fork of a threaded process can deadlock
+# (Python 3.12 warns of it, 3.14 no longer forks by default). So a worker has only what it
+# imports: a scenario's text, and the module-level functions it is sent by name.
+SPAWN = multiprocessing.get_context("spawn")
+
+# The import path "module:Class" of a class this process alone has: defined in `__main__`
+# (a notebook, a script) or inside a function.
+_PROCESS_ONLY = re.compile(r"(?<![\w.])__main__:[\w.<>]+|[\w.]+:[\w.]*<locals>[\w.<>]*")
+
+
+def process_only(scenario_yaml: str) -> str | None:
+    """The import path in a scenario's text of a class that a worker process cannot import
+    (a law of the user's defined in a notebook, a script's `__main__` or a function), or
+    None."""
+    found = _PROCESS_ONLY.search(scenario_yaml)
+    return None if found is None else found.group()
+
+
+def sendable(scenario_yaml: str) -> str:
+    """The text, if a worker process can load its scenario; else a ScenarioError saying
+    what to do."""
+    path = process_only(scenario_yaml)
+    if path is not None:
+        raise ScenarioError(
+            f"{path}: a class defined in a notebook, a script's `__main__` or a function is "
+            "known to this process alone, and the worker processes cannot import it; put it "
+            "in a module on the Python path (e.g. a .py file beside the notebook) and name "
+            "it \"module:Class\"")
+    return scenario_yaml
+
+
 def run_many(scenarios: list[Scenario], workers: int | None = None) -> list[dict]:
     """The summaries of `scenarios`, in order, computed by `workers` local processes
-    (default: one per core)."""
+    (default: one per core). Scenarios with a law class that the workers cannot import
+    (see `process_only`) run in this process, one after another, with a warning."""
+    for scenario in scenarios:
+        validate(scenario)          # a law class given from Python is named by its path
     texts = [s.to_yaml() for s in scenarios]
     workers = workers or os.cpu_count() or 1
-    if workers == 1:
+    here = next(filter(None, map(process_only, texts)), None)
+    if here is not None and workers > 1:
+        warnings.warn(f"run_many: {here} is known to this process alone (defined in a "
+                      "notebook, a script's `__main__` or a function), so the scenarios run "
+                      "here one after another; put the class in a module and name it "
+                      "\"module:Class\" to run them in parallel", stacklevel=2)
+    if workers == 1 or here is not None:
         return [run_yaml(t) for t in texts]
-    with ProcessPoolExecutor(max_workers=workers) as pool:
+    with ProcessPoolExecutor(max_workers=workers, mp_context=SPAWN) as pool:
         return list(pool.map(run_yaml, texts))
 
 
@@ -197,11 +242,11 @@ def failed_row(reason: str) -> dict:
     return dict.fromkeys(METRICS) | {"status": FAILED, "reason": reason}
 
 
-def point_row(scenario_yaml: str, compute: Callable[[str], dict] | None = None) -> dict:
-    """compute(scenario_yaml) (default metrics_row), or a failed row with the error as its
-    reason: one point's error does not stop the others."""
+def point_row(scenario_yaml: str, compute: Callable[[str], dict]) -> dict:
+    """compute(scenario_yaml), or a failed row with the error as its reason: one point's
+    error does not stop the others."""
     try:
-        return (compute or metrics_row)(scenario_yaml)
+        return compute(scenario_yaml)
     except Exception as error:           # anything a point raises is that point's result
         return failed_row(f"{type(error).__name__}: {error}")
 
@@ -253,7 +298,7 @@ def run_sweep(path: str | Path, out: str | Path, *, workers: int | None = None,
     sweep = load_sweep(path)
     overlays = points(sweep)
     keys = list(dict.fromkeys(k for o in overlays for k in o))
-    texts = {run_id(o): (o, _scenario_text(sweep, o)) for o in overlays}   # validates all
+    texts = {run_id(o): (o, sendable(_scenario_text(sweep, o))) for o in overlays}  # checks all
     workers = workers or sweep.get("workers") or os.cpu_count() or 1
     if not isinstance(workers, int) or workers < 1:
         raise ScenarioError(f"workers = {workers!r}: a whole number >= 1")
@@ -292,10 +337,11 @@ def run_sweep(path: str | Path, out: str | Path, *, workers: int | None = None,
         stream.flush()
 
     tasks = [(rid, texts[rid][1]) for rid in todo]
+    job = functools.partial(point_row, compute=metrics_row)    # sent to each worker
     if engine == "dask":
-        _run_dask(tasks, record, workers, scheduler or sweep.get("scheduler"))
+        _run_dask(tasks, record, workers, scheduler or sweep.get("scheduler"), job)
     else:
-        _run_local(tasks, record, workers)
+        _run_local(tasks, record, workers, job)
     return table
 
 
@@ -315,9 +361,10 @@ PR_SET_PDEATHSIG = 1          # prctl(2): the signal a process gets when its par
 
 
 def _worker(connection, parent: int, job: Callable[[str], dict]):
-    """One worker process: runs `job` on the points it is sent until told to stop. Ctrl-C
-    is the parent's to handle (it reaches the whole process group), and the worker dies
-    with its parent, however that ends."""
+    """One worker process (a fresh interpreter, which imports this function and `job` by
+    name): runs `job` on the points it is sent until told to stop. Ctrl-C is the parent's
+    to handle (it reaches the whole process group), and the worker dies with its parent,
+    however that ends."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, signal.SIG_DFL)
     signal.pthread_sigmask(signal.SIG_UNBLOCK, STOP_SIGNALS)
@@ -341,22 +388,22 @@ class _Workers:
 
     def __init__(self, job: Callable[[str], dict]):
         self._job = job
-        self._context = multiprocessing.get_context()
         self.busy = {}            # connection -> (process, run id)
         self._idle = []           # (process, connection)
 
     def _start(self):
-        parent, child = self._context.Pipe()
+        parent, child = SPAWN.Pipe()
         # No stop signal may reach the worker before it has set its own handlers.
         with deferred_stops():
-            process = self._context.Process(target=_worker, daemon=True,
-                                            args=(child, os.getpid(), self._job))
+            process = SPAWN.Process(target=_worker, daemon=True,
+                                    args=(child, os.getpid(), self._job))
             process.start()
         child.close()
         return process, parent
 
     def send(self, rid: str, text: str):
         """Gives a point to an idle worker, started if there is none."""
+        sendable(text)
         process, connection = self._idle.pop() if self._idle else self._start()
         connection.send((rid, text))
         self.busy[connection] = (process, rid)
@@ -393,7 +440,7 @@ class _Workers:
         self._idle, self.busy = [], {}
 
 
-def _run_local(tasks, record, workers, job=point_row):
+def _run_local(tasks, record, workers, job):
     """Runs job(text) for each (run id, text) of `tasks` on `workers` processes and
     calls record(run id, row, k) as each ends. `tasks` is drawn from only when a worker
     is free, so it may be a generator that decides the next point from the rows so far."""
@@ -416,7 +463,7 @@ def _run_local(tasks, record, workers, job=point_row):
         pool.stop()
 
 
-def _run_dask(tasks, record, workers, scheduler, job=point_row, in_flight=None):
+def _run_dask(tasks, record, workers, scheduler, job, in_flight=None):
     """As _run_local, on a Dask cluster (a local one of `workers` processes if no
     scheduler is given), with at most `in_flight` points submitted at a time (None:
     all at once)."""
@@ -436,7 +483,7 @@ def _run_dask(tasks, record, workers, scheduler, job=point_row, in_flight=None):
                 task = next(tasks, None)
                 if task is not None:
                     rid, text = task
-                    future = client.submit(job, text, key=f"run-{rid}")
+                    future = client.submit(job, sendable(text), key=f"run-{rid}")
                     futures[future] = rid
                     running.add(future)
                 return task is not None

@@ -6,13 +6,16 @@ import re
 import signal
 import subprocess
 import sys
+import threading
 import time
+import warnings
 
 import pytest
 
+import user_laws
 from stcpf_drake.cli import EXIT_BAD_INPUT, EXIT_STOPPED, main
-from stcpf_drake.scenario import ScenarioError
-from stcpf_drake.sweep import load_sweep, points, run_sweep
+from stcpf_drake.scenario import ScenarioError, load_scenario
+from stcpf_drake.sweep import load_sweep, metrics_row, points, run_many, run_sweep
 
 GRID = """
 base: paper_simulation
@@ -128,12 +131,13 @@ grid:
   duration: [12.0, 13.0, 3000.0, 3001.0]
 workers: 2
 """
-needs_fork = pytest.mark.skipif(multiprocessing.get_start_method() != "fork",
-                                reason="the workers must inherit the patched function")
 
 
-def children(pid: int) -> list[int]:
-    return [int(p) for p in open(f"/proc/{pid}/task/{pid}/children").read().split()]
+def workers_of(pid: int) -> list[int]:
+    """The worker processes of a sweep: fresh interpreters (multiprocessing's spawn), not
+    forks of it, whose command line would be the sweep's own."""
+    children = [int(p) for p in open(f"/proc/{pid}/task/{pid}/children").read().split()]
+    return [c for c in children if b"spawn_main" in open(f"/proc/{c}/cmdline", "rb").read()]
 
 
 def alive(pid: int) -> bool:
@@ -154,7 +158,7 @@ def start_sweep(tmp_path, *extra):
     while time.time() < deadline and len(rows(out / "sweep.csv") if (out / "sweep.csv").exists()
                                          else []) < 2:
         time.sleep(0.1)
-    workers = children(process.pid)
+    workers = workers_of(process.pid)
     assert len(workers) == 2 and all(alive(w) for w in workers)   # on the 3000 s points
     return process, workers, out
 
@@ -185,27 +189,22 @@ def test_a_killed_sweep_leaves_no_worker_behind(tmp_path):
     assert not any(alive(w) for w in workers)
 
 
-def fail_at(duration: float, how):
-    """metrics_row, but a point of the given duration fails `how`."""
-    from stcpf_drake import sweep
-
-    original = sweep.metrics_row
-
-    def patched(text):
-        if f"duration: {duration}" in text:
-            how()
-        return original(text)
-    return patched
+# metrics_row with a fault: functions of this module, which the workers import by name.
+def raises_at_8_s(text):
+    if "duration: 8.0" in text:
+        raise ValueError("an error inside the point")
+    return metrics_row(text)
 
 
-def raise_error():
-    raise ValueError("an error inside the point")
+def kills_its_worker_at_12_s(text):
+    if "duration: 12.0" in text:
+        os.kill(os.getpid(), signal.SIGKILL)
+    return metrics_row(text)
 
 
-@needs_fork
 def test_a_point_that_raises_is_a_failed_row_and_the_others_run(tmp_path, monkeypatch, capsys):
     from stcpf_drake import sweep
-    monkeypatch.setattr(sweep, "metrics_row", fail_at(8.0, raise_error))
+    monkeypatch.setattr(sweep, "metrics_row", raises_at_8_s)
     path = tmp_path / "s.yaml"            # four points: two of 8 s (they fail), two of 12 s
     path.write_text(GRID.replace("coordination.k: [0.5, 1.0]", "duration: [8.0, 12.0]")
                     .replace("[0.3, 0.5, 0.8]", "[0.3, 0.5]"))
@@ -237,11 +236,9 @@ def test_a_point_that_raises_is_a_failed_row_and_the_others_run(tmp_path, monkey
     assert len(again) == 4 and all(r["status"] == "completed" for r in again)
 
 
-@needs_fork
 def test_a_worker_that_dies_is_a_failed_row_and_is_replaced(tmp_path, monkeypatch):
     from stcpf_drake import sweep
-    monkeypatch.setattr(sweep, "metrics_row",
-                        fail_at(12.0, lambda: os.kill(os.getpid(), signal.SIGKILL)))
+    monkeypatch.setattr(sweep, "metrics_row", kills_its_worker_at_12_s)
     path = tmp_path / "s.yaml"
     path.write_text(GRID.replace("coordination.k: [0.5, 1.0]", "duration: [12.0, 13.0]"))
     got = rows(run_sweep(path, tmp_path / "out", workers=2))
@@ -299,3 +296,87 @@ def test_a_sweep_file_with_no_key_exits_2_and_runs_nothing(tmp_path, capsys, tex
     assert f"bad sweep: {path}: " in err and "no key" in err
     assert "bundled study" in err and "base:" in err
     assert not out.exists()
+
+
+def test_a_sweep_from_a_threaded_process_forks_nothing(tmp_path):
+    """A notebook's kernel runs threads: the workers start as fresh interpreters, so there
+    is no fork of a multi-threaded process (which Python 3.12 and later warn of)."""
+    path = tmp_path / "s.yaml"
+    path.write_text(GRID.replace("[0.3, 0.5, 0.8]", "[0.3]"))
+    stop = threading.Event()
+    thread = threading.Thread(target=stop.wait)
+    thread.start()
+    try:
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            got = rows(run_sweep(path, tmp_path / "out", workers=2))
+    finally:
+        stop.set()
+        thread.join()
+    assert len(got) == 2 and all(r["status"] == "completed" for r in got)
+    assert [str(w.message) for w in caught if "fork" in str(w.message)] == []
+
+
+def with_its_command_line(text):
+    """metrics_row, with the command line of the process that ran it as its reason."""
+    command = open("/proc/self/cmdline", "rb").read().replace(b"\0", b" ").decode()
+    return metrics_row(text) | {"reason": command}
+
+
+@pytest.mark.parametrize("method", ["fork", "forkserver", "spawn"])
+def test_the_workers_are_fresh_interpreters_whatever_the_default_start_method(
+        tmp_path, monkeypatch, method):
+    """A program (or Python 3.14) may set another default start method: the workers are
+    spawned all the same, and so import what they run."""
+    from stcpf_drake import sweep
+    monkeypatch.setattr(sweep, "metrics_row", with_its_command_line)
+    path = tmp_path / "s.yaml"
+    path.write_text(GRID.replace("[0.3, 0.5, 0.8]", "[0.3]"))
+    before = multiprocessing.get_start_method(allow_none=True)
+    multiprocessing.set_start_method(method, force=True)
+    try:
+        got = rows(run_sweep(path, tmp_path / "out", workers=2))
+    finally:
+        multiprocessing.set_start_method(before, force=True)
+    assert len(got) == 2 and all(r["status"] == "completed" for r in got)
+    assert all("multiprocessing.spawn import spawn_main" in r["reason"] for r in got)
+
+
+def test_a_law_class_of_this_process_alone_is_refused_before_a_sweep_runs(tmp_path, capsys,
+                                                                          monkeypatch):
+    """A class in `__main__` (a notebook's, a script's) loads here but not in a worker:
+    the sweep says so and what to do, and runs nothing."""
+    monkeypatch.setattr(sys.modules["__main__"], "Local", user_laws.Mixed, raising=False)
+    path = tmp_path / "s.yaml"
+    path.write_text(GRID.replace("overrides: {", "overrides: {coordination.trigger.law: "
+                                 "'__main__:Local', coordination.trigger.params: "
+                                 "{c0: 0.01, sigma: 0.2}, "))
+    out = tmp_path / "out"
+    assert main(["sweep", str(path), "--out", str(out)]) == EXIT_BAD_INPUT
+    err = capsys.readouterr().err
+    assert "bad sweep: __main__:Local: a class defined in a notebook" in err
+    assert "put it in a module" in err and "Traceback" not in err
+    assert not out.exists()
+
+
+def test_run_many_runs_a_law_class_of_this_process_alone_here():
+    """A law class defined in a function cannot reach the workers: run_many runs those
+    scenarios in this process, says so, and gives the events of the same law by path."""
+
+    class Local(user_laws.Mixed):
+        pass
+
+    def scenario(law):
+        s = load_scenario("paper_simulation", overrides={
+            "duration": "8", "output.compare_continuous": "false"})
+        s.coordination.trigger.law = law
+        s.coordination.trigger.params = {"c0": 0.01, "sigma": 0.2}
+        return s
+
+    with pytest.warns(UserWarning, match="Local is known to this process alone"):
+        local, by_path = run_many([scenario(Local), scenario("user_laws:Mixed")], workers=2)
+    assert local["status"] == "completed" and local["broadcasts"] == by_path["broadcasts"]
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")                  # by its path: to the workers
+        spawned = run_many([scenario("user_laws:Mixed")] * 2, workers=2)
+    assert [s["broadcasts"] for s in spawned] == [by_path["broadcasts"]] * 2

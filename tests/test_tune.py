@@ -158,16 +158,17 @@ def test_sigterm_keeps_the_finished_trials_and_a_rerun_counts_each_once(study, t
             row["coordination.k"], row["coordination.trigger.alpha"])
 
 
+def fails_at_large_alpha(text):
+    """run_yaml, but a trial of alpha > 0.7 raises (a function of this module: the workers
+    import it by name)."""
+    if load_scenario(None, data=text).coordination.trigger.alpha > 0.7:
+        raise RuntimeError("a run that raises")
+    return run_yaml(text)
+
+
 def test_a_refused_or_failing_trial_is_failed_and_the_study_goes_on(study, tmp_path,
                                                                    monkeypatch):
     from stcpf_drake.tune import runner
-    original = runner.run_yaml
-
-    def fails_at_large_alpha(text):
-        if load_scenario(None, data=text).coordination.trigger.alpha > 0.7:
-            raise RuntimeError("a run that raises")
-        return original(text)
-
     monkeypatch.setattr(runner, "run_yaml", fails_at_large_alpha)
     tune = load_tune("paper_simulation", params=["coordination.k=-0.5:1.5",
                                                  "coordination.trigger.alpha=0.05:0.95"],
