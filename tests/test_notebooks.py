@@ -25,6 +25,7 @@ def check_outputs(name, notebook):
     assert not [o for o in outputs if o.output_type == "error"]
     printed = "".join(o.get("text", "") for o in outputs)
     assert "1." in printed and "Error" not in printed and "Traceback" not in printed
+    assert "IProgress not found" not in printed       # tqdm's notebook progress bar: unused
     if name == "experiment":
         figures = [c for c in code if "figure" in c.metadata.get("tags", [])]
         assert len(figures) == FIGURES_7_TO_13

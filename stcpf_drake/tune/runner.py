@@ -20,7 +20,8 @@ from ..results import FolderError, _atomic_write
 from ..scenario import ScenarioError, load_scenario
 from ..sweep import FAILED, _run_dask, _run_local, deferred_stops, point_row, run_yaml
 from .report import TuneResult, write_outputs
-from .spec import MISSING, REFERENCES, Tune, describe, numbers, objective, violations
+from .spec import (MISSING, REFERENCES, Tune, describe, import_optuna, numbers, objective,
+                   violations)
 
 NSGA2_POPULATION = 20
 STUDY = "tune"
@@ -97,7 +98,7 @@ def _check_objectives(tune: Tune, references: dict):
 def _sampler(tune: Tune, finished: int):
     """The study's sampler, seeded from the study's seed and its trials so far: a rerun
     draws new points, not the first ones again."""
-    import optuna
+    optuna = import_optuna()
     seed = int(np.random.SeedSequence([tune.seed, finished]).generate_state(1)[0])
     if tune.sampler == "nsga2":
         return optuna.samplers.NSGAIISampler(seed=seed, population_size=NSGA2_POPULATION)
@@ -110,7 +111,7 @@ def _storage(out: Path):
     """out/study.db, written ahead (WAL): a commit survives the process's end, however it
     ends, without waiting for the disk at every trial."""
     import sqlite3
-    import optuna
+    optuna = import_optuna()
     optuna.logging.set_verbosity(optuna.logging.WARNING)
     path = out.resolve() / "study.db"
 
@@ -125,7 +126,7 @@ def _storage(out: Path):
 def _held_study(tune: Tune, out: Path):
     """The study that out/study.db holds (None if none), if it searches the same
     scenario, parameters, objectives and constraints; else FolderError."""
-    import optuna
+    optuna = import_optuna()
     if not (out / "study.db").is_file():
         return None
     storage = _storage(out)
@@ -145,7 +146,7 @@ def _held_study(tune: Tune, out: Path):
 def open_study(tune: Tune, out: Path):
     """The study in out/study.db, created or continued (see _held_study), with a sampler
     seeded for the trials it holds."""
-    import optuna
+    optuna = import_optuna()
     held = _held_study(tune, out)
     study = optuna.create_study(storage=_storage(out), study_name=STUDY, load_if_exists=True,
                                 directions=["minimize"] * len(tune.objectives),
@@ -187,7 +188,8 @@ def run_tune(tune: Tune, out: str | Path, stream=None) -> TuneResult:
     them). A KeyboardInterrupt (Ctrl-C; the command line turns a SIGTERM into one)
     stops the workers at once: the files are written for the trials finished by then,
     and the result says it was interrupted. Progress goes to `stream` (default stderr)."""
-    from optuna.trial import Trial, TrialState
+    trial_module = import_optuna().trial
+    Trial, TrialState = trial_module.Trial, trial_module.TrialState
     stream = stream or sys.stderr
     start = time.perf_counter()
     out = Path(out)

@@ -7,6 +7,7 @@ import dataclasses
 import hashlib
 import math
 import os
+import warnings
 from pathlib import Path
 
 from pydrake.common.yaml import yaml_load
@@ -23,6 +24,16 @@ CONSTRAINTS = {
     "completed": "the run's status is `completed` (no chattering stop, no fault)",
 }
 SAMPLERS = ("tpe", "nsga2", "random")
+
+
+def import_optuna():
+    """Optuna, imported (on first use: it takes a while) without the warning that tqdm gives
+    in a notebook lacking ipywidgets when Optuna imports it: that is about Optuna's progress
+    bar of `optimize`, which a study, asking and telling its trials, never shows."""
+    with warnings.catch_warnings():
+        warnings.filterwarnings("ignore", message="IProgress not found")
+        import optuna
+    return optuna
 
 
 def _periodic(scenario):
@@ -70,10 +81,10 @@ class Param:
         return trial.suggest_float(self.key, self.low, self.high, log=self.log)
 
     def distribution(self):
-        from optuna.distributions import FloatDistribution, IntDistribution
+        distributions = import_optuna().distributions
         if self.integer:
-            return IntDistribution(int(self.low), int(self.high), log=self.log)
-        return FloatDistribution(self.low, self.high, log=self.log)
+            return distributions.IntDistribution(int(self.low), int(self.high), log=self.log)
+        return distributions.FloatDistribution(self.low, self.high, log=self.log)
 
     def probes(self) -> list:
         """Values tried before the study starts: its ends and its middle."""
