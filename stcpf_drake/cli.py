@@ -21,6 +21,7 @@ from .provenance import DRAKE_VERSION, __version__
 from .scenario import ScenarioError, bundled_scenarios, load_scenario, scenario_path
 
 EXIT_BAD_INPUT, EXIT_STOPPED, EXIT_INTERRUPTED = 2, 3, 130
+STUDY_FILES = "docs/studies.md in the package's source"   # the sweep and tune files' keys
 
 
 def _interrupt(signum, frame):
@@ -28,8 +29,10 @@ def _interrupt(signum, frame):
 
 
 class Progress:
-    """Shows t / duration on stderr: redrawn in place on a terminal, a line
-    every few seconds otherwise; silent for runs shorter than a second."""
+    """Shows t / duration and the wall time elapsed since it was made (the run's build
+    included, unlike the Simulator's wall time of the summary) on stderr: redrawn in
+    place on a terminal, a line every few seconds otherwise; silent for runs shorter than
+    a second."""
 
     def __init__(self, stream=sys.stderr, every: float = 1.0):
         self._stream, self._every = stream, every
@@ -43,7 +46,7 @@ class Progress:
             return
         self._last, self._shown = now, True
         line = f"  t = {t:8.2f} / {duration:g} s  ({100 * t / duration:5.1f} %)  " \
-               f"wall {now - self._start:6.1f} s"
+               f"elapsed {now - self._start:6.1f} s"
         self._stream.write(("\r" + line) if self._tty else line + "\n")
         self._stream.flush()
 
@@ -66,7 +69,8 @@ LISTED_UAVS = 12      # the summary printed lists each UAV's figures up to this 
 
 
 def _print_summary(s: dict):
-    print(f"{s['status']}: {s['sim_time_s']:g} s simulated in {s['wall_time_s']:.3f} s wall")
+    print(f"{s['status']}: {s['sim_time_s']:g} s simulated, Simulator wall time "
+          f"{s['wall_time_s']:.3f} s (its advance alone)")
     counts, gamma = s["broadcasts"], s["final_gamma"]
     if len(gamma) <= LISTED_UAVS:
         if counts[0] is not None:
@@ -408,7 +412,7 @@ def _parser() -> argparse.ArgumentParser:
                "(exit 130); a rerun skips the rows done. A point that raises is a row with "
                "status `failed` and its reason; the others run, and the exit status is 3.")
     sweep.add_argument("sweep", help=f"a bundled study ({', '.join(studies)}) or a sweep YAML "
-                                     "file (format: stcpf_drake/sweep.py)")
+                                     f"file (its keys: {STUDY_FILES})")
     sweep.add_argument("--out", help="folder of the table (default: results/sweeps/<file>)")
     sweep.add_argument("--workers", type=_positive_int,
                        help="processes (default: the file's, or one per core)")
@@ -429,7 +433,7 @@ def _parser() -> argparse.ArgumentParser:
         epilog="A rerun into the same folder continues the study: it runs only the trials "
                "missing to --trials. Ctrl-C or SIGTERM keeps every finished trial (exit 130). "
                "A trial whose parameters are refused or whose run fails is a failed trial; "
-               "the study goes on. Tune file format: stcpf_drake/tune.py.")
+               f"the study goes on. The tune file's keys: {STUDY_FILES}.")
     tune.add_argument("scenario", help="a bundled scenario, a scenario YAML file, or a tune "
                                        "file (with `base` and `params`)")
     tune.add_argument("--param", action="append", default=[], metavar="KEY=LO:HI[:log]",

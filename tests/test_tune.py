@@ -1,4 +1,5 @@
 """Tuning: the Pareto front of broadcasts against consensus error, a resumable study."""
+import contextlib
 import csv
 import json
 import re
@@ -103,6 +104,7 @@ def test_a_rerun_with_more_trials_runs_only_the_missing_ones(study, tmp_path, ca
     err = capsys.readouterr().err
     assert "20 done, 3 to run" in err and "  reference" not in err    # references kept
     assert err.count("] trial ") == 3
+    assert len(re.findall(r"\] trial .* \(\d+\.\d s into the study\)$", err, flags=re.M)) == 3
     after = rows(again / "trials.csv")
     assert after[:20] == before
     assert len(after) == 23 and len({(r["coordination.k"], r["coordination.trigger.alpha"])
@@ -156,17 +158,18 @@ def test_sigterm_keeps_the_finished_trials_and_a_rerun_counts_each_once(study, t
             row["coordination.k"], row["coordination.trigger.alpha"])
 
 
+def fails_at_large_alpha(text):
+    """run_yaml, but a trial of alpha > 0.7 raises (a function of this module: the workers
+    import it by name)."""
+    if load_scenario(None, data=text).coordination.trigger.alpha > 0.7:
+        raise RuntimeError("a run that raises")
+    return run_yaml(text)
+
+
 def test_a_refused_or_failing_trial_is_failed_and_the_study_goes_on(study, tmp_path,
                                                                    monkeypatch):
-    from stcpf_drake import tune as tuning
-    original = tuning.run_yaml
-
-    def fails_at_large_alpha(text):
-        if load_scenario(None, data=text).coordination.trigger.alpha > 0.7:
-            raise RuntimeError("a run that raises")
-        return original(text)
-
-    monkeypatch.setattr(tuning, "run_yaml", fails_at_large_alpha)
+    from stcpf_drake.tune import runner
+    monkeypatch.setattr(runner, "run_yaml", fails_at_large_alpha)
     tune = load_tune("paper_simulation", params=["coordination.k=-0.5:1.5",
                                                  "coordination.trigger.alpha=0.05:0.95"],
                      sets={"duration": str(DURATION)}, trials=12, workers=2, sampler="random")
@@ -245,13 +248,16 @@ def test_a_tune_file_is_read_like_a_sweep_file(tmp_path):
         load_tune(str(path))
 
 
-def test_a_trial_breaking_the_zeno_condition_is_kept_off_the_front(tmp_path):
+def test_a_trial_breaking_the_zeno_condition_is_kept_off_the_front(tmp_path, capsys):
     # Seyboth's threshold with c0 = 0 is Zeno-free for rate < rho2(L); the path graph
     # 1-2-3 has Laplacian eigenvalues 0, 1, 3, so rho2 = 1.
     tune = load_tune("seyboth", params=["coordination.trigger.rate=0.2:2"], trials=8,
                      sets={"coordination.trigger.c0": "0", "duration": "15"}, workers=2,
                      sampler="random", seed=1)
     result = run_tune(tune, tmp_path)
+    err = capsys.readouterr().err     # the references and the trials on the study's clock
+    assert len(re.findall(r"^  reference .* \((\d+\.\d) s into the study\)$", err,
+                          flags=re.M)) == 3
     trials = [r for r in result.trials if r["state"] == "COMPLETE"]
     assert {float(r["coordination.trigger.rate"]) < 1 for r in trials} == {True, False}
     for r in trials:
@@ -259,3 +265,30 @@ def test_a_trial_breaking_the_zeno_condition_is_kept_off_the_front(tmp_path):
         assert (r["feasible"] == "true") == (r["violates"] == "")
     feasible = {r["number"] for r in trials if r["feasible"] == "true"}
     assert result.pareto and {r["number"] for r in result.pareto} <= feasible
+
+
+@pytest.mark.parametrize("ends", ["done", "error", "interrupt"])
+def test_the_study_lock_is_removed_however_the_study_ends(study, tmp_path, monkeypatch, ends):
+    """A study holds FOLDER/.study.lock while it runs (another one there is refused) and
+    leaves no lock file behind, whether it ends, raises or is interrupted."""
+    from stcpf_drake.results import FolderError
+    from stcpf_drake.tune import runner
+    tune, _, out = study
+    folder = tmp_path / "again"
+    shutil.copytree(out, folder)          # its 20 trials done: a rerun runs none
+    with runner._locked(folder):
+        assert (folder / ".study.lock").exists()
+        with pytest.raises(FolderError, match="another `stcpf-drake tune` is running"):
+            run_tune(tune, folder)
+    assert not (folder / ".study.lock").exists()
+    stop = {"error": RuntimeError("a fault while writing"), "interrupt": KeyboardInterrupt()}
+
+    def fails(*args):
+        raise stop[ends]
+
+    if ends != "done":
+        monkeypatch.setattr(runner, "write_outputs", fails)
+    with pytest.raises(type(stop[ends])) if ends != "done" else contextlib.nullcontext():
+        run_tune(tune, folder)
+    assert not (folder / ".study.lock").exists()
+    assert sorted(p.name for p in folder.iterdir() if p.name.startswith(".")) == []
