@@ -136,6 +136,22 @@ def test_lifted_payload_weight_is_carried_by_the_cables(hover_with_payload):
     assert np.all(extra > 0.8 * vertical[:, keep].mean(axis=1))
 
 
+def test_the_payload_quaternion_written_has_unit_norm(tmp_path):
+    """A hanging payload swinging in the wind for 4 s: the plant's quaternion drifts off
+    unit norm (by 3e-7 here); physics.npz holds it of unit norm."""
+    from stcpf_drake.results import run_scenario
+    scenario = load_scenario(None, data=short(
+        "duration: 4.0\nteam: {start_times: [1.0, 2.0, 3.0]}\n" + HANGING).to_yaml(),
+        overrides={"output.figures": "false", "transport.wind.gust_intensity": "0.8",
+                   "transport.wind.mean": "[2.0, 1.0, 0.0]"})
+    run_scenario(scenario, tmp_path)
+    with np.load(tmp_path / "physics.npz") as data:
+        q = data["payload_quaternion"]
+    assert q.shape[0] == 4 and q.shape[1] > 100
+    np.testing.assert_allclose(np.linalg.norm(q, axis=0), 1.0, rtol=0, atol=1e-12)
+    assert np.abs(q[1:]).max() > 1e-6           # it turned: there was a drift to undo
+
+
 def test_physics_feeds_nothing_back_into_the_mission_times():
     scenario = short("team: {start_times: [1.0, 2.0, 3.0]}\n" + HANGING)
     coupled = simulate(scenario)

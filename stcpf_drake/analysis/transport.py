@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..physics.cables import unit_quaternions
 from ..physics.plant import mission_path
 from ..simulation import Run
 
@@ -15,9 +16,9 @@ PAPER_START_TIMES, PAPER_END = (37.4, 43.5, 49.7), 160.0
 
 def clearance(physics: dict, size) -> np.ndarray:
     """The height above the ground of the payload's lowest corner, (T,): its centre's
-    height less sum_j |R_zj| size_j / 2, R its rotation (upright: the bottom face's height)."""
-    w, x, y, z = physics["payload_quaternion"] / np.linalg.norm(
-        physics["payload_quaternion"], axis=0)
+    height less sum_j |R_zj| size_j / 2, R its rotation (upright: the bottom face's height)
+    from the quaternion made unit, whatever its norm."""
+    w, x, y, z = unit_quaternions(physics["payload_quaternion"])
     row = np.array([2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)])
     half = np.asarray(size, dtype=float)[:, None] / 2.0
     return physics["payload_position"][2] - (np.abs(row) * half).sum(axis=0)

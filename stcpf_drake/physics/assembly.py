@@ -9,7 +9,7 @@ from pydrake.systems.primitives import Adder, TrajectorySource, VectorLogSink
 
 from .aero import AerodynamicDrag, wind_trajectory
 from .cables import (BeadCables, BeadChains, Faults, TensionOnlyCables,
-                     WitnessedTensionOnlyCables, attachment)
+                     WitnessedTensionOnlyCables, attachment, unit_quaternions)
 from .plant import TransportPlant, add_transport_plant, rope
 from .reel import add_rest_lengths
 
@@ -90,7 +90,8 @@ def uav_bodies(plant, n: int):
 
 def collect_physics(scenario, diagram: Diagram, context) -> dict[str, np.ndarray]:
     """The logged physics: "t"; "uav_position" (N, 3, T) and "uav_velocity"; "payload_position"
-    (3, T) and "payload_quaternion" (4, T); "tension" (N, T) at the UAVs and
+    (3, T) and "payload_quaternion" (4, T, [w, x, y, z], unit norm: `unit_quaternions`
+    of the plant's state); "tension" (N, T) at the UAVs and
     "tension_payload" at the payload; "stretch" and "rest_length" (N, T); "chain"
     (N, nodes, 3, T): every cable's nodes from the UAV's attachment to the payload's (its
     beads between); "cable_events": (k, 3) rows of (t, cable, taut) for every switch of a
@@ -109,7 +110,8 @@ def collect_physics(scenario, diagram: Diagram, context) -> dict[str, np.ndarray
     out["uav_position"], out["uav_velocity"] = np.array(positions), np.array(velocities)
     payload = plant.GetBodyByName("payload")
     q = payload.floating_positions_start()
-    out["payload_position"], out["payload_quaternion"] = x[q + 4:q + 7], x[q:q + 4]
+    out["payload_position"] = x[q + 4:q + 7]
+    out["payload_quaternion"] = unit_quaternions(x[q:q + 4])
 
     def logged(name):
         return diagram.GetSubsystemByName(name).FindLog(context).data()

@@ -21,6 +21,14 @@ EXPLODING_SPEED = 200.0
 NOTHING = EventStatus.Severity.kDidNothing
 
 
+def unit_quaternions(q) -> np.ndarray:
+    """Quaternions [w, x, y, z] (4, ...) scaled to unit norm. A discrete MultibodyPlant
+    steps a floating body's quaternion without renormalising it (its poses use it
+    normalised), so the state's drifts off unit norm: 1.0059 over the 160 s flight."""
+    q = np.asarray(q, dtype=float)
+    return q / np.linalg.norm(q, axis=0)
+
+
 def quaternion_to_rotation(q) -> np.ndarray:
     """R from a unit quaternion [w, x, y, z] (Drake's floating-joint order)."""
     w, x, y, z = q / math.sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3])
