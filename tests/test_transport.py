@@ -152,6 +152,25 @@ def test_the_payload_quaternion_written_has_unit_norm(tmp_path):
     assert np.abs(q[1:]).max() > 1e-6           # it turned: there was a drift to undo
 
 
+@pytest.mark.parametrize("model", ["hydroelastic", "hydroelastic_with_fallback"])
+def test_hydroelastic_contact_rests_the_payload_on_its_face(model):
+    """A compliant box on the rigid ground: its pressure rises linearly from 0 at its
+    faces to E at half its shortest edge h, so resting on a face of area A it sinks
+    d = m g h / (E A) (2.8 um; point contact at its corners sinks it 8.3 um)."""
+    from stcpf_drake.physics.plant import PAYLOAD_MODULUS
+    scenario = load_scenario(None, data=short(
+        "duration: 3.0\nteam: {start_times: [1.0, 1.5, 1.9]}").to_yaml(),
+        overrides={"transport.plant.contact_model": model})
+    run = simulate(scenario)
+    assert run.status == "completed", run.message
+    p, payload = run.physics, scenario.transport.payload
+    size = np.asarray(payload.size)
+    sink = payload.mass * GRAVITY * size.min() / 2 / (PAYLOAD_MODULUS * size[0] * size[1])
+    rest = p["payload_position"][2, p["t"] >= 1.0]
+    np.testing.assert_allclose(rest, size[2] / 2 - sink, rtol=0, atol=0.02 * sink)
+    np.testing.assert_allclose(p["payload_quaternion"][0], 1.0, rtol=0, atol=1e-9)
+
+
 def test_physics_feeds_nothing_back_into_the_mission_times():
     scenario = short("team: {start_times: [1.0, 2.0, 3.0]}\n" + HANGING)
     coupled = simulate(scenario)

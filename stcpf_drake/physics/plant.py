@@ -6,7 +6,9 @@ import itertools
 import math
 
 import numpy as np
-from pydrake.geometry import (Box, Cylinder, DefaultProximityProperties, HalfSpace,
+from pydrake.geometry import (AddCompliantHydroelasticProperties, AddContactMaterial,
+                              AddRigidHydroelasticProperties, Box, Cylinder,
+                              DefaultProximityProperties, HalfSpace, ProximityProperties,
                               SceneGraphConfig, Sphere)
 from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.multibody.plant import (AddMultibodyPlant, CoulombFriction, MultibodyPlant,
@@ -20,6 +22,12 @@ from .quadrotor import GRAVITY, QuadrotorModel
 GROUND_FRICTION = CoulombFriction(0.8, 0.6)
 # The payload touches the ground at spheres this small in its corners (see `add_payload`).
 CORNER_RADIUS = 1e-3
+# Under hydroelastic contact the payload is a compliant box of this modulus (Pa; Drake's
+# default): resting on a face, the default payload's 16.7 N sink it about 3 um into the
+# rigid ground. A box's pressure field needs no mesh resolution; SceneGraph asks for a
+# hint all the same.
+PAYLOAD_MODULUS = 1e7
+PAYLOAD_RESOLUTION = 0.02
 
 
 def mission_path(transport) -> MissionPath:
@@ -126,7 +134,26 @@ def _add_quadrotor_visuals(plant, body, model: QuadrotorModel, color):
                                          Cylinder(0.01, 0.16), f"leg{x:+.2f}{side:+.0f}", dark)
 
 
-def add_payload(plant, p) -> RigidBody:
+def _contact(hydroelastic: bool, compliant: bool = False) -> ProximityProperties:
+    """The ground's friction and, under hydroelastic contact, the representation SceneGraph
+    needs of a geometry that touches: a rigid one (the ground), or a compliant one of the
+    payload's PAYLOAD_MODULUS (a pair of rigid geometries has no contact surface)."""
+    props = ProximityProperties()
+    AddContactMaterial(friction=GROUND_FRICTION, properties=props)
+    if hydroelastic and compliant:
+        AddCompliantHydroelasticProperties(PAYLOAD_RESOLUTION, PAYLOAD_MODULUS, props)
+    elif hydroelastic:
+        AddRigidHydroelasticProperties(props)
+    return props
+
+
+def uses_hydroelastic(transport) -> bool:
+    """Whether transport.plant.contact_model asks for hydroelastic contact (with or without
+    its fallback to point contact)."""
+    return transport.plant.contact_model != "point"
+
+
+def add_payload(plant, p, hydroelastic: bool = False) -> RigidBody:
     """The payload: a uniform solid box of p.mass and p.size, in a model instance of its own.
 
     Point contact gives a pair of geometries one contact point, the deepest: a Box's face on
@@ -134,25 +161,29 @@ def add_payload(plant, p) -> RigidBody:
     collision geometry, the payload sinks into the ground here, 0.6 m in 53 s). A box meets
     a plane first at its corners, so its contact with the ground is that of a small sphere
     in each of its eight corners (inside the box): on a face it stands on four points, on an
-    edge on two."""
+    edge on two. Hydroelastic contact gives the box its whole contact patch: its collision
+    geometry is then the Box itself, compliant, against the rigid ground."""
     instance = plant.AddModelInstance("payload")
     body = plant.AddRigidBody("payload", instance,
                               SpatialInertia.SolidBoxWithMass(p.mass, *p.size))
     plant.RegisterVisualGeometry(body, RigidTransform(), Box(*p.size), "payload",
                                  [0.8, 0.3, 0.1, 1.0])
+    if hydroelastic:
+        plant.RegisterCollisionGeometry(body, RigidTransform(), Box(*p.size), "payload",
+                                        _contact(True, compliant=True))
+        return body
     inset = np.asarray(p.size, dtype=float) / 2.0 - CORNER_RADIUS
     for k, corner in enumerate(itertools.product((-1.0, 1.0), repeat=3)):
         plant.RegisterCollisionGeometry(body, RigidTransform(inset * corner),
-                                        Sphere(CORNER_RADIUS), f"corner{k}", GROUND_FRICTION)
+                                        Sphere(CORNER_RADIUS), f"corner{k}", _contact(False))
     return body
 
 
 def scene_graph_config(transport) -> SceneGraphConfig:
-    """Drake's defaults, but with point contact no hydroelastic defaults for the geometry:
-    given those, SceneGraph also registers the ground's half space for deformable contact,
-    which it does not support, and warns of it on every run."""
-    if transport.plant.contact_model != "point":
-        return SceneGraphConfig()
+    """Drake's defaults, but with no hydroelastic defaults for the geometry: every geometry
+    that touches has its own (`add_payload`, the ground), and given those defaults
+    SceneGraph also registers the ground's half space for deformable contact, which it does
+    not support, and warns of it on every run."""
     return SceneGraphConfig(default_proximity_properties=DefaultProximityProperties(
         hydroelastic_modulus=None, resolution_hint=None))
 
@@ -173,9 +204,10 @@ def add_transport_plant(builder, scenario) -> TransportPlant:
         _add_quadrotor_visuals(plant, body, model, [0.1, 0.3, 0.8, 1.0])
         plant.SetDefaultFloatingBaseBodyPose(body, RigidTransform(start))
         uavs.append(body)
-    payload = add_payload(plant, transport.payload)
+    hydroelastic = uses_hydroelastic(transport)
+    payload = add_payload(plant, transport.payload, hydroelastic)
     plant.RegisterCollisionGeometry(plant.world_body(), RigidTransform(), HalfSpace(),
-                                    "ground", GROUND_FRICTION)
+                                    "ground", _contact(hydroelastic))
     plant.RegisterVisualGeometry(plant.world_body(), RigidTransform([0, -30, -0.05]),
                                  Box(120, 120, 0.1), "ground", [0.55, 0.6, 0.5, 1.0])
     plant.SetDefaultFloatingBaseBodyPose(payload, RigidTransform(payload_start))
