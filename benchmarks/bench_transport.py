@@ -128,7 +128,7 @@ def physics_and_control_diagram(scenario, clocks=False):
             gamma = clock.GetOutputPort("gamma")
         else:
             gamma = sub.AddSystem(TrajectorySource(gamma_of_t)).get_output_port()
-        telemetry = add_flight(sub, scenario, physics, uav, gamma, rate.get_output_port())
+        telemetry, _ = add_flight(sub, scenario, physics, uav, gamma, rate.get_output_port())
         for name, port in telemetry.items():
             log = sub.AddSystem(VectorLogSink(port.size(), scenario.output.log_period))
             sub.Connect(port, log.get_input_port())

@@ -24,8 +24,8 @@ import math
 
 import numpy as np
 from pydrake.multibody.plant import ExternallyAppliedSpatialForceMultiplexer
-from pydrake.systems.framework import Diagram, DiagramBuilder
-from pydrake.systems.primitives import Demultiplexer, PassThrough, VectorLogSink
+from pydrake.systems.framework import Diagram, DiagramBuilder, InputPortIndex
+from pydrake.systems.primitives import Demultiplexer, PassThrough
 
 from .control.flight import FLIGHT_TELEMETRY, add_flight
 from .coordination import (ConsensusLaw, ContinuousBroadcaster, ContinuousMissionClocks,
@@ -34,13 +34,13 @@ from .coordination import (ConsensusLaw, ContinuousBroadcaster, ContinuousMissio
                            MissionClocks, PeriodicTrigger, ThresholdTrigger,
                            TriggeredBroadcaster, TriggerSchedule, make_groups)
 from .coordination.broadcaster import OFFSET
-from .coordination.packet import COUNT, GAMMA_K, PACKET_SIZE, T_K, estimate
+from .coordination.packet import COUNT, GAMMA_K, T_K, estimate
 from .coordination.flows import mu_at
 from .coordination.triggers import GroupThreshold
 from .physics import TransportPlant
 from .physics.assembly import add_physics, collect_physics
 from .scenario import LAWS, Scenario, at_fixed_step, make_law, validate
-from .telemetry import LogLayout, TelemetryBus
+from .telemetry import LogLayout, add_log
 
 # Teams larger than this run in the `team` layout under `team.layout: auto`. The team
 # layout costs less at every size measured (1.5-1.9x less a broadcast at N = 3, 4-6x at
@@ -48,9 +48,10 @@ from .telemetry import LogLayout, TelemetryBus
 # so `auto` keeps one sub-diagram per UAV only for teams of the paper's size, whose block
 # diagram (Fig. 1) it draws.
 AUTO_TEAM_SIZE = 3
-# What the team's log holds of each UAV's coordination, and the widths.
-TELEMETRY = {"gamma": 1, "mu_affine": 2, "started": 1, "packets": PACKET_SIZE, "error": 1,
-             "threshold": 1}
+# What the team's log holds of each UAV's coordination, in order (those its group has):
+# gamma_i, mu_i's coefficients, started, its packet, e_i, the threshold of a law that
+# reads the packets.
+TELEMETRY = ("gamma", "mu_affine", "started", "packets", "error", "threshold")
 
 
 def isolation_window(scenario: Scenario) -> float:
@@ -126,74 +127,193 @@ def make_network(scenario: Scenario, groups: list[Group]):
                         seed=net.seed)
 
 
-def make_group(scenario: Scenario, group: Group, physics: TransportPlant | None = None
-               ) -> Diagram:
-    """The sub-diagram of a group: its clocks, broadcaster and consensus law and, with
-    physics (a group of one), the path following and rotors of its UAV.
+class _SubDiagram(Diagram):
+    """A sub-diagram that keeps the ports it exports: its typed getters give them, and
+    None for those it has none of (its protocol's, or a flight where it has none);
+    `telemetry_output_ports` gives what the team's log takes of it."""
 
-    Input `inbox` (the network's entries for the group), `team_next_broadcast` (triggered
-    broadcasters) and, with physics, `uav_state` and `body_poses`; outputs `packets`,
-    `next_broadcast`, `gamma_rate`, the telemetry fields and, with physics, `rotor_forces`.
+    def __init__(self):
+        super().__init__()
+        self._exported = {}           # name -> InputPortIndex or OutputPortIndex
+        self._telemetry = []
+
+    def _export_input(self, builder: DiagramBuilder, name: str, *ports):
+        index = builder.ExportInput(ports[0], name)
+        for port in ports[1:]:
+            builder.ConnectInput(index, port)
+        self._exported[name] = index
+
+    def _export_output(self, builder: DiagramBuilder, name: str, port, telemetry=False):
+        self._exported[name] = builder.ExportOutput(port, name)
+        if telemetry:
+            self._telemetry.append(name)
+
+    def _export_flight(self, builder: DiagramBuilder, scenario: Scenario,
+                       physics: TransportPlant, uav: int, gamma, gamma_rate):
+        """UAV `uav`'s flight systems (control.flight.add_flight, which exports `uav_state`,
+        `body_poses` and `rotor_forces`) and their telemetry."""
+        telemetry, exported = add_flight(builder, scenario, physics, uav, gamma, gamma_rate)
+        self._exported.update(exported)
+        for name, port in telemetry.items():
+            self._export_output(builder, name, port, telemetry=True)
+
+    def _port(self, name: str):
+        if name not in self._exported:
+            return None
+        index = self._exported[name]
+        return self.get_input_port(index) if isinstance(index, InputPortIndex) \
+            else self.get_output_port(index)
+
+    def get_uav_state_input_port(self):
+        """The UAV's state in the plant (its flight's); None without a flight."""
+        return self._port("uav_state")
+
+    def get_body_poses_input_port(self):
+        return self._port("body_poses")
+
+    def get_rotor_forces_output_port(self):
+        return self._port("rotor_forces")
+
+    def telemetry_output_ports(self) -> dict:
+        """The ports the team's log takes of this sub-diagram, by field (TELEMETRY, then
+        FLIGHT_TELEMETRY, those it has)."""
+        return {name: self._port(name) for name in self._telemetry}
+
+
+class GroupDiagram(_SubDiagram):
+    """The sub-diagram of a group: its clocks (eq. 2), broadcaster (eq. 5) and consensus law
+    (eq. 4) and, with physics (a group of one), the path following and rotors of its UAV.
+    Its systems: `clock` (named `mission_clock`), `broadcaster` and `consensus`.
+
+    Its ports, asked for by the wiring: `inbox` (the network's entries for the group) in,
+    and `packets`, `gamma`, `gamma_rate` out; `estimate_area` out for a sample-and-hold
+    broadcaster (not under continuous communication); `team_next_broadcast` in and
+    `next_broadcast` out for a broadcaster that foresees its broadcasts; with physics
+    `uav_state` and `body_poses` in and `rotor_forces` out; and the telemetry fields.
     """
-    builder = DiagramBuilder()
-    continuous = scenario.coordination.protocol == "continuous"
-    clock = builder.AddNamedSystem("mission_clock", ContinuousMissionClocks(
-        group, OFFSET * isolation_window(scenario)) if continuous else MissionClocks(group))
-    broadcaster = builder.AddNamedSystem("broadcaster", make_broadcaster(scenario, group))
-    consensus = builder.AddNamedSystem("consensus", ConsensusLaw(group, scenario.coordination.k))
-    mu = consensus.GetOutputPort("mu_affine")
-    for name in ("mu_affine", "mu_since", "mu_area"):
-        for system in (clock, broadcaster):
-            if system.HasInputPort(name):
-                builder.Connect(consensus.GetOutputPort(name), system.GetInputPort(name))
-    builder.Connect(clock.GetOutputPort("gamma"), broadcaster.GetInputPort("gamma"))
-    builder.Connect(broadcaster.GetOutputPort("packets"), consensus.GetInputPort("own_packets"))
-    if broadcaster.HasOutputPort("estimate_area"):      # a sample-and-hold broadcaster
-        builder.Connect(broadcaster.GetOutputPort("estimate_area"),
-                        consensus.GetInputPort("own_areas"))
-        builder.ExportOutput(broadcaster.GetOutputPort("estimate_area"), "estimate_area")
-        for name in ("packets", "sampled_area"):
-            builder.Connect(broadcaster.GetOutputPort(name), clock.GetInputPort(name))
-    inbox = builder.ExportInput(consensus.GetInputPort("inbox"), "inbox")
-    if broadcaster.HasInputPort("inbox"):
-        builder.ConnectInput(inbox, broadcaster.GetInputPort("inbox"))
-    if broadcaster.HasInputPort("team_next_broadcast"):
-        builder.ExportInput(broadcaster.GetInputPort("team_next_broadcast"),
-                            "team_next_broadcast")
-        builder.ExportOutput(broadcaster.GetOutputPort("next_broadcast"), "next_broadcast")
-    sources = {"gamma": clock.GetOutputPort("gamma"), "started": clock.GetOutputPort("started"),
-               "mu_affine": mu, "packets": broadcaster.GetOutputPort("packets")}
-    for name in ("error", "threshold"):      # a law that reads the packets logs its own
-        if broadcaster.HasOutputPort(name):
-            sources[name] = broadcaster.GetOutputPort(name)
-    if physics is not None:
-        sources.update(add_flight(builder, scenario, physics, int(group.uavs[0]),
-                                  clock.GetOutputPort("gamma"),
-                                  clock.GetOutputPort("gamma_rate")))
-    for name, port in sources.items():
-        builder.ExportOutput(port, name)
-    builder.ExportOutput(clock.GetOutputPort("gamma_rate"), "gamma_rate")
-    diagram = builder.Build()
-    diagram.set_name(group.name)
-    return diagram
+
+    def __init__(self, scenario: Scenario, group: Group, physics: TransportPlant | None = None):
+        super().__init__()
+        self.group = group
+        builder = DiagramBuilder()
+        continuous = scenario.coordination.protocol == "continuous"
+        self.clock = clock = builder.AddNamedSystem("mission_clock", ContinuousMissionClocks(
+            group, OFFSET * isolation_window(scenario)) if continuous else MissionClocks(group))
+        self.broadcaster = broadcaster = builder.AddNamedSystem(
+            "broadcaster", make_broadcaster(scenario, group))
+        self.consensus = consensus = builder.AddNamedSystem(
+            "consensus", ConsensusLaw(group, scenario.coordination.k))
+        mu = consensus.get_mu_affine_output_port()
+        gamma = clock.get_gamma_output_port()
+        packets = broadcaster.get_packets_output_port()
+        wires = [(mu, clock.get_mu_affine_input_port()),
+                 (gamma, broadcaster.get_gamma_input_port()),
+                 (packets, consensus.get_own_packets_input_port())]
+        if not continuous:     # a sample-and-hold broadcaster: e_i and the clocks from its samples
+            since, area = consensus.get_mu_since_output_port(), consensus.get_mu_area_output_port()
+            wires += [(since, clock.get_mu_since_input_port()),
+                      (area, clock.get_mu_area_input_port()),
+                      (mu, broadcaster.get_mu_affine_input_port()),
+                      (since, broadcaster.get_mu_since_input_port()),
+                      (area, broadcaster.get_mu_area_input_port()),
+                      (broadcaster.get_estimate_area_output_port(),
+                       consensus.get_own_areas_input_port()),
+                      (packets, clock.get_packets_input_port()),
+                      (broadcaster.get_sampled_area_output_port(),
+                       clock.get_sampled_area_input_port())]
+            self._export_output(builder, "estimate_area",
+                                broadcaster.get_estimate_area_output_port())
+        for source, sink in wires:
+            builder.Connect(source, sink)
+        telemetry = {"gamma": gamma, "mu_affine": mu, "started": clock.get_started_output_port(),
+                     "packets": packets}
+        if not continuous:
+            telemetry["error"] = broadcaster.get_error_output_port()
+        triggered = isinstance(broadcaster, TriggeredBroadcaster)
+        inboxes = [consensus.get_inbox_input_port()]
+        if triggered and broadcaster.get_inbox_input_port() is not None:   # a law that
+            inboxes.append(broadcaster.get_inbox_input_port())            # reads the packets
+        self._export_input(builder, "inbox", *inboxes)
+        if triggered and broadcaster.get_threshold_output_port() is not None:
+            telemetry["threshold"] = broadcaster.get_threshold_output_port()
+        if triggered:
+            self._export_input(builder, "team_next_broadcast",
+                               broadcaster.get_team_next_broadcast_input_port())
+            self._export_output(builder, "next_broadcast",
+                                broadcaster.get_next_broadcast_output_port())
+        for name in TELEMETRY:
+            if name in telemetry:
+                self._export_output(builder, name, telemetry[name], telemetry=True)
+        if physics is not None:
+            self._export_flight(builder, scenario, physics, int(group.uavs[0]), gamma,
+                                clock.get_gamma_rate_output_port())
+        self._export_output(builder, "gamma_rate", clock.get_gamma_rate_output_port())
+        builder.BuildInto(self)
+        self.set_name(group.name)
+
+    def get_inbox_input_port(self):
+        return self._port("inbox")
+
+    def get_team_next_broadcast_input_port(self):
+        """The team's next foreseen broadcast; None where the broadcaster foresees none."""
+        return self._port("team_next_broadcast")
+
+    def get_packets_output_port(self):
+        return self._port("packets")
+
+    def get_estimate_area_output_port(self):
+        """None under continuous communication."""
+        return self._port("estimate_area")
+
+    def get_next_broadcast_output_port(self):
+        """The group's next foreseen broadcast; None where the broadcaster foresees none."""
+        return self._port("next_broadcast")
+
+    def get_gamma_output_port(self):
+        return self._port("gamma")
+
+    def get_gamma_rate_output_port(self):
+        return self._port("gamma_rate")
+
+    def broadcasts(self, context) -> list[np.ndarray | None]:
+        """Per UAV of the group, the (k, 2) rows (t_k, gamma_i(t_k)) of its broadcasts so
+        far, from the root `context`; None under continuous communication."""
+        b = self.broadcaster
+        return b.broadcasts(b.GetMyContextFromRoot(context))
+
+    def dwell_imposed(self, context) -> list[float | None]:
+        """Per UAV of the group, when a chattering dwell was imposed (None: never)."""
+        b = self.broadcaster
+        return b.dwell_imposed(b.GetMyContextFromRoot(context))
+
+    def gamma(self, context) -> np.ndarray:
+        """gamma_i of the group's UAVs at the root `context`'s time."""
+        return self.get_gamma_output_port().Eval(self.GetMyContextFromRoot(context))
 
 
-def make_flight(scenario: Scenario, physics: TransportPlant, uav: int) -> Diagram:
-    """The sub-diagram `uav{uav}` of the team layout's transport: UAV `uav`'s flight
-    systems (control.flight.add_flight) alone. Inputs `gamma`, `gamma_rate` (its row of
-    the team's clocks), `uav_state` and `body_poses`; outputs `rotor_forces` and the
+class FlightDiagram(_SubDiagram):
+    """The sub-diagram `uav{uav}` of the team layout's transport: UAV `uav`'s flight systems
+    (control.flight.add_flight) alone, driven by its row of the team's clocks. Inputs
+    `gamma`, `gamma_rate`, `uav_state` and `body_poses`; outputs `rotor_forces` and the
     flight telemetry."""
-    builder = DiagramBuilder()
-    gamma, rate = (builder.AddNamedSystem(name, PassThrough(1)) for name in ("gamma", "gamma_rate"))
-    builder.ExportInput(gamma.get_input_port(), "gamma")
-    builder.ExportInput(rate.get_input_port(), "gamma_rate")
-    sources = add_flight(builder, scenario, physics, uav, gamma.get_output_port(),
-                         rate.get_output_port())
-    for name, port in sources.items():
-        builder.ExportOutput(port, name)
-    diagram = builder.Build()
-    diagram.set_name(f"uav{uav}")
-    return diagram
+
+    def __init__(self, scenario: Scenario, physics: TransportPlant, uav: int):
+        super().__init__()
+        builder = DiagramBuilder()
+        gamma, rate = (builder.AddNamedSystem(name, PassThrough(1))
+                       for name in ("gamma", "gamma_rate"))
+        self._export_input(builder, "gamma", gamma.get_input_port())
+        self._export_input(builder, "gamma_rate", rate.get_input_port())
+        self._export_flight(builder, scenario, physics, uav, gamma.get_output_port(),
+                            rate.get_output_port())
+        builder.BuildInto(self)
+        self.set_name(f"uav{uav}")
+
+    def get_gamma_input_port(self):
+        return self._port("gamma")
+
+    def get_gamma_rate_input_port(self):
+        return self._port("gamma_rate")
 
 
 @dataclasses.dataclass
@@ -207,9 +327,10 @@ class Coordination:
     `gamma_rate_split`) that is added to the builder the first time they are asked for
     (before `Build`): a split of N outputs that nothing reads would still be notified
     at every change of time, and cost a large team more than its events.
-    groups, members: the groups of UAVs and the sub-diagram of each (clocks,
-    broadcaster, consensus); network; schedule (None where no broadcast is foreseen);
-    threshold: each UAV's threshold law (None where the protocol has none).
+    groups, members: the groups of UAVs and the sub-diagram of each (`GroupDiagram`);
+    network (None onboard, where the radio is the network); schedule (None where no
+    broadcast is foreseen); threshold: each UAV's threshold law, rows = UAV ids - 1
+    (None where the protocol has none).
 
     The readers take the context of the Diagram the builder became (the root's):
     `broadcasts`, `final_gamma`, `dwell_imposed`; `hint_port` gives `simulation.advance`
@@ -219,7 +340,7 @@ class Coordination:
     scenario: Scenario
     layout: str
     groups: list[Group]
-    members: list[Diagram]
+    members: list[GroupDiagram]
     network: object
     schedule: object
     builder: DiagramBuilder = dataclasses.field(repr=False)
@@ -229,15 +350,15 @@ class Coordination:
 
     @property
     def gamma(self) -> list:
-        return self._rows("gamma")
+        return self._rows("gamma", GroupDiagram.get_gamma_output_port)
 
     @property
     def gamma_rate(self) -> list:
-        return self._rows("gamma_rate")
+        return self._rows("gamma_rate", GroupDiagram.get_gamma_rate_output_port)
 
-    def _rows(self, name: str) -> list:
+    def _rows(self, name: str, port) -> list:
         if self.layout == "per_uav":
-            return [member.GetOutputPort(name) for member in self.members]
+            return [port(member) for member in self.members]
         if name not in self._ports:
             if self.builder.already_built():
                 raise RuntimeError(
@@ -247,53 +368,51 @@ class Coordination:
             n = self.scenario.n
             split = self.builder.AddNamedSystem(f"{self.prefix}{name}_split",
                                                 Demultiplexer(n, 1))
-            self.builder.Connect(self.members[0].GetOutputPort(name), split.get_input_port())
+            self.builder.Connect(port(self.members[0]), split.get_input_port())
             self._ports[name] = [split.get_output_port(i) for i in range(n)]
         return self._ports[name]
-
-    def member(self, group: Group) -> Diagram:
-        return self.members[self.groups.index(group)]
-
-    def system(self, group: Group, name: str):
-        return self.member(group).GetSubsystemByName(name)
 
     def hint_port(self):
         """The output port a run loop can take its step hints from (the team's next
         foreseen event), or None."""
         if self.schedule is not None:
-            return self.schedule.GetOutputPort("next_event")
-        return self.network.GetOutputPort("next_delivery") if self.network is not None \
-            and self.network.HasOutputPort("next_delivery") else None
+            return self.schedule.get_next_event_output_port()
+        return self.network.get_next_delivery_output_port() if self.network is not None \
+            else None
 
     def broadcasts(self, context) -> list[np.ndarray | None]:
         """Per UAV, the (k, 2) rows (t_k, gamma_i(t_k)) of every broadcast so far; None
         under continuous communication."""
-        out = []
-        for g in self.groups:
-            broadcaster = self.system(g, "broadcaster")
-            if not hasattr(broadcaster, "broadcasts"):
-                out += [None] * g.n
-                continue
-            out += broadcaster.broadcasts(broadcaster.GetMyContextFromRoot(context))
-        return out
+        return [rows for member in self.members for rows in member.broadcasts(context)]
 
     def final_gamma(self, context) -> np.ndarray:
         """gamma_i of every UAV at the context's time."""
-        return np.concatenate([self.member(g).GetOutputPort("gamma").Eval(
-            self.member(g).GetMyContextFromRoot(context)) for g in self.groups])
+        return np.concatenate([member.gamma(context) for member in self.members])
 
     def dwell_imposed(self, context) -> list[float | None]:
         """Per UAV, when a chattering dwell was imposed (None: never)."""
-        out = []
-        for g in self.groups:
-            broadcaster = self.system(g, "broadcaster")
-            if not broadcaster.HasOutputPort("dwell_imposed_at"):
-                out += [None] * g.n
-                continue
-            since = broadcaster.GetOutputPort("dwell_imposed_at").Eval(
-                broadcaster.GetMyContextFromRoot(context))
-            out += [None if math.isnan(v) else float(v) for v in since]
-        return out
+        return [at for member in self.members for at in member.dwell_imposed(context)]
+
+
+def add_schedule(builder: DiagramBuilder, members: list[GroupDiagram], network=None,
+                 prefix: str = ""):
+    """Adds the `schedule` (TriggerSchedule) of the groups' next foreseen broadcast, fed
+    back to their broadcasters (whose witnesses are active only around their own turn),
+    with the network's next delivery where packets travel (the step hints); returns it,
+    or None where the broadcasters foresee nothing."""
+    if members[0].get_team_next_broadcast_input_port() is None:
+        return None
+    deliveries = network.get_next_delivery_output_port() if network is not None else None
+    schedule = builder.AddNamedSystem(prefix + "schedule", TriggerSchedule(
+        [m.group.name for m in members], deliveries=deliveries is not None))
+    for member in members:
+        builder.Connect(member.get_next_broadcast_output_port(),
+                        schedule.get_next_broadcast_input_port(member.group.name))
+        builder.Connect(schedule.get_next_broadcast_output_port(),
+                        member.get_team_next_broadcast_input_port())
+    if deliveries is not None:
+        builder.Connect(deliveries, schedule.get_next_delivery_input_port())
+    return schedule
 
 
 def add_coordination(builder: DiagramBuilder, scenario: Scenario, *, prefix: str = "",
@@ -320,83 +439,35 @@ def add_coordination(builder: DiagramBuilder, scenario: Scenario, *, prefix: str
     validate(scenario)
     layout = layout_of(scenario)
     groups = make_groups(scenario.graph(), scenario.team.start_times, layout)
+    members = [GroupDiagram(scenario, g, physics if layout == "per_uav" else None)
+               for g in groups]
     network = builder.AddNamedSystem(prefix + "network", make_network(scenario, groups))
-    members = []
-    for g in groups:
-        member = make_group(scenario, g, physics if layout == "per_uav" else None)
-        member.set_name(prefix + g.name)
-        members.append(builder.AddSystem(member))
     for g, member in zip(groups, members):
-        builder.Connect(network.GetOutputPort(f"{g.name}_inbox"), member.GetInputPort("inbox"))
-        builder.Connect(member.GetOutputPort("packets"),
-                        network.GetInputPort(f"{g.name}_packets"))
-        if network.HasInputPort(f"{g.name}_estimate_area"):
-            builder.Connect(member.GetOutputPort("estimate_area"),
-                            network.GetInputPort(f"{g.name}_estimate_area"))
-    schedule = None
-    if members[0].HasInputPort("team_next_broadcast"):
-        deliveries = network.HasOutputPort("next_delivery")
-        schedule = builder.AddNamedSystem(
-            prefix + "schedule", TriggerSchedule([g.name for g in groups],
-                                                 deliveries=deliveries))
-        for g, member in zip(groups, members):
-            builder.Connect(member.GetOutputPort("next_broadcast"),
-                            schedule.GetInputPort(f"{g.name}_next_broadcast"))
-            builder.Connect(schedule.GetOutputPort("next_broadcast"),
-                            member.GetInputPort("team_next_broadcast"))
-        if deliveries:
-            builder.Connect(network.GetOutputPort("next_delivery"),
-                            schedule.GetInputPort("next_delivery"))
+        member.set_name(prefix + g.name)
+        builder.AddSystem(member)
+        builder.Connect(network.get_inbox_output_port(g.name), member.get_inbox_input_port())
+        builder.Connect(member.get_packets_output_port(), network.get_packets_input_port(g.name))
+        areas = network.get_estimate_area_input_port(g.name)
+        if areas is not None:
+            builder.Connect(member.get_estimate_area_output_port(), areas)
+    schedule = add_schedule(builder, members, network, prefix)
     return Coordination(scenario, layout, groups, members, network, schedule, builder, prefix,
                         team_threshold(scenario))
 
 
 @dataclasses.dataclass
 class Built:
-    """A scenario's Diagram and what reading it needs: the layout and its groups (in UAV
-    order), the log's layout, each UAV's threshold law (None where the protocol has
-    none) and the `Coordination` that `add_coordination` added (None: the groups are
-    found by name)."""
+    """A scenario's Diagram and what reading it needs: the `Coordination` in it (its
+    groups in UAV order, the readers of its broadcasts, the step hints) and the log's
+    layout."""
 
     diagram: Diagram
-    scenario: Scenario
-    layout: str
-    groups: list[Group]
+    coordination: Coordination
     log_layout: LogLayout
-    threshold: object
-    coordination: Coordination | None = None
 
-    def __post_init__(self):
-        if self.coordination is None:              # a Diagram of the groups by name
-            found = lambda name: self.diagram.GetSubsystemByName(name) \
-                if self.diagram.HasSubsystemNamed(name) else None   # noqa: E731
-            self.coordination = Coordination(
-                self.scenario, self.layout, self.groups,
-                [self.diagram.GetSubsystemByName(g.name) for g in self.groups],
-                found("network"), found("schedule"), [], [], self.threshold)
-
-    def member(self, group: Group) -> Diagram:
-        return self.coordination.member(group)
-
-    def system(self, group: Group, name: str):
-        return self.coordination.system(group, name)
-
-    def hint_port(self):
-        """The output port a run loop can take its step hints from (the team's next
-        foreseen event), or None."""
-        return self.coordination.hint_port()
-
-    def broadcasts(self, context) -> list[np.ndarray | None]:
-        """Per UAV, the (k, 2) rows (t_k, gamma_i(t_k)) of every broadcast so far; None
-        under continuous communication."""
-        return self.coordination.broadcasts(context)
-
-    def final_gamma(self, context) -> np.ndarray:
-        return self.coordination.final_gamma(context)
-
-    def dwell_imposed(self, context) -> list[float | None]:
-        """Per UAV, when a chattering dwell was imposed (None: never)."""
-        return self.coordination.dwell_imposed(context)
+    @property
+    def scenario(self) -> Scenario:
+        return self.coordination.scenario
 
     def _log(self, context):
         return self.diagram.GetSubsystemByName("log").FindLog(context)
@@ -416,12 +487,13 @@ class Built:
                "gamma_hat": estimate(gamma_k, t_k, count, t)}
         out["error"] = field("error")[:, 0] if self.log_layout.has("error") \
             else np.zeros_like(out["gamma"])
+        threshold = self.coordination.threshold
         if self.log_layout.has("threshold"):
             out["threshold"] = field("threshold")[:, 0]
-        elif self.threshold is not None:
-            rows = np.arange(self.scenario.n)[:, None]
+        elif threshold is not None:
+            rows = np.concatenate([g.uavs for g in self.coordination.groups])[:, None] - 1
             try:
-                values = self.threshold(t, t_k, rows)
+                values = threshold(t, t_k, rows)
             except Exception:     # noqa: BLE001 - a law that fails: the run says why
                 values = np.nan
             out["threshold"] = np.where(count > 0, values, np.nan)
@@ -461,25 +533,11 @@ def build(scenario: Scenario, meshcat=None, winch=None) -> Built:
         fliers = members
     else:
         fliers = add_flights(builder, scenario, physics, coordination)
-    layout_log = LogLayout()
-    fields = dict(TELEMETRY)
-    if physics is not None:
-        fields.update(FLIGHT_TELEMETRY)
-    sources = []
     logged = [(m, g.n) for g, m in zip(groups, members)]
     if layout == "team":
         logged += [(flight, 1) for flight in fliers]
-    for system, n in logged:
-        for name, width in fields.items():
-            if system.HasOutputPort(name):
-                layout_log.add(system.get_name(), name, n, width)
-                sources.append(system.GetOutputPort(name))
-    telemetry = builder.AddNamedSystem("telemetry", TelemetryBus(layout_log.signals))
-    for k, port in enumerate(sources):
-        builder.Connect(port, telemetry.get_input_port(k))
-    log = builder.AddNamedSystem("log", VectorLogSink(layout_log.size,
-                                                      scenario.output.log_period))
-    builder.Connect(telemetry.get_output_port(), log.get_input_port())
+    log_layout = add_log(builder, [(system.get_name(), n, system.telemetry_output_ports())
+                                   for system, n in logged], scenario.output.log_period)
     if physics is not None:
         plant = physics.plant
         mux = builder.AddNamedSystem("rotor_forces",
@@ -487,25 +545,25 @@ def build(scenario: Scenario, meshcat=None, winch=None) -> Built:
         for k, flier in enumerate(fliers):
             instance = plant.GetModelInstanceByName(flier.get_name())
             builder.Connect(plant.get_state_output_port(instance),
-                            flier.GetInputPort("uav_state"))
-            builder.Connect(plant.get_body_poses_output_port(), flier.GetInputPort("body_poses"))
-            builder.Connect(flier.GetOutputPort("rotor_forces"), mux.get_input_port(k))
+                            flier.get_uav_state_input_port())
+            builder.Connect(plant.get_body_poses_output_port(),
+                            flier.get_body_poses_input_port())
+            builder.Connect(flier.get_rotor_forces_output_port(), mux.get_input_port(k))
         builder.Connect(mux.get_output_port(), plant.get_applied_spatial_force_input_port())
     diagram = builder.Build()
     diagram.set_name("stcpf_transport" if physics is not None else "stcpf_coordination")
-    return Built(diagram, scenario, layout, groups, layout_log, coordination.threshold,
-                 coordination)
+    return Built(diagram, coordination, log_layout)
 
 
 def add_flights(builder: DiagramBuilder, scenario: Scenario, physics: TransportPlant,
-                coordination: Coordination) -> list[Diagram]:
+                coordination: Coordination) -> list[FlightDiagram]:
     """The team layout's flight sub-diagrams `uav1` ... `uavN`, each driven by its row of
     the team's gamma and gamma_rate (`Coordination.gamma`, `gamma_rate`)."""
     flights = []
     for i in range(1, scenario.n + 1):
-        flight = builder.AddSystem(make_flight(scenario, physics, i))
-        builder.Connect(coordination.gamma[i - 1], flight.GetInputPort("gamma"))
-        builder.Connect(coordination.gamma_rate[i - 1], flight.GetInputPort("gamma_rate"))
+        flight = builder.AddSystem(FlightDiagram(scenario, physics, i))
+        builder.Connect(coordination.gamma[i - 1], flight.get_gamma_input_port())
+        builder.Connect(coordination.gamma_rate[i - 1], flight.get_gamma_rate_input_port())
         flights.append(flight)
     return flights
 

@@ -114,8 +114,9 @@ def advance(simulator: Simulator, built: "Built | Coordination", t_final: float,
     always = progress is not None
     if always:
         simulator.set_monitor(monitor)
-    lead = 0.45 * isolation_window(built.scenario)   # the bracket fits in one window
-    port = built.hint_port() if hints else None
+    coordination = built.coordination if isinstance(built, Built) else built
+    lead = 0.45 * isolation_window(coordination.scenario)   # the bracket fits in one window
+    port = coordination.hint_port() if hints else None
     sub = port.get_system().GetMyContextFromRoot(context) if port is not None else None
     status = None
 
@@ -199,8 +200,9 @@ def simulate(scenario: Scenario, *, hints: bool = True,
         verdict, message = "completed", ""
     integrator = simulator.get_integrator()
     series = built.series(context)
+    coordination = built.coordination
     try:
-        final_gamma = built.final_gamma(context)
+        final_gamma = coordination.final_gamma(context)
     except Exception:     # noqa: BLE001 - the system that failed the run fails again here
         if error is None:
             raise
@@ -211,10 +213,10 @@ def simulate(scenario: Scenario, *, hints: bool = True,
         message=message,
         t_end=context.get_time(),
         wall_time=wall,
-        broadcasts=built.broadcasts(context),
+        broadcasts=coordination.broadcasts(context),
         final_gamma=final_gamma,
         series=series,
-        dwell_imposed=built.dwell_imposed(context),
+        dwell_imposed=coordination.dwell_imposed(context),
         physics=built.physics(context),
         statistics={
             "simulator_steps": simulator.get_num_steps_taken(),

@@ -2,7 +2,8 @@
 from __future__ import annotations
 
 import numpy as np
-from pydrake.systems.framework import LeafSystem
+from pydrake.systems.framework import DiagramBuilder, LeafSystem
+from pydrake.systems.primitives import VectorLogSink
 
 
 class TelemetryBus(LeafSystem):
@@ -42,3 +43,21 @@ class LogLayout:
         parts = [data[start:start + n * width].reshape(n, width, -1)
                  for start, n, width in self._slots[name]]
         return np.concatenate(parts, axis=0)
+
+
+def add_log(builder: DiagramBuilder, sources: list[tuple[str, int, dict]],
+            period: float) -> LogLayout:
+    """Adds the team's `telemetry` bus and its `log` (sampled every `period` s; 0: at every
+    Simulator step) to `builder`, fed by `sources`: per group (or UAV), its name, its
+    number of UAVs and its ports by field. Returns where each field sits in the log."""
+    layout, ports = LogLayout(), []
+    for name, n, fields in sources:
+        for field, port in fields.items():
+            layout.add(name, field, n, port.size() // n)
+            ports.append(port)
+    telemetry = builder.AddNamedSystem("telemetry", TelemetryBus(layout.signals))
+    for k, port in enumerate(ports):
+        builder.Connect(port, telemetry.get_input_port(k))
+    log = builder.AddNamedSystem("log", VectorLogSink(layout.size, period))
+    builder.Connect(telemetry.get_output_port(), log.get_input_port())
+    return layout

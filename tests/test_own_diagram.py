@@ -129,7 +129,7 @@ def test_build_is_add_coordination_with_a_log():
     built = build(load_scenario("paper_simulation"))
     c = built.coordination
     assert {p.get_system().get_name() for p in c.gamma} == {"uav1", "uav2", "uav3"}
-    assert built.hint_port() is c.schedule.GetOutputPort("next_event")
+    assert c.hint_port() is c.schedule.GetOutputPort("next_event")
     team = load_scenario("paper_simulation", overrides={"team.layout": "team"})
     built = build(team)
     assert not any(s.get_name().endswith("_split") for s in built.diagram.GetSystems())

@@ -190,8 +190,8 @@ def test_auto_layout_follows_the_team_size():
     large = build(load_scenario("paper_simulation", data=(
         f"team: {{generate: {{size: {AUTO_TEAM_SIZE + 1}, graph: ring}}}}\n"
         "output: {log_period: 0.1}")))
-    assert small.layout == "per_uav" and len(small.groups) == 3
-    assert large.layout == "team" and len(large.groups) == 1
+    assert small.coordination.layout == "per_uav" and len(small.coordination.groups) == 3
+    assert large.coordination.layout == "team" and len(large.coordination.groups) == 1
 
 
 @pytest.mark.parametrize("smooth", [True, False])
@@ -228,15 +228,15 @@ def test_a_fresh_context_is_a_fresh_run_and_a_clone_branches():
     advance(simulator, built, 5.0)
     fork = simulator.get_context().Clone()
     advance(simulator, built, 10.0)
-    first = built.broadcasts(simulator.get_context())
+    first = built.coordination.broadcasts(simulator.get_context())
     again = make_simulator(built)
     again.reset_context(fork)
     again.Initialize()
     advance(again, built, 10.0)
-    for a, b in zip(first, built.broadcasts(again.get_context())):
+    for a, b in zip(first, built.coordination.broadcasts(again.get_context())):
         np.testing.assert_allclose(a, b, rtol=0, atol=1e-12)
     fresh = built.diagram.CreateDefaultContext()
-    assert all(len(b) == 0 for b in built.broadcasts(fresh))
+    assert all(len(b) == 0 for b in built.coordination.broadcasts(fresh))
 
 
 def test_record_forks_only_where_a_context_branched():
@@ -266,15 +266,16 @@ def test_a_simulator_of_your_own_gives_what_simulate_gives(layout):
     simulator.Initialize()
     assert advance(simulator, built, scenario.duration).succeeded()
     context = simulator.get_context()
-    for mine, theirs in zip(built.broadcasts(context), reference.broadcasts):
+    for mine, theirs in zip(built.coordination.broadcasts(context), reference.broadcasts):
         np.testing.assert_array_equal(mine, theirs)
-    np.testing.assert_array_equal(built.final_gamma(context), reference.final_gamma)
+    np.testing.assert_array_equal(built.coordination.final_gamma(context), reference.final_gamma)
     np.testing.assert_array_equal(built.series(context)["gamma"], reference.series["gamma"])
     if layout == "per_uav":
         bare = make_simulator(built)
         bare.Initialize()
         bare.AdvanceTo(scenario.duration)
-        for mine, theirs in zip(built.broadcasts(bare.get_context()), reference.broadcasts):
+        for mine, theirs in zip(built.coordination.broadcasts(bare.get_context()),
+                                reference.broadcasts):
             assert mine.shape == theirs.shape
             np.testing.assert_allclose(mine[:, 0], theirs[:, 0], rtol=0, atol=1e-6)
 

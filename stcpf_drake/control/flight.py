@@ -10,15 +10,17 @@ from ..mission import desired_path
 from ..physics.plant import TransportPlant, mission_path
 from .follower import PathFollower, VelocityTracker
 
-# What the team's log holds of each UAV's flight, and the sizes.
-FLIGHT_TELEMETRY = {"position": 3, "velocity_command": 3, "rotor_thrusts": 4}
+# What the team's log holds of each UAV's flight: p_i^d (3), the velocity command (3), the
+# rotor thrusts (4).
+FLIGHT_TELEMETRY = ("position", "velocity_command", "rotor_thrusts")
 
 
 def add_flight(builder: DiagramBuilder, scenario, physics: TransportPlant, uav: int,
-               gamma: OutputPort, gamma_rate: OutputPort) -> dict[str, OutputPort]:
+               gamma: OutputPort, gamma_rate: OutputPort) -> tuple[dict, dict]:
     """Adds UAV `uav`'s desired path, path follower, velocity tracker and rotors, driven by
     its mission time `gamma` and its rate; exports the inputs `uav_state` and `body_poses`
-    and the output `rotor_forces`. Returns the FLIGHT_TELEMETRY sources."""
+    and the output `rotor_forces`. Returns the FLIGHT_TELEMETRY sources, and the indices
+    of what it exported by name."""
     transport, control = scenario.transport, scenario.transport.control
     desired = builder.AddNamedSystem("desired_path", desired_path(
         mission_path(transport), transport.formation[uav - 1],
@@ -46,8 +48,11 @@ def add_flight(builder: DiagramBuilder, scenario, physics: TransportPlant, uav: 
     builder.Connect(thrusts.get_output_port(0), rotors.get_command_input_port())
     state = builder.ExportInput(follower.GetInputPort("uav_state"), "uav_state")
     builder.ConnectInput(state, tracker.GetInputPort("uav_state"))
-    builder.ExportInput(rotors.get_body_poses_input_port(), "body_poses")
-    builder.ExportOutput(rotors.get_spatial_forces_output_port(), "rotor_forces")
+    exported = {"uav_state": state,
+                "body_poses": builder.ExportInput(rotors.get_body_poses_input_port(),
+                                                  "body_poses"),
+                "rotor_forces": builder.ExportOutput(rotors.get_spatial_forces_output_port(),
+                                                     "rotor_forces")}
     return {"position": split.get_output_port(0),
             "velocity_command": follower.GetOutputPort("velocity_command"),
-            "rotor_thrusts": thrusts.get_output_port(0)}
+            "rotor_thrusts": thrusts.get_output_port(0)}, exported

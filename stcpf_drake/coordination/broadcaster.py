@@ -111,13 +111,13 @@ class SampleAndHold(LeafSystem):
         self._silent = self.DeclareDiscreteState(n)
         self._record = self.DeclareAbstractState(AbstractValue.Make(BroadcastRecord(n)))
         self._declare_flow_state()
-        self.DeclareStateOutputPort("packets", self._packets)
+        self._packets_out = self.DeclareStateOutputPort("packets", self._packets)
         areas = {self.discrete_state_ticket(self._areas)}
-        for name, rows in (("estimate_area", slice(0, n)), ("sampled_area", slice(n, 2 * n))):
-            self.DeclareVectorOutputPort(
-                name, n, lambda context, output, rows=rows: output.SetFromVector(
-                    context.get_discrete_state(self._areas).value()[rows]),
-                prerequisites_of_calc=areas)
+        self._estimate_area, self._sampled_area = (self.DeclareVectorOutputPort(
+            name, n, lambda context, output, rows=rows: output.SetFromVector(
+                context.get_discrete_state(self._areas).value()[rows]),
+            prerequisites_of_calc=areas)
+            for name, rows in (("estimate_area", slice(0, n)), ("sampled_area", slice(n, 2 * n))))
         self._all = np.arange(n)
         # e_i(t) = -(c_i + the integral of mu_i from mu_since_i to t): rows since, c, a, b
         # (all 0 before a UAV's first packet, where e_i = 0)
@@ -125,13 +125,37 @@ class SampleAndHold(LeafSystem):
             "error flow", ValueProducer(allocate=lambda: AbstractValue.Make(np.zeros((4, n))),
                                         calc=self._calc_error_flow),
             self._flow_tickets())
-        self.DeclareVectorOutputPort(
+        self._error = self.DeclareVectorOutputPort(
             "error", n, lambda context, output: output.SetFromVector(self._errors(context)),
             prerequisites_of_calc={self.time_ticket(), self._error_flow.ticket()})
         for row, at in (silent_from or {}).items():
             self.DeclarePeriodicUnrestrictedUpdateEvent(
                 math.inf, at, lambda context, state, row=row: state.get_mutable_discrete_state(
                     self._silent).SetAtIndex(row, 1.0))
+
+    def get_gamma_input_port(self):
+        return self._gamma
+
+    def get_mu_affine_input_port(self):
+        return self._mu
+
+    def get_mu_since_input_port(self):
+        return self._since
+
+    def get_mu_area_input_port(self):
+        return self._area
+
+    def get_packets_output_port(self):
+        return self._packets_out
+
+    def get_error_output_port(self):
+        return self._error
+
+    def get_estimate_area_output_port(self):
+        return self._estimate_area
+
+    def get_sampled_area_output_port(self):
+        return self._sampled_area
 
     def _declare_flow_state(self):
         """Declares what a subclass holds per row besides the packet (the dynamic law's
@@ -149,6 +173,10 @@ class SampleAndHold(LeafSystem):
         record = context.get_abstract_state(self._record).get_value()
         counts = self._packet_table(context)[:, COUNT]
         return [record.rows(i, c) for i, c in enumerate(counts)]
+
+    def dwell_imposed(self, context) -> list[float | None]:
+        """Per UAV of the group, when a chattering dwell was imposed (None: never)."""
+        return [None] * self._n
 
     def _packet_table(self, context) -> np.ndarray:
         return context.get_discrete_state(self._packets).value().reshape(-1, PACKET_SIZE)
@@ -352,7 +380,7 @@ class TriggeredBroadcaster(SampleAndHold):
         # [dwell in force (s) per row, time a chattering dwell was imposed (NaN: never)]
         self._guard = self.DeclareDiscreteState(np.concatenate([np.full(n, dwell),
                                                                 np.full(n, np.nan)]))
-        self.DeclareVectorOutputPort(
+        self._dwell_imposed_at = self.DeclareVectorOutputPort(
             "dwell_imposed_at", n, lambda context, output: output.SetFromVector(
                 context.get_discrete_state(self._guard).value()[n:]),
             prerequisites_of_calc={self.discrete_state_ticket(self._guard)})
@@ -365,7 +393,7 @@ class TriggeredBroadcaster(SampleAndHold):
             {self.discrete_state_ticket(self._packets), self.discrete_state_ticket(self._guard),
              self.discrete_state_ticket(self._silent)} | self._flow_tickets()
             | self._declare_law_inputs())
-        self.DeclareVectorOutputPort(
+        self._next_broadcast = self.DeclareVectorOutputPort(
             "next_broadcast", 1, lambda context, output: output.SetAtIndex(
                 0, self._foresight.Eval(context).earliest()),
             prerequisites_of_calc={self._foresight.ticket()})
@@ -389,12 +417,33 @@ class TriggeredBroadcaster(SampleAndHold):
                 calc=lambda context, value: value.set_value(bool(self._active(context)))),
             {self._foresight.ticket(), self._team_next.ticket()})
         self.DeclareInitializationUnrestrictedUpdateEvent(self._start_at_zero)
-        if self._reads_packets:
-            self.DeclareVectorOutputPort(
-                "threshold", n, lambda context, output: output.SetFromVector(
-                    self._thresholds(context)),
-                prerequisites_of_calc={self.time_ticket(), self.discrete_state_ticket(
-                    self._packets), self._inbox.ticket()})
+        self._threshold_out = self.DeclareVectorOutputPort(
+            "threshold", n, lambda context, output: output.SetFromVector(
+                self._thresholds(context)),
+            prerequisites_of_calc={self.time_ticket(), self.discrete_state_ticket(
+                self._packets), self._inbox.ticket()}) if self._reads_packets else None
+
+    def get_team_next_broadcast_input_port(self):
+        return self._team_next
+
+    def get_inbox_input_port(self):
+        """The packets UAV i holds, for a law that reads them; None for one that does not."""
+        return self._inbox
+
+    def get_next_broadcast_output_port(self):
+        return self._next_broadcast
+
+    def get_dwell_imposed_at_output_port(self):
+        return self._dwell_imposed_at
+
+    def dwell_imposed(self, context) -> list[float | None]:
+        return [None if math.isnan(v) else float(v)
+                for v in context.get_discrete_state(self._guard).value()[self._n:]]
+
+    def get_threshold_output_port(self):
+        """Each row's threshold, for a law that reads the packets (the analysis cannot
+        recompute it from the log); None for one that does not."""
+        return self._threshold_out
 
     def _start_at_zero(self, context, state):
         """At initialization, the first packets of the UAVs that have started and sent
@@ -412,6 +461,7 @@ class TriggeredBroadcaster(SampleAndHold):
         """Declares the inputs the law needs besides the UAV's own state, and returns what
         its foresight depends on beyond the packet, the dwell, the radio and mu_i: the
         inbox, for a law that reads the packets."""
+        self._inbox = None
         if not self._takes_inbox():
             return set()
         self._inbox = self.DeclareVectorInputPort("inbox", ENTRY_SIZE * len(self._link_row))
@@ -943,10 +993,24 @@ class ContinuousBroadcaster(LeafSystem):
 
     def __init__(self, group: Group):
         super().__init__()
+        self._n = group.n
         self._gamma = self.DeclareVectorInputPort("gamma", group.n)
-        self.DeclareVectorOutputPort(
+        self._packets = self.DeclareVectorOutputPort(
             "packets", PACKET_SIZE * group.n, self._calc_packets,
             prerequisites_of_calc={self.time_ticket(), self._gamma.ticket()})
+
+    def get_gamma_input_port(self):
+        return self._gamma
+
+    def get_packets_output_port(self):
+        return self._packets
+
+    def broadcasts(self, context) -> list[None]:
+        """None per UAV: continuous communication has no broadcast instants."""
+        return [None] * self._n
+
+    def dwell_imposed(self, context) -> list[None]:
+        return [None] * self._n
 
     def _calc_packets(self, context, output):
         gamma = self._gamma.Eval(context)

@@ -41,15 +41,40 @@ class MissionClocks(LeafSystem):
                 self.numeric_parameter_ticket(NumericParameterIndex(self._initial))} | {
             port.ticket() for port in (self._mu, self._since, self._area, self._packets,
                                        self._sampled)}
-        self.DeclareVectorOutputPort("gamma", n, lambda context, output: output.SetFromVector(
-            self.gamma(context)), prerequisites_of_calc=flow)
-        self.DeclareVectorOutputPort(
+        self._gamma = self.DeclareVectorOutputPort(
+            "gamma", n, lambda context, output: output.SetFromVector(self.gamma(context)),
+            prerequisites_of_calc=flow)
+        self._started = self.DeclareVectorOutputPort(
             "started", BasicVector(n), lambda context, output: output.SetFromVector(
                 (context.get_time() >= self._starts).astype(float)),
             prerequisites_of_calc={self.time_ticket()})
-        self.DeclareVectorOutputPort(
+        self._gamma_rate = self.DeclareVectorOutputPort(
             "gamma_rate", n, lambda context, output: output.SetFromVector(self._rate(context)),
             prerequisites_of_calc={self.time_ticket(), self._mu.ticket()})
+
+    def get_mu_affine_input_port(self):
+        return self._mu
+
+    def get_mu_since_input_port(self):
+        return self._since
+
+    def get_mu_area_input_port(self):
+        return self._area
+
+    def get_packets_input_port(self):
+        return self._packets
+
+    def get_sampled_area_input_port(self):
+        return self._sampled
+
+    def get_gamma_output_port(self):
+        return self._gamma
+
+    def get_started_output_port(self):
+        return self._started
+
+    def get_gamma_rate_output_port(self):
+        return self._gamma_rate
 
     def gamma(self, context) -> np.ndarray:
         """gamma_i of every row at the context's time (`kernels.gamma_rows`)."""
@@ -90,15 +115,15 @@ class ContinuousMissionClocks(LeafSystem):
         self._mu = self.DeclareVectorInputPort("mu_affine", 2 * n)
         gamma = self.DeclareContinuousState(n)
         self._started = self.DeclareDiscreteState(n)
-        self.DeclareStateOutputPort("gamma", gamma)
-        self.DeclareStateOutputPort("started", self._started)
+        self._gamma_out = self.DeclareStateOutputPort("gamma", gamma)
+        self._started_out = self.DeclareStateOutputPort("started", self._started)
         # d gamma_i/dt = r0_i + r1_i t: changes with mu and the starts only
         self._coefficients = self.DeclareCacheEntry(
             "rate coefficients", ValueProducer(
                 allocate=lambda: AbstractValue.Make(np.zeros((2, n))),
                 calc=lambda context, value: value.set_value(self._calc_coefficients(context))),
             {self._mu.ticket(), self.discrete_state_ticket(self._started)})
-        self.DeclareVectorOutputPort(
+        self._gamma_rate = self.DeclareVectorOutputPort(
             "gamma_rate", n, lambda context, output: output.SetFromVector(self._rate(context)),
             prerequisites_of_calc={self.time_ticket(), self._coefficients.ticket()})
         # the next start of a UAV still waiting (inf: all have started)
@@ -114,6 +139,18 @@ class ContinuousMissionClocks(LeafSystem):
             self._time_to_start, UnrestrictedUpdateEvent(
                 lambda context, event, state: self._start(context, state)))
         self._watched = [self._start_witness]
+
+    def get_mu_affine_input_port(self):
+        return self._mu
+
+    def get_gamma_output_port(self):
+        return self._gamma_out
+
+    def get_started_output_port(self):
+        return self._started_out
+
+    def get_gamma_rate_output_port(self):
+        return self._gamma_rate
 
     def _waiting(self, context) -> np.ndarray:
         return context.get_discrete_state(self._started).value() == 0.0

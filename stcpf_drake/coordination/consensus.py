@@ -46,17 +46,35 @@ class ConsensusLaw(LeafSystem):
                 allocate=lambda: AbstractValue.Make(np.zeros((3, group.n))),
                 calc=lambda context, value: value.set_value(self._calc_flow(context))),
             packets)
-        for name, rows in (("mu_affine", slice(0, 2)), ("mu_since", 2)):
-            self.DeclareVectorOutputPort(
-                name, (2 if name == "mu_affine" else 1) * group.n,
-                lambda context, output, rows=rows: output.SetFromVector(
-                    flow.Eval(context)[rows].T.reshape(-1)),
-                prerequisites_of_calc={flow.ticket()})
+        self._mu_affine, self._mu_since = (self.DeclareVectorOutputPort(
+            name, (2 if name == "mu_affine" else 1) * group.n,
+            lambda context, output, rows=rows: output.SetFromVector(
+                flow.Eval(context)[rows].T.reshape(-1)),
+            prerequisites_of_calc={flow.ticket()})
+            for name, rows in (("mu_affine", slice(0, 2)), ("mu_since", 2)))
         self._flow = flow
-        self.DeclareVectorOutputPort(
+        self._mu_area = self.DeclareVectorOutputPort(
             "mu_area", group.n, lambda context, output: output.SetFromVector(
                 self._calc_area(context)),
             prerequisites_of_calc={flow.ticket(), self._own_areas.ticket()})
+
+    def get_own_packets_input_port(self):
+        return self._own
+
+    def get_own_areas_input_port(self):
+        return self._own_areas
+
+    def get_inbox_input_port(self):
+        return self._inbox
+
+    def get_mu_affine_output_port(self):
+        return self._mu_affine
+
+    def get_mu_since_output_port(self):
+        return self._mu_since
+
+    def get_mu_area_output_port(self):
+        return self._mu_area
 
     def _tables(self, context) -> tuple[np.ndarray, np.ndarray]:
         """The own packets (n, 3) and the inbox (L, 5), read-only views of the inputs."""

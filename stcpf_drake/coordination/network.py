@@ -30,6 +30,7 @@ class _Senders:
                            for g in groups] if areas else []
         self.port_of = np.concatenate([np.full(g.n, k) for k, g in enumerate(groups)])
         self.row_of = np.concatenate([np.arange(g.n) for g in groups])
+        self.index = {g.name: k for k, g in enumerate(groups)}
 
     def tickets(self, uavs) -> set:
         groups = set(self.port_of[np.asarray(uavs) - 1])
@@ -65,7 +66,28 @@ class _Senders:
             -1, width)[self.row_of[j - 1]] for j in ids]).reshape(-1, width)
 
 
-class IdealNetwork(LeafSystem):
+class _Network(LeafSystem):
+    """The ports both networks give the wiring, per group (by its name): the packets (and,
+    where the network takes them, the senders' own estimates' areas) in, the inbox out;
+    and the next delivery foreseen, where packets travel."""
+
+    def get_packets_input_port(self, group: str):
+        return self._senders.ports[self._senders.index[group]]
+
+    def get_estimate_area_input_port(self, group: str):
+        """None where the receivers' areas are not the senders' (packets that travel)."""
+        ports = self._senders.area_ports
+        return ports[self._senders.index[group]] if ports else None
+
+    def get_inbox_output_port(self, group: str):
+        return self._inboxes[group]
+
+    def get_next_delivery_output_port(self):
+        """None where every packet is in the inbox at once."""
+        return self._delivery_port
+
+
+class IdealNetwork(_Network):
     """The ideal network of the paper: every packet arrives at once, none is lost.
 
     Each inbox depends on its senders' packets only, so Drake recomputes it when one of
@@ -79,13 +101,13 @@ class IdealNetwork(LeafSystem):
         super().__init__()
         self._senders = _Senders(self, groups, areas=areas)
         kernels.compile_for(sum(g.n_links for g in groups))
-        for g in groups:
-            self.DeclareVectorOutputPort(
-                f"{g.name}_inbox", ENTRY_SIZE * g.n_links,
-                lambda context, output, g=g: kernels.ideal_inbox(
-                    output.get_mutable_value(), *self._senders.gathered(context, g.link_sender)),
-                prerequisites_of_calc=self._senders.tickets(g.link_sender) or
-                {self.nothing_ticket()})
+        self._inboxes = {g.name: self.DeclareVectorOutputPort(
+            f"{g.name}_inbox", ENTRY_SIZE * g.n_links,
+            lambda context, output, g=g: kernels.ideal_inbox(
+                output.get_mutable_value(), *self._senders.gathered(context, g.link_sender)),
+            prerequisites_of_calc=self._senders.tickets(g.link_sender) or
+            {self.nothing_ticket()}) for g in groups}
+        self._delivery_port = None
 
 
 class InFlight:
@@ -149,7 +171,7 @@ def packet_fate(seed: int, loss: float, delay: float, jitter: float, burst, send
     return bool(u[1] < p_loss), delay + jitter * u[2], after
 
 
-class LossyNetwork(LeafSystem):
+class LossyNetwork(_Network):
     """A network with per-link delay and loss between the broadcasters and the consensus
     laws. Every packet of sender j to receiver i is, independently per link, lost with
     probability `loss` (or as a Gilbert-Elliott chain decides, `burst`), or delivered
@@ -187,15 +209,14 @@ class LossyNetwork(LeafSystem):
         state = {self.discrete_state_ticket(self._held), self.discrete_state_ticket(self._seen),
                  self.discrete_state_ticket(self._chain), self.abstract_state_ticket(self._flight)}
         everyone = {port.ticket() for port in self._senders.ports}
-        for g in groups:
-            self.DeclareVectorOutputPort(
-                f"{g.name}_inbox", ENTRY_SIZE * g.n_links,
-                lambda context, output, g=g: output.SetFromVector(
-                    self._entries(context)[g.links].reshape(-1)),
-                prerequisites_of_calc=state | everyone)
+        self._inboxes = {g.name: self.DeclareVectorOutputPort(
+            f"{g.name}_inbox", ENTRY_SIZE * g.n_links,
+            lambda context, output, g=g: output.SetFromVector(
+                self._entries(context)[g.links].reshape(-1)),
+            prerequisites_of_calc=state | everyone) for g in groups}
         # Watched `offset` after the arrival itself, which may be the instant of a timed
         # event (see broadcaster.OFFSET).
-        next_delivery = self.DeclareVectorOutputPort(
+        self._delivery_port = next_delivery = self.DeclareVectorOutputPort(
             "next_delivery", 1, lambda context, output: output.SetAtIndex(
                 0, self._next_delivery(context) + self._offset),
             prerequisites_of_calc=state | everyone)

@@ -18,13 +18,28 @@ class TriggerSchedule(LeafSystem):
     def __init__(self, groups: list[str], deliveries: bool = False):
         super().__init__()
         ports = [self.DeclareVectorInputPort(f"{name}_next_broadcast", 1) for name in groups]
-        self.DeclareVectorOutputPort(
+        self._foresights = dict(zip(groups, ports))
+        self._next_broadcast = self.DeclareVectorOutputPort(
             "next_broadcast", 1, lambda context, output: output.SetAtIndex(
                 0, min(port.Eval(context)[0] for port in ports)),
             prerequisites_of_calc={port.ticket() for port in ports})
-        if deliveries:
-            ports = ports + [self.DeclareVectorInputPort("next_delivery", 1)]
-        self.DeclareVectorOutputPort(
+        self._next_delivery = self.DeclareVectorInputPort("next_delivery", 1) \
+            if deliveries else None
+        events = ports + ([self._next_delivery] if deliveries else [])
+        self._next_event = self.DeclareVectorOutputPort(
             "next_event", 1, lambda context, output: output.SetAtIndex(
-                0, min(port.Eval(context)[0] for port in ports)),
-            prerequisites_of_calc={port.ticket() for port in ports})
+                0, min(port.Eval(context)[0] for port in events)),
+            prerequisites_of_calc={port.ticket() for port in events})
+
+    def get_next_broadcast_input_port(self, group: str):
+        return self._foresights[group]
+
+    def get_next_delivery_input_port(self):
+        """None without deliveries."""
+        return self._next_delivery
+
+    def get_next_broadcast_output_port(self):
+        return self._next_broadcast
+
+    def get_next_event_output_port(self):
+        return self._next_event

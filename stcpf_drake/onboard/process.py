@@ -1,18 +1,18 @@
 """One UAV's coordination as its own process, advanced in real time, its packets on LCM.
 
 `build_onboard` makes the Diagram of UAV i alone: the same sub-diagram `uav{i}` that a
-simulation holds (`builder.make_group`: eq. 2's clock, the broadcaster, eq. 4's law), its
-own next broadcast fed back through a `TriggerSchedule` of one, the `radio_in`
-(`PacketReceiver`) in place of the network, the `radio_out` (`PacketPublisher`) and the
-log. `run_onboard` advances it with `simulation.advance` in step with the wall clock
-(`Loop`): the mission's t = 0 is the wall-clock `epoch`, and t = (wall - epoch) * rate.
-The loop waits in the LCM (`handle_timeout`) until the next foreseen broadcast (the
-step hints of a simulation), at most TICK, or a datagram, which is then taken at the
-mission time it arrived. It never advances the Simulator past the mission's time now,
-except to compute a foreseen broadcast a few milliseconds before its instant (what it
-costs), whose packet the publisher holds until that instant. (Drake's
-`set_target_realtime_rate` paces a Simulator by sleeping at the start of each step,
-during which nothing could be heard.)
+simulation holds (`builder.GroupDiagram`: eq. 2's clock, the broadcaster, eq. 4's law), the
+`radio_in` (`PacketReceiver`) in place of the network, the `radio_out` (`PacketPublisher`),
+and the `schedule` (its own next broadcast fed back) and `log` wired as in a simulation
+(`builder.add_schedule`, `telemetry.add_log`). `run_onboard` advances it with
+`simulation.advance` in step with the wall clock (`Loop`): the mission's t = 0 is the
+wall-clock `epoch`, and t = (wall - epoch) * rate. The loop waits in the LCM
+(`handle_timeout`) until the next foreseen broadcast (the step hints of a simulation), at
+most TICK, or a datagram, which is then taken at the mission time it arrived. It never
+advances the Simulator past the mission's time now, except to compute a foreseen broadcast
+a few milliseconds before its instant (what it costs), whose packet the publisher holds
+until that instant. (Drake's `set_target_realtime_rate` paces a Simulator by sleeping at
+the start of each step, during which nothing could be heard.)
 
 A process started after its UAV's start time joins the mission then, as a late
 `team.start_times` entry would: its start becomes the time it joined, a moment after it
@@ -35,15 +35,15 @@ import numpy as np
 from pydrake.common.yaml import yaml_load
 import lcm as lcm_
 from pydrake.systems.framework import DiagramBuilder
-from pydrake.systems.primitives import VectorLogSink
 
-from ..builder import TELEMETRY, Built, isolation_window, make_group, make_threshold
-from ..coordination import TriggerSchedule, make_groups
+from ..builder import (Built, Coordination, GroupDiagram, add_schedule, isolation_window,
+                       team_threshold)
+from ..coordination import make_groups
 from ..provenance import provenance
 from ..results import _atomic_write, _write_summary, prepare_folder
 from ..scenario import Scenario, ScenarioError, validate
 from ..simulation import advance, make_simulator
-from ..telemetry import LogLayout, TelemetryBus
+from ..telemetry import add_log
 from .radio import (LOG_COLUMNS, VERDICTS, MissionClock, PacketPublisher, PacketReceiver, Tape,
                     drain, handle)
 from .wire import Wire
@@ -118,36 +118,23 @@ def build_onboard(scenario: Scenario, uav: int, *, wire: Wire, lcm, link: Link,
     (a new one on `link`'s channel, or `tape`)."""
     group = make_groups(scenario.graph(), scenario.team.start_times, "per_uav")[uav - 1]
     builder = DiagramBuilder()
-    member = builder.AddSystem(make_group(scenario, group))
+    member = builder.AddSystem(GroupDiagram(scenario, group))
     tape = tape if tape is not None else Tape(lcm, link.channel)
     receiver = builder.AddNamedSystem("radio_in", PacketReceiver(
         group, wire=wire, tape=tape, clock=clock, tolerance=link.tolerance * clock.rate))
     publisher = builder.AddNamedSystem("radio_out", PacketPublisher(
         uav, wire=wire, lcm=lcm, channel=link.channel, clock=clock))
-    builder.Connect(receiver.GetOutputPort("inbox"), member.GetInputPort("inbox"))
-    builder.Connect(member.GetOutputPort("packets"), publisher.GetInputPort("packets"))
+    builder.Connect(receiver.GetOutputPort("inbox"), member.get_inbox_input_port())
+    builder.Connect(member.get_packets_output_port(), publisher.GetInputPort("packets"))
     builder.Connect(receiver.GetOutputPort("welcomes"), publisher.GetInputPort("welcomes"))
-    if member.HasInputPort("team_next_broadcast"):
-        schedule = builder.AddNamedSystem("schedule", TriggerSchedule([group.name]))
-        builder.Connect(member.GetOutputPort("next_broadcast"),
-                        schedule.GetInputPort(f"{group.name}_next_broadcast"))
-        builder.Connect(schedule.GetOutputPort("next_broadcast"),
-                        member.GetInputPort("team_next_broadcast"))
-    layout = LogLayout()
-    fields = [name for name in TELEMETRY if member.HasOutputPort(name)]
-    for name in fields:
-        layout.add(group.name, name, 1, TELEMETRY[name])
-    telemetry = builder.AddNamedSystem("telemetry", TelemetryBus(layout.signals))
-    for k, name in enumerate(fields):
-        builder.Connect(member.GetOutputPort(name), telemetry.get_input_port(k))
-    log = builder.AddNamedSystem("log", VectorLogSink(layout.size, scenario.output.log_period))
-    builder.Connect(telemetry.get_output_port(), log.get_input_port())
+    schedule = add_schedule(builder, [member])
+    layout = add_log(builder, [(group.name, 1, member.telemetry_output_ports())],
+                     scenario.output.log_period)
     diagram = builder.Build()
     diagram.set_name(f"stcpf_onboard_uav{uav}")
-    c = scenario.coordination
-    threshold = None if c.protocol != "self_triggered" or c.trigger.law == "dynamic" else \
-        make_threshold(scenario, group.degrees, group.uavs)
-    return Built(diagram, scenario, "per_uav", [group], layout, threshold), tape
+    coordination = Coordination(scenario, "per_uav", [group], [member], None, schedule, builder,
+                                threshold=team_threshold(scenario))
+    return Built(diagram, coordination, layout), tape
 
 
 class Journal:
@@ -248,7 +235,7 @@ class Loop:
         trigger = scenario.coordination.trigger
         self.tick = trigger.tick if scenario.coordination.protocol == "self_triggered" and \
             trigger.check == "control_tick" else None
-        self.port = built.hint_port()
+        self.port = built.coordination.hint_port()
         self.hints = self.port.get_system().GetMyContextFromRoot(self.context) \
             if self.port is not None else None
         self.costs = collections.deque(maxlen=8)
@@ -349,7 +336,7 @@ def run_onboard(scenario: Scenario, uav: int, out_dir, *, epoch: float | Callabl
     written = {"events": 0, "packets": 0}
 
     def journal():
-        sent = built.broadcasts(loop.context)[0]
+        sent = built.coordination.broadcasts(loop.context)[0]
         events.write([f"{uav},{float(t)!r},{float(g)!r}" for t, g in sent[written["events"]:]])
         written["events"] = len(sent)
         rows = receiver.log(receiver_context).array(written["packets"])
@@ -387,12 +374,13 @@ def run_onboard(scenario: Scenario, uav: int, out_dir, *, epoch: float | Callabl
     events.close()
     packets.close()
     context = loop.context
-    sent = built.broadcasts(context)[0]
+    coordination = built.coordination
+    sent = coordination.broadcasts(context)[0]
     summary = {
         "status": verdict, "reason": message or None, "uav": uav,
         "broadcasts": [int(len(sent))],
-        "final_gamma": [float(g) for g in built.final_gamma(context)],
-        "dwell_imposed_at": built.dwell_imposed(context),
+        "final_gamma": [float(g) for g in coordination.final_gamma(context)],
+        "dwell_imposed_at": coordination.dwell_imposed(context),
         "joined_at": t_join, "late": t_join > scenario.team.start_times[uav - 1],
         "start_time": flown.team.start_times[uav - 1],
         "sim_time_s": float(context.get_time()), "wall_time_s": wall,
