@@ -365,9 +365,10 @@ class Coordination:
                     f"coordination.{name}: in the team layout the per-UAV ports are made "
                     "the first time they are asked for, which must be before "
                     "builder.Build(); ask for them while wiring the vehicles")
+            split_name = f"{self.prefix}{name}_split"
+            refuse_taken_names(self.builder, [split_name], self.prefix)
             n = self.scenario.n
-            split = self.builder.AddNamedSystem(f"{self.prefix}{name}_split",
-                                                Demultiplexer(n, 1))
+            split = self.builder.AddNamedSystem(split_name, Demultiplexer(n, 1))
             self.builder.Connect(port(self.members[0]), split.get_input_port())
             self._ports[name] = [split.get_output_port(i) for i in range(n)]
         return self._ports[name]
@@ -392,6 +393,20 @@ class Coordination:
     def dwell_imposed(self, context) -> list[float | None]:
         """Per UAV, when a chattering dwell was imposed (None: never)."""
         return [at for member in self.members for at in member.dwell_imposed(context)]
+
+
+def refuse_taken_names(builder: DiagramBuilder, names: list[str], prefix: str):
+    """Raises ValueError, naming the systems and the `prefix=` to give, if `builder` has
+    systems of `names` already (a second coordination without a prefix of its own): two
+    systems of one name abort the process at Drake's Build, not as a Python exception."""
+    taken = [name for name in names if builder.HasSubsystemNamed(name)]
+    if taken:
+        other = f"coordination_{prefix}"
+        raise ValueError(
+            f"add_coordination: the DiagramBuilder has systems named "
+            f"{', '.join(map(repr, taken))} already, names the coordination would give its "
+            f"own; pass a prefix of its own, e.g. add_coordination(builder, scenario, "
+            f"prefix={other!r}), which names its systems {other}network, ...")
 
 
 def add_schedule(builder: DiagramBuilder, members: list[GroupDiagram], network=None,
@@ -434,13 +449,17 @@ def add_coordination(builder: DiagramBuilder, scenario: Scenario, *, prefix: str
     accuracy) and `simulation.advance(simulator, coordination, t)` steps it as `simulate`.
 
     prefix: put before every system name it adds (`uav1`, `network`, ...), where the
-    Diagram has systems of those names already. physics: the transport's physics, whose
-    per-UAV flight systems go into each UAV's sub-diagram (`build` uses it)."""
+    Diagram has systems of those names already (a second coordination among them): a name
+    taken is refused, ValueError. physics: the transport's physics, whose per-UAV flight
+    systems go into each UAV's sub-diagram (`build` uses it)."""
     validate(scenario)
     layout = layout_of(scenario)
     groups = make_groups(scenario.graph(), scenario.team.start_times, layout)
     members = [GroupDiagram(scenario, g, physics if layout == "per_uav" else None)
                for g in groups]
+    foresees = members[0].get_team_next_broadcast_input_port() is not None
+    names = ["network"] + [g.name for g in groups] + (["schedule"] if foresees else [])
+    refuse_taken_names(builder, [prefix + name for name in names], prefix)
     network = builder.AddNamedSystem(prefix + "network", make_network(scenario, groups))
     for g, member in zip(groups, members):
         member.set_name(prefix + g.name)

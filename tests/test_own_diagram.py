@@ -155,3 +155,23 @@ def test_a_prefix_keeps_the_names_of_the_users_systems_free():
     assert diagram.HasSubsystemNamed("coordination_uav1")
     assert diagram.HasSubsystemNamed("coordination_network")
     assert coordination.members[0].get_name() == "coordination_uav1"
+
+
+@pytest.mark.parametrize("layout", ["per_uav", "team"])
+def test_a_second_coordination_needs_a_prefix_of_its_own(layout):
+    """A clash of names is refused before anything is added, naming the systems and
+    prefix=; Drake's Build would abort the process on it."""
+    from pydrake.systems.framework import DiagramBuilder
+    scenario = load_scenario("paper_simulation", overrides={"team.layout": layout})
+    builder = DiagramBuilder()
+    add_coordination(builder, scenario)
+    count = len(builder.GetSystems())
+    with pytest.raises(ValueError, match=r"'network', '(uav1|team)'.*prefix="):
+        add_coordination(builder, scenario)
+    assert len(builder.GetSystems()) == count
+    second = add_coordination(builder, scenario, prefix="second_")
+    with pytest.raises(ValueError, match="'second_network'.*prefix='coordination_second_'"):
+        add_coordination(builder, scenario, prefix="second_")
+    assert len(second.gamma) == 3
+    diagram = builder.Build()
+    assert diagram.HasSubsystemNamed("network") and diagram.HasSubsystemNamed("second_network")
