@@ -1,12 +1,19 @@
 """The figures: the library leaves matplotlib's backend to its user, the command line draws
-into files."""
+into files, and gamma_i is drawn on its closed form where the log is sparse."""
 import os
 import subprocess
 import sys
 
 import matplotlib
+import matplotlib.pyplot
+import numpy as np
+import pytest
 
+from stcpf_drake.analysis import plots
+from stcpf_drake.analysis.metrics import gamma_between_samples
 from stcpf_drake.cli import main
+from stcpf_drake.scenario import load_scenario
+from stcpf_drake.simulation import simulate
 
 
 def test_importing_the_figures_keeps_the_users_backend():
@@ -23,3 +30,37 @@ def test_the_command_line_draws_its_figures_without_a_display(tmp_path):
     assert main(["run", "paper_simulation", "--out", str(out)]) == 0
     assert matplotlib.get_backend().lower() == "agg"
     assert (out / "fig4_gamma.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+@pytest.mark.parametrize("name", ["paper_simulation", "seyboth", "experiment_timing"])
+def test_gamma_between_the_log_samples_is_the_flow_a_dense_log_records(name):
+    """Between two samples of a log of every step gamma_i follows its closed form: a
+    second run logged every 0.01 s (the same events: timed publishes move no event)
+    samples it where the first has none, to round-off, off the instants a UAV starts
+    (where the two logs may hold either side of t_start); interpolating the samples
+    linearly misses by centimetres of mission time."""
+    sparse = simulate(load_scenario(name, overrides={"output.compare_continuous": "false"}))
+    dense = simulate(load_scenario(name, overrides={"output.log_period": "0.01"}))
+    for a, b in zip(sparse.broadcasts, dense.broadcasts):
+        np.testing.assert_array_equal(a, b)
+    t = dense.series["t"]
+    off_start = np.all(np.abs(t[:, None] - np.array(sparse.scenario.team.start_times)) > 1e-6,
+                       axis=1)
+    between = gamma_between_samples(sparse, t)
+    err = np.abs(between - dense.series["gamma"])
+    assert err[:, off_start].max() < 1e-11 and err.max() < 1e-8
+    linear = np.array([np.interp(t, sparse.series["t"], g) for g in sparse.series["gamma"]])
+    assert np.abs(linear - dense.series["gamma"]).max() > 1e-3
+    assert gamma_between_samples(dense, t) is None     # a periodic log: events between
+
+
+def test_fig4_draws_the_consensus_phase_where_the_simulator_took_one_step():
+    """paper_simulation's log has no sample from 19.10 to 21.16 s: the right panel still
+    has a line there, on the closed form."""
+    run = simulate(load_scenario("paper_simulation"))
+    t = run.series["t"]
+    assert not np.any((t > 19.2) & (t < 21.1))
+    fig = plots.figure_gamma(run, zoom=(20.0, 30.0))
+    drawn = fig.axes[1].lines[0].get_xdata()
+    assert np.sum((drawn > 20.0) & (drawn < 21.1)) > 100
+    matplotlib.pyplot.close(fig)

@@ -5,7 +5,7 @@ import math
 
 import numpy as np
 
-from ..coordination.config import RestartingClock, SelfTriggered
+from ..coordination.config import Continuous, RestartingClock, SelfTriggered
 from ..coordination.triggers import zeno_bound
 from ..simulation import Run
 
@@ -26,6 +26,32 @@ def lyapunov_bound(t: np.ndarray, *, v0: float, k: float, alpha: float, beta: fl
         return (v0 + forcing * s) * np.exp(-kappa * s)
     return (v0 - forcing / (kappa - beta)) * np.exp(-kappa * s) \
         + forcing / (kappa - beta) * np.exp(-beta * s)
+
+
+def gamma_between_samples(run: Run, t: np.ndarray) -> np.ndarray | None:
+    """gamma_i at the times t (within the log's span), (N, len(t)), exact between the log's
+    samples; None where the log cannot give that.
+
+    A log of every Simulator step (output.log_period 0) has a sample at every event, the
+    last one at an instant after the event, and no event between two samples: there
+    mu_i is affine (eq. 4, its packets fixed), so gamma_i is the quadratic (eq. 2) through
+    gamma_i at both samples with the slope 1 + mu_i (0 before t_start) of the first. The
+    continuous protocol (its gamma_i integrated) and a periodic log (events between the
+    samples) give None."""
+    series = run.series
+    if run.scenario.output.log_period > 0 or isinstance(run.scenario.coordination, Continuous):
+        return None
+    ts, gamma, mu, started = series["t"], series["gamma"], series["mu"], series["started"]
+    t = np.asarray(t, dtype=float)
+    j = np.clip(np.searchsorted(ts, t, side="right") - 1, 0, max(len(ts) - 2, 0))
+    if len(ts) < 2:
+        return np.repeat(gamma[:, -1:], len(t), axis=1)
+    h, s = ts[j + 1] - ts[j], t - ts[j]
+    slope = np.where(started[:, j] > 0.5, 1.0 + mu[:, j], 0.0)
+    g0, g1 = gamma[:, j], gamma[:, j + 1]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        curvature = np.where(h > 0, (g1 - g0 - slope * h) / h ** 2, 0.0)
+    return g0 + slope * s + curvature * s ** 2
 
 
 def all_started_index(run: Run) -> int:

@@ -2,9 +2,11 @@
 from __future__ import annotations
 
 import matplotlib.pyplot as plt
+import numpy as np
 
 from ..coordination.config import ControlTick, Ideal, OwnLaw, SelfTriggered
 from ..simulation import Run
+from .metrics import gamma_between_samples
 
 _LABELS = {"self_triggered": "self-triggered", "periodic": "periodic", "continuous": "continuous"}
 
@@ -21,6 +23,26 @@ def _protocol(run: Run) -> str:
     return name
 
 
+def _gamma_drawn(run: Run, zoom: tuple[float, float], points: int = 1500):
+    """The times and gamma_i a figure draws: the log's samples and, where gamma_i is exact
+    between them (`metrics.gamma_between_samples`), a grid of the figure's resolution over
+    the run and over the zoom, so that no panel is blank where the Simulator took a long
+    step."""
+    t = run.series["t"]
+    if not len(t):
+        return t, run.series["gamma"]
+    lo, hi = t[0], t[-1]
+    grid = np.concatenate([np.linspace(lo, hi, points),
+                           np.linspace(max(zoom[0], lo), min(zoom[1], hi), points)])
+    grid = np.unique(grid[(grid >= lo) & (grid <= hi)])
+    gamma = gamma_between_samples(run, grid)
+    if gamma is None:
+        return t, run.series["gamma"]
+    order = np.argsort(np.concatenate([t, grid]), kind="stable")
+    return (np.concatenate([t, grid])[order],
+            np.concatenate([run.series["gamma"], gamma], axis=1)[:, order])
+
+
 def figure_gamma(run: Run, reference: Run | None = None, zoom: tuple[float, float] | None = None):
     """Fig. 4: gamma_i(t) under the run's protocol beside the continuous one (dashed), and,
     over the consensus phase (default: the last third of the run), each gamma_i minus the
@@ -31,7 +53,7 @@ def figure_gamma(run: Run, reference: Run | None = None, zoom: tuple[float, floa
     for r, style in ((run, "-"), (reference, "--")):
         if r is None:
             continue
-        t, gamma = r.series["t"], r.series["gamma"]
+        t, gamma = _gamma_drawn(r, zoom)
         keep = (t >= zoom[0]) & (t <= zoom[1])
         for i in range(r.n):
             network = " (ideal network)" if r is reference and \
