@@ -126,12 +126,17 @@ def test_continuous_protocol_matches_matrix_exponential():
     np.testing.assert_allclose(run.final_gamma, z[:n], atol=2e-6)
 
 
-def test_periodic_broadcasts_on_the_period():
-    run = simulate(load_scenario("periodic"))
+@pytest.mark.parametrize("period", [0.1, 0.005])
+def test_periodic_broadcasts_on_the_period(period):
+    """Every `period` s from t_start on, at any rate: 200 Hz is no chattering, the period
+    and not a law deciding each broadcast (the guard tripped at 100 Hz and failed the run)."""
+    run = simulate(load_scenario("periodic", overrides={
+        "coordination.period": str(period), "output.compare_continuous": "false"}))
+    assert run.status == "completed", run.message
     for start, events in zip(run.scenario.team.start_times, run.broadcasts):
-        expected = start + 0.1 * np.arange(len(events))
+        expected = start + period * np.arange(len(events))
         np.testing.assert_allclose(events[:, 0], expected, atol=1e-9)
-        assert len(events) == pytest.approx((30.0 - start) / 0.1, abs=1)
+        assert len(events) == round((30.0 - start) / period)
 
 
 def test_as_printed_law_stops_on_chattering_with_a_clear_message():

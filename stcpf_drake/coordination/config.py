@@ -10,6 +10,7 @@ are the registries: a new built-in law is one config class here (listed in `LAWS
 one law class in `triggers.py`.
 """
 import dataclasses
+import math
 import typing
 
 import numpy as np
@@ -393,8 +394,9 @@ class Periodic:
 
     def broadcaster(self, group, *, isolation: float, horizon: float, scan: float,
                     silent_from: dict):
+        # No chattering guard: the period, not a law, decides each broadcast, at any rate.
         return TriggeredBroadcaster(group, PeriodicTrigger(self.period), isolation=isolation,
-                                    horizon=horizon, silent_from=silent_from)
+                                    horizon=horizon, silent_from=silent_from, max_rate=math.inf)
 
     def zeno(self, rho2: float) -> dict:
         return {"condition": "periodic: broadcasts are not triggered by the error",
