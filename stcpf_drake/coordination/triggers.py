@@ -20,6 +20,7 @@ import math
 import os
 import sys
 import typing
+import warnings
 
 import numpy as np
 
@@ -336,7 +337,10 @@ class GroupThreshold:
         ids = np.arange(len(self.degrees))[rows]
         shape = np.broadcast(np.asarray(t), np.asarray(t_k), ids).shape
         try:
-            with np.errstate(all="ignore"):
+            # numpy deprecates, then refuses, a float of a one-element array (math.exp of
+            # it): taken as refused on every numpy, so a law of floats goes element-wise.
+            with np.errstate(all="ignore"), warnings.catch_warnings():
+                warnings.simplefilter("error", DeprecationWarning)
                 value = self.law.threshold(t, t_k, RowView(np.asarray(self.uavs)[ids],
                                                            self.degrees[ids]))
             return np.broadcast_to(np.asarray(value, dtype=float), shape).copy()
