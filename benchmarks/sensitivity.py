@@ -16,8 +16,8 @@ there holds them to the committed results.
     python benchmarks/sensitivity.py [--scenarios paper_experiment transport_six ...]
         [--delta 1e-12]
 
-It rewrites results/sensitivity.json (about 11 minutes on a shared 2-core machine, most of
-it the two transport scenarios).
+It rewrites results/sensitivity.json (about 3 minutes on a 2-core machine, most of it the
+two transport scenarios).
 """
 from __future__ import annotations
 

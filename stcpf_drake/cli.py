@@ -88,7 +88,8 @@ def _print_summary(s: dict):
         tr = s["transport"]
         lift = tr["lift_off_time_s"]
         print(f"payload lift-off: {'never' if lift is None else f't = {lift:.1f} s'}; "
-              f"cable tension {tr['cable_tension_min_N']:.2f} to {tr['cable_tension_max_N']:.1f} N; "
+              f"cable tension {tr['cable_tension_min_N']:.2f} to "
+              f"{tr['cable_tension_max_N']:.1f} N (at t = {tr['cable_tension_max_at_s']:.2f} s); "
               f"{tr['cable_events']} slack/taut switches")
         if tr.get("cable_breaks"):
             print("cable breaks: " + ", ".join(f"cable {b['cable']} at t = {b['time_s']:.3f} s"

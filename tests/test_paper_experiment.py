@@ -47,7 +47,7 @@ SECTION_V = {
         "formation_error_m.rms[1]": (0.0424, 0.0435),
         "formation_error_m.rms[2]": (0.0565, 0.0576),
         "formation_error_m.rms[3]": (0.0428, 0.0439),
-        "cable_tension_max_N": (25.35, 25.46),
+        "cable_tension_max_N": (33.97, 34.08),
         "cable_tension_mean_steady_N": (6.3533, 6.3544),
     },
     "transport_six": {
@@ -68,7 +68,7 @@ SECTION_V = {
         "broadcasts, total": (422, 464),
         "path_following_error_m.max, largest": (0.66, 0.671),
         "formation_error_m.max, largest": (0.222, 0.233),
-        "cable_tension_max_N": (51.75, 51.86),
+        "cable_tension_max_N": (53.89, 54.00),
         "cable_tension_mean_steady_N": (6.8856, 6.8867),
     },
 }

@@ -427,3 +427,24 @@ def test_the_velocity_tracker_on_floats_matches_the_numpy_law():
         out = values.get_vector(0).value().ravel()
         np.testing.assert_allclose(out[:4], rotors, rtol=1e-12, atol=1e-9)
         np.testing.assert_allclose(out[4:], expected, rtol=1e-12, atol=1e-12)
+
+
+@pytest.mark.parametrize("model", ["!Massless", "!Beads {segments: 4}"])
+def test_the_tension_a_run_reports_is_every_plant_steps_not_the_logs(model):
+    """The cables keep the extremes of the tensions the plant steps with: through
+    paper_experiment's snap at lift-off, a log of every plant step (0.01 s) has the same
+    largest and smallest tension to the last bit, and the scenario's 0.05 s log (which
+    misses the peak) does not change them."""
+    runs = {period: simulate(load_scenario("paper_experiment", overrides={
+        "duration": "55.5", "output.log_period": str(period), "transport.cable.model": model,
+        "output.compare_continuous": "false"})) for period in (0.01, 0.05)}
+    every, other = runs[0.01].physics, runs[0.05].physics
+    logged = np.concatenate([every["tension"], every["tension_payload"]])
+    np.testing.assert_array_equal(every["tension_max"], logged.max(axis=1))
+    np.testing.assert_array_equal(every["tension_min"], logged.min(axis=1))
+    np.testing.assert_array_equal(every["tension_max_at"],
+                                  every["t"][logged.argmax(axis=1)])
+    for key in ("tension_max", "tension_max_at", "tension_min"):
+        np.testing.assert_array_equal(other[key], every[key])
+    sparse = np.concatenate([other["tension"], other["tension_payload"]]).max(axis=1)
+    assert np.all(sparse <= every["tension_max"]) and sparse.max() < every["tension_max"].max()

@@ -116,15 +116,17 @@ def transport_summary(run: Run) -> dict:
     p = run.physics
     lift = lift_off_time(run)
     keep = p["t"] >= (lift if lift is not None else np.inf)
-    tension = p["tension"]
+    n = run.n
+    top, low = p["tension_max"], p["tension_min"]      # over every plant step, not the log
     out = {
         "lift_off_time_s": lift,
         "finish_time_s": finish_times(run),
         "payload_final_position": [float(v) for v in p["payload_position"][:, -1]],
-        "cable_tension_min_N": float(tension.min()),
-        "cable_tension_max_N": float(tension.max()),
-        "cable_tension_at_payload_min_N": float(p["tension_payload"].min()),
-        "cable_tension_at_payload_max_N": float(p["tension_payload"].max()),
+        "cable_tension_min_N": float(low[:n].min()),
+        "cable_tension_max_N": float(top[:n].max()),
+        "cable_tension_max_at_s": float(p["tension_max_at"][np.argmax(top[:n])]),
+        "cable_tension_at_payload_min_N": float(low[n:].min()),
+        "cable_tension_at_payload_max_N": float(top[n:].max()),
         "cable_events": int(len(p["cable_events"])),
         "cable_breaks": [{"cable": i + 1, "time_s": float(t)}
                          for i, t in enumerate(p["cable_broken_at"]) if not np.isnan(t)],

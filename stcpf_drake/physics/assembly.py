@@ -97,7 +97,9 @@ def collect_physics(scenario, diagram: Diagram, context) -> dict[str, np.ndarray
     (N, nodes, 3, T): every cable's nodes from the UAV's attachment to the payload's (its
     beads between); "cable_events": (k, 3) rows of (t, cable, taut) for every switch of a
     cable between slack and taut (taut: every piece taut); "segment_switches": the switches
-    of single pieces; "cable_broken_at" (N): when each cable broke (NaN: never)."""
+    of single pieces; "cable_broken_at" (N): when each cable broke (NaN: never);
+    "tension_max", "tension_max_at" and "tension_min" (2N, at the UAVs then at the payload):
+    the extremes over every plant step, which no log period moves."""
     plant = diagram.GetSubsystemByName("plant")
     log = diagram.GetSubsystemByName("plant_log").FindLog(context)
     t, x = log.sample_times(), log.data()
@@ -130,6 +132,8 @@ def collect_physics(scenario, diagram: Diagram, context) -> dict[str, np.ndarray
     out["cable_events"] = np.array(events, dtype=float).reshape(-1, 3)
     out["segment_switches"] = np.abs(np.diff(pieces, axis=-1)).sum(axis=(1, 2))
     cables = diagram.GetSubsystemByName("cables")
-    out["cable_broken_at"] = np.array(cables.GetOutputPort("broken").Eval(
-        cables.GetMyContextFromRoot(context)))
+    own = cables.GetMyContextFromRoot(context)
+    out["cable_broken_at"] = np.array(cables.GetOutputPort("broken").Eval(own))
+    extremes = np.array(cables.GetOutputPort("tension_extremes").Eval(own)).reshape(3, -1)
+    out["tension_max"], out["tension_max_at"], out["tension_min"] = extremes
     return out

@@ -116,8 +116,10 @@ class CableSystem(LeafSystem):
     `tensions` (2N: at the UAVs, then at the payload), `stretch` (N: rope length in use
     minus L), `taut` (the mode of every segment), `transitions` ([taut->slack count,
     slack->taut count, time of the last switch], over segments), `broken` (when each cable
-    broke, NaN while whole) and `chain` (the world positions of every cable's nodes, from
-    the UAV's attachment to the payload's, 3 per node)."""
+    broke, NaN while whole), `tension_extremes` (the largest tension of every plant step so
+    far, 2N as `tensions`, then when each was reached, then the smallest: what a run reports
+    of its tensions, whatever its log keeps) and `chain` (the world positions of every
+    cable's nodes, from the UAV's attachment to the payload's, 3 per node)."""
 
     def __init__(self, cables: list[Cable], rope: Rope, faults: Faults, *, nq: int, nv: int,
                  segments: int, breaks: dict[int, float] | None, stop_on_break: bool):
@@ -136,8 +138,12 @@ class CableSystem(LeafSystem):
         # Injected faults: broken[i] = the time cable i broke (NaN while whole).
         self._broken = self.DeclareDiscreteState(np.full(self._n, np.nan))
         self._transitions = self.DeclareDiscreteState(np.array([0.0, 0.0, np.nan]))
+        ends = 2 * self._n
+        self._extremes = self.DeclareDiscreteState(np.concatenate(
+            [np.zeros(ends), np.full(ends, np.nan), np.full(ends, np.inf)]))
         for name, index in (("taut", self._taut), ("broken", self._broken),
-                            ("transitions", self._transitions)):
+                            ("transitions", self._transitions),
+                            ("tension_extremes", self._extremes)):
             self.DeclareStateOutputPort(name, index)
         for i, at in (breaks or {}).items():
             self.DeclarePeriodicUnrestrictedUpdateEvent(
@@ -180,6 +186,23 @@ class CableSystem(LeafSystem):
             counts.SetAtIndex(0, counts.GetAtIndex(0) + down)
             counts.SetAtIndex(1, counts.GetAtIndex(1) + up)
             counts.SetAtIndex(2, context.get_time())
+
+    def _record_extremes(self, context, values, tensions: list[float]) -> bool:
+        """Raises the largest and lowers the smallest tensions in the DiscreteValues `values`
+        with this step's `tensions` (2N), where they pass them; whether any did."""
+        ends = len(tensions)
+        old = context.get_discrete_state(self._extremes).value().tolist()
+        higher = [k for k, (t, top) in enumerate(zip(tensions, old)) if t > top]
+        lower = [k for k, (t, low) in enumerate(zip(tensions, old[2 * ends:])) if t < low]
+        if not (higher or lower):
+            return False
+        new = values.get_mutable_vector(self._extremes)
+        for k in higher:
+            new.SetAtIndex(k, tensions[k])
+            new.SetAtIndex(ends + k, context.get_time())
+        for k in lower:
+            new.SetAtIndex(2 * ends + k, tensions[k])
+        return True
 
     def _check(self, context, x: list, strains: list[float]):
         """A ReachedTermination naming what, who and when, or DidNothing (it writes no
@@ -294,13 +317,27 @@ class TensionOnlyCables(CableSystem):
         return EventStatus.Succeeded()
 
     def _check_step(self, context, state):
+        """The faults and the tensions' extremes of a step of a continuous plant."""
+        values = state.get_mutable_discrete_state()
+        recorded = self._record_extremes(context, values, 2 * self._cache.Eval(context)[3])
+        status = self._check_faults(context)
+        if status.severity() == NOTHING and recorded:
+            return EventStatus.Succeeded()
+        return status
+
+    def _check_faults(self, context):
         x, rows, L = self._cache.Eval(context)[:3]
         return self._check(context, x, [row[0] / length - 1.0 for row, length in zip(rows, L)])
 
     def _update(self, context, values):
+        """A plant step's modes, the extremes of the tensions the plant steps with (those
+        of this Context, as `generalized_forces`) and the faults."""
         switched = self._update_modes(context, values)
-        status = self._check_step(context, values)
-        return switched if status.severity() == NOTHING else status
+        recorded = self._record_extremes(context, values, 2 * self._cache.Eval(context)[3])
+        status = self._check_faults(context)
+        if status.severity() != NOTHING:
+            return status
+        return EventStatus.Succeeded() if recorded else switched
 
 
 class WitnessedTensionOnlyCables(TensionOnlyCables):
@@ -513,6 +550,9 @@ class BeadCables(CableSystem):
         values.get_mutable_vector(self._beads).SetFromVector(
             np.concatenate([x1.ravel(), v1.ravel()]))
         self._record_modes(context, values, (d > rest[:, None]).astype(float).ravel().tolist())
+        top, bottom = self._advanced.Eval(context)[7:9]
+        self._record_extremes(context, values, np.concatenate(
+            [np.linalg.norm(top, axis=1), np.linalg.norm(bottom, axis=1)]).tolist())
         status = self._check(context, x, (d / rest[:, None] - 1.0).max(axis=1).tolist())
         return EventStatus.Succeeded() if status.severity() == NOTHING else status  # beads stepped
 
