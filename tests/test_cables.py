@@ -8,6 +8,8 @@ from scipy.optimize import fsolve
 
 from stcpf_drake import load_scenario, simulate
 from stcpf_drake.physics import GRAVITY, BeadChains, Rope
+from stcpf_drake.physics.cables import largest_stable_step
+from stcpf_drake.physics.plant import rope
 from stcpf_drake.scenario import ScenarioError
 
 EA = 2.0e9 * math.pi * 0.004 ** 2 / 4.0          # the default 4 mm rope, N
@@ -255,3 +257,22 @@ transport: {meshcat: true, cable: {model: !Beads {segments: 3}}}
     outcome = run_scenario(scenario, tmp_path)
     assert outcome.summary["status"] == "completed"
     assert (tmp_path / "replay.html").stat().st_size > 100_000
+
+
+def test_an_undamped_cable_is_stable_up_to_the_symplectic_step_limit():
+    """Undamped, a massless cable and its share of the payload, stepped as the plant steps
+    them (semi-implicit Euler, the pull from the step's start), oscillate without growth up
+    to h = 2 / omega, omega = sqrt(EA / (L m)): the exact limit of that scheme. The radius
+    is 1 there to round-off, which is stable: the default 10 ms step runs undamped, and the
+    refusal past the limit names it."""
+    scenario = load_scenario("paper_experiment",
+                             overrides={"transport.cable.damping_ratio": "0"})
+    transport = scenario.transport
+    share, length = transport.payload.mass / scenario.n, 14.0
+    omega = math.sqrt(rope(transport).axial_stiffness / (length * share))
+    limit = largest_stable_step(rope(transport), length, 0, share)
+    assert limit == pytest.approx(2.0 / omega, rel=1e-9)
+    with pytest.raises(ScenarioError, match=f"at most {limit:.4g} s"):
+        load_scenario("paper_experiment", overrides={
+            "transport.cable.damping_ratio": "0",
+            "transport.plant.time_step": f"{1.01 * limit:.5f}"})

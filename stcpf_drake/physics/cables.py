@@ -593,10 +593,20 @@ def coupling_radius(rope: Rope, length: float, beads: int, mass: float, h: float
     return float(np.max(np.abs(np.linalg.eigvals(T))))
 
 
+# An undamped cable's step has its eigenvalues on the unit circle, as the exact oscillation
+# has: stable, though round-off puts the computed radius a few 1e-16 either side of 1.
+RADIUS_ROUND_OFF = 1e-9
+
+
+def coupling_stable(rope: Rope, length: float, beads: int, mass: float, h: float) -> bool:
+    """Whether coupling_radius is at most 1, within the round-off of its eigenvalues."""
+    return coupling_radius(rope, length, beads, mass, h) <= 1.0 + RADIUS_ROUND_OFF
+
+
 def largest_stable_step(rope: Rope, length: float, beads: int, mass: float) -> float:
-    """The largest plant step at which coupling_radius stays at or below 1 (bisection)."""
+    """The largest plant step at which the coupling stays stable (bisection)."""
     lo, hi = 0.0, 1.0
     for _ in range(40):
         mid = 0.5 * (lo + hi)
-        lo, hi = (mid, hi) if coupling_radius(rope, length, beads, mass, mid) <= 1.0 else (lo, mid)
+        lo, hi = (mid, hi) if coupling_stable(rope, length, beads, mass, mid) else (lo, mid)
     return lo

@@ -11,7 +11,7 @@ import numpy as np
 from pydrake.multibody.plant import MultibodyPlantConfig
 
 from ..checks import at_fixed_step, check, non_negative, one_of, positive
-from .cables import coupling_radius, largest_stable_step
+from .cables import coupling_stable, largest_stable_step
 from .plant import (CORNER_RADIUS, initial_positions, mission_path, payload_attachments,
                     resting_height, rope)
 from .quadrotor import GRAVITY, QuadrotorModel
@@ -442,7 +442,7 @@ def _validate_stability(t: TransportConfig, n: int, duration: float):
         shortest = min(L for _, L in cable.length_points(duration))
         beads = cable.model.segments if isinstance(cable.model, Beads) else 0
         share = t.payload.mass / n
-        if coupling_radius(rope(t), shortest, beads, share, h) > 1.0:
+        if not coupling_stable(rope(t), shortest, beads, share, h):
             what = f"{beads} beads" if beads else "a massless cable"
             check(False, "transport.plant.time_step", h,
                   f"{what} of {shortest:g} m (the shortest the length schedule asks) with its "
