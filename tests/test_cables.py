@@ -276,3 +276,30 @@ def test_an_undamped_cable_is_stable_up_to_the_symplectic_step_limit():
         load_scenario("paper_experiment", overrides={
             "transport.cable.damping_ratio": "0",
             "transport.plant.time_step": f"{1.01 * limit:.5f}"})
+
+
+@pytest.mark.parametrize("closing", [0.1, 1.0, 5.0, 50.0])
+def test_a_bead_cable_closing_fast_never_pushes_and_keeps_its_momentum(closing):
+    """Eight beads on a 14 m cable stretched 0.05 % (12.6 N), its UAV end diving at the
+    payload's: the pull on each body points along the cable into it or is zero, however
+    fast the ends close (the linear step of a taut piece pushed 10 N at 1 m/s and 1 kN at
+    50 m/s, so those pieces are slack for the step), and the beads' momentum changes by
+    the impulse the bodies feel, opposite (gravity off)."""
+    rope = Rope(axial_stiffness=25132.7, damping=89.3, density=0.01, breaking_strain=0.15)
+    beads, length, h = 8, 14.0, 0.01
+    chain = BeadChains(1, beads, rope, gravity=0.0)
+    ends = np.array([[[0.0, 0.0, 20.0], [0.0, 0.0, 20.0 - length * 1.0005]]])   # off the ground
+    s = np.arange(1, beads + 1) / (beads + 1)
+    x = ends[:, :1] + s[None, :, None] * (ends[:, 1:] - ends[:, :1])
+    v = np.zeros_like(x)
+    moving = np.array([[[0.0, 0.0, -closing], [0.0, 0.0, 0.0]]])
+    x1, v1, top, bottom = chain.step(ends, moving, x, v, np.array([length]), h,
+                                     np.array([True]))
+    down = np.array([0.0, 0.0, -1.0])            # from the UAV toward the payload
+    assert top[0] @ down >= 0.0 and bottom[0] @ -down >= 0.0
+    np.testing.assert_allclose(np.cross(top[0], down), 0.0, atol=1e-9)
+    bead_mass = rope.density * length / (beads + 1)
+    np.testing.assert_allclose(bead_mass * (v1 - v).sum(axis=1)[0], -h * (top + bottom)[0],
+                               atol=1e-9)
+    if closing >= 1.0:
+        assert np.all(top == 0.0) and np.all(bottom == 0.0)

@@ -388,8 +388,12 @@ class BeadChains:
         """The beads' positions and velocities after a step h, the ends at `ends` ((N, 2, 3):
         UAV, payload) moving at `end_velocities` through the step, x, v (N, n, 3), L (N,);
         and the rope's pull on the body at each end, (N, 3) at the UAVs and at the payload.
-        `attached` (N,) False cuts the piece at the UAV."""
-        N, n = self.cables, self.beads
+        `attached` (N,) False cuts the piece at the UAV.
+
+        A piece taut at the step's start whose linear step would push (its force along it
+        negative: a fast closing) is slack for the step, and the step solved again: a rope
+        never pushes, and the bodies get the impulse the beads got, as ever."""
+        n = self.beads
         nodes = np.concatenate([ends[:, :1], x, ends[:, 1:]], axis=1)
         velocities = np.concatenate([end_velocities[:, :1], v, end_velocities[:, 1:]], axis=1)
         delta = nodes[:, 1:] - nodes[:, :-1]
@@ -400,10 +404,34 @@ class BeadChains:
         rest = (L / (n + 1))[:, None]
         taut = d > rest
         taut[:, 0] &= attached
+        mass = self.rope.density * L / (n + 1)
+        while True:
+            v1, dv, force = self._linear_step(taut, u, d, d_dot, closing, rest, mass, v,
+                                              end_velocities, h)
+            pushing = taut & ((force * u).sum(axis=-1) < 0.0)
+            if not pushing.any():
+                break
+            taut &= ~pushing
+        x1 = x + h * v1
+        top, bottom = force[:, 0].copy(), -force[:, -1]
+        half = 0.5 * mass * self.gravity
+        top[:, 2] -= half
+        bottom[:, 2] -= half
+        below = x1[..., 2] < 0.0
+        if below.any():
+            x1[..., 2][below] = 0.0
+            v1[..., 2][below] = np.maximum(v1[..., 2][below], 0.0)
+        return x1, v1, top, bottom
+
+    def _linear_step(self, taut, u, d, d_dot, closing, rest, mass, v, end_velocities, h):
+        """One linearly implicit step of the pieces `taut` (the others pull nothing): the
+        beads' velocities after it, their changes, and the force of every piece on the node
+        before it over the step, (N, n + 1, 3): its pull plus its Jacobians times the
+        step's relative displacement and velocity change, the impulse the beads receive."""
+        N, n = self.cables, self.beads
         k = taut * (self.rope.axial_stiffness / rest)
         c = taut * (self.rope.damping / rest)
         pull = (np.maximum(0.0, k * (d - rest) + c * d_dot))[..., None] * u
-        mass = self.rope.density * L / (n + 1)
         f = pull[:, 1:] - pull[:, :-1]                  # on bead i: pieces i + 1 and i
         f[..., 2] -= mass[:, None] * self.gravity
         # The taut pieces' Jacobians, K = alpha I + beta u u' (alpha = k (1 - l/d),
@@ -419,25 +447,15 @@ class BeadChains:
         A[:, range(3 * n), range(3 * n)] += np.repeat(mass, 3 * n).reshape(N, 3 * n)
         dv = np.linalg.solve(A, b.reshape(N, 3 * n, 1)).reshape(N, n, 3)
         v1 = v + dv
-        x1 = x + h * v1
-        # The end pieces' pull on the bodies: minus the impulse they gave the beads in this
-        # linear step (so momentum is conserved), plus half a piece's weight.
-        ends_ = [0, -1]
-        r = h * (v1[:, ends_] - end_velocities)
-        ue = u[:, ends_]
-        change = alpha[:, ends_, None] * r + (beta[:, ends_] * (ue * r).sum(axis=-1)
-                                              + c[:, ends_] * (ue * dv[:, ends_]).sum(axis=-1)
-                                              )[..., None] * ue
-        top = pull[:, 0] + change[:, 0]
-        bottom = change[:, 1] - pull[:, -1]
-        half = 0.5 * mass * self.gravity
-        top[:, 2] -= half
-        bottom[:, 2] -= half
-        below = x1[..., 2] < 0.0
-        if below.any():
-            x1[..., 2][below] = 0.0
-            v1[..., 2][below] = np.maximum(v1[..., 2][below], 0.0)
-        return x1, v1, top, bottom
+        # per piece, the relative displacement over the step and the change of its closing
+        # speed (the ends move at their given velocities through the step)
+        r = h * np.diff(np.concatenate([end_velocities[:, :1], v1, end_velocities[:, 1:]],
+                                       axis=1), axis=1)
+        zero = np.zeros_like(end_velocities[:, :1])
+        ddv = np.diff(np.concatenate([zero, dv, zero], axis=1), axis=1)
+        change = alpha[..., None] * r + (beta * (u * r).sum(axis=-1)
+                                         + c * (u * ddv).sum(axis=-1))[..., None] * u
+        return v1, dv, pull + change
 
     def relax(self, ends, x, L, h=0.05, steps=4000, tolerance=1e-10):
         """The chains at rest between fixed ends, from the guess x: implicit steps with the
