@@ -55,7 +55,7 @@ def threshold_function(law, alpha=0.5, beta=2.0, c0=0.0, c1=0.5, rate=0.5):
 
 
 def solve(start_times, edges, k, duration, thr, grid=1e-3, dwell=0.0, delay=0.0,
-          period=None, sees=False):
+          period=None, sees=False, fates=None):
     """Returns (events, gamma_final): events[i] is the list of (t, gamma) of UAV i+1.
 
     With `sees`, the threshold also depends on what UAV i sees: thr(t, t_k, l_ii, z) with
@@ -64,7 +64,10 @@ def solve(start_times, edges, k, duration, thr, grid=1e-3, dwell=0.0, delay=0.0,
 
     With `delay` > 0 a packet sent at t_k reaches each neighbour at t_k + delay; the
     sender uses its own packet at once. With `period`, every UAV broadcasts every
-    `period` s from its start instead (thr is then ignored).
+    `period` s from its start instead (thr is then ignored). With `fates`, a function
+    (sender, receiver, count) -> (lost, delay) of UAV ids from 1 and the packet's number
+    from 1, each packet has its own fate instead; a packet that arrives after a newer one
+    from the same sender is discarded.
     """
     n = len(start_times)
     lap = laplacian(n, edges)
@@ -85,13 +88,18 @@ def solve(start_times, edges, k, duration, thr, grid=1e-3, dwell=0.0, delay=0.0,
         g_k[i], t_k[i], sent[i], err[i] = gamma[i], now, True, 0.0
         events[i].append((now, gamma[i]))
         for r in neighbours[i]:
-            in_flight.append((now + delay, r, i, gamma[i], now))
+            lost, late = (False, delay) if fates is None else \
+                fates(i + 1, r + 1, len(events[i]))
+            if not lost:
+                in_flight.append((now + late, r, i, gamma[i], now))
 
     def deliver(now):
         for item in sorted(in_flight):
             if item[0] <= now + 1e-15:
                 in_flight.remove(item)
-                view[(item[1], item[2])] = (item[3], item[4])
+                held = view.get((item[1], item[2]))
+                if held is None or held[1] < item[4]:
+                    view[(item[1], item[2])] = (item[3], item[4])
 
     for i in range(n):
         if start_times[i] <= 0.0:

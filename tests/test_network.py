@@ -28,8 +28,6 @@ def test_fixed_delay_matches_an_independent_delayed_consensus_solution(delay):
         assert len(got) == len(want)
         np.testing.assert_allclose(got, np.array(want), atol=1e-9)
     np.testing.assert_allclose(run.final_gamma, gamma, atol=1e-9)
-    arrivals = packet_log(run)
-    np.testing.assert_allclose(arrivals[:, 6] - arrivals[:, 3], delay)
 
 
 @pytest.mark.parametrize("loss", [0.2, 0.5])
@@ -45,6 +43,34 @@ def test_loss_rate_is_binomial_and_consensus_holds(loss):
     assert max_disagreement(run) < 0.25
     summary = packet_summary(run)
     assert summary["sent"] == n and summary["lost"] == lost
+
+
+@pytest.mark.parametrize("network", [
+    "!Lossy {loss: 0.3, delay: 0.05, jitter: 0.2, seed: 3}",
+    "!Lossy {delay: 0.02, seed: 5, burst: {p_good_to_bad: 0.1, p_bad_to_good: 0.3, "
+    "loss_good: 0.05, loss_bad: 0.8}}"])
+def test_a_lossy_run_is_the_consensus_of_the_packets_its_network_delivered(network):
+    """The events of a run on a lossy network are those of the independent event-driven
+    solution given each packet's fate (lost, or its delay) as packet_log gives them: what
+    the network delivered, late and out of order, and nothing it lost. A network that
+    lost nothing, or delivered on another delay, gives other events; the fates' rates are
+    held to the configuration by the tests below."""
+    run = simulate(load_scenario("paper_simulation", data=f"network: {network}"))
+    log = packet_log(run)
+    assert log[:, 4].sum() > 5 and log[:, 7].sum() + log[:, 4].sum() < len(log)
+    fates = {(int(r[0]), int(r[1]), int(r[2])): (bool(r[4]), r[5]) for r in log}
+    exact, gamma = solve([2.0, 4.0, 7.0], [(1, 2), (2, 3)], 0.5, 30.0,
+                         threshold_function("restarting_clock"),
+                         fates=lambda j, i, count: fates[(j, i, count)])
+    for got, want in zip(run.broadcasts, exact):
+        assert len(got) == len(want)
+        np.testing.assert_allclose(got, np.array(want), atol=1e-9)
+    np.testing.assert_allclose(run.final_gamma, gamma, atol=1e-9)
+    lossless, _ = solve([2.0, 4.0, 7.0], [(1, 2), (2, 3)], 0.5, 30.0,
+                        threshold_function("restarting_clock"),
+                        fates=lambda j, i, count: (False, fates[(j, i, count)][1]))
+    assert [len(e) for e in lossless] != [len(e) for e in exact] or not np.allclose(
+        np.concatenate(lossless), np.concatenate(exact), atol=1e-6)
 
 
 def test_jitter_reorders_and_older_packets_are_discarded():

@@ -222,3 +222,21 @@ def test_a_law_is_found_beside_the_scenario_file_that_names_it(tmp_path, monkeyp
     seyboth = simulate(load_scenario("paper_simulation", overrides={
         **QUIET, "duration": "10", "coordination.trigger": "!Seyboth {c0: 0.05, c1: 0.0}"}))
     assert fixed.status == "completed" and max_gap(fixed.broadcasts, seyboth.broadcasts) == 0.0
+
+
+def test_the_rate_bound_finds_a_crossing_narrower_than_the_scan_step():
+    """A law whose threshold dips below zero for 0.4 ms half a second after each broadcast
+    (user_laws.NarrowDip) must fire in every dip: each UAV broadcasts every 0.5 s (less
+    the dip's lead, a few width) from its start to the end, 57 / 53 / 47 times in 30 s.
+    Its bound on the rate lets the foresight march through the dip; scanned every 1 ms
+    the same law misses most dips (51 / 9 / 47)."""
+    width = 2e-4
+    run = simulate(load_scenario("paper_simulation", data=(
+        "coordination: {trigger: !OwnLaw {law: \"user_laws:NarrowDip\", params: "
+        f"{{at: 0.5, width: {width}, floor: -0.5}}}}}}\noutput: {{compare_continuous: false}}")))
+    assert run.status == "completed", run.message
+    for start, events in zip(run.scenario.team.start_times, run.broadcasts):
+        assert events[0, 0] == pytest.approx(start, abs=1e-9)
+        assert len(events) == int((30.0 - start) / 0.5) + 1
+        gaps = np.diff(events[:, 0])
+        assert np.all((gaps > 0.5 - 2.0 * width) & (gaps < 0.5))

@@ -71,3 +71,18 @@ class NaNAfter(Raises):
 
     def threshold(self, t, t_k, view):
         return math.nan if t > self.after else 0.1
+
+
+class NarrowDip:
+    """1, but for a dip to `floor` `at` s after each broadcast, `width` s wide (a Gaussian):
+    a crossing far narrower than the scan step, which only the bound on the rate finds."""
+
+    def __init__(self, at, width, floor):
+        self.at, self.width, self.floor = at, width, floor
+
+    def threshold(self, t, t_k, view):
+        x = (np.asarray(t) - t_k - self.at) / self.width
+        return 1.0 - (1.0 - self.floor) * np.exp(-x * x)
+
+    def min_rate(self, t_k, view):
+        return -(1.0 - self.floor) * math.sqrt(2.0 / math.e) / self.width
