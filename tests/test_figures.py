@@ -64,3 +64,36 @@ def test_fig4_draws_the_consensus_phase_where_the_simulator_took_one_step():
     drawn = fig.axes[1].lines[0].get_xdata()
     assert np.sum((drawn > 20.0) & (drawn < 21.1)) > 100
     matplotlib.pyplot.close(fig)
+
+
+@pytest.fixture(scope="module")
+def ring30():
+    return simulate(load_scenario("paper_simulation", overrides={
+        "team.generate.size": "30", "team.generate.graph": "ring", "team.layout": "team",
+        "output.compare_continuous": "false"}))
+
+
+def test_a_large_teams_broadcasts_are_an_image_that_counts_every_one(ring30):
+    """Past LEGIBLE_TEAM UAVs, Fig. 5 is an image of broadcasts per UAV and time bin: every
+    broadcast in one bin of its UAV's row, the figure as high as for three UAVs."""
+    counts, edges = plots.broadcast_image(ring30, 60)
+    assert counts.shape == (30, 60) and edges[-1] == ring30.scenario.duration
+    np.testing.assert_array_equal(counts.sum(axis=1), [len(b) for b in ring30.broadcasts])
+    fig = plots.figure_broadcasts(ring30)
+    assert fig.get_size_inches()[1] < 5 and fig.axes[0].get_images()
+    matplotlib.pyplot.close(fig)
+
+
+def test_a_large_teams_fig4_shows_its_spread_and_each_uav_about_the_mean(ring30):
+    """Past LEGIBLE_TEAM UAVs, Fig. 4 gives the team's spread on a log scale and
+    gamma_i - gamma-bar as an image, UAV by time, each of its columns of mean zero."""
+    fig = plots.figure_gamma(ring30)
+    spread, image = fig.axes[1], fig.axes[2]
+    assert spread.get_yscale() == "log"
+    data = image.get_images()[0].get_array()
+    assert data.shape[0] == 30
+    np.testing.assert_allclose(data.mean(axis=0), 0.0, atol=1e-12)
+    t, gamma = ring30.series["t"], ring30.series["gamma"]
+    last = spread.lines[0].get_ydata()[-1]
+    assert last == pytest.approx(np.ptp(gamma[:, -1]), rel=1e-9)
+    matplotlib.pyplot.close(fig)
