@@ -13,7 +13,7 @@ from stcpf_drake.builder import build
 from stcpf_drake.coordination import (BroadcastRecord, ConsensusLaw, ExponentialThreshold,
                                       IdealNetwork, MissionClocks, ThresholdTrigger,
                                       TriggeredBroadcaster, TriggerSchedule, make_groups)
-from stcpf_drake.coordination.triggers import march
+from stcpf_drake.coordination.kernels import march
 from stcpf_drake.coordination.flows import mu_area_at
 from stcpf_drake.coordination.packet import AREA, ARRIVAL, ENTRY_SIZE
 from stcpf_drake.graph import CommunicationGraph

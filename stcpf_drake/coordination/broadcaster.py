@@ -19,7 +19,7 @@ from .flows import (FlowAnchors, error_at, eta_at, gamma_since, mu_area_at,
                     q_coefficients, threshold_and_rate)
 from .group import Group
 from .packet import COUNT, ENTRY_SIZE, GAMMA_K, PACKET_SIZE, T_K, estimate_area
-from .triggers import LawError, LawRow, RowView, march
+from .triggers import LawError, LawRow, RowView
 
 ACTIVE_MARGIN = 1e-3     # s: a witness is watched this close to the team's next broadcast
 # A broadcast at an instant known in advance is watched as the witness
@@ -329,7 +329,7 @@ class TriggeredBroadcaster(SampleAndHold):
     dated at the root of w_i's tangent (second-order accurate) or at the instant known.
 
     Self-triggered means UAV i can foresee its next broadcast from its own state: between
-    packets mu_i is affine in t, so e_i is quadratic, and `triggers.march` finds the first
+    packets mu_i is affine in t, so e_i is quadratic, and `kernels.march` finds the first
     crossing without stepping over one. The output `next_broadcast` is the group's
     earliest foreseen broadcast; a run loop can end a Simulator step right there. It lies
     LANDING (relative) past a crossing: the Simulator fires the event there, and since
@@ -604,7 +604,7 @@ class TriggeredBroadcaster(SampleAndHold):
     def _foresee_at_once(self, context, foresight, rows) -> np.ndarray:
         """The first step of the march of the rows of a closed-form law that have sent, can
         send, have no dwell in force and whose condition does not hold yet, all in one
-        (`kernels.foresee_plain`, as `march` row by row); returns the other rows."""
+        (`kernels.foresee_plain`, as `kernels.march` row by row); returns the other rows."""
         law = self._law
         if not (isinstance(law, ThresholdTrigger) and law.threshold.closed) \
                 or self._reads_packets:
@@ -734,7 +734,7 @@ class Watch:
 class ThresholdTrigger:
     """Eq. (5) and its kin: broadcast when |e_i| reaches `threshold`, a
     `triggers.GroupThreshold` (a law of triggers.ThresholdLaw bound to the group's rows).
-    A law with a closed form is marched on it exactly (`triggers.march`); one known by its
+    A law with a closed form is marched on it exactly (`kernels.march`); one known by its
     values (a `triggers.LawRow`) by `march_bounded` or `scan`, and its crossings dated by
     bisection. `view`: what a law that reads the packets sees of the row (else None)."""
 
@@ -770,7 +770,7 @@ class ThresholdTrigger:
         if isinstance(state[0], LawRow):
             s, crossed = state[0].march(float(begin), *state[1:], horizon, 1)
         else:
-            s, crossed = march(state[0], float(begin), *state[1:], horizon, 1)
+            s, crossed = kernels.march(state[0], float(begin), *state[1:], horizon, 1)
         return s, np.nan, crossed, state
 
 

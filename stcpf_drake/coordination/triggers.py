@@ -5,7 +5,7 @@ from the absolute time t, the time t_k of its last broadcast and what UAV i know
 `RowView`: its degree l_ii and, for a law that asks, the packets it holds): the protocol
 `ThresholdLaw`. The built-in laws (`RestartingClock`, `AsPrinted`, `Seyboth`) follow it
 and also give their closed form c0 + A exp(-c (t - o)), which the foresight marches on
-exactly (`march`); a law of the user's may give its threshold alone, with a bound on its
+exactly (`kernels.march`); a law of the user's may give its threshold alone, with a bound on its
 rate for an exact search (`march_bounded`) or a scan (`scan`). `GroupThreshold` binds a
 law to the rows of a group. Laws work on floats and numpy arrays alike, so the
 broadcaster's witness, its foresight and the analysis of a logged run share one
@@ -25,7 +25,6 @@ import warnings
 import numpy as np
 
 from .flows import error_at
-from .kernels import march  # noqa: F401 - the closed-form march (see kernels.py)
 from .packet import LANDING
 
 
@@ -100,7 +99,7 @@ class ThresholdLaw(typing.Protocol):
       disagreement z_i, `RowView.disagreement`); the broadcaster then takes the inbox,
       foresees again when a packet arrives and logs the threshold it applied;
     - `form(t_k, view)` -> (c0, A, c, o): the threshold is exactly c0 + A exp(-c (t - o))
-      for t >= t_k, c >= 0: the foresight's closed-form march (`march`);
+      for t >= t_k, c >= 0: the foresight's closed-form march (`kernels.march`);
     - `min_rate(t_k, view)` -> m: a lower bound on d threshold / dt for t >= t_k while the
       view holds (m = -L for a Lipschitz constant L; 0 for a non-decreasing law): the
       foresight's exact search (`march_bounded`), which cannot step over a crossing;
@@ -271,7 +270,7 @@ class LawRow:
 
     def march(self, s, t, e, a, b, horizon, steps=None):
         """The foresight's search from s: `march_bounded` with the law's min_rate, else
-        `scan`; (s, crossed) as `march`."""
+        `scan`; (s, crossed) as `kernels.march`."""
         if self.min_rate is not None:
             return march_bounded(self, self.min_rate, s, t, e, a, b, horizon,
                                  steps or BOUNDED_STEPS)
@@ -381,7 +380,7 @@ def march_bounded(threshold, min_rate, s, t, e, a, b, horizon, steps):
     and each step goes to the first root of that bound (or to where e_i would reach
     zero): it cannot pass a crossing. Near one the steps shrink geometrically, as fast as
     min_rate is close to the threshold's rate there (exactly Newton's where it is). Up
-    to `steps` steps; returns (s, crossed) as `march`."""
+    to `steps` steps; returns (s, crossed) as `kernels.march`."""
     q = 0.5 * abs(b)
     for _ in range(steps):
         if s > horizon:
@@ -406,7 +405,7 @@ def march_bounded(threshold, min_rate, s, t, e, a, b, horizon, steps):
 
 def scan(threshold, step, s, t, e, a, b, horizon, steps):
     """The first sign change of w = threshold - |e_i| on the grid s, s + step, ... (up to
-    `steps` points), bisected to round-off; (s, crossed) as `march`. Not exact: a
+    `steps` points), bisected to round-off; (s, crossed) as `kernels.march`. Not exact: a
     crossing that comes and goes between two grid points is not seen."""
     def gap(x):
         return threshold(x) - abs(e - (x - t) * (a + 0.5 * b * (x + t)))
