@@ -34,20 +34,20 @@ SECTION_V = {
         "other check: broadcasts[2]": 74,
         "other check: broadcasts[3]": 41,
         "last_finish_time_s": 152.25,
-        "lift_off_time_s": 54.6,
-        "path_following_error_m.max[1]": (0.717, 0.728),
-        "path_following_error_m.max[2]": (0.761, 0.772),
-        "path_following_error_m.max[3]": (0.717, 0.728),
-        "path_following_error_m.rms[1]": (0.1592, 0.1603),
-        "path_following_error_m.rms[2]": (0.1667, 0.1678),
+        "lift_off_time_s": 54.65,
+        "path_following_error_m.max[1]": (0.713, 0.724),
+        "path_following_error_m.max[2]": (0.762, 0.773),
+        "path_following_error_m.max[3]": (0.719, 0.730),
+        "path_following_error_m.rms[1]": (0.1588, 0.1599),
+        "path_following_error_m.rms[2]": (0.1668, 0.1679),
         "path_following_error_m.rms[3]": (0.1563, 0.1574),
-        "formation_error_m.max[1]": (0.156, 0.167),
+        "formation_error_m.max[1]": (0.158, 0.169),
         "formation_error_m.max[2]": (0.164, 0.175),
-        "formation_error_m.max[3]": (0.157, 0.168),
+        "formation_error_m.max[3]": (0.158, 0.169),
         "formation_error_m.rms[1]": (0.0424, 0.0435),
         "formation_error_m.rms[2]": (0.0565, 0.0576),
         "formation_error_m.rms[3]": (0.0428, 0.0439),
-        "cable_tension_max_N": (33.97, 34.08),
+        "cable_tension_max_N": (33.36, 33.47),
         "cable_tension_mean_steady_N": (6.3533, 6.3544),
     },
     "transport_six": {
@@ -66,9 +66,9 @@ SECTION_V = {
         "broadcasts[5]": (65, 77),
         "broadcasts[6]": (54, 66),
         "broadcasts, total": (422, 464),
-        "path_following_error_m.max, largest": (0.66, 0.671),
+        "path_following_error_m.max, largest": (0.661, 0.672),
         "formation_error_m.max, largest": (0.222, 0.233),
-        "cable_tension_max_N": (53.89, 54.00),
+        "cable_tension_max_N": (49.44, 49.55),
         "cable_tension_mean_steady_N": (6.8856, 6.8867),
     },
 }
@@ -158,7 +158,7 @@ def test_the_payload_stays_where_it_was_put_until_the_cables_pull(experiment):
     physics = dict(np.load(out / "physics.npz"))
     moved, samples = drift_on_the_ground(physics, resting_height(load_scenario(
         "paper_experiment").transport))
-    assert samples * 0.05 > 50.0                         # slack for 50 s of the 54.6 s
+    assert samples * 0.05 > 50.0                         # slack for 50 s of the 54.65 s
     assert moved < 0.01
 
 

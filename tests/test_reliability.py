@@ -3,6 +3,7 @@ import csv
 import json
 import math
 import os
+import select
 import signal
 import subprocess
 import sys
@@ -156,18 +157,32 @@ def test_a_cable_break_can_stop_the_run():
     assert run.t_end == pytest.approx(1.5)
 
 
+def first_progress(process, timeout: float = 60.0) -> bytes:
+    """The run's stderr up to its first progress line (about 5 s into its advance): from
+    then on it is under way, however fast or loaded the machine."""
+    seen, deadline = b"", time.monotonic() + timeout
+    while b"elapsed" not in seen:
+        ready, _, _ = select.select([process.stderr], [], [], max(0.0, deadline - time.monotonic()))
+        chunk = os.read(process.stderr.fileno(), 4096) if ready else b""
+        assert chunk, f"no progress from the run: {seen.decode()[-2000:]}"
+        seen += chunk
+    return seen
+
+
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
 def test_an_interrupted_run_saves_what_it_has(tmp_path, sig):
+    """A run of 120 s of as_printed_dwell (some 16 s of advance) signalled once it reports
+    progress."""
     out = tmp_path / "cut"
     process = subprocess.Popen(
         [sys.executable, "-m", "stcpf_drake.cli", "run", "as_printed_dwell", "--out", str(out),
-         "--no-figures"], stdout=subprocess.PIPE, stderr=subprocess.PIPE)
-    time.sleep(4.0)
+         "--no-figures", "--set", "duration=120"], stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    before = first_progress(process)
     process.send_signal(sig)
     _, err = process.communicate(timeout=60)
-    assert process.returncode == EXIT_INTERRUPTED, err.decode()[-2000:]
+    assert process.returncode == EXIT_INTERRUPTED, (before + err).decode()[-2000:]
     summary = json.loads((out / "summary.json").read_text())
-    assert summary["status"] == "interrupted" and 0 < summary["sim_time_s"] < 30.0
+    assert summary["status"] == "interrupted" and 0 < summary["sim_time_s"] < 120.0
     with open(out / "events.csv") as f:
         rows = list(csv.DictReader(f))
     assert len(rows) == sum(summary["broadcasts"])

@@ -448,3 +448,19 @@ def test_the_tension_a_run_reports_is_every_plant_steps_not_the_logs(model):
         np.testing.assert_array_equal(other[key], every[key])
     sparse = np.concatenate([other["tension"], other["tension_payload"]]).max(axis=1)
     assert np.all(sparse <= every["tension_max"]) and sparse.max() < every["tension_max"].max()
+
+
+def test_a_massless_cable_pulls_from_the_plant_step_it_goes_taut():
+    """Through paper_experiment's lift-off, logged at every plant step: at each step a
+    cable is longer than its rest length (stretch > 0) its pull is on, the first step of a
+    taut spell included (it stretches then, so k (d - L) + c d' > 0), and no cable pulls
+    while it is slack. With the mode of the step before, the first step pulled nothing:
+    the snap gained energy a step's worth of stretch later."""
+    run = simulate(load_scenario("paper_experiment", overrides={
+        "duration": "56.0", "output.log_period": "0.01", "output.compare_continuous": "false"}))
+    p = run.physics
+    taut, pulling = p["stretch"] > 0.0, p["tension"] > 0.0
+    first = taut[:, 1:] & ~taut[:, :-1]
+    assert first.sum() >= 3                          # every cable went taut at least once
+    assert np.all(pulling[:, 1:][first])
+    assert not np.any(pulling & ~taut)

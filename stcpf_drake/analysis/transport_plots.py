@@ -103,7 +103,8 @@ def figure_errors(run: Run):
 
 def figure_cables(run: Run):
     """The cables: each one's tension at the UAV and at the payload and its rest length over
-    time, and the chain of each (its beads, for a bead cable) seen from the side at six
+    time, with the peak at the UAV over every plant step (a marker: the log may miss it),
+    and the chain of each (its beads, for a bead cable) seen from the side at six
     instants."""
     p = run.physics
     t = p["t"]
@@ -111,6 +112,8 @@ def figure_cables(run: Run):
     for i in range(run.n):
         axes[0].plot(t, p["tension"][i], color=f"C{i}", label=f"cable {i + 1} at the UAV")
         axes[0].plot(t, p["tension_payload"][i], "--", color=f"C{i}", lw=0.8)
+        axes[0].plot(p["tension_max_at"][i], p["tension_max"][i], "v", color=f"C{i}", ms=6,
+                     label="its peak, every plant step" if i == run.n - 1 else None)
         axes[1].plot(t, p["rest_length"][i], color=f"C{i}")
     chain = p["chain"]
     for k in np.linspace(0, len(t) - 1, 6).astype(int):

@@ -242,8 +242,9 @@ class TensionOnlyCables(CableSystem):
     attachment points together and never pushes. The tension is the same at both ends.
 
     The taut/slack mode is discrete state. With a continuous plant (`period` 0) a witness
-    on d - L switches it, so the integrator never steps across the kink; with a discrete
-    plant the mode is updated every plant step (`period`), the resolution the plant has.
+    on d - L switches it and the cable pulls in its taut mode, so the integrator never steps
+    across the kink; with a discrete plant the cable pulls at every plant step (`period`) it
+    is taut at, from the first (the mode, updated at the same step, counts the switches).
     The faults are checked at the same update (every Simulator step with a continuous
     plant)."""
 
@@ -265,9 +266,12 @@ class TensionOnlyCables(CableSystem):
                                      prerequisites_of_calc={self._state.ticket()})
         self.DeclareInitializationUnrestrictedUpdateEvent(
             lambda context, state: self._update_modes(context, state.get_mutable_discrete_state()))
+        # With a discrete plant a cable pulls from the step it is taut at (d > L); with a
+        # continuous one from the mode its witness switched, so no step crosses the kink.
+        self._by_mode = period == 0.0
         if period > 0.0:
             # A discrete update, as the plant's own step is: both are computed from the
-            # same Context, so the plant steps with this step's modes.
+            # same Context, so the plant steps with this step's lengths.
             self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._update)
         else:
             self.DeclarePerStepUnrestrictedUpdateEvent(self._check_step)
@@ -289,7 +293,7 @@ class TensionOnlyCables(CableSystem):
             d_dot = u[0] * (b[3] - a[3]) + u[1] * (b[4] - a[4]) + u[2] * (b[5] - a[5])
             rows.append((d, d_dot, u, a, b))
             t = 0.0
-            if whole and mode > 0.5 and d > length:
+            if whole and d > length and (mode > 0.5 or not self._by_mode):
                 t = max(0.0, (stiffness * (d - length) + damping * d_dot) / length)
             tensions.append(t)
             if t > 0.0:

@@ -387,7 +387,8 @@ def validate_transport(t: TransportConfig, n: int, duration: float, simulator):
               "ground; use payload.start: ground or fly higher")
     _validate_stability(t, n, duration)
     if t.plant.time_step == 0:
-        check(not at_fixed_step(simulator), "simulator.integration_scheme", simulator.integration_scheme,
+        check(not at_fixed_step(simulator), "simulator.integration_scheme",
+              simulator.integration_scheme,
               "a continuous plant (transport.plant.time_step: 0) needs an error-controlled "
               "integrator: set simulator.integration_scheme: runge_kutta3 (with "
               "use_error_control: true)")
