@@ -148,7 +148,9 @@ def solve(start_times, edges, k, duration, thr, grid=1e-3, dwell=0.0, delay=0.0,
             e = err[i] - m[i] * taus - 0.5 * b[i] * taus ** 2
             g = threshold(taus) - np.abs(e)
             g = np.maximum(g, t_k[i] + dwell - (t + taus))
-            if sees and g[0] <= 0:      # a packet that came made the condition hold at once
+            # the condition holds already: a packet that came made it hold at once, or the
+            # UAV crossed at the very instant another broadcast (two alike UAVs do)
+            if g[0] <= 0:
                 best_tau, best = 0.0, i
                 break
             hits = np.nonzero((g[1:] <= 0) & (g[:-1] > 0))[0]

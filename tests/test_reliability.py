@@ -15,8 +15,10 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from exact_reference import solve, threshold_function
+from test_laws import assert_same_events, reference
 from stcpf_drake import load_scenario, simulate
 from stcpf_drake.cli import EXIT_INTERRUPTED, main
+from stcpf_drake.coordination.config import Continuous
 from stcpf_drake.results import events_csv
 from stcpf_drake.scenario import ScenarioError
 
@@ -63,12 +65,21 @@ def valid_scenarios(draw):
     }
 
 
-@settings(max_examples=12, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=12, deadline=None, derandomize=True,
+          suppress_health_check=[HealthCheck.too_slow])
 @given(valid_scenarios())
-def test_random_valid_scenarios_run(data):
-    run = simulate(load_scenario(None, data=yaml_value(data)))
-    assert run.status in ("completed", "stopped")
-    assert np.all(np.isfinite(run.final_gamma))
+def test_random_valid_scenarios_run_as_the_exact_solution_does(data):
+    """Random teams, graphs, start times, protocols and laws: each run completes, and its
+    broadcasts and final gamma are the exact event-driven solution's
+    (exact_reference.solve; the continuous protocol, which it does not solve, ends finite).
+    Derandomized, so the examples are the same on every machine."""
+    scenario = load_scenario(None, data=yaml_value(data))
+    run = simulate(scenario)
+    assert run.status == "completed", run.message
+    if isinstance(scenario.coordination, Continuous):
+        assert np.all(np.isfinite(run.final_gamma))
+    else:
+        assert_same_events(run, *reference(scenario))
 
 
 BAD = {
