@@ -17,14 +17,24 @@ SHORT = {
     "tradeoff": "import os\nGRID = 2\nK_VALUES = [0.5, 1.0]\nWORKERS = 2\nTUNE_TRIALS = 6",
 }
 FIGURES_7_TO_13 = 6          # Figs. 7, 8, 9-10 (one figure), 11, 12, 13
+# What a notebook must print, from figures known apart from it: paper_simulation's counts
+# (held to the exact solution in test_laws), 10 Hz broadcasting's 280 + 260 + 230 over the
+# 30 s from starts at 2, 4 and 7 s, and the experiment's witness counts (physics-free: the
+# coordination alone gives them, test_paper_experiment).
+PRINTS = {"hybrid_events": ["completed broadcasts per UAV: [18, 19, 12]"],
+          "tradeoff": ["Periodic broadcasting (0.1 s) uses 770 broadcasts"],
+          "experiment": []}
+PRINTS_AT_DEFAULTS = {"experiment": ["Broadcasts 59 / 73 / 33"]}
 
 
-def check_outputs(name, notebook):
+def check_outputs(name, notebook, defaults=False):
     code = [c for c in notebook.cells if c.cell_type == "code"]
     outputs = [o for c in code for o in c.get("outputs", [])]
     assert not [o for o in outputs if o.output_type == "error"]
     printed = "".join(o.get("text", "") for o in outputs)
-    assert "1." in printed and "Error" not in printed and "Traceback" not in printed
+    assert "Error" not in printed and "Traceback" not in printed
+    for line in PRINTS[name] + (PRINTS_AT_DEFAULTS.get(name, []) if defaults else []):
+        assert line in printed, f"{name} does not print {line!r}"
     assert "IProgress not found" not in printed       # tqdm's notebook progress bar: unused
     if name == "experiment":
         figures = [c for c in code if "figure" in c.metadata.get("tags", [])]
@@ -63,4 +73,5 @@ def test_notebook_runs_at_its_defaults_with_nbconvert(name, tmp_path):
                            "--output", "executed.ipynb", str(source)],
                           capture_output=True, text=True, cwd=tmp_path)
     assert done.returncode == 0, done.stderr[-3000:]
-    check_outputs(name, nbformat.read(tmp_path / "executed.ipynb", as_version=4))
+    check_outputs(name, nbformat.read(tmp_path / "executed.ipynb", as_version=4),
+                  defaults=True)
