@@ -1,4 +1,5 @@
 """The tethered transport: physical balances, the mission reference, bad input, faults."""
+import functools
 import json
 
 import numpy as np
@@ -429,16 +430,21 @@ def test_the_velocity_tracker_on_floats_matches_the_numpy_law():
         np.testing.assert_allclose(out[4:], expected, rtol=1e-12, atol=1e-12)
 
 
+@functools.lru_cache(maxsize=None)
+def through_lift_off(model: str, log_period: float):
+    """paper_experiment up to 56 s, through the cables' snap at lift-off (54.4-54.7 s)."""
+    return simulate(load_scenario("paper_experiment", overrides={
+        "duration": "56.0", "output.log_period": str(log_period),
+        "transport.cable.model": model, "output.compare_continuous": "false"}))
+
+
 @pytest.mark.parametrize("model", ["!Massless", "!Beads {segments: 4}"])
 def test_the_tension_a_run_reports_is_every_plant_steps_not_the_logs(model):
     """The cables keep the extremes of the tensions the plant steps with: through
     paper_experiment's snap at lift-off, a log of every plant step (0.01 s) has the same
     largest and smallest tension to the last bit, and the scenario's 0.05 s log (which
     misses the peak) does not change them."""
-    runs = {period: simulate(load_scenario("paper_experiment", overrides={
-        "duration": "55.5", "output.log_period": str(period), "transport.cable.model": model,
-        "output.compare_continuous": "false"})) for period in (0.01, 0.05)}
-    every, other = runs[0.01].physics, runs[0.05].physics
+    every, other = through_lift_off(model, 0.01).physics, through_lift_off(model, 0.05).physics
     logged = np.concatenate([every["tension"], every["tension_payload"]])
     np.testing.assert_array_equal(every["tension_max"], logged.max(axis=1))
     np.testing.assert_array_equal(every["tension_min"], logged.min(axis=1))
@@ -456,9 +462,7 @@ def test_a_massless_cable_pulls_from_the_plant_step_it_goes_taut():
     taut spell included (it stretches then, so k (d - L) + c d' > 0), and no cable pulls
     while it is slack. With the mode of the step before, the first step pulled nothing:
     the snap gained energy a step's worth of stretch later."""
-    run = simulate(load_scenario("paper_experiment", overrides={
-        "duration": "56.0", "output.log_period": "0.01", "output.compare_continuous": "false"}))
-    p = run.physics
+    p = through_lift_off("!Massless", 0.01).physics
     taut, pulling = p["stretch"] > 0.0, p["tension"] > 0.0
     first = taut[:, 1:] & ~taut[:, :-1]
     assert first.sum() >= 3                          # every cable went taut at least once

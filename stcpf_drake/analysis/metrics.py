@@ -43,9 +43,9 @@ def gamma_between_samples(run: Run, t: np.ndarray) -> np.ndarray | None:
         return None
     ts, gamma, mu, started = series["t"], series["gamma"], series["mu"], series["started"]
     t = np.asarray(t, dtype=float)
-    j = np.clip(np.searchsorted(ts, t, side="right") - 1, 0, max(len(ts) - 2, 0))
     if len(ts) < 2:
         return np.repeat(gamma[:, -1:], len(t), axis=1)
+    j = np.clip(np.searchsorted(ts, t, side="right") - 1, 0, len(ts) - 2)
     h, s = ts[j + 1] - ts[j], t - ts[j]
     slope = np.where(started[:, j] > 0.5, 1.0 + mu[:, j], 0.0)
     g0, g1 = gamma[:, j], gamma[:, j + 1]

@@ -260,7 +260,7 @@ class TensionOnlyCables(CableSystem):
         self.DeclareVectorOutputPort("generalized_forces", nv, lambda context, output:
                                      output.SetFromVector(self._cache.Eval(context)[4]))
         self.DeclareVectorOutputPort("tensions", 2 * n, lambda context, output:
-                                     output.SetFromVector(2 * self._cache.Eval(context)[3]))
+                                     output.SetFromVector(self._tensions(context)))
         self.DeclareVectorOutputPort("stretch", n, self._calc_stretch)
         self.DeclareVectorOutputPort("chain", 6 * n, self._calc_chain,
                                      prerequisites_of_calc={self._state.ticket()})
@@ -302,6 +302,10 @@ class TensionOnlyCables(CableSystem):
                 add_wrench(tau, cable.payload, b[6:9], (-f[0], -f[1], -f[2]))
         value.set_value((x, rows, L, tensions, tau, taut))
 
+    def _tensions(self, context) -> list[float]:
+        """Each cable's tension at the UAV, then at the payload (the same: a massless rope)."""
+        return 2 * self._cache.Eval(context)[3]
+
     def _calc_stretch(self, context, output):
         _, rows, L = self._cache.Eval(context)[:3]
         output.SetFromVector([row[0] - length for row, length in zip(rows, L)])
@@ -323,7 +327,7 @@ class TensionOnlyCables(CableSystem):
     def _check_step(self, context, state):
         """The faults and the tensions' extremes of a step of a continuous plant."""
         values = state.get_mutable_discrete_state()
-        recorded = self._record_extremes(context, values, 2 * self._cache.Eval(context)[3])
+        recorded = self._record_extremes(context, values, self._tensions(context))
         status = self._check_faults(context)
         if status.severity() == NOTHING and recorded:
             return EventStatus.Succeeded()
@@ -337,7 +341,7 @@ class TensionOnlyCables(CableSystem):
         """A plant step's modes, the extremes of the tensions the plant steps with (those
         of this Context, as `generalized_forces`) and the faults."""
         switched = self._update_modes(context, values)
-        recorded = self._record_extremes(context, values, 2 * self._cache.Eval(context)[3])
+        recorded = self._record_extremes(context, values, self._tensions(context))
         status = self._check_faults(context)
         if status.severity() != NOTHING:
             return status
@@ -410,8 +414,8 @@ class BeadChains:
         taut[:, 0] &= attached
         mass = self.rope.density * L / (n + 1)
         while True:
-            v1, dv, force = self._linear_step(taut, u, d, d_dot, closing, rest, mass, v,
-                                              end_velocities, h)
+            v1, force = self._linear_step(taut, u, d, d_dot, closing, rest, mass, v,
+                                          end_velocities, h)
             pushing = taut & ((force * u).sum(axis=-1) < 0.0)
             if not pushing.any():
                 break
@@ -429,9 +433,9 @@ class BeadChains:
 
     def _linear_step(self, taut, u, d, d_dot, closing, rest, mass, v, end_velocities, h):
         """One linearly implicit step of the pieces `taut` (the others pull nothing): the
-        beads' velocities after it, their changes, and the force of every piece on the node
-        before it over the step, (N, n + 1, 3): its pull plus its Jacobians times the
-        step's relative displacement and velocity change, the impulse the beads receive."""
+        beads' velocities after it and the force of every piece on the node before it over
+        the step, (N, n + 1, 3): its pull plus its Jacobians times the step's relative
+        displacement and velocity change, the impulse the beads receive."""
         N, n = self.cables, self.beads
         k = taut * (self.rope.axial_stiffness / rest)
         c = taut * (self.rope.damping / rest)
@@ -459,7 +463,7 @@ class BeadChains:
         ddv = np.diff(np.concatenate([zero, dv, zero], axis=1), axis=1)
         change = alpha[..., None] * r + (beta * (u * r).sum(axis=-1)
                                          + c * (u * ddv).sum(axis=-1))[..., None] * u
-        return v1, dv, pull + change
+        return v1, pull + change
 
     def relax(self, ends, x, L, h=0.05, steps=4000, tolerance=1e-10):
         """The chains at rest between fixed ends, from the guess x: implicit steps with the
@@ -552,10 +556,13 @@ class BeadCables(CableSystem):
             add_wrench(tau, cable.payload, b[6:9], g)
         output.SetFromVector(tau)
 
+    @staticmethod
+    def _end_tensions(top, bottom) -> np.ndarray:
+        """Each cable's tension at the UAV, then at the payload: its pulls' magnitudes."""
+        return np.concatenate([np.linalg.norm(top, axis=1), np.linalg.norm(bottom, axis=1)])
+
     def _calc_tensions(self, context, output):
-        top, bottom = self._advanced.Eval(context)[7:9]
-        output.SetFromVector(np.concatenate([np.linalg.norm(top, axis=1),
-                                             np.linalg.norm(bottom, axis=1)]))
+        output.SetFromVector(self._end_tensions(*self._advanced.Eval(context)[7:9]))
 
     def _calc_stretch(self, context, output):
         d, _, L = self._advanced.Eval(context)[4:7]
@@ -568,13 +575,11 @@ class BeadCables(CableSystem):
         output.SetFromVector(np.concatenate([ends[:, :1], beads, ends[:, 1:]], axis=1).ravel())
 
     def _update(self, context, values):
-        x, _, x1, v1, d, rest, _, _, _ = self._advanced.Eval(context)
+        x, _, x1, v1, d, rest, _, top, bottom = self._advanced.Eval(context)
         values.get_mutable_vector(self._beads).SetFromVector(
             np.concatenate([x1.ravel(), v1.ravel()]))
         self._record_modes(context, values, (d > rest[:, None]).astype(float).ravel().tolist())
-        top, bottom = self._advanced.Eval(context)[7:9]
-        self._record_extremes(context, values, np.concatenate(
-            [np.linalg.norm(top, axis=1), np.linalg.norm(bottom, axis=1)]).tolist())
+        self._record_extremes(context, values, self._end_tensions(top, bottom).tolist())
         status = self._check(context, x, (d / rest[:, None] - 1.0).max(axis=1).tolist())
         return EventStatus.Succeeded() if status.severity() == NOTHING else status  # beads stepped
 
