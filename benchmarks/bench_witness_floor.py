@@ -15,9 +15,11 @@ events as the 100-UAV ring of bench_scaling (3 227 in 60 s). No coordination log
 the no-continuous-state figure is the floor under any per-event figure of bench_scaling
 (`no_continuous_state_floor_us`, which bench_scaling measures again beside its cases).
 A third case ("coordination's systems") wires empty systems with the ports, state, caches
-and witness of the team layout's clocks, broadcaster, consensus law, ideal network and
-schedule as `add_coordination` wires them, an N-UAV ring's links: what the systems'
-boundaries cost an event before any of their work.
+and witness of the five systems of clocks, broadcaster, consensus law, network and
+schedule as `add_coordination` wires them (the team layout's shape where the network is
+lossy), an N-UAV ring's links: what the systems' boundaries cost an event before any of
+their work; a fourth ("team system"), the one system of the team layout on the ideal
+network (`TeamCoordination`), empty.
 
     python benchmarks/bench_witness_floor.py [--sizes 3 100 1000] [--repeats 5]
 """
@@ -202,11 +204,64 @@ def shaped(builder: DiagramBuilder, n: int, links: int):
     return broadcaster, schedule.GetOutputPort("next_event")
 
 
-def one(n: int, continuous: bool = True, shape: bool = False) -> dict:
+class EmptyTeam(LeafSystem):
+    """The team system's ports, state, cache and witness (`TeamCoordination`): one state
+    vector of 29 entries a row, its outputs (gamma and e_i on time and the state, the
+    others on the state), the watch recomputed after each event, the witness read from the
+    state (and the watch at the event), and an event that writes one row's packet and the
+    next event."""
+
+    def __init__(self, n: int, period: float):
+        super().__init__()
+        self._period = period
+        x0 = np.zeros(29 * n + 1)
+        x0[-1] = period
+        self._state = self.DeclareDiscreteState(x0)
+        state = {self.discrete_state_ticket(self._state)}
+        for name, size, tickets in (("gamma", n, {self.time_ticket()}),
+                                    ("gamma_rate", n, {self.time_ticket()}),
+                                    ("started", n, {self.time_ticket()}),
+                                    ("mu_affine", 2 * n, set()), ("packets", 3 * n, set()),
+                                    ("error", n, {self.time_ticket()}),
+                                    ("dwell_imposed_at", n, set())):
+            _vector_output(self, name, size, [], state | tickets)
+        self.DeclareVectorOutputPort(
+            "next_event", 1, lambda context, output: output.SetAtIndex(0, self._soonest(
+                context)), prerequisites_of_calc=state)
+        self._watch = self.DeclareCacheEntry(
+            "watch", ValueProducer(allocate=lambda: AbstractValue.Make(0.0),
+                                   calc=lambda context, value: value.set_value(
+                                       self._soonest(context))), state)
+        self._watched = [self.MakeWitnessFunction(
+            "next event", WitnessFunctionDirection.kPositiveThenNonPositive, self._witness,
+            UnrestrictedUpdateEvent(self._fire))]
+
+    def _soonest(self, context) -> float:
+        return float(context.get_discrete_state(self._state).value()[-1])
+
+    def _witness(self, context) -> float:
+        ahead = self._soonest(context) - context.get_time()
+        return ahead if ahead > 0.0 else self._watch.Eval(context) - context.get_time()
+
+    def DoGetWitnessFunctions(self, context):
+        return self._watched
+
+    def _fire(self, context, event, state):
+        x = state.get_mutable_discrete_state(self._state).get_mutable_value()
+        x[2] += 1.0
+        x[-1] = context.get_time() + self._period
+        return EventStatus.Succeeded()
+
+
+def one(n: int, continuous: bool = True, shape: bool = False, team: bool = False) -> dict:
     """Runs EVENTS events for N states; returns the figures. With `shape`, the systems
-    of the coordination's team layout (a ring's links), every one empty."""
+    of the coordination's team layout where the network is lossy (a ring's links), every
+    one empty; with `team`, the team system alone, empty."""
     builder = DiagramBuilder()
-    if shape:
+    if team:
+        system = builder.AddSystem(EmptyTeam(n, DURATION / EVENTS))
+        hint = system.GetOutputPort("next_event")
+    elif shape:
         system, hint = shaped(builder, n, 2 * n)
     else:
         system = builder.AddSystem(EmptyBroadcaster(n, DURATION / EVENTS, continuous))
@@ -242,7 +297,8 @@ def one(n: int, continuous: bool = True, shape: bool = False) -> dict:
             simulator.AdvancePendingEvents()
     wall = time.perf_counter() - start
     events = simulator.get_num_unrestricted_updates()
-    return {"n": n, "continuous": continuous and not shape, "shape": shape,
+    return {"n": n, "continuous": continuous and not (shape or team), "shape": shape,
+            "team": team,
             "events": events, "wall_time_s": wall,
             "us_per_event": 1e6 * wall / events, "events_per_wall_s": events / wall,
             "steps_per_event": simulator.get_num_steps_taken() / events}
@@ -260,7 +316,7 @@ def main():
     parser.add_argument("--repeats", type=int, default=5)
     args = parser.parse_args()
     kinds = {"continuous": {"continuous": True}, "discrete": {"continuous": False},
-             "coordination's systems": {"shape": True}}
+             "coordination's systems": {"shape": True}, "team system": {"team": True}}
     runs = {(n, kind): [] for n in args.sizes for kind in kinds}
     for _ in range(args.repeats):
         for n, kind in runs:

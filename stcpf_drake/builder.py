@@ -8,12 +8,15 @@ same Diagram (`team.layout`):
   continuous; it records its broadcasts in its state), `consensus` (eq. 4); with
   `transport`, also the `desired_path` (eq. 1), the `path_follower` (outer loop), the
   `velocity_tracker` (inner loop) and the `rotors` (Drake's Propeller);
-- `team`: one sub-diagram `team` holding the same three systems for the whole team;
-  with `transport`, each UAV's flight systems in a sub-diagram `uav1`, `uav2`, ... of
-  their own, driven by its row of the team's gamma (`gamma_split`).
+- `team`: on the ideal network with a law of closed form or a period, one system `team`
+  (`coordination.team.TeamCoordination`: clocks, broadcasts, consensus and inboxes of the
+  whole team); otherwise one sub-diagram `team` holding the same three systems for the
+  whole team; with `transport`, each UAV's flight systems in a sub-diagram `uav1`, `uav2`,
+  ... of their own, driven by its row of the team's gamma (`gamma_split`).
 
-Top level: the `network` between the groups, the `schedule` of the next self-triggered
-broadcast, the team's `telemetry` bus feeding the `log`; with `transport`, also the
+Top level (but for the team's one system): the `network` between the groups, the
+`schedule` of the next self-triggered broadcast; the team's `telemetry` bus feeding the
+`log`; with `transport`, also the
 MultibodyPlant `plant` and its `scene_graph`, the `cables`, the `drag` of the `wind`, and
 their sums.
 """
@@ -30,7 +33,8 @@ from pydrake.systems.primitives import Demultiplexer, PassThrough
 from .control.flight import FLIGHT_TELEMETRY, add_flight
 from .coordination import (ConsensusLaw, ContinuousMissionClocks, Group, MissionClocks,
                            TriggeredBroadcaster, TriggerSchedule, make_groups)
-from .coordination.config import Continuous
+from .coordination.config import Continuous, Ideal
+from .coordination.group import TeamLinks
 from .coordination.broadcaster import OFFSET
 from .coordination.packet import COUNT, GAMMA_K, T_K, estimate
 from .coordination.flows import mu_at
@@ -74,17 +78,32 @@ def team_threshold(scenario: Scenario):
     return scenario.coordination.threshold(scenario.graph().degrees)
 
 
-def make_broadcaster(scenario: Scenario, group: Group):
-    """The group's broadcaster, as the scenario's protocol makes it, silent from each
-    radio failure of its UAVs on."""
+def silent_from(scenario: Scenario, group: Group) -> dict:
+    """{row: time} of the radio failures of the group's UAVs."""
     silent = {}
     for failure in scenario.faults.radio_failures:
         if failure.uav in group.uavs:
             row = group.rows(failure.uav)
             silent[row] = min(silent.get(row, math.inf), failure.at)
+    return silent
+
+
+def make_broadcaster(scenario: Scenario, group: Group):
+    """The group's broadcaster, as the scenario's protocol makes it, silent from each
+    radio failure of its UAVs on."""
     return scenario.coordination.broadcaster(
         group, isolation=isolation_window(scenario), horizon=scenario.duration,
-        scan=scenario.simulator.max_step_size, silent_from=silent)
+        scan=scenario.simulator.max_step_size, silent_from=silent_from(scenario, group))
+
+
+def make_team_system(scenario: Scenario, group: Group):
+    """The team's coordination in one system (`coordination.team.TeamCoordination`),
+    where the scenario's protocol has one and the network is ideal; else None."""
+    if not isinstance(scenario.network, Ideal):
+        return None
+    return scenario.coordination.team_system(
+        group, TeamLinks.of(scenario.graph()), isolation=isolation_window(scenario),
+        horizon=scenario.duration, silent_from=silent_from(scenario, group))
 
 
 def make_network(scenario: Scenario, groups: list[Group]):
@@ -317,11 +336,11 @@ class Coordination:
 
     @property
     def gamma(self) -> list:
-        return self._rows("gamma", GroupDiagram.get_gamma_output_port)
+        return self._rows("gamma", lambda member: member.get_gamma_output_port())
 
     @property
     def gamma_rate(self) -> list:
-        return self._rows("gamma_rate", GroupDiagram.get_gamma_rate_output_port)
+        return self._rows("gamma_rate", lambda member: member.get_gamma_rate_output_port())
 
     def _rows(self, name: str, port) -> list:
         if self.layout == "per_uav":
@@ -345,8 +364,9 @@ class Coordination:
         foreseen event), or None."""
         if self.schedule is not None:
             return self.schedule.get_next_event_output_port()
-        return self.network.get_next_delivery_output_port() if self.network is not None \
-            else None
+        if self.network is not None:
+            return self.network.get_next_delivery_output_port()
+        return self.members[0].get_next_broadcast_output_port()
 
     def broadcasts(self, context) -> list[np.ndarray | None]:
         """Per UAV, the (k, 2) rows (t_k, gamma_i(t_k)) of every broadcast so far; None
@@ -402,9 +422,10 @@ def add_coordination(builder: DiagramBuilder, scenario: Scenario, *, prefix: str
     """Adds the coordination of a scenario to `builder` (as Drake's
     `AddMultibodyPlant(config, builder)` adds a plant): each group's clocks (eq. 2),
     broadcaster (eq. 5) and consensus law (eq. 4) in a sub-diagram of its own, the
-    `network` between them and the `schedule` of the next self-triggered broadcast; in
-    the team layout also `gamma_split` and `gamma_rate_split`, which give each UAV's row,
-    once `Coordination.gamma` or `gamma_rate` are asked for.
+    `network` between them and the `schedule` of the next self-triggered broadcast, or,
+    in the team layout where the team has one (`make_team_system`), the one system `team`;
+    in the team layout also `gamma_split` and `gamma_rate_split`, which give each UAV's
+    row, once `Coordination.gamma` or `gamma_rate` are asked for.
     Returns the `Coordination`: per UAV the output ports `gamma` and `gamma_rate`, to wire
     to vehicles of any kind, and the readers of the broadcasts.
 
@@ -422,6 +443,12 @@ def add_coordination(builder: DiagramBuilder, scenario: Scenario, *, prefix: str
     validate(scenario)
     layout = layout_of(scenario)
     groups = make_groups(scenario.graph(), scenario.team.start_times, layout)
+    team = make_team_system(scenario, groups[0]) if layout == "team" else None
+    if team is not None:
+        refuse_taken_names(builder, [prefix + "team"], prefix)
+        builder.AddNamedSystem(prefix + "team", team)
+        return Coordination(scenario, layout, groups, [team], None, None, builder, prefix,
+                            team_threshold(scenario))
     members = [GroupDiagram(scenario, g, physics if layout == "per_uav" else None)
                for g in groups]
     foresees = members[0].get_team_next_broadcast_input_port() is not None

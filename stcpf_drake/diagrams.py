@@ -7,6 +7,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+from pydrake.systems.framework import Diagram
+
 from .builder import build_diagram
 from .scenario import Scenario, load_scenario, scenario_path
 
@@ -15,23 +17,28 @@ def scenario_sources(name: str, scenario: Scenario, uav: int = 1) -> dict[str, s
     """name -> GraphViz source, Drake's system ids made stable: the scenario's Diagram (top
     level, sub-diagrams collapsed) as `name`, and, expanded, UAV `uav`'s sub-diagram as
     name_uav<uav> (team.layout per_uav; in the team layout, a transport's flight systems
-    of that UAV) and the team's as name_inside (team)."""
+    of that UAV) and the team's as name_inside (where the team's coordination is a
+    sub-diagram: a lossy network's)."""
     diagram = build_diagram(scenario)
     out = {name: stable_ids(diagram.GetGraphvizString(max_depth=1))}
     for inside, key in (("team", f"{name}_inside"), (f"uav{uav}", f"{name}_uav{uav}")):
-        if diagram.HasSubsystemNamed(inside):
+        if diagram.HasSubsystemNamed(inside) and isinstance(
+                diagram.GetSubsystemByName(inside), Diagram):      # not the team's one system
             out[key] = stable_ids(diagram.GetSubsystemByName(inside).GetGraphvizString())
     return out
 
 
 def diagram_sources() -> dict[str, str]:
     """The diagrams committed in diagrams/: the coordination of paper_simulation in both
-    layouts (with its UAV 2, or the team's sub-diagram), the transport of paper_experiment
-    (and its UAV 1) and that of transport_six in the team layout (the team's coordination
-    and UAV 1's flight)."""
+    layouts (with its UAV 2; in the team layout one system, and on a lossy network the
+    team's sub-diagram), the transport of paper_experiment (and its UAV 1) and that of
+    transport_six in the team layout (UAV 1's flight)."""
     team = load_scenario("paper_simulation", overrides={"team.layout": "team"})
+    lossy = load_scenario("paper_simulation", overrides={"team.layout": "team",
+                                                         "network": "!Lossy {loss: 0.1}"})
     return scenario_sources("paper_simulation", load_scenario("paper_simulation"), uav=2) \
         | scenario_sources("paper_simulation_team", team) \
+        | scenario_sources("paper_simulation_team_lossy", lossy) \
         | scenario_sources("paper_experiment", load_scenario("paper_experiment"), uav=1) \
         | scenario_sources("transport_six", load_scenario("transport_six"), uav=1)
 

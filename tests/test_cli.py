@@ -87,8 +87,12 @@ def test_diagrams_of_a_scenario_of_ones_own(tmp_path, capsys):
     assert (tmp_path / "d" / "mine_uav1.dot").read_text().startswith("digraph")
     mine.write_text(mine.read_text().replace("layout: per_uav", "layout: auto"))
     assert main(["diagrams", str(mine), "--out", str(tmp_path / "t")]) == 0   # 4 UAVs: team
-    assert "uav1" not in (tmp_path / "t" / "mine.dot").read_text()
-    assert (tmp_path / "t" / "mine_inside.dot").read_text().startswith("digraph")
+    top = (tmp_path / "t" / "mine.dot").read_text()
+    assert "uav1" not in top and "team" in top                 # one system: no inside
+    assert not (tmp_path / "t" / "mine_inside.dot").exists()
+    mine.write_text(mine.read_text() + "network: !Lossy {loss: 0.1}\n")
+    assert main(["diagrams", str(mine), "--out", str(tmp_path / "l")]) == 0   # five systems
+    assert (tmp_path / "l" / "mine_inside.dot").read_text().startswith("digraph")
     assert main(["diagrams", "no_such", "--out", str(tmp_path / "e")]) == EXIT_BAD_INPUT
     assert "bundled" in capsys.readouterr().err
 

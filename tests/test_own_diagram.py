@@ -166,12 +166,13 @@ def test_a_second_coordination_needs_a_prefix_of_its_own(layout):
     builder = DiagramBuilder()
     add_coordination(builder, scenario)
     count = len(builder.GetSystems())
-    with pytest.raises(ValueError, match=r"'network', '(uav1|team)'.*prefix="):
+    first = "network" if layout == "per_uav" else "team"      # the team's one system
+    with pytest.raises(ValueError, match=rf"'{first}'.*prefix="):
         add_coordination(builder, scenario)
     assert len(builder.GetSystems()) == count
     second = add_coordination(builder, scenario, prefix="second_")
-    with pytest.raises(ValueError, match="'second_network'.*prefix='coordination_second_'"):
+    with pytest.raises(ValueError, match=f"'second_{first}'.*prefix='coordination_second_'"):
         add_coordination(builder, scenario, prefix="second_")
     assert len(second.gamma) == 3
     diagram = builder.Build()
-    assert diagram.HasSubsystemNamed("network") and diagram.HasSubsystemNamed("second_network")
+    assert diagram.HasSubsystemNamed(first) and diagram.HasSubsystemNamed(f"second_{first}")

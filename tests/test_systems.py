@@ -178,8 +178,7 @@ def test_diagram_reads_like_the_paper():
     assert {s.get_name() for s in uav.GetSystems()} == {"mission_clock", "broadcaster",
                                                          "consensus"}
     team = build_diagram(load_scenario("paper_simulation", overrides={"team.layout": "team"}))
-    assert {s.get_name() for s in team.GetSystems()} == {"team", "network", "schedule",
-                                                         "telemetry", "log"}
+    assert {s.get_name() for s in team.GetSystems()} == {"team", "telemetry", "log"}
     telemetry = team.GetSubsystemByName("telemetry")
     assert telemetry.get_input_port(0).get_name() == "team_gamma"
 

@@ -1,5 +1,6 @@
 """Coordination layer (Sections II-III): mission clocks, broadcasters, consensus, network,
-each a Drake system over a group of UAVs (one UAV, or the whole team)."""
+each a Drake system over a group of UAVs (one UAV, or the whole team), and the team's
+coordination on the ideal network as one system (`TeamCoordination`)."""
 from .broadcaster import (BroadcastRecord, ContinuousBroadcaster, ControlTickBroadcaster,
                           DynamicTriggeredBroadcaster, MissedBroadcast, PeriodicTrigger,
                           SampleAndHold, ThresholdTrigger, TriggeredBroadcaster)
@@ -10,6 +11,7 @@ from .group import Group, TeamLinks, make_groups
 from .network import IdealNetwork, LossyNetwork
 from .packet import estimate
 from .schedule import TriggerSchedule
+from .team import TeamCoordination
 from .triggers import (AsPrinted, ExponentialThreshold, GroupThreshold, LawError,
                        RestartingClock, RowView, Seyboth, SeybothThreshold, ThresholdLaw,
                        zeno_bound)
@@ -20,6 +22,6 @@ __all__ = [
     "BroadcastRecord", "ConsensusLaw", "ContinuousBroadcaster", "ContinuousMissionClocks", "ControlTickBroadcaster",
     "DynamicTriggeredBroadcaster", "ExponentialThreshold", "Group", "IdealNetwork",
     "LossyNetwork", "MissedBroadcast", "MissionClocks", "PeriodicTrigger", "SampleAndHold",
-    "SeybothThreshold", "TeamLinks", "ThresholdTrigger", "TriggerSchedule",
+    "SeybothThreshold", "TeamCoordination", "TeamLinks", "ThresholdTrigger", "TriggerSchedule",
     "TriggeredBroadcaster", "estimate", "make_groups", "mu_at", "mu_integral", "zeno_bound",
 ]

@@ -656,29 +656,21 @@ class TriggeredBroadcaster(SampleAndHold):
         table = state.get_mutable_discrete_state(self._packets).value().reshape(-1, PACKET_SIZE)
         guard = state.get_mutable_discrete_state(self._guard).get_mutable_value()
         for row in rows:
-            count = int(table[row, COUNT])
-            if not count > self._burst:
+            burst = chattering(record, row, int(table[row, COUNT]), self._burst, self._window)
+            if burst is None:
                 continue
-            t = record.time(row, count - 1)
-            span = t - record.time(row, count - 1 - self._burst)
-            if span >= self._window:
-                continue
+            t, span = burst
             if self._action == "dwell":
                 if math.isnan(guard[self._n + row]):
                     guard[row] = max(guard[row], self._chatter_dwell)
                     guard[self._n + row] = t
                 continue
-            rate = self._burst / span if span > 0 else math.inf
-            previous = record.time(row, count - 2)
-            return EventStatus.ReachedTermination(
-                self,
-                f"UAV {self._group.uavs[row]} is chattering: {self._burst + 1} broadcasts within "
-                f"{span:.3g} s up to t = {t:.6f} s ({rate:.0f} per second, above "
-                f"coordination.chattering.max_rate = {self._max_rate:g}); the threshold there "
-                f"is {self._threshold_at(context, t, previous, row):.3g}. Set "
-                "coordination.chattering.action: dwell to go on under a minimum inter-event "
-                "time, or choose a Zeno-free law (coordination.trigger: !RestartingClock).")
+            threshold = self._threshold_at(context, t, record.time(row, int(table[row, COUNT])
+                                                                   - 2), row)
+            return EventStatus.ReachedTermination(self, chattering_message(
+                self._group.uavs[row], self._burst, span, t, self._max_rate, threshold))
         return EventStatus.Succeeded()
+
 
     def _active(self, context) -> bool:
         return self._foresight.Eval(context).soonest <= \
@@ -686,6 +678,27 @@ class TriggeredBroadcaster(SampleAndHold):
 
     def DoGetWitnessFunctions(self, context):
         return self._watched if self._watching.Eval(context) else []
+
+
+def chattering(record: BroadcastRecord, row: int, count: int, burst: int, window: float):
+    """(t, span) where the last `burst` + 1 of the `count` broadcasts of row `row` span
+    less than `window` s up to t (more than max_rate * window within it), else None."""
+    if not count > burst:
+        return None
+    t = record.time(row, count - 1)
+    span = t - record.time(row, count - 1 - burst)
+    return (t, span) if span < window else None
+
+
+def chattering_message(uav: int, burst: int, span: float, t: float, max_rate: float,
+                       threshold: float) -> str:
+    """Why a run stopped on a chattering UAV, and what to do."""
+    rate = burst / span if span > 0 else math.inf
+    return (f"UAV {uav} is chattering: {burst + 1} broadcasts within {span:.3g} s up to "
+            f"t = {t:.6f} s ({rate:.0f} per second, above coordination.chattering.max_rate "
+            f"= {max_rate:g}); the threshold there is {float(threshold):.3g}. Set "
+            "coordination.chattering.action: dwell to go on under a minimum inter-event "
+            "time, or choose a Zeno-free law (coordination.trigger: !RestartingClock).")
 
 
 class Watch:

@@ -21,6 +21,7 @@ from .broadcaster import (ContinuousBroadcaster, ControlTickBroadcaster,
                           DynamicTriggeredBroadcaster, PeriodicTrigger, ThresholdTrigger,
                           TriggeredBroadcaster)
 from .network import IdealNetwork, LossyNetwork
+from .team import TeamCoordination
 from .triggers import GroupThreshold
 
 # Keys that would name a variant instead of its tag (`law`, `protocol`, `model`): each is
@@ -360,6 +361,21 @@ class SelfTriggered:
             max_rate=ch.max_rate, window=ch.window, action=ch.action, chatter_dwell=ch.dwell,
             horizon=horizon, silent_from=silent_from)
 
+    def team_system(self, group, links, *, isolation: float, horizon: float,
+                    silent_from: dict):
+        """The team's coordination in one system (`team.TeamCoordination`) for a law with
+        a closed form on its witness; None for the others (the dynamic law, a law known by
+        its values or reading the packets, the control tick), whose systems are apart."""
+        law = self.threshold(group.degrees, group.uavs)
+        if law is None or not law.closed or law.uses_packets \
+                or not isinstance(self.check, Witness):
+            return None
+        ch = self.chattering
+        return TeamCoordination(
+            group, links, k=self.k, threshold=law, isolation=isolation, dwell=self.dwell,
+            max_rate=ch.max_rate, window=ch.window, action=ch.action, chatter_dwell=ch.dwell,
+            horizon=horizon, silent_from=silent_from)
+
     def zeno(self, rho2: float) -> dict:
         """The condition under which this trigger is free of Zeno behaviour, and whether
         it holds (None where no such guarantee is known)."""
@@ -398,6 +414,11 @@ class Periodic:
         return TriggeredBroadcaster(group, PeriodicTrigger(self.period), isolation=isolation,
                                     horizon=horizon, silent_from=silent_from, max_rate=math.inf)
 
+    def team_system(self, group, links, *, isolation: float, horizon: float,
+                    silent_from: dict):
+        return TeamCoordination(group, links, k=self.k, period=self.period,
+                                isolation=isolation, horizon=horizon, silent_from=silent_from)
+
     def zeno(self, rho2: float) -> dict:
         return {"condition": "periodic: broadcasts are not triggered by the error",
                 "holds": True}
@@ -425,6 +446,9 @@ class Continuous:
 
     def broadcaster(self, group, **unused):
         return ContinuousBroadcaster(group)
+
+    def team_system(self, group, links, **unused):
+        return None               # gamma is continuous state: its clocks are apart
 
     def zeno(self, rho2: float) -> dict:
         return {"condition": "continuous: broadcasts are not triggered by the error",

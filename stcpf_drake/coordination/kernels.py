@@ -18,7 +18,7 @@ import types
 
 import numpy as np
 
-from .flows import gamma_since, mu_area_at, mu_integral
+from .flows import gamma_since, mu_area_at, mu_integral, threshold_and_rate
 from .packet import LANDING, estimate_area
 
 COMPILE_FROM_LINKS = 32
@@ -80,15 +80,20 @@ def gamma_rows(t, packets, starts, initial, sampled, mu, since, area):
     n = len(starts)
     out = np.empty(n)
     for i in range(n):
-        a, b = mu[2 * i], mu[2 * i + 1]
-        if packets[i, 2] > 0.0:
-            t0, g0, w0 = packets[i, 1], packets[i, 0], sampled[i]
-        else:
-            t0, g0 = starts[i], initial[i]
-            w0 = mu_area_at(t0, since[i], area[i], a, b)
-        out[i] = gamma_since(t, g0, t0, mu_area_at(t, since[i], area[i], a, b), w0) \
-            if t > t0 else g0
+        out[i] = gamma_of(i, t, packets, starts, initial, sampled, mu, since, area)
     return out
+
+
+def gamma_of(i, t, packets, starts, initial, sampled, mu, since, area):
+    """gamma_i of row i at t (`gamma_rows`)."""
+    a, b = mu[2 * i], mu[2 * i + 1]
+    if packets[i, 2] > 0.0:
+        t0, g0, w0 = packets[i, 1], packets[i, 0], sampled[i]
+    else:
+        t0, g0 = starts[i], initial[i]
+        w0 = mu_area_at(t0, since[i], area[i], a, b)
+    return gamma_since(t, g0, t0, mu_area_at(t, since[i], area[i], a, b), w0) \
+        if t > t0 else g0
 
 
 def error_flow(packets, since, area, sampled, mu, out):
@@ -221,6 +226,332 @@ def refine(time, exact, form, flow, horizon, steps, margin):
             return soonest
 
 
+# -- the team's coordination at an event (`team.TeamCoordination`) ---------------------
+# A broadcast of the team changes the rows of its senders and their neighbours only: these
+# functions do that work over those rows, with the formulas the group systems use.
+
+def ideal_consensus(rows, packets, own_areas, offsets, senders, degree, k, mu, since, area):
+    """Eq. (4) of `rows` on the ideal network, written into mu ([a_1, b_1, ...]), since
+    and area: what `consensus_affine` and `consensus_area` give from the inbox
+    `ideal_inbox` makes (each neighbour j's packet, arrived at its t_k, and the area of
+    its own estimate, `own_areas[j]`). `offsets`, `senders`: the team's links in CSR
+    order (`group.TeamLinks`, 0-based senders)."""
+    for m in range(len(rows)):
+        i = rows[m]
+        a, b, s = 0.0, 0.0, 0.0
+        if packets[i, 2] > 0.0:
+            a = degree[i] * (packets[i, 0] - packets[i, 1])
+            b = degree[i]
+            s = packets[i, 1]
+        for link in range(offsets[i], offsets[i + 1]):
+            j = senders[link]
+            if packets[j, 2] > 0.0:
+                a -= packets[j, 0] - packets[j, 1]
+                b -= 1.0
+            s = max(s, packets[j, 1])
+        mine = packets[i, 1] if packets[i, 2] > 0.0 else 0.0
+        w = degree[i] * estimate_area(packets[i, 0], packets[i, 1], packets[i, 2], mine,
+                                      own_areas[i], s)
+        for link in range(offsets[i], offsets[i + 1]):
+            j = senders[link]
+            w -= estimate_area(packets[j, 0], packets[j, 1], packets[j, 2], packets[j, 1],
+                               own_areas[j], s)
+        mu[2 * i], mu[2 * i + 1], since[i], area[i] = -k * a, -k * b, s, -k * w
+
+
+def send_rows(rows, when, t, packets, areas, mu, since, area, starts, initial):
+    """The packets (gamma_i(t_k), t_k, k + 1) of `rows`, dated `when` (at most t), written
+    into `packets`, with their samples: `areas` = [the area of each row's own estimate at
+    t_k | the integral of mu_i up to t_k] (`SampleAndHold._send`). mu is the flow before
+    the broadcast; a first packet's gamma_i(t_k) is found back from gamma_i now."""
+    n = len(starts)
+    for m in range(len(rows)):
+        i, at = rows[m], when[m]
+        gamma_k, t_old, count = packets[i, 0], packets[i, 1], packets[i, 2]
+        a, b = mu[2 * i], mu[2 * i + 1]
+        sampled = mu_area_at(at, since[i], area[i], a, b)
+        if count > 0.0:
+            value = gamma_since(at, gamma_k, t_old, sampled, areas[n + i])
+        else:
+            now = gamma_of(i, t, packets, starts, initial, areas[n:], mu, since, area)
+            value = now - ((t - at) + (mu_area_at(t, since[i], area[i], a, b) - sampled))
+        areas[i] = estimate_area(gamma_k, t_old, count, t_old if count > 0.0 else 0.0,
+                                 areas[i], at)
+        areas[n + i] = sampled
+        packets[i, 0], packets[i, 1], packets[i, 2] = value, at, count + 1.0
+
+
+def neighbourhood(rows, offsets, senders, n):
+    """`rows` and their neighbours, increasing: the rows whose mu_i a broadcast of `rows`
+    changes on an undirected graph."""
+    marked = np.zeros(n, dtype=np.bool_)
+    for m in range(len(rows)):
+        i = rows[m]
+        marked[i] = True
+        for link in range(offsets[i], offsets[i + 1]):
+            marked[senders[link]] = True
+    return np.flatnonzero(marked)
+
+
+def changed_among(rows, key, packets, dwells, silent, mu):
+    """Those of `rows` whose foresight key changed, the key written anew (`changed_rows`
+    over the rows an event can change)."""
+    out = np.empty(len(rows), dtype=np.int64)
+    found = 0
+    for m in range(len(rows)):
+        i = rows[m]
+        now = (packets[i, 1], packets[i, 2], dwells[i], silent[i], mu[2 * i], mu[2 * i + 1])
+        moved = False
+        for r in range(6):
+            if key[r, i] != now[r]:
+                key[r, i] = now[r]
+                moved = True
+        if moved:
+            out[found] = i
+            found += 1
+    return out[:found]
+
+
+def _gap(period, form, t_k, s, e):
+    """The trigger's witness at s with e_i(s) = e: threshold - |e_i| (eq. 5), or the time
+    left to t_k + period (a periodic protocol, period > 0)."""
+    if period > 0.0:
+        return t_k + period - s
+    return threshold_and_rate(form, s)[0] - abs(e)
+
+
+def _crossing(period, form, t, t_k, e, a, b):
+    """Where the witness crossed zero, in [t_k, t]: the root of its tangent at t (de_i/dt
+    = -(a + b t)), or t_k + period."""
+    if period > 0.0:
+        return t_k + period
+    thr, rate = threshold_and_rate(form, t)
+    w = thr - abs(e)
+    slope = rate + math.copysign(1.0, e) * (a + b * t)
+    return min(max(t - w / slope, t_k), t) if slope < 0.0 else t
+
+
+def foresee_rows(rows, t, packets, areas, mu, since, area, silent, dwells, starts, c0,
+                 big_a, c, o, restarts, period, offset, late, horizon, time, dated, exact,
+                 form, flow):
+    """Foresees each of `rows` afresh from t (`TriggeredBroadcaster._foresee` for a law
+    with a closed form c0 + A exp(-c (t - o)), given per entry of `rows`, or a periodic
+    protocol, period > 0) given per row, o + restarts t_k (`GroupThreshold.row_forms`):
+    into `time`, `dated` (NaN: a crossing of the law's witness), `exact` and the march's
+    `form` and `flow` (4, n). Returns the position in `rows` of
+    one whose crossing was missed (dated more than `late` before t; its `dated` holds
+    when), or -1."""
+    n = len(starts)
+    for m in range(len(rows)):
+        i = rows[m]
+        dated[i], exact[i] = math.nan, True
+        if silent[i] != 0.0:
+            time[i] = math.inf
+            continue
+        if packets[i, 2] == 0.0:
+            time[i], dated[i] = max(starts[i], t) + offset, starts[i]
+            continue
+        t_k, a, b = packets[i, 1], mu[2 * i], mu[2 * i + 1]
+        e = -((area[i] - areas[n + i]) + mu_integral(a, b, since[i], t))
+        f = (c0[i], big_a[i], c[i], o[i] + restarts[i] * t_k)
+        expiry = t_k + dwells[i]
+        begin = t
+        if expiry > t:
+            if _gap(period, f, t_k, expiry, e - mu_integral(a, b, t, expiry)) <= 0.0:
+                time[i], dated[i] = expiry + offset, expiry      # at the dwell's end
+                continue
+            begin = expiry
+        elif _gap(period, f, t_k, t, e) <= 0.0:                  # holds now
+            when = max(_crossing(period, f, t, t_k, e, a, b), expiry)
+            time[i], dated[i] = t + offset, when
+            if when < t - late:
+                return m
+            continue
+        if period > 0.0:
+            due = t_k + period
+            time[i], dated[i] = (due if due <= horizon else math.inf) + offset, due
+            continue
+        time[i], exact[i] = march(f, begin, t, e, a, b, horizon, 1)
+        form[0, i], form[1, i], form[2, i], form[3, i] = f
+        flow[0, i], flow[1, i], flow[2, i], flow[3, i] = t, e, a, b
+    return -1
+
+
+def _law_gap(form, flow, m, end, s):
+    """The law's witness at s of watched row m from its march state (its form and e_i's
+    flow), not below the time left to the end of its dwell (`Watch._law_gap`)."""
+    e = flow[1, m] - mu_integral(flow[2, m], flow[3, m], flow[0, m], s)
+    f = (form[0, m], form[1, m], form[2, m], form[3, m])
+    return max(threshold_and_rate(f, s)[0] - abs(e), end - s)
+
+
+def watch_rows(soonest, margin, time, dated, exact, form, flow, packets, dwells):
+    """The rows that are due (exact, nonzero, and within `margin` of the team's soonest
+    foreseen broadcast), those watched at an instant known in advance first, as the witness needs
+    them (`Watch`): (rows, timed, time, end of the dwell, form (4, m), flow (4, m),
+    timers), where a row's timer is the time past which its witness is taken as <= 0 (its
+    crossing foreseen; inf for the timed ones)."""
+    timed = np.empty(len(time), dtype=np.int64)
+    crossing = np.empty(len(time), dtype=np.int64)
+    nt, nc = 0, 0
+    for i in range(len(time)):
+        if exact[i] and time[i] <= soonest + margin and time[i] < math.inf:
+            if dated[i] == dated[i]:
+                timed[nt] = i
+                nt += 1
+            else:
+                crossing[nc] = i
+                nc += 1
+    rows = np.concatenate((timed[:nt], crossing[:nc]))
+    m = nt + nc
+    is_timed, times, ends = np.zeros(m, dtype=np.bool_), np.empty(m), np.empty(m)
+    forms, flows, timers = np.zeros((4, m)), np.zeros((4, m)), np.full(m, math.inf)
+    for w in range(m):
+        i = rows[w]
+        is_timed[w], times[w], ends[w] = w < nt, time[i], packets[i, 1] + dwells[i]
+        for r in range(4):
+            forms[r, w], flows[r, w] = form[r, i], flow[r, i]
+        if w >= nt and _law_gap(forms, flows, w, ends[w], times[w]) <= 0.0:
+            timers[w] = times[w]
+    return rows, is_timed, times, ends, forms, flows, timers
+
+
+def watch_gaps(t, is_timed, times, ends, forms, flows, timers):
+    """The witness at t of each watched row (`watch_rows`; `Watch.gaps`)."""
+    out = np.empty(len(times))
+    for w in range(len(times)):
+        out[w] = times[w] - t if is_timed[w] else \
+            min(_law_gap(forms, flows, w, ends[w], t), timers[w] - t)
+    return out
+
+
+def crossings_of(rows, t, dated, packets, areas, mu, since, area, dwells, c0, big_a, c, o,
+                 restarts, period):
+    """Where each of `rows` (due now) crossed zero, at most t: the instant known in
+    advance, or the root of the witness's tangent, not before the end of a dwell
+    (`TriggeredBroadcaster._crossings`)."""
+    n = len(dwells)
+    out = np.empty(len(rows))
+    for m in range(len(rows)):
+        i = rows[m]
+        when = dated[i]
+        if when != when:
+            t_k, a, b = packets[i, 1], mu[2 * i], mu[2 * i + 1]
+            e = -((area[i] - areas[n + i]) + mu_integral(a, b, since[i], t))
+            f = (c0[i], big_a[i], c[i], o[i] + restarts[i] * t_k)
+            when = max(_crossing(period, f, t, t_k, e, a, b), t_k + dwells[i])
+        out[m] = min(when, t)
+    return out
+
+
+def due_now(t, rows, is_timed, times, ends, forms, flows, timers, dated, packets, areas,
+            mu, since, area, dwells, c0, big_a, c, o, restarts, period):
+    """The watched rows (`watch_rows`) whose witness is <= 0 at t, and where each crossed
+    zero (`crossings_of`)."""
+    gaps = watch_gaps(t, is_timed, times, ends, forms, flows, timers)
+    due = rows[gaps <= 0.0]
+    return due, crossings_of(due, t, dated, packets, areas, mu, since, area, dwells, c0,
+                             big_a, c, o, restarts, period)
+
+
+def after_broadcast(rows, also, t, offsets, senders, degree, k, packets, areas, mu, since,
+                    area, silent, dwells, starts, c0, big_a, c, o, restarts, period, offset,
+                    late, horizon, steps, margin, time, dated, exact, form, flow, key):
+    """What a broadcast of `rows` (sent already, `send_rows`) changes: the consensus of
+    their neighbourhood (`ideal_consensus`) and the foresight of every row among those
+    and `also` whose key changed (`foresee_rows`, `refine`). Returns (-1, the team's
+    soonest foreseen broadcast), or (the row whose crossing was missed, inf)."""
+    n = len(starts)
+    touched = neighbourhood(rows, offsets, senders, n)
+    ideal_consensus(touched, packets, areas, offsets, senders, degree, k, mu, since, area)
+    if len(also):
+        marked = np.zeros(n, dtype=np.bool_)
+        marked[touched] = True
+        marked[also] = True
+        touched = np.flatnonzero(marked)
+    changed = changed_among(touched, key, packets, dwells, silent, mu)
+    missed = foresee_rows(changed, t, packets, areas, mu, since, area, silent, dwells,
+                          starts, c0, big_a, c, o, restarts, period, offset, late, horizon,
+                          time, dated, exact, form, flow)
+    if missed >= 0:
+        return changed[missed], math.inf
+    return -1, refine(time, exact, form, flow, horizon, steps, margin)
+
+
+def team_fields(x, n):
+    """The fields of `team.TeamCoordination`'s state vector `x` of n rows, as views, in
+    its order: packets (n, 3) (gamma_i(t_k), t_k, k), areas (2n: the own estimate's area
+    at t_k | the integral of mu_i up to t_k), mu ([a_1, b_1, ...]), since (mu_i's date),
+    area (the integral of mu_i up to it), dwell (in force), imposed (when a chattering
+    dwell was, NaN: never), silent (1: the radio has failed), the foresight of each row
+    (time, dated (NaN: a crossing of the law's witness), exact (1 or 0), the march's form
+    and flow (4, n) and the key it was made from (6, n)), and soonest (1,): the team's
+    soonest foreseen broadcast."""
+    a = 0
+    packets = x[a:a + 3 * n].reshape((n, 3))
+    a += 3 * n
+    areas = x[a:a + 2 * n]
+    a += 2 * n
+    mu = x[a:a + 2 * n]
+    a += 2 * n
+    rows = []
+    for _ in range(8):
+        rows.append(x[a:a + n])
+        a += n
+    form = x[a:a + 4 * n].reshape((4, n))
+    a += 4 * n
+    flow = x[a:a + 4 * n].reshape((4, n))
+    a += 4 * n
+    key = x[a:a + 6 * n].reshape((6, n))
+    a += 6 * n
+    return (packets, areas, mu, rows[0], rows[1], rows[2], rows[3], rows[4], rows[5],
+            rows[6], rows[7], form, flow, key, x[a:a + 1])
+
+
+TEAM_STATE_WIDTH = 29      # entries of `team_fields` per row (and one more: soonest)
+
+
+def team_watch(x, n, margin):
+    """`watch_rows` of the team's state `x`."""
+    (packets, _, _, _, _, dwell, _, _, time, dated, exact, form, flow, _,
+     soonest) = team_fields(x, n)
+    return watch_rows(soonest[0], margin, time, dated, exact, form, flow, packets, dwell)
+
+
+def team_due(x, n, t, rows, is_timed, times, ends, forms, flows, timers, c0, big_a, c, o,
+             restarts, period):
+    """`due_now` of the team's state `x`."""
+    (packets, areas, mu, since, area, dwell, _, _, _, dated, _, _, _, _,
+     _) = team_fields(x, n)
+    return due_now(t, rows, is_timed, times, ends, forms, flows, timers, dated, packets,
+                   areas, mu, since, area, dwell, c0, big_a, c, o, restarts, period)
+
+
+def team_send(x, n, rows, when, t, starts, initial):
+    """`send_rows` into the team's state `x`, of the rows whose radio works; returns them
+    and their dates."""
+    packets, areas, mu, since, area, _, _, silent = team_fields(x, n)[:8]
+    keep = np.empty(len(rows), dtype=np.bool_)
+    for m in range(len(rows)):
+        keep[m] = silent[rows[m]] == 0.0
+    rows, when = rows[keep], when[keep]
+    send_rows(rows, when, t, packets, areas, mu, since, area, starts, initial)
+    return rows, when
+
+
+def team_after(x, n, rows, also, t, offsets, senders, degree, k, starts, c0, big_a, c, o,
+               restarts, period, offset, late, horizon, steps, margin):
+    """`after_broadcast` in the team's state `x`: returns the row whose crossing was
+    missed, or -1 (the soonest written)."""
+    (packets, areas, mu, since, area, dwell, _, silent, time, dated, exact, form, flow, key,
+     soonest) = team_fields(x, n)
+    missed, soonest[0] = after_broadcast(
+        rows, also, t, offsets, senders, degree, k, packets, areas, mu, since, area, silent,
+        dwell, starts, c0, big_a, c, o, restarts, period, offset, late, horizon, steps,
+        margin, time, dated, exact, form, flow, key)
+    return missed
+
+
 def compiled() -> bool:
     """Whether this process has compiled the functions of this module."""
     return _compiled
@@ -239,11 +570,19 @@ def compile_for(n_links: int):
     vector, out = numba.types.Array(f, 1, "C", readonly=True), f[:]  # inputs, outputs
     table, out2 = numba.types.Array(f, 2, "C", readonly=True), f[:, :]
     index_out = numba.int64[:]
+    rows_ro = numba.types.Array(numba.int64, 1, "A", readonly=True)
+    flags_ro = numba.types.Array(flag, 1, "C", readonly=True)
+    any_vector, state_table = numba.types.Array(f, 1, "A", readonly=True), f[:, ::1]
+    form_t = numba.types.UniTuple(f, 4)
+    wvec, wtab = f[::1], f[:, ::1]                          # the team's state, writable
     signatures = [
         ("estimate_area", f(f, f, f, f, f, f)),
         ("mu_integral", f(f, f, f, f)),
         ("mu_area_at", f(f, f, f, f, f)),
         ("gamma_since", f(f, f, f, f, f)),
+        ("threshold_and_rate", numba.types.UniTuple(f, 2)(form_t, f)),
+        ("gamma_of", f(numba.int64, f, table, any_vector, any_vector, any_vector, any_vector,
+                       any_vector, any_vector)),
         ("gamma_rows", out(f, table, vector, vector, vector, vector, vector, vector)),
         ("error_flow", numba.void(table, vector, vector, vector, vector, out2)),
         ("error_of", f(table, numba.int64, f)),
@@ -254,14 +593,52 @@ def compile_for(n_links: int):
         ("foresee_plain", index_out(index, f, table, vector, vector, table, vector, vector,
                                     vector, vector, f, out, out, flag[:], out2,
                                     out2)),
-        ("refine", f(out, flag[:], table, table, f, numba.int64, f)),
+        ("refine", [f(out, flag[:], table, table, f, numba.int64, f),
+                    f(wvec, wvec, table, table, f, numba.int64, f)]),
         ("ideal_inbox", numba.void(out, table, vector, index)),
         ("consensus_affine", numba.types.UniTuple(out, 3)(table, table, index, vector, f)),
         ("consensus_area", out(table, vector, table, index, vector, f, vector)),
+        ("ideal_consensus", numba.void(rows_ro, table, vector, index, index, vector, f, wvec,
+                                       wvec, wvec)),
+        ("send_rows", numba.void(rows_ro, vector, f, state_table, wvec, vector, vector, vector,
+                                 vector, vector)),
+        ("neighbourhood", index_out(rows_ro, index, index, numba.int64)),
+        ("changed_among", index_out(rows_ro, wtab, table, vector, vector, vector)),
+        ("_gap", f(f, form_t, f, f, f)),
+        ("_crossing", f(f, form_t, f, f, f, f, f)),
+        ("foresee_rows", numba.int64(rows_ro, f, table, vector, vector, vector, vector, vector,
+                                     vector, vector, vector, vector, vector, vector, vector, f,
+                                     f, f, f, wvec, wvec, wvec, wtab, wtab)),
+        ("_law_gap", f(table, table, numba.int64, f, f)),
+        ("watch_rows", numba.types.Tuple((index_out, flag[:], wvec, wvec, wtab, wtab, wvec))(
+            f, f, vector, vector, vector, table, table, table, vector)),
+        ("watch_gaps", out(f, flags_ro, vector, vector, table, table, vector)),
+        ("crossings_of", wvec(rows_ro, f, vector, table, vector, vector, vector, vector, vector,
+                             vector, vector, vector, vector, vector, f)),
+        ("due_now", numba.types.Tuple((index_out, wvec))(
+            f, rows_ro, flags_ro, vector, vector, table, table, vector, vector, table, vector,
+            vector, vector, vector, vector, vector, vector, vector, vector, vector, f)),
+        ("after_broadcast", numba.types.Tuple((numba.int64, f))(
+            rows_ro, rows_ro, f, index, index, vector, f, table, vector, wvec, wvec, wvec, vector,
+            vector, vector, vector, vector, vector, vector, vector, f, f, f, f, numba.int64, f,
+            wvec, wvec, wvec, wtab, wtab, wtab)),
+        ("team_fields", None),
+        ("team_watch", numba.types.Tuple((index_out, flag[:], wvec, wvec, wtab, wtab, wvec))(
+            vector, numba.int64, f)),
+        ("team_due", numba.types.Tuple((index_out, wvec))(
+            vector, numba.int64, f, rows_ro, flags_ro, vector, vector, table, table, vector,
+            vector, vector, vector, vector, vector, f)),
+        ("team_send", numba.types.Tuple((index_out, wvec))(
+            wvec, numba.int64, rows_ro, vector, f, vector, vector)),
+        ("team_after", numba.int64(wvec, numba.int64, rows_ro, rows_ro, f, index, index, vector,
+                                   f, vector, vector, vector, vector, vector, vector, f, f, f,
+                                   f, numba.int64, f)),
     ]
     for name, signature in signatures:       # callees first: each is then found compiled
         plain = globals()[name]
         if plain.__globals__ is not globals():   # flows' and packet's: their code, our names
             plain = types.FunctionType(plain.__code__, globals(), name)
-        globals()[name] = numba.njit(signature, cache=True)(plain)
+        jit = numba.njit(cache=True) if signature is None else \
+            numba.njit(signature, cache=True)  # None: compiled for its callers' types
+        globals()[name] = jit(plain)
     _compiled = True

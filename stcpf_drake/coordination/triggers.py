@@ -114,6 +114,13 @@ class ThresholdLaw(typing.Protocol):
     def threshold(self, t, t_k, view: RowView): ...
 
 
+def form_at(closed_form, t_k) -> tuple[float, float, float, float]:
+    """The form (c0, A, c, o) after a broadcast at t_k of a law's closed form (c0, A, c,
+    o, r) (`GroupThreshold.row_forms`) for one row."""
+    c0, big_a, c, o, r = (float(f) for f in closed_form)
+    return c0, big_a, c, o + r * float(t_k)
+
+
 @dataclasses.dataclass(frozen=True)
 class RestartingClock:
     """alpha / sqrt(l_ii) exp(-beta (t - t_k) / 2): eq. (5) on the clock of eq. (14),
@@ -127,10 +134,10 @@ class RestartingClock:
         return self.alpha / np.sqrt(view.degree) * np.exp(-0.5 * self.beta * (t - t_k))
 
     def form(self, t_k, view):
-        return 0.0, float(self.alpha / math.sqrt(view.degree)), 0.5 * self.beta, float(t_k)
+        return form_at(self.closed_form(view.degree), t_k)
 
-    def forms(self, t_k, degrees):
-        return 0.0, self.alpha / np.sqrt(degrees), 0.5 * self.beta, t_k
+    def closed_form(self, degrees):
+        return 0.0, self.alpha / np.sqrt(degrees), 0.5 * self.beta, 0.0, 1.0
 
 
 @dataclasses.dataclass(frozen=True)
@@ -146,10 +153,10 @@ class AsPrinted:
         return self.alpha / np.sqrt(view.degree) * np.exp(-0.5 * self.beta * np.asarray(t))
 
     def form(self, t_k, view):
-        return 0.0, float(self.alpha / math.sqrt(view.degree)), 0.5 * self.beta, 0.0
+        return form_at(self.closed_form(view.degree), t_k)
 
-    def forms(self, t_k, degrees):
-        return 0.0, self.alpha / np.sqrt(degrees), 0.5 * self.beta, 0.0
+    def closed_form(self, degrees):
+        return 0.0, self.alpha / np.sqrt(degrees), 0.5 * self.beta, 0.0, 0.0
 
 
 @dataclasses.dataclass(frozen=True)
@@ -165,10 +172,10 @@ class Seyboth:
         return self.c0 + self.c1 * np.exp(-self.rate * np.asarray(t, dtype=float))
 
     def form(self, t_k, view):
-        return float(self.c0), float(self.c1), float(self.rate), 0.0
+        return form_at(self.closed_form(view.degree), t_k)
 
-    def forms(self, t_k, degrees):
-        return self.c0, self.c1, self.rate, 0.0
+    def closed_form(self, degrees):
+        return self.c0, self.c1, self.rate, 0.0, 0.0
 
 
 def law_path(law) -> str:
@@ -308,6 +315,9 @@ class GroupThreshold:
         self.uses_packets = bool(getattr(law, "uses_packets", False))
         self.closed = callable(getattr(law, "form", None))
         self.views = [RowView(u, float(d)) for u, d in zip(self.uavs, self.degrees)]
+        self._row_forms = None if not hasattr(law, "closed_form") else tuple(
+            np.ascontiguousarray(np.broadcast_to(np.asarray(f, dtype=float), len(self.degrees)))
+            for f in law.closed_form(self.degrees))
 
     def form(self, t_k: float, row: int, view: RowView | None = None):
         view = self.views[row] if view is None else view
@@ -315,15 +325,19 @@ class GroupThreshold:
             return self.law.form(t_k, view)
         return LawRow(self.law, self.name, t_k, view)
 
+    def row_forms(self) -> tuple | None:
+        """Per row, (c0, A, c, o, r) of a built-in law's closed form, the threshold
+        c0 + A exp(-c (t - o - r t_k)) (r = 1: on a clock restarted at each broadcast),
+        five arrays; None for a law without `closed_form(degrees)`."""
+        return self._row_forms
+
     def forms(self, t_k: np.ndarray, rows: np.ndarray) -> tuple:
         """The forms (c0, A, c, o) of a closed law for `rows` whose last packets were sent
-        at `t_k`, as four arrays (`kernels.foresee_plain`'s): at once for a law with
-        `forms(t_k, degrees)`, else row by row."""
-        if hasattr(self.law, "forms"):
-            shape = np.shape(t_k)
-            return tuple(np.full(shape, f, dtype=float) if np.ndim(f) == 0 else
-                         np.ascontiguousarray(f, dtype=float)
-                         for f in self.law.forms(t_k, self.degrees[rows]))
+        at `t_k`, as four arrays (`kernels.foresee_plain`'s): from `row_forms` where the
+        law has them, else row by row."""
+        if self._row_forms is not None:
+            c0, big_a, c, o, r = (f[rows] for f in self._row_forms)
+            return c0, big_a, c, o + r * t_k
         return tuple(np.array(f, dtype=float) for f in zip(*(
             self.form(float(tk), int(row)) for tk, row in zip(t_k, rows)))) \
             if len(rows) else (np.zeros(0),) * 4
