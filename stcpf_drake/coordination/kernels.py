@@ -156,6 +156,18 @@ def march(form, s, t, e, a, b, horizon, steps):
     return s, False
 
 
+def key_moved(key, i, table, dwells, silent, mu):
+    """Whether row i's foresight key (t_k, k, the dwell in force, the radio's silence,
+    mu_i's a and b) changed, written anew into the first six rows of `key`."""
+    now = (table[i, 1], table[i, 2], dwells[i], silent[i], mu[2 * i], mu[2 * i + 1])
+    moved = False
+    for r in range(6):
+        if key[r, i] != now[r]:
+            key[r, i] = now[r]
+            moved = True
+    return moved
+
+
 def changed_rows(key, table, dwells, silent, mu, since):
     """The rows whose foresight key changed, written anew into `key` (k, n): per row
     t_k, k, the dwell in force, the radio's silence, mu_i's a and b (`mu` interleaved)
@@ -164,12 +176,7 @@ def changed_rows(key, table, dwells, silent, mu, since):
     out = np.empty(n, dtype=np.int64)
     found = 0
     for i in range(n):
-        now = (table[i, 1], table[i, 2], dwells[i], silent[i], mu[2 * i], mu[2 * i + 1])
-        moved = False
-        for r in range(6):
-            if key[r, i] != now[r]:
-                key[r, i] = now[r]
-                moved = True
+        moved = key_moved(key, i, table, dwells, silent, mu)
         if key.shape[0] > 6 and key[6, i] != since[i]:
             key[6, i] = since[i]
             moved = True
@@ -300,13 +307,7 @@ def changed_among(rows, key, packets, dwells, silent, mu):
     found = 0
     for m in range(len(rows)):
         i = rows[m]
-        now = (packets[i, 1], packets[i, 2], dwells[i], silent[i], mu[2 * i], mu[2 * i + 1])
-        moved = False
-        for r in range(6):
-            if key[r, i] != now[r]:
-                key[r, i] = now[r]
-                moved = True
-        if moved:
+        if key_moved(key, i, packets, dwells, silent, mu):
             out[found] = i
             found += 1
     return out[:found]
@@ -589,6 +590,7 @@ def compile_for(n_links: int):
         ("errors_at", out(f, table, index)),
         ("march", numba.types.Tuple((f, flag))(numba.types.UniTuple(f, 4), f, f, f, f, f, f,
                                                numba.int64)),
+        ("key_moved", flag(out2, numba.int64, table, vector, vector, vector)),
         ("changed_rows", index_out(out2, table, vector, vector, vector, vector)),
         ("foresee_plain", index_out(index, f, table, vector, vector, table, vector, vector,
                                     vector, vector, f, out, out, flag[:], out2,
