@@ -1,6 +1,6 @@
 """Running a scenario end to end and saving what it produced.
 
-`run_scenario` runs the scenario (and, for Fig. 4, the continuous protocol on
+`run_scenario` runs the scenario (and, for Fig. 4, solves the continuous protocol on
 the same team) and `write_results` saves, each file atomically (written
 beside its place, then renamed):
 
@@ -45,6 +45,7 @@ from .analysis.metrics import max_disagreement, summary
 from .analysis.transport import transport_summary
 from .coordination.config import (Continuous, ControlTick, Ideal, Lossy, SelfTriggered,
                                   Witness)
+from .coordination.flows import continuous_protocol
 from .provenance import provenance
 from .scenario import Scenario, ScenarioError, load_scenario
 from .simulation import Run, simulate
@@ -89,6 +90,24 @@ def continuous_reference(scenario: Scenario) -> Scenario:
     reference.coordination = Continuous(k=scenario.coordination.k)
     reference.network = Ideal()
     return reference
+
+
+def continuous_run(scenario: Scenario, times) -> Run:
+    """The continuous protocol on the scenario's team (`continuous_reference`) at the log
+    times of its run, and on to its duration if the run ended before: eq. (3) solved in
+    closed form (`flows.continuous_protocol`), not simulated, since it has no events."""
+    reference = continuous_reference(scenario)
+    t = np.asarray(times, dtype=float)
+    end = t[-1] if len(t) else 0.0
+    if end < scenario.duration:
+        t = np.concatenate([t, np.linspace(end, scenario.duration, 101)[1 if len(t) else 0:]])
+    graph = scenario.graph()
+    gamma = continuous_protocol(np.array(graph.edges, dtype=np.int64).reshape(-1, 2) - 1,
+                                scenario.team.start_times, reference.coordination.k, t)
+    return Run(scenario=reference, status="completed", message="", t_end=float(t[-1]),
+               wall_time=0.0, broadcasts=[None] * scenario.n, final_gamma=gamma[:, -1],
+               series={"t": t, "gamma": gamma}, dwell_imposed=[None] * scenario.n,
+               statistics={})
 
 
 def other_check(scenario: Scenario) -> Scenario:
@@ -166,7 +185,7 @@ def run_scenario(scenario: Scenario, out_dir: str | Path | None = None, *,
     reference = None
     if whole and scenario.output.compare_continuous and \
             not isinstance(scenario.coordination, Continuous):
-        reference = simulate(continuous_reference(scenario))
+        reference = continuous_run(scenario, run.series["t"])
     result = summary(run)
     if reference is not None:
         result["continuous_reference"] = {

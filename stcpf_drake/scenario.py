@@ -11,6 +11,7 @@ another variant is refused, naming whose key it is.
 
 import dataclasses
 import difflib
+import json
 import math
 import re
 import typing
@@ -219,9 +220,12 @@ def scenario_path(name_or_path: str | Path) -> Path:
     return path
 
 
-def _overlay_yaml(dotted: str, value: str) -> str:
+def _overlay_yaml(dotted: str, value) -> str:
     """`a.b.c`, `v` -> `a: {b: {c: v}}` for an override on the command line; a bare tag
-    `!Periodic` is the variant with its defaults, `!Periodic {}`."""
+    `!Periodic` is the variant with its defaults, `!Periodic {}`. A value that is not text
+    (a number, a bool, a list from Python) is written as JSON, which YAML reads alike."""
+    if not isinstance(value, str):
+        value = json.dumps(value)
     text = f"{value} {{}}" if re.fullmatch(r"\s*![A-Za-z_]\w*\s*", value) else value
     for key in reversed(dotted.split(".")):
         if not key.isidentifier():
@@ -236,13 +240,14 @@ EMPTY_SCENARIO_HINT = ("name a bundled scenario instead (`stcpf-drake scenarios`
 
 
 def load_scenario(name_or_path: "str | Path | None" = "paper_simulation", *,
-                  overrides: dict[str, str] | None = None,
+                  overrides: dict[str, object] | None = None,
                   data: str | None = None) -> Scenario:
     """Loads and validates a scenario.
 
     name_or_path: a bundled name (see `bundled_scenarios()`) or a YAML file (a file with
       no key is refused, see `read_yaml_file`).
-    overrides: dotted keys to YAML values, e.g. {"coordination.k": "0.8"}.
+    overrides: dotted keys to YAML values, e.g. {"coordination.k": "0.8"}, or to Python
+      numbers, bools and lists, e.g. {"team.generate.size": 100}.
     data: YAML text read on top of the file (or of the defaults if
       name_or_path is None).
     """

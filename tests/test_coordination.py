@@ -6,6 +6,9 @@ from scipy.linalg import expm
 from exact_reference import laplacian, random_connected_edges, random_law, solve, threshold_of
 from stcpf_drake import load_scenario, simulate
 from stcpf_drake.analysis import lyapunov, tau_inf
+from stcpf_drake.coordination.config import Continuous
+from stcpf_drake.coordination.flows import continuous_protocol
+from stcpf_drake.results import continuous_run
 from stcpf_drake.simulation import isolation_window
 
 PAPER_COUNTS = (18, 18, 12)
@@ -124,6 +127,55 @@ def test_continuous_protocol_matches_matrix_exponential():
         np.testing.assert_allclose(gamma_log[:, inside], exact, atol=2e-6)
         z = expm(m * (b - a)) @ z
     np.testing.assert_allclose(run.final_gamma, z[:n], atol=2e-6)
+
+
+def _affine_exponential(n, edges, starts, k, times):
+    """gamma of eq. (3) at `times` by the matrix exponential of the affine ODE per phase."""
+    lap = laplacian(n, [(i + 1, j + 1) for i, j in edges])
+    knots = np.unique(np.concatenate([[0.0], starts, [times.max()]]))
+    z, out = np.concatenate([np.zeros(n), [1.0]]), np.zeros((n, len(times)))
+    for a, b in zip(knots[:-1], knots[1:]):
+        m = np.zeros((n + 1, n + 1))
+        d = np.diag((starts <= a).astype(float))
+        m[:n, :n], m[:n, n] = -k * d @ lap, np.diag(d)
+        for column in np.flatnonzero((times > a) & (times <= b)):
+            out[:, column] = (expm(m * (times[column] - a)) @ z)[:n]
+        z = expm(m * (b - a)) @ z
+    return out
+
+
+@pytest.mark.parametrize("n, graph, k", [(200, "ring", 0.5), (20, "complete", 0.5),
+                                         (40, "random_geometric", 2.0), (2, "path", 0.1)])
+def test_continuous_protocol_in_closed_form_matches_matrix_exponential(n, graph, k):
+    """`flows.continuous_protocol` (the series edge by edge on a sparse team, the modes of
+    L on a dense one) against the matrix exponential, to round-off."""
+    scenario = load_scenario(data=f"team: {{generate: {{size: {n}, graph: {graph}, "
+                             "radius: 0.4}}\nduration: 12.0\noutput: {log_period: 0.1}")
+    edges = np.array(scenario.graph().edges) - 1
+    starts = np.array(scenario.team.start_times)
+    times = np.concatenate([[0.0], np.sort(np.random.default_rng(n).uniform(0, 12, 40)),
+                            starts[:5], [12.0]])
+    gamma = continuous_protocol(edges, starts, k, times)
+    np.testing.assert_allclose(gamma, _affine_exponential(n, edges, starts, k, times),
+                               rtol=0, atol=1e-11)
+
+
+def test_continuous_reference_of_a_run_is_the_closed_form_the_simulator_integrates():
+    """Fig. 4's continuous protocol (`results.continuous_run`) is solved, not simulated;
+    Drake's integration of the same ODE (the `continuous` scenario's clocks) converges on it
+    as its accuracy tightens."""
+    scenario = load_scenario("paper_simulation")
+    reference = continuous_run(scenario, np.linspace(0.0, scenario.duration, 301))
+    assert isinstance(reference.scenario.coordination, Continuous)
+    gaps = []
+    for accuracy in (1e-4, 1e-8):
+        run = simulate(load_scenario("continuous", overrides={
+            "simulator.accuracy": accuracy, "coordination.k": scenario.coordination.k,
+            "duration": scenario.duration}))
+        solved = continuous_run(scenario, run.series["t"]).series["gamma"]
+        gaps.append(np.abs(run.series["gamma"] - solved).max())
+    assert gaps[1] < 1e-6 and gaps[1] < gaps[0] / 100, gaps
+    np.testing.assert_array_equal(reference.final_gamma, reference.series["gamma"][:, -1])
 
 
 @pytest.mark.parametrize("period", [0.1, 0.005])

@@ -139,3 +139,15 @@ def test_a_key_of_another_variant_is_refused_in_a_sweep_and_a_tune(tmp_path, cap
                  "--out", str(tmp_path / "t")]) == EXIT_BAD_INPUT
     assert "c0 is a key of the seyboth law" in capsys.readouterr().err
     assert not (tmp_path / "s").exists() or not any((tmp_path / "s").iterdir())
+
+
+def test_overrides_from_python_take_numbers_bools_and_lists_as_their_yaml():
+    """`load_scenario(overrides=...)` reads a Python value as the YAML text it would be."""
+    typed = load_scenario("paper_simulation", overrides={
+        "team.generate.size": 12, "coordination.k": 0.8, "output.compare_continuous": False,
+        "team.start_times": [1.0, 2.0, 3.0]})
+    texts = load_scenario("paper_simulation", overrides={
+        "team.generate.size": "12", "coordination.k": "0.8",
+        "output.compare_continuous": "false", "team.start_times": "[1.0, 2.0, 3.0]"})
+    assert typed.to_yaml() == texts.to_yaml()
+    assert typed.n == 12 and typed.coordination.k == 0.8

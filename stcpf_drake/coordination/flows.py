@@ -203,3 +203,77 @@ class FlowAnchors:
             return _DID_NOTHING
         state.get_mutable_discrete_state(self.index).SetFromVector(current)
         return EventStatus.Succeeded()
+
+
+
+def continuous_protocol(edges, starts, k, times) -> np.ndarray:
+    """gamma_i(t) of the continuous protocol, eq. (3), at `times` (T,), as (n, T): from
+    gamma(0) = 0, d gamma/dt = S (1 - k L gamma), S the diagonal of the UAVs started
+    (t >= t_start^i), L the Laplacian of the unweighted `edges` (m, 2) of 0-based rows.
+
+    Between two starts S is fixed and the ODE of the started rows P linear with a constant
+    input (a waiting UAV's gamma is 0): gamma_P' = 1 - k L_PP gamma_P. Each such phase is
+    solved exactly, the cheaper of two ways: the series sum_m h^m/m! A^(m-1) (A gamma + b),
+    A = -k S L, b = S 1, summed to round-off on steps of h |A| <= 1 with the powers of A
+    taken edge by edge (a sparse team, a short phase), or the modes of the symmetric L_PP
+    (a dense team, the long phase after the last start). Exact where an integrator is only
+    accurate: the comparison of Fig. 4, and the integrator's test."""
+    starts = np.asarray(starts, dtype=float)
+    edges = np.asarray(edges, dtype=np.int64).reshape(-1, 2)
+    times = np.asarray(times, dtype=float)
+    n = len(starts)
+    head, tail = edges[:, 0], edges[:, 1]
+    degree = (np.bincount(head, minlength=n) + np.bincount(tail, minlength=n)).astype(float)
+    step = 1.0 / max(2.0 * abs(k) * float(degree.max(initial=0.0)), 1.0)
+
+    def laplacian(x):
+        return degree * x - np.bincount(head, x[tail], n) - np.bincount(tail, x[head], n)
+
+    def series(gamma, started, h):
+        term = h * started * (1.0 - k * laplacian(gamma))
+        increment, m = term.copy(), 1
+        while np.max(np.abs(term)) > 1e-17 * max(1.0, np.max(np.abs(gamma))):
+            m += 1
+            term = (-k * h / m) * started * laplacian(term)
+            increment += term
+        return gamma + increment
+
+    dense = []      # L, made once if a phase is solved by its modes
+
+    def modal(gamma, rows, offsets):
+        """gamma at each of `offsets` (s after the phase begins) from the modes of L_PP."""
+        if not dense:
+            dense.append(np.diag(degree))
+            np.add.at(dense[0], (head, tail), -1.0)
+            np.add.at(dense[0], (tail, head), -1.0)
+        rate, modes = np.linalg.eigh(dense[0][np.ix_(rows, rows)])
+        z0, forcing = modes.T @ gamma[rows], modes.T @ np.ones(len(rows))
+        out = np.repeat(gamma[:, None], len(offsets), axis=1)
+        for column, tau in enumerate(offsets):
+            x = k * rate * tau
+            grown = np.where(x != 0.0, -np.expm1(-x) / np.where(x != 0.0, x, 1.0), 1.0) * tau
+            out[rows, column] = modes @ (np.exp(-x) * z0 + grown * forcing)
+        return out
+
+    out = np.zeros((n, len(times)))
+    horizon = times.max(initial=0.0)
+    cuts = np.unique(np.concatenate([[0.0], starts[(starts > 0.0) & (starts < horizon)],
+                                     [horizon]]))
+    gamma = np.zeros(n)
+    for begin, end in zip(cuts[:-1], cuts[1:]):
+        inside = np.flatnonzero((times > begin) & (times <= end))
+        started = starts <= begin
+        rows = np.flatnonzero(started)
+        marched = np.ceil((end - begin) / step) * 20 * (2 * len(edges) + n)
+        if len(rows) and float(len(rows)) ** 3 + 2.0 * len(inside) * len(rows) ** 2 < marched:
+            values = modal(gamma, rows, np.append(times[inside], end) - begin)
+            out[:, inside], gamma = values[:, :-1], values[:, -1]
+            continue
+        t = begin
+        for target in np.append(times[inside], end):
+            while t < target:
+                h = min(step, target - t)
+                gamma = series(gamma, started.astype(float), h)
+                t = t + h if target - t > step else target
+            out[:, times == target] = gamma[:, None]
+    return out

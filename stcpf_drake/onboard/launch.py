@@ -29,9 +29,9 @@ from pydrake.common.yaml import yaml_load
 
 from ..analysis.metrics import max_disagreement, summary as run_summary
 from ..provenance import provenance
-from ..results import Outcome, continuous_reference, prepare_folder, write_results
+from ..results import Outcome, continuous_run, prepare_folder, write_results
 from ..scenario import Scenario, ScenarioError, load_scenario
-from ..simulation import Run, simulate
+from ..simulation import Run
 from .process import Link, check_onboard, open_lcm, reception_summary
 from .radio import LOG_COLUMNS, VERDICTS, MissionClock, Tape, handle
 from .wire import DROP_REASONS, Heard, Wire
@@ -290,8 +290,7 @@ def merge(scenario: Scenario, out: Path, team: Team, clock: MissionClock, *,
               broadcasts=broadcasts, final_gamma=np.array(final), series=series,
               dwell_imposed=[o["dwell_imposed_at"][0] if o else None for o in owns],
               statistics={})
-    reference = simulate(continuous_reference(flown)) if \
-        flown.output.compare_continuous else None
+    reference = continuous_run(flown, series["t"]) if flown.output.compare_continuous else None
     result = run_summary(run)
     alive = [i for i, s in enumerate(statuses) if s["status"] == "completed"]
     survivors = dataclasses.replace(run, series={k: v if k == "t" else v[alive]
