@@ -83,7 +83,8 @@ class OutputConfig:
 
     log_period: sampling of the time series, s (0: every Simulator step, which includes
       the instant before and after every event).
-    compare_continuous: also run the continuous protocol on the same team for Fig. 4.
+    compare_continuous: also solve the continuous protocol (3) on the same team for Fig. 4
+      (in closed form, at the log times).
     figures: draw the PNG figures.
     """
 
