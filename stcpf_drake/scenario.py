@@ -42,7 +42,7 @@ MAX_TEAM_SIZE = 10000
 class GenerateConfig:
     """A generated team (`team.generate`).
 
-    size: the number of UAVs, 2 to 1000.
+    size: the number of UAVs, 2 to 10 000.
     graph: path, ring, complete or random_geometric (points uniform in the unit square,
       joined when closer than `radius`); it must be connected.
     radius: the random geometric graph's radius.
@@ -61,7 +61,7 @@ class GenerateConfig:
 class TeamConfig:
     """The team (`team`); UAV ids are 1-based in every output.
 
-    start_times: t_start^i of eq. (2), one per UAV, s (2 to 1000 UAVs).
+    start_times: t_start^i of eq. (2), one per UAV, s (2 to 10 000 UAVs).
     edges: the undirected communication graph as pairs of ids; it must be connected.
     generate: a GenerateConfig; when given, start_times and edges are generated from it
       (and replace any given).

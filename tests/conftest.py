@@ -14,4 +14,4 @@ def pytest_configure(config):
         return
     import subprocess
     subprocess.run([sys.executable, "-c", "from stcpf_drake.coordination import kernels; "
-                    "kernels.compile_for(kernels.COMPILE_FROM_LINKS)"], check=True)
+                    "kernels.compiled_kernels()"], check=True)

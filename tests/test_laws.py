@@ -125,7 +125,7 @@ def test_dynamic_law_matches_an_independent_solution_on_random_teams(seed):
 
 def test_a_team_large_enough_to_compile_matches_the_exact_solution():
     """A ring of 24 UAVs (48 links: the team layout's consensus and foresight run
-    compiled, `kernels.compile_for`) against the exact solution."""
+    compiled, `kernels.for_links`) against the exact solution."""
     from stcpf_drake.coordination import kernels
     n = 24
     scenario = load_scenario(None, data=(
@@ -141,7 +141,8 @@ def test_compiled_kernels_give_what_their_python_gives():
     """Each compiled kernel against the plain Python it was compiled from, on random
     rows."""
     from stcpf_drake.coordination import kernels
-    kernels.compile_for(kernels.COMPILE_FROM_LINKS)
+    compiled = kernels.compiled_kernels()
+    assert not hasattr(kernels.march, "py_func")       # the module's own stay plain
     rng = np.random.default_rng(7)
     n, links = 9, 30
     own = np.column_stack([rng.uniform(0, 5, n), rng.uniform(0, 3, n),
@@ -151,14 +152,14 @@ def test_compiled_kernels_give_what_their_python_gives():
                              rng.uniform(-9, 9, links)]).astype(float)
     row = np.sort(rng.integers(0, n, links)).astype(np.int64)
     degree = np.bincount(row, minlength=n).astype(float)
-    np.testing.assert_allclose(kernels.consensus_affine(own, inbox, row, degree, 0.7),
-                               kernels.consensus_affine.py_func(own, inbox, row, degree, 0.7),
+    np.testing.assert_allclose(compiled.consensus_affine(own, inbox, row, degree, 0.7),
+                               kernels.consensus_affine(own, inbox, row, degree, 0.7),
                                rtol=1e-14, atol=1e-14)
     since = rng.uniform(4, 5, n)
     areas = rng.uniform(-9, 9, n)
     np.testing.assert_allclose(
+        compiled.consensus_area(own, areas, inbox, row, degree, 0.7, since),
         kernels.consensus_area(own, areas, inbox, row, degree, 0.7, since),
-        kernels.consensus_area.py_func(own, areas, inbox, row, degree, 0.7, since),
         rtol=1e-13, atol=1e-13)
     form = [rng.uniform(0, 0.1, n), rng.uniform(0.1, 1, n), rng.uniform(0.1, 2, n),
             rng.uniform(0, 3, n)]
@@ -170,8 +171,8 @@ def test_compiled_kernels_give_what_their_python_gives():
     error_flow = np.array([table[:, 1], rng.uniform(-0.1, 0.1, n), a, b])
     rows = np.array([0, 2, 3, 5, 6, 8], dtype=np.int64)
     results = []
-    for foresee, refine in ((kernels.foresee_plain, kernels.refine),
-                            (kernels.foresee_plain.py_func, kernels.refine.py_func)):
+    for foresee, refine in ((compiled.foresee_plain, compiled.refine),
+                            (kernels.foresee_plain, kernels.refine)):
         arrays = (np.full(n, np.inf), np.full(n, np.nan), np.ones(n, dtype=bool),
                   np.zeros((4, n)), np.zeros((4, n)))
         left = foresee(rows, 3.0, table, silent, dwells, error_flow,
@@ -188,17 +189,17 @@ def test_compiled_kernels_give_what_their_python_gives():
     mu, sampled = np.ravel([a, b], order="F"), rng.uniform(-9, 9, n)
     starts, initial = rng.uniform(0, 4, n), rng.uniform(0, 1, n)
     flows = [np.zeros((4, n)), np.zeros((4, n))]
-    kernels.error_flow(own, since, areas, sampled, mu, flows[0])
-    kernels.error_flow.py_func(own, since, areas, sampled, mu, flows[1])
+    compiled.error_flow(own, since, areas, sampled, mu, flows[0])
+    kernels.error_flow(own, since, areas, sampled, mu, flows[1])
     np.testing.assert_array_equal(*flows)
-    np.testing.assert_allclose(kernels.errors_at(5.5, flows[0], rows),
-                               kernels.errors_at.py_func(5.5, flows[0], rows), rtol=1e-14)
+    np.testing.assert_allclose(compiled.errors_at(5.5, flows[0], rows),
+                               kernels.errors_at(5.5, flows[0], rows), rtol=1e-14)
     for t in (2.0, 5.5):
         np.testing.assert_allclose(
+            compiled.gamma_rows(t, own, starts, initial, sampled, mu, since, areas),
             kernels.gamma_rows(t, own, starts, initial, sampled, mu, since, areas),
-            kernels.gamma_rows.py_func(t, own, starts, initial, sampled, mu, since, areas),
             rtol=1e-14)
-    for changed in (kernels.changed_rows, kernels.changed_rows.py_func):
+    for changed in (compiled.changed_rows, kernels.changed_rows):
         key = np.full((6, n), np.nan)
         mu = np.ravel([a, b], order="F")
         assert changed(key, table, dwells, silent, mu, np.zeros(0)).tolist() == list(range(n))
@@ -206,7 +207,7 @@ def test_compiled_kernels_give_what_their_python_gives():
         assert changed(key, table, dwells, silent, mu, np.zeros(0)).tolist() == [4]
         table[4, 1] -= 1.0
     for m in range(n):
-        one = kernels.march.py_func((form[0][m], form[1][m], form[2][m], form[3][m]), 3.0,
-                                    3.0, e[m], a[m], b[m], 60.0, 200)
-        assert kernels.march((form[0][m], form[1][m], form[2][m], form[3][m]), 3.0, 3.0, e[m],
-                             a[m], b[m], 60.0, 200) == pytest.approx(one, rel=1e-13)
+        row = (form[0][m], form[1][m], form[2][m], form[3][m])
+        one = kernels.march(row, 3.0, 3.0, e[m], a[m], b[m], 60.0, 200)
+        assert compiled.march(row, 3.0, 3.0, e[m], a[m], b[m], 60.0, 200) == \
+            pytest.approx(one, rel=1e-13)

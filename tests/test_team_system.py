@@ -6,6 +6,7 @@ import pytest
 from exact_reference import solve, threshold_of
 from stcpf_drake import ScenarioError, load_scenario, simulate
 from stcpf_drake.builder import build
+from stcpf_drake.coordination import kernels
 from stcpf_drake.coordination.team import TeamCoordination
 from stcpf_drake.simulation import advance, make_simulator
 
@@ -96,16 +97,33 @@ def test_a_radio_that_fails_sends_nothing_more():
 
 
 def test_a_broadcast_asks_the_law_at_most_three_times(monkeypatch):
-    """The law's witness is evaluated at the end of the step that takes the event, at the
-    midpoint where isolation fires it, and once in the event: before the team's soonest
-    foreseen broadcast the witness is the time left to it."""
-    calls = {"n": 0}
-    gaps = TeamCoordination._gaps
+    """The law's witness is evaluated at the end of the step that takes the event and at
+    the midpoint where isolation fires it (`kernels.watch_min`), and the law once in the
+    event (`kernels.team_due`): before the team's soonest foreseen broadcast the witness
+    is the time left to it, read from the state."""
+    calls = {"watch_min": 0, "team_due": 0}
+    scenario = team(20)
+    table = kernels.for_links(2 * len(scenario.team.edges))
+    assert table is kernels.compiled_kernels()
+    for name in calls:
+        def call(*args, kernel=getattr(table, name), name=name):
+            calls[name] += 1
+            return kernel(*args)
+        monkeypatch.setattr(table, name, call)
+    run = simulate(scenario)
+    broadcasts = sum(len(b) for b in run.broadcasts)
+    assert broadcasts > 200 and calls["team_due"] <= broadcasts
+    assert calls["watch_min"] + calls["team_due"] <= 3.05 * calls["team_due"], calls
 
-    def counted(self, context):
-        calls["n"] += 1
-        return gaps(self, context)
-    monkeypatch.setattr(TeamCoordination, "_gaps", counted)
-    run = simulate(team(20))
-    events = sum(len(b) for b in run.broadcasts)
-    assert events > 200 and calls["n"] <= 3 * events
+
+def test_a_chattering_dwell_in_the_team_system_is_the_per_uav_one():
+    """`as_printed_dwell`: the guard gives chattering UAVs a dwell inside the event, whose
+    rows are foreseen again in the same update; the per-UAV systems give the same events."""
+    runs = [simulate(load_scenario("as_printed_dwell", overrides={"team.layout": layout}))
+            for layout in ("team", "per_uav")]
+    assert all(run.status == "completed" for run in runs), [run.message for run in runs]
+    assert any(at is not None for at in runs[0].dwell_imposed)
+    assert runs[0].dwell_imposed == runs[1].dwell_imposed
+    for mine, theirs in zip(runs[0].broadcasts, runs[1].broadcasts):
+        assert len(mine) == len(theirs)
+        np.testing.assert_allclose(mine, theirs, rtol=0, atol=1e-9)

@@ -99,6 +99,7 @@ class SampleAndHold(LeafSystem):
 
     def __init__(self, group: Group, *, silent_from: dict | None = None):
         super().__init__()
+        self._kernels = group.kernels
         n = self._n = group.n
         self._group = group
         self._gamma = self.DeclareVectorInputPort("gamma", n)
@@ -182,15 +183,15 @@ class SampleAndHold(LeafSystem):
         return context.get_discrete_state(self._packets).value().reshape(-1, PACKET_SIZE)
 
     def _calc_error_flow(self, context, value):
-        kernels.error_flow(self._packet_table(context), self._since.Eval(context),
-                           self._area.Eval(context),
-                           context.get_discrete_state(self._areas).value()[self._n:],
-                           self._mu.Eval(context), value.get_mutable_value())
+        self._kernels.error_flow(self._packet_table(context), self._since.Eval(context),
+                                 self._area.Eval(context),
+                                 context.get_discrete_state(self._areas).value()[self._n:],
+                                 self._mu.Eval(context), value.get_mutable_value())
 
     def _errors(self, context, rows=None) -> np.ndarray:
         """e_i now of `rows` (all by default): 0 before the first packet."""
-        return kernels.errors_at(context.get_time(), self._error_flow.Eval(context),
-                                 self._all if rows is None else rows)
+        return self._kernels.errors_at(context.get_time(), self._error_flow.Eval(context),
+                                       self._all if rows is None else rows)
 
     def _silenced(self, context) -> np.ndarray:
         return context.get_discrete_state(self._silent).value() > 0.0
@@ -297,9 +298,9 @@ class ForesightTable:
             return [self.march[row] for row in rows.tolist()]
         return list(zip(zip(*self.form[:, rows].tolist()), *self.flow[:, rows].tolist()))
 
-    def refine(self, horizon: float):
+    def refine(self, horizon: float, kernels):
         """Marches every row that is not exact and could be within ACTIVE_MARGIN of the
-        earliest exact one until it is exact or too late to matter."""
+        earliest exact one until it is exact or too late to matter (with `kernels`' march)."""
         if not self.by_values:
             self.soonest = kernels.refine(self.time, self.exact, self.form, self.flow,
                                           horizon, MARCH_STEPS, ACTIVE_MARGIN)
@@ -367,7 +368,6 @@ class TriggeredBroadcaster(SampleAndHold):
         self._reads_packets = bool(getattr(getattr(law, "threshold", None), "uses_packets",
                                            False))
         self._link_row = np.asarray(group.link_row)
-        kernels.compile_for(group.n_links)
         self._isolation = isolation
         self._offset = OFFSET * isolation
         self._starts = np.asarray(group.start_times, dtype=float)
@@ -540,7 +540,7 @@ class TriggeredBroadcaster(SampleAndHold):
                                  view=self._view(context, row)) <= 0.0
 
     def _law_foresee(self, context, row, t, t_k, e, a, b, begin):
-        return self._law.foresee(row, t, t_k, e, a, b, begin, self._horizon,
+        return self._law.foresee(row, t, t_k, e, a, b, begin, self._horizon, self._kernels,
                                  view=self._view(context, row))
 
     # -- foresight ------------------------------------------------------------------------
@@ -551,13 +551,13 @@ class TriggeredBroadcaster(SampleAndHold):
 
     def _calc_foresight(self, context, value):
         foresight = value.get_mutable_value()
-        changed = kernels.changed_rows(
+        changed = self._kernels.changed_rows(
             foresight.key, self._packet_table(context), self._dwells(context),
             context.get_discrete_state(self._silent).value(), self._mu.Eval(context),
             self._since.Eval(context) if self._reads_packets else _NONE)
         if len(changed):
             self._foresee(context, foresight, changed)
-        foresight.refine(self._horizon)
+        foresight.refine(self._horizon, self._kernels)
 
     def _foresee(self, context, foresight, rows):
         """Starts the foresight of `rows` afresh from now.
@@ -610,7 +610,7 @@ class TriggeredBroadcaster(SampleAndHold):
                 or self._reads_packets:
             return rows
         table = self._packet_table(context)
-        return kernels.foresee_plain(
+        return self._kernels.foresee_plain(
             rows, context.get_time(), table, context.get_discrete_state(self._silent).value(),
             self._dwells(context), self._error_flow.Eval(context),
             *law.threshold.forms(table[rows, T_K], rows), self._horizon, foresight.time,
@@ -776,9 +776,9 @@ class ThresholdTrigger:
         slope = rate + math.copysign(1.0, e) * (a + b * t)
         return min(max(t - w / slope, t_k), t) if slope < 0.0 else t
 
-    def foresee(self, row, t, t_k, e, a, b, begin, horizon, view=None):
+    def foresee(self, row, t, t_k, e, a, b, begin, horizon, kernels, view=None):
         """(time, dated, exact, march state) of one row: one step of the march from
-        `begin`."""
+        `begin` (`kernels.march` of the table given)."""
         state = (self._form(t_k, row, view), float(t), float(e), float(a), float(b))
         if isinstance(state[0], LawRow):
             s, crossed = state[0].march(float(begin), *state[1:], horizon, 1)
@@ -803,7 +803,7 @@ class PeriodicTrigger:
     def crossing_row(self, row, t, t_k, e, a, b, view=None) -> float:
         return t_k + self.period
 
-    def foresee(self, row, t, t_k, e, a, b, begin, horizon, view=None):
+    def foresee(self, row, t, t_k, e, a, b, begin, horizon, kernels, view=None):
         due = t_k + self.period
         return (due if due <= horizon else math.inf), due, True, None
 

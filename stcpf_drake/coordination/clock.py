@@ -7,7 +7,6 @@ from pydrake.systems.framework import (BasicVector, LeafSystem, NumericParameter
                                        UnrestrictedUpdateEvent, ValueProducer,
                                        WitnessFunctionDirection)
 
-from . import kernels
 from .flows import gamma_rate_at, mu_integral
 from .group import Group
 from .packet import PACKET_SIZE
@@ -29,6 +28,7 @@ class MissionClocks(LeafSystem):
 
     def __init__(self, group: Group):
         super().__init__()
+        self._kernels = group.kernels
         self._starts = np.asarray(group.start_times, dtype=float)
         n = group.n
         self._mu = self.DeclareVectorInputPort("mu_affine", 2 * n)
@@ -78,7 +78,7 @@ class MissionClocks(LeafSystem):
 
     def gamma(self, context) -> np.ndarray:
         """gamma_i of every row at the context's time (`kernels.gamma_rows`)."""
-        return kernels.gamma_rows(
+        return self._kernels.gamma_rows(
             context.get_time(), self._packets.Eval(context).reshape(-1, PACKET_SIZE),
             self._starts, context.get_numeric_parameter(self._initial).value(),
             *(port.Eval(context) for port in (self._sampled, self._mu, self._since,

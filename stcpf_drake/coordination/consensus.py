@@ -6,7 +6,6 @@ from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import LeafSystem, ValueProducer
 
 from .group import Group
-from . import kernels
 from .packet import ENTRY_SIZE, PACKET_SIZE
 
 
@@ -36,7 +35,7 @@ class ConsensusLaw(LeafSystem):
         self._k, self._n = float(k), group.n
         self._degree = np.asarray(group.degrees, dtype=float)
         self._row = np.asarray(group.link_row, dtype=np.int64)
-        kernels.compile_for(group.n_links)
+        self._kernels = group.kernels
         self._own = self.DeclareVectorInputPort("own_packets", PACKET_SIZE * group.n)
         self._own_areas = self.DeclareVectorInputPort("own_areas", group.n)
         self._inbox = self.DeclareVectorInputPort("inbox", ENTRY_SIZE * group.n_links)
@@ -83,13 +82,13 @@ class ConsensusLaw(LeafSystem):
 
     def _calc_flow(self, context) -> np.ndarray:
         """Rows a_i, b_i and mu_since_i (`kernels.consensus_affine`)."""
-        return np.array(kernels.consensus_affine(*self._tables(context), self._row,
-                                                 self._degree, self._k))
+        return np.array(self._kernels.consensus_affine(*self._tables(context), self._row,
+                                                       self._degree, self._k))
 
     def _calc_area(self, context) -> np.ndarray:
         """-k sum_j l_ij (the area of gamma-hat_j - s up to mu_since_i), sum_j l_ij = 0
         (`kernels.consensus_area`)."""
         own, inbox = self._tables(context)
-        return kernels.consensus_area(own, self._own_areas.EvalBasicVector(context).get_value(),
-                                      inbox, self._row, self._degree, self._k,
-                                      self._flow.Eval(context)[2])
+        return self._kernels.consensus_area(
+            own, self._own_areas.EvalBasicVector(context).get_value(), inbox, self._row,
+            self._degree, self._k, self._flow.Eval(context)[2])

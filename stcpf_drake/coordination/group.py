@@ -12,6 +12,7 @@ import dataclasses
 import numpy as np
 
 from ..graph import CommunicationGraph
+from . import kernels
 
 
 @dataclasses.dataclass(frozen=True)
@@ -52,6 +53,7 @@ class Group:
     links: slice              # into TeamLinks
     link_row: np.ndarray      # the group row of each link's receiver
     link_sender: np.ndarray   # 1-based sender id of each link
+    team_links: int           # the team's links: its size decides `kernels`
 
     @property
     def n(self) -> int:
@@ -60,6 +62,12 @@ class Group:
     @property
     def n_links(self) -> int:
         return len(self.link_row)
+
+    @property
+    def kernels(self):
+        """The row functions the group's systems call (`kernels.for_links` of the team's
+        links: compiled for a large team, whatever the group)."""
+        return kernels.for_links(self.team_links)
 
     def rows(self, uav: int) -> int:
         """The row of UAV `uav` (1-based id) in this group."""
@@ -80,5 +88,5 @@ def make_groups(graph: CommunicationGraph, start_times, layout: str) -> list[Gro
                             start_times=starts[first:last], degrees=degrees[first:last],
                             links=slice(int(a), int(b)),
                             link_row=links.receiver[a:b] - (first + 1),
-                            link_sender=links.sender[a:b]))
+                            link_sender=links.sender[a:b], team_links=len(links)))
     return groups

@@ -6,14 +6,18 @@ whatever its size, and the consensus law and a dense graph's foresight take doze
 them. These functions are plain Python that Numba can compile: a team with at least
 `COMPILE_FROM_LINKS` links has them compiled (`numba.njit`, cached on disk beside this
 module, in `__pycache__`) when its systems are made, before its run starts; a small team
-runs them as they are, without loading Numba. The formulas they share with the systems
-(`flows.py`, `packet.estimate_area`) are compiled from the same code. Numba's cache sees
+runs them as they are, without loading Numba. Each system calls the table of functions
+its team's size gives it (`for_links`: the compiled namespace or this module). The
+formulas they share with the systems (`flows.py`, `packet.estimate_area`) are compiled
+from the same code. Numba's cache sees
 a change of the file a function is in, not of its callees': after changing one of those,
 delete the cache (`__pycache__/kernels.*.nb*` and `flows.*`, `packet.*` beside it).
 """
 from __future__ import annotations
 
+import functools
 import math
+import sys
 import types
 
 import numpy as np
@@ -22,7 +26,6 @@ from .flows import gamma_since, mu_area_at, mu_integral, threshold_and_rate
 from .packet import LANDING, estimate_area
 
 COMPILE_FROM_LINKS = 32
-_compiled = False
 
 
 def consensus_affine(own, inbox, row, degree, k):
@@ -417,13 +420,26 @@ def watch_rows(soonest, margin, time, dated, exact, form, flow, packets, dwells)
     return rows, is_timed, times, ends, forms, flows, timers
 
 
+def _watch_gap(t, w, is_timed, times, ends, forms, flows, timers):
+    """The witness at t of watched row w (`watch_rows`; `Watch.gaps`)."""
+    return times[w] - t if is_timed[w] else \
+        min(_law_gap(forms, flows, w, ends[w], t), timers[w] - t)
+
+
 def watch_gaps(t, is_timed, times, ends, forms, flows, timers):
-    """The witness at t of each watched row (`watch_rows`; `Watch.gaps`)."""
+    """The witness at t of each watched row."""
     out = np.empty(len(times))
     for w in range(len(times)):
-        out[w] = times[w] - t if is_timed[w] else \
-            min(_law_gap(forms, flows, w, ends[w], t), timers[w] - t)
+        out[w] = _watch_gap(t, w, is_timed, times, ends, forms, flows, timers)
     return out
+
+
+def watch_min(t, is_timed, times, ends, forms, flows, timers):
+    """The least witness at t of the watched rows, inf if none."""
+    least = math.inf
+    for w in range(len(times)):
+        least = min(least, _watch_gap(t, w, is_timed, times, ends, forms, flows, timers))
+    return least
 
 
 def crossings_of(rows, t, dated, packets, areas, mu, since, area, dwells, c0, big_a, c, o,
@@ -528,43 +544,41 @@ def team_due(x, n, t, rows, is_timed, times, ends, forms, flows, timers, c0, big
                    areas, mu, since, area, dwell, c0, big_a, c, o, restarts, period)
 
 
-def team_send(x, n, rows, when, t, starts, initial):
-    """`send_rows` into the team's state `x`, of the rows whose radio works; returns them
-    and their dates."""
-    packets, areas, mu, since, area, _, _, silent = team_fields(x, n)[:8]
+def team_send(x, n, rows, when, t, starts, initial, also, offsets, senders, degree, k, c0,
+              big_a, c, o, restarts, period, offset, late, horizon, steps, margin):
+    """`send_rows` into the team's state `x` of those of `rows` whose radio works (dated
+    `when`), then `after_broadcast` of them and `also`. Returns the rows sent, their dates
+    and the row whose crossing was missed, or -1 (the soonest written)."""
+    (packets, areas, mu, since, area, dwell, _, silent, time, dated, exact, form, flow, key,
+     soonest) = team_fields(x, n)
     keep = np.empty(len(rows), dtype=np.bool_)
     for m in range(len(rows)):
         keep[m] = silent[rows[m]] == 0.0
     rows, when = rows[keep], when[keep]
     send_rows(rows, when, t, packets, areas, mu, since, area, starts, initial)
-    return rows, when
-
-
-def team_after(x, n, rows, also, t, offsets, senders, degree, k, starts, c0, big_a, c, o,
-               restarts, period, offset, late, horizon, steps, margin):
-    """`after_broadcast` in the team's state `x`: returns the row whose crossing was
-    missed, or -1 (the soonest written)."""
-    (packets, areas, mu, since, area, dwell, _, silent, time, dated, exact, form, flow, key,
-     soonest) = team_fields(x, n)
     missed, soonest[0] = after_broadcast(
         rows, also, t, offsets, senders, degree, k, packets, areas, mu, since, area, silent,
         dwell, starts, c0, big_a, c, o, restarts, period, offset, late, horizon, steps,
         margin, time, dated, exact, form, flow, key)
-    return missed
+    return rows, when, missed
+
+
+def for_links(n_links: int):
+    """The row functions for a team of `n_links` links: from COMPILE_FROM_LINKS on those
+    of `compiled_kernels()`, below it this module's own, plain."""
+    return compiled_kernels() if n_links >= COMPILE_FROM_LINKS else sys.modules[__name__]
 
 
 def compiled() -> bool:
     """Whether this process has compiled the functions of this module."""
-    return _compiled
+    return compiled_kernels.cache_info().currsize > 0
 
 
-def compile_for(n_links: int):
-    """Compiles the functions of this module (once a process) for a team of `n_links`
-    links if that is at least COMPILE_FROM_LINKS; a compiled function replaces the
-    plain one in this module, so its callers, which look it up here, get it."""
-    global _compiled
-    if _compiled or n_links < COMPILE_FROM_LINKS:
-        return
+@functools.cache
+def compiled_kernels() -> types.SimpleNamespace:
+    """This module's functions compiled by Numba (once a process, cached on disk), in a
+    namespace of their own where each one's callees are the compiled ones: the module's
+    functions stay plain, and a caller chooses by the table it holds (`for_links`)."""
     import numba
     f, flag, index = numba.float64, numba.boolean, numba.types.Array(numba.int64, 1, "C",
                                                                       readonly=True)
@@ -614,7 +628,9 @@ def compile_for(n_links: int):
         ("_law_gap", f(table, table, numba.int64, f, f)),
         ("watch_rows", numba.types.Tuple((index_out, flag[:], wvec, wvec, wtab, wtab, wvec))(
             f, f, vector, vector, vector, table, table, table, vector)),
+        ("_watch_gap", f(f, numba.int64, flags_ro, vector, vector, table, table, vector)),
         ("watch_gaps", out(f, flags_ro, vector, vector, table, table, vector)),
+        ("watch_min", f(f, flags_ro, vector, vector, table, table, vector)),
         ("crossings_of", wvec(rows_ro, f, vector, table, vector, vector, vector, vector, vector,
                              vector, vector, vector, vector, vector, f)),
         ("due_now", numba.types.Tuple((index_out, wvec))(
@@ -630,17 +646,15 @@ def compile_for(n_links: int):
         ("team_due", numba.types.Tuple((index_out, wvec))(
             vector, numba.int64, f, rows_ro, flags_ro, vector, vector, table, table, vector,
             vector, vector, vector, vector, vector, f)),
-        ("team_send", numba.types.Tuple((index_out, wvec))(
-            wvec, numba.int64, rows_ro, vector, f, vector, vector)),
-        ("team_after", numba.int64(wvec, numba.int64, rows_ro, rows_ro, f, index, index, vector,
-                                   f, vector, vector, vector, vector, vector, vector, f, f, f,
-                                   f, numba.int64, f)),
+        ("team_send", numba.types.Tuple((index_out, wvec, numba.int64))(
+            wvec, numba.int64, rows_ro, vector, f, vector, vector, rows_ro, index, index,
+            vector, f, vector, vector, vector, vector, vector, f, f, f, f, numba.int64, f)),
     ]
+    namespace = dict(globals())        # flows' and packet's functions too: our names
     for name, signature in signatures:       # callees first: each is then found compiled
         plain = globals()[name]
-        if plain.__globals__ is not globals():   # flows' and packet's: their code, our names
-            plain = types.FunctionType(plain.__code__, globals(), name)
+        function = types.FunctionType(plain.__code__, namespace, name, plain.__defaults__)
         jit = numba.njit(cache=True) if signature is None else \
             numba.njit(signature, cache=True)  # None: compiled for its callers' types
-        globals()[name] = jit(plain)
-    _compiled = True
+        namespace[name] = jit(function)
+    return types.SimpleNamespace(**{name: namespace[name] for name, _ in signatures})

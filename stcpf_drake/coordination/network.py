@@ -13,7 +13,6 @@ from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import (EventStatus, LeafSystem, UnrestrictedUpdateEvent,
                                        WitnessFunctionDirection)
 
-from . import kernels
 from .group import Group, TeamLinks
 from .packet import (AREA, ARRIVAL, COUNT, ENTRY_SIZE, GAMMA_K, PACKET_SIZE, T_K,
                      estimate_area)
@@ -100,10 +99,10 @@ class IdealNetwork(_Network):
     def __init__(self, groups: list[Group], areas: bool = True):
         super().__init__()
         self._senders = _Senders(self, groups, areas=areas)
-        kernels.compile_for(sum(g.n_links for g in groups))
+        self._kernels = groups[0].kernels
         self._inboxes = {g.name: self.DeclareVectorOutputPort(
             f"{g.name}_inbox", ENTRY_SIZE * g.n_links,
-            lambda context, output, g=g: kernels.ideal_inbox(
+            lambda context, output, g=g: self._kernels.ideal_inbox(
                 output.get_mutable_value(), *self._senders.gathered(context, g.link_sender)),
             prerequisites_of_calc=self._senders.tickets(g.link_sender) or
             {self.nothing_ticket()}) for g in groups}

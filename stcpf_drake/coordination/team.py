@@ -36,7 +36,7 @@ class TeamCoordination(LeafSystem):
     samples, mu_i's flow (a_i, b_i, its date and area, as `ConsensusLaw` gives them), the
     dwell and radio of each row, and the foresight of each row's next broadcast with the
     team's soonest. One witness, w = min of w_i over the UAVs due within ACTIVE_MARGIN of
-    the soonest (`kernels.watch_gaps`), isolated by the Simulator; its event sends every
+    the soonest (`kernels.watch_min`), isolated by the Simulator; its event sends every
     UAV whose w_i <= 0 (dated where w_i crossed) and foresees again the rows whose mu_i,
     dwell or radio changed (`kernels.foresee_rows`, then `refine`), all in one update.
 
@@ -54,7 +54,7 @@ class TeamCoordination(LeafSystem):
         super().__init__()
         n = self._n = group.n
         self._group = group
-        kernels.compile_for(len(links))
+        self._kernels = group.kernels
         self._threshold, self._period = threshold, float(period)
         forms = threshold.row_forms() if threshold is not None else (np.zeros(n),) * 5
         # per row (c0, A, c, o, r) of the threshold c0 + A exp(-c (t - o - r t_k)); a law
@@ -73,6 +73,7 @@ class TeamCoordination(LeafSystem):
         self._max_rate, self._window = max_rate, window
         self._action, self._chatter_dwell = action, chatter_dwell
         self._all = np.arange(n, dtype=np.int64)
+        self._last = kernels.TEAM_STATE_WIDTH * n      # the soonest broadcast, last in state
         # One vector, in `kernels.team_fields`' order: what a broadcast changes, changed in
         # one update.
         self._state = self.DeclareDiscreteState(self._initial_state(dwell))
@@ -162,9 +163,9 @@ class TeamCoordination(LeafSystem):
     def gamma_now(self, context) -> np.ndarray:
         """gamma_i of every UAV at this system's `context`'s time."""
         v = self._view(context)
-        return kernels.gamma_rows(context.get_time(), v.packets, self._starts,
-                                  context.get_numeric_parameter(self._initial).value(),
-                                  v.sampled, v.mu, v.since, v.area)
+        return self._kernels.gamma_rows(context.get_time(), v.packets, self._starts,
+                                        context.get_numeric_parameter(self._initial).value(),
+                                        v.sampled, v.mu, v.since, v.area)
 
     def broadcasts(self, context) -> list[np.ndarray]:
         """Per UAV, the (k, 2) rows (t_k, gamma_i(t_k)) of every broadcast so far, from the
@@ -204,13 +205,13 @@ class TeamCoordination(LeafSystem):
         return _View(*team_fields(self._x(context, state), self._n))
 
     def _soonest(self, context) -> float:
-        return float(context.get_discrete_state(self._state).value()[-1])
+        return context.get_discrete_state(self._state).GetAtIndex(self._last)
 
     def _errors(self, context) -> np.ndarray:
         v = self._view(context)
         flow = np.zeros((4, self._n))
-        kernels.error_flow(v.packets, v.since, v.area, v.sampled, v.mu, flow)
-        return kernels.errors_at(context.get_time(), flow, self._all)
+        self._kernels.error_flow(v.packets, v.since, v.area, v.sampled, v.mu, flow)
+        return self._kernels.errors_at(context.get_time(), flow, self._all)
 
     def _law_rows(self, x, rows):
         """The threshold's forms per row, those of `rows` written first for a law of the
@@ -224,20 +225,18 @@ class TeamCoordination(LeafSystem):
     # -- the witness and the events -------------------------------------------------------
 
     def _calc_watch(self, context):
-        return kernels.team_watch(self._x(context), self._n, ACTIVE_MARGIN)
-
-    def _gaps(self, context) -> np.ndarray:
-        return kernels.watch_gaps(context.get_time(), *self._watch.Eval(context)[1:])
+        return self._kernels.team_watch(self._x(context), self._n, ACTIVE_MARGIN)
 
     def _witness(self, context) -> float:
-        """min of w_i over the UAVs that are due; before any of them can broadcast (their
-        foresights are exact, and lie LANDING past a crossing), the time left until
-        then."""
+        """min of w_i over the UAVs that are due (`kernels.watch_min`); before any of them
+        can broadcast (their foresights are exact, and lie LANDING past a crossing), the
+        time left until then: read from the state alone, as most evaluations are."""
+        t = context.get_time()
         soonest = self._soonest(context)
-        if soonest == math.inf:
-            return 1.0
-        ahead = soonest - 2.0 * LANDING * max(1.0, soonest) - context.get_time()
-        return ahead if ahead > 0.0 else float(self._gaps(context).min())
+        ahead = soonest - 2.0 * LANDING * max(1.0, soonest) - t
+        if ahead > 0.0:
+            return ahead if ahead != math.inf else 1.0
+        return self._kernels.watch_min(t, *self._watch.Eval(context)[1:])
 
     def DoGetWitnessFunctions(self, context):
         return self._trigger
@@ -252,8 +251,9 @@ class TeamCoordination(LeafSystem):
 
     def _on_trigger(self, context, event, state):
         x = self._x(context)
-        rows, when = kernels.team_due(x, self._n, context.get_time(), *self._watch.Eval(context),
-                                      *self._law_rows(x, self._due(context)), self._period)
+        rows, when = self._kernels.team_due(
+            x, self._n, context.get_time(), *self._watch.Eval(context),
+            *self._law_rows(x, self._due(context)), self._period)
         if not len(rows):
             return EventStatus.DidNothing()
         return self._update(context, state, rows, when)
@@ -269,40 +269,60 @@ class TeamCoordination(LeafSystem):
     def _update(self, context, state, rows, when, also=None):
         """Sends the packets of `rows` (those whose radio works) dated `when`, moves the
         consensus of their neighbourhood and foresees again every row whose key changed
-        among those and `also` (`kernels.team_send`, `team_after`)."""
-        t, n = context.get_time(), self._n
+        among those and `also`, in the state (`_send`); records the broadcasts and guards
+        against chattering, foreseeing again the rows it gives a dwell."""
         x = self._x(context, state)
-        status = EventStatus.Succeeded()
-        if len(rows):
-            counts = x[COUNT:PACKET_SIZE * n:PACKET_SIZE].copy()
-            rows, when = kernels.team_send(x, n, rows, when, t, self._starts,
-                                           context.get_numeric_parameter(self._initial).value())
-            record = context.get_abstract_state(self._record).get_value()
-            for row, at in zip(rows.tolist(), when.tolist()):
-                record = record.appended(row, counts, at, x[PACKET_SIZE * row])
-                counts[row] += 1
+        rows, when = self._send(context, state, x, rows, when,
+                                self._all[:0] if also is None else also)
+        if not len(rows):
+            return EventStatus.Succeeded()
+        counts = x[COUNT:PACKET_SIZE * self._n:PACKET_SIZE].copy()
+        counts[rows] -= 1.0                                     # before these broadcasts
+        record = before = state.get_abstract_state(self._record).get_value()
+        for row, at in zip(rows.tolist(), when.tolist()):
+            record = record.appended(row, counts, at, x[PACKET_SIZE * row])
+            counts[row] += 1.0
+        if record is not before:
             state.get_mutable_abstract_state(self._record).set_value(record)
-            if self._burst != math.inf:
-                status = self._guard_against_chattering(record, x, rows)
-        also = self._all[:0] if also is None else also
+        if self._burst == math.inf:
+            return EventStatus.Succeeded()
+        status, dwelling = self._guard_against_chattering(record, x, rows)
+        if len(dwelling):
+            self._send(context, state, x, self._all[:0], np.zeros(0), dwelling)
+        return status
+
+    def _send(self, context, state, x, rows, when, also):
+        """`kernels.team_send` in the state vector `x` (a law of the user's asked first for
+        the forms of the rows it touches, at the t_k they will have); returns the rows sent
+        and their dates."""
+        n = self._n
         if self._user_form:
-            self._law_rows(x, np.union1d(kernels.neighbourhood(
-                rows, self._offsets, self._senders, n), also).astype(np.int64))
-        missed = kernels.team_after(
-            x, n, rows, also, t, self._offsets, self._senders, self._degree, self._k,
-            self._starts, *self._forms, self._period, self._offset, LATE * self._isolation,
-            self._horizon, MARCH_STEPS, ACTIVE_MARGIN)
+            sending = self._view(context, state).silent[rows] == 0.0
+            touched = np.union1d(self._kernels.neighbourhood(rows, self._offsets,
+                                                             self._senders, n),
+                                 also).astype(np.int64)
+            t_k = x[PACKET_SIZE * touched + T_K]
+            t_k[np.searchsorted(touched, rows[sending])] = when[sending]
+            c0, big_a, c, o, _ = self._forms
+            c0[touched], big_a[touched], c[touched], o[touched] = self._threshold.forms(
+                t_k, touched)
+        rows, when, missed = self._kernels.team_send(
+            x, n, rows, when, context.get_time(), self._starts,
+            context.get_numeric_parameter(self._initial).value(), also, self._offsets,
+            self._senders, self._degree, self._k, *self._forms, self._period, self._offset,
+            LATE * self._isolation, self._horizon, MARCH_STEPS, ACTIVE_MARGIN)
         if missed >= 0:
             raise MissedBroadcast(
                 f"UAV {self._group.uavs[missed]}: its trigger crossed at t = "
                 f"{self._view(context, state).dated[missed]:.9f} s and was found still "
-                f"unsent at t = {t:.9f} s")
-        return status
+                f"unsent at t = {context.get_time():.9f} s")
+        return rows, when
 
     def _guard_against_chattering(self, record, x, rows):
         """More than max_rate * window broadcasts of one UAV within `window` s: a dwell
         from then on (action "dwell") or the end of the run (action "stop"); `x` the
-        state vector."""
+        state vector. Returns the status and the rows given a dwell."""
+        dwelling = []
         for row in rows.tolist():
             count = int(x[PACKET_SIZE * row + COUNT])
             burst = chattering(record, row, count, self._burst, self._window)
@@ -314,11 +334,13 @@ class TeamCoordination(LeafSystem):
                 if math.isnan(v.imposed[row]):
                     v.dwell[row] = max(v.dwell[row], self._chatter_dwell)
                     v.imposed[row] = t
+                    dwelling.append(row)
                 continue
             threshold = self._threshold(t, record.time(row, count - 2), row)
             return EventStatus.ReachedTermination(self, chattering_message(
-                self._group.uavs[row], self._burst, span, t, self._max_rate, threshold))
-        return EventStatus.Succeeded()
+                self._group.uavs[row], self._burst, span, t, self._max_rate, threshold)), \
+                self._all[:0]
+        return EventStatus.Succeeded(), np.array(dwelling, dtype=np.int64)
 
 
 class _View(typing.NamedTuple):
