@@ -125,7 +125,7 @@ def main():
     print(f"real time at --rate 1 with a {1e3 * args.budget:.0f} ms budget: "
           f"{max(fine) if fine else 'no'} UAVs"
           + (f"; N = {first_miss} missed" if first_miss else
-             f" (the largest size tried; none missed)"))
+             " (the largest size tried; none missed)"))
     out = {"drake": version("drake"), "lcm": version("lcm"), "cpus": os.cpu_count(),
            "rate": 1.0, "duration_s": args.duration, "budget_s": args.budget,
            "sizes_tried": [r["n"] for r in runs], "largest_in_real_time": max(fine, default=None),

@@ -35,7 +35,7 @@ from .coordination import (ConsensusLaw, ContinuousMissionClocks, Group, Mission
                            TriggeredBroadcaster, TriggerSchedule, make_groups)
 from .coordination.config import Continuous, Ideal
 from .coordination.group import TeamLinks
-from .coordination.broadcaster import OFFSET
+from .coordination.foresight import OFFSET
 from .coordination.packet import COUNT, GAMMA_K, T_K, estimate
 from .coordination.flows import mu_at
 from .physics import TransportPlant

@@ -278,7 +278,7 @@ def test_active_witnesses_give_the_same_events_with_fewer_evaluations(monkeypatc
 def test_a_foreseen_broadcast_that_never_fires_ends_the_run_with_a_message(monkeypatch):
     """A foresight stuck in the past (here forced to 2.5 s) ends the run as failed with a
     message instead of crawling on towards it."""
-    from stcpf_drake.coordination.broadcaster import ForesightTable
+    from stcpf_drake.coordination.foresight import ForesightTable
     monkeypatch.setattr(ForesightTable, "earliest", lambda self: 2.5)
     run = simulate(load_scenario("paper_simulation"))
     assert run.status == "failed"

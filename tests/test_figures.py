@@ -93,7 +93,7 @@ def test_a_large_teams_fig4_shows_its_spread_and_each_uav_about_the_mean(ring30)
     data = image.get_images()[0].get_array()
     assert data.shape[0] == 30
     np.testing.assert_allclose(data.mean(axis=0), 0.0, atol=1e-12)
-    t, gamma = ring30.series["t"], ring30.series["gamma"]
+    gamma = ring30.series["gamma"]
     last = spread.lines[0].get_ydata()[-1]
     assert last == pytest.approx(np.ptp(gamma[:, -1]), rel=1e-9)
     matplotlib.pyplot.close(fig)

@@ -1,9 +1,11 @@
 """Coordination layer (Sections II-III): mission clocks, broadcasters, consensus, network,
 each a Drake system over a group of UAVs (one UAV, or the whole team), and the team's
 coordination on the ideal network as one system (`TeamCoordination`)."""
-from .broadcaster import (BroadcastRecord, ContinuousBroadcaster, ControlTickBroadcaster,
-                          DynamicTriggeredBroadcaster, MissedBroadcast, PeriodicTrigger,
-                          SampleAndHold, ThresholdTrigger, TriggeredBroadcaster)
+from .broadcaster import (ContinuousBroadcaster, ControlTickBroadcaster, SampleAndHold,
+                          TriggeredBroadcaster)
+from .dynamic import DynamicTriggeredBroadcaster
+from .record import BroadcastRecord, MissedBroadcast
+from .witnesses import PeriodicTrigger, ThresholdTrigger, Trigger
 from .clock import ContinuousMissionClocks, MissionClocks
 from .consensus import ConsensusLaw
 from .flows import mu_at, mu_integral
@@ -19,9 +21,10 @@ from .triggers import (AsPrinted, ExponentialThreshold, GroupThreshold, LawError
 __all__ = [
     "AsPrinted", "GroupThreshold", "LawError", "RestartingClock", "RowView", "Seyboth",
     "ThresholdLaw",
-    "BroadcastRecord", "ConsensusLaw", "ContinuousBroadcaster", "ContinuousMissionClocks", "ControlTickBroadcaster",
+    "BroadcastRecord", "ConsensusLaw", "ContinuousBroadcaster", "ContinuousMissionClocks",
+    "ControlTickBroadcaster",
     "DynamicTriggeredBroadcaster", "ExponentialThreshold", "Group", "IdealNetwork",
     "LossyNetwork", "MissedBroadcast", "MissionClocks", "PeriodicTrigger", "SampleAndHold",
     "SeybothThreshold", "TeamCoordination", "TeamLinks", "ThresholdTrigger", "TriggerSchedule",
-    "TriggeredBroadcaster", "estimate", "make_groups", "mu_at", "mu_integral", "zeno_bound",
+    "Trigger", "TriggeredBroadcaster", "estimate", "make_groups", "mu_at", "mu_integral", "zeno_bound",
 ]

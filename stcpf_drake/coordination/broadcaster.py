@@ -2,7 +2,9 @@
 
 Each holds the packets (gamma_i(t_k), t_k, k) of `packet.py` of its group in discrete
 state, and the errors e_i = gamma-hat_i - gamma_i as closed-form flows from their values
-at their last event (`flows.py`): no continuous state.
+at their last event (`flows.py`): no continuous state. What decides a broadcast is a
+`witnesses.Trigger`; the foresight of the next ones is `foresight.py`'s, their record
+`record.py`'s.
 """
 from __future__ import annotations
 
@@ -14,69 +16,14 @@ from pydrake.systems.framework import (EventStatus, LeafSystem,
                                        UnrestrictedUpdateEvent, ValueProducer,
                                        WitnessFunctionDirection)
 
-from . import kernels
-from .flows import (FlowAnchors, error_at, eta_at, gamma_since, mu_area_at,
-                    q_coefficients, threshold_and_rate)
+from .flows import error_at, gamma_since, mu_area_at, threshold_and_rate
+from .foresight import ACTIVE_MARGIN, LATE, OFFSET, ForesightTable, Watch
 from .group import Group
-from .packet import COUNT, ENTRY_SIZE, GAMMA_K, PACKET_SIZE, T_K, estimate_area
-from .triggers import LawError, LawRow, RowView
+from .packet import COUNT, ENTRY_SIZE, PACKET_SIZE, T_K, estimate_area
+from .record import BroadcastRecord, MissedBroadcast, chattering, chattering_message
+from .triggers import LawError, RowView
 
-ACTIVE_MARGIN = 1e-3     # s: a witness is watched this close to the team's next broadcast
-# A broadcast at an instant known in advance is watched as the witness
-# (instant + OFFSET * isolation window) - t: never zero at the instant itself, which may be
-# that of a timed event (a plant step, a log sample), where Drake's isolation of a witness
-# that reaches zero exactly at the end of an integration step fails.
-OFFSET = 0.125
-MARCH_STEPS = 200        # steps of a foresight's march before a touch counts as a crossing
-LATE = 4.0               # isolation windows after which an unsent crossing was missed
 _NONE = np.zeros(0)       # an empty row of floats, where a kernel's input does not apply
-
-
-class MissedBroadcast(RuntimeError):
-    """A trigger found already past without its broadcast: a crossing nobody watched."""
-
-
-class BroadcastRecord:
-    """Every broadcast (t_k, gamma_i(t_k)) of the UAVs of a group, row by row.
-
-    Drake deep-copies abstract state at every unrestricted update, which would make each
-    event's cost grow with the length of the run. So this record is an append-only store
-    that the copies of a Context's state share (its deep copy is itself), and the length
-    of row i that a Context sees is its own packet count k_i (discrete state). Appending
-    where another Context has already appended beyond its count forks a private copy, so
-    a fresh Context is a fresh run.
-    """
-
-    def __init__(self, n: int, capacity: int = 16):
-        self._data = [np.empty((capacity, 2)) for _ in range(n)]
-        self._length = [0] * n
-
-    def __deepcopy__(self, memo):
-        return self
-
-    def rows(self, i: int, count: int) -> np.ndarray:
-        """The (count, 2) broadcasts (t_k, gamma_k) of row i, as a copy."""
-        return self._data[i][:int(count)].copy()
-
-    def time(self, i: int, k: int) -> float:
-        """t_k of row i's broadcast number k (0-based)."""
-        return float(self._data[i][k, 0])
-
-    def appended(self, i: int, counts, t_k: float, gamma_k: float) -> "BroadcastRecord":
-        """This record (or a fork of it, for a Context that branched off) with one more
-        broadcast of row i; `counts` are the packet counts the Context has."""
-        count = int(counts[i])
-        record = self
-        if self._length[i] != count:
-            record = BroadcastRecord(0)
-            record._data = [d[:max(2 * int(c), 16)].copy() for d, c in zip(self._data, counts)]
-            record._length = [int(c) for c in counts]
-        data = record._data[i]
-        if count == len(data):
-            data = record._data[i] = np.concatenate([data, np.empty_like(data)])
-        data[count] = (t_k, gamma_k)
-        record._length[i] = count + 1
-        return record
 
 
 class SampleAndHold(LeafSystem):
@@ -241,79 +188,6 @@ class SampleAndHold(LeafSystem):
 
     def _sent(self, context, state, rows, when):
         """What a subclass holds per row besides the packet, moved to a broadcast at `when`."""
-
-
-class ForesightTable:
-    """The foreseen broadcast of every UAV of a group: a cache value that Drake keeps
-    between recomputations, updated row by row.
-
-    Between two events every mu_i is fixed, so a foresight made from the state now holds
-    until the packet, the dwell, the radio or mu_i of that row change (its `key`); only
-    then is the row foreseen again. A row's `time` is either exact (`exact`) or a lower
-    bound (a point of its march so far); rows are marched on only while they could be
-    among the group's earliest, within ACTIVE_MARGIN, so an event that changes mu_i of
-    many rows costs one step of the march for each, not a whole foresight. The march of
-    a closed-form law goes on from its threshold's `form` (c0, A, c, o) and e_i's `flow`
-    (t, e, a, b), a column of each per row; that of a law known by its values from the
-    row's `march` state (a `LawRow`, t, e, a, b).
-
-    Two kinds of exact foresight: a crossing of the law's witness (`dated` NaN; the
-    broadcast is dated at its tangent's root when it fires, and `time` lands just past
-    it), and a broadcast whose instant is known in advance (`dated`: t_start, the period,
-    the end of a dwell the condition already meets, the arrival that made the dynamic
-    law's condition hold). The latter is watched as the witness `time - t`, which cannot
-    be missed by a step that ends past it.
-    """
-
-    def __init__(self, n: int, key_rows: int = 6, by_values: bool = False):
-        self.by_values = by_values     # the law is known by its values (`LawRow`s)
-        self.key = np.full((key_rows, n), np.nan)
-        self.time = np.full(n, np.inf)
-        self.dated = np.full(n, np.nan)
-        self.exact = np.ones(n, dtype=bool)
-        self.form = np.zeros((4, n))
-        self.flow = np.zeros((4, n))
-        self.march = [None] * n        # (LawRow, t, e, a, b) of a row being marched
-        self.soonest = np.inf          # the earliest exact time, once refined
-
-    def earliest(self) -> float:
-        return self.soonest
-
-    def set(self, row: int, time: float, dated: float = np.nan, exact: bool = True,
-            march_state=None):
-        self.time[row], self.dated[row], self.exact[row] = time, dated, exact
-        self.march[row] = None
-        if march_state is not None:
-            form, *flow = march_state
-            if isinstance(form, LawRow):
-                self.march[row] = march_state
-            else:
-                self.form[:, row], self.flow[:, row] = form, flow
-
-    def states(self, rows) -> list:
-        """The march state (form, t, e, a, b) of each of `rows`: e_i = error_at(s, t, e, a,
-        b) and the threshold's form (c0, A, c, o), or the `LawRow` of a law known by its
-        values."""
-        if self.by_values:
-            return [self.march[row] for row in rows.tolist()]
-        return list(zip(zip(*self.form[:, rows].tolist()), *self.flow[:, rows].tolist()))
-
-    def refine(self, horizon: float, kernels):
-        """Marches every row that is not exact and could be within ACTIVE_MARGIN of the
-        earliest exact one until it is exact or too late to matter (with `kernels`' march)."""
-        if not self.by_values:
-            self.soonest = kernels.refine(self.time, self.exact, self.form, self.flow,
-                                          horizon, MARCH_STEPS, ACTIVE_MARGIN)
-            return
-        while True:
-            self.soonest = float(np.min(self.time, where=self.exact, initial=np.inf))
-            behind = np.flatnonzero(~self.exact & (self.time <= self.soonest + ACTIVE_MARGIN))
-            if not len(behind):
-                return
-            for row in behind.tolist():
-                form, t, e, a, b = self.march[row]
-                self.time[row], _ = form.march(self.time[row], t, e, a, b, horizon)
-                self.exact[row] = True   # a touch still creeping after its steps counts
 
 
 class TriggeredBroadcaster(SampleAndHold):
@@ -546,8 +420,9 @@ class TriggeredBroadcaster(SampleAndHold):
     # -- foresight ------------------------------------------------------------------------
 
     def _by_values(self) -> bool:
-        """Whether the law is known by its values (`triggers.LawRow`), not a closed form."""
-        return isinstance(self._law, ThresholdTrigger) and not self._law.threshold.closed
+        """Whether the law is known by its values (`triggers.LawRow`), not a closed form
+        (a subclass with a law of its own, law None, says for itself)."""
+        return self._law is not None and self._law.by_values
 
     def _calc_foresight(self, context, value):
         foresight = value.get_mutable_value()
@@ -606,8 +481,7 @@ class TriggeredBroadcaster(SampleAndHold):
         send, have no dwell in force and whose condition does not hold yet, all in one
         (`kernels.foresee_plain`, as `kernels.march` row by row); returns the other rows."""
         law = self._law
-        if not (isinstance(law, ThresholdTrigger) and law.threshold.closed) \
-                or self._reads_packets:
+        if law is None or not law.closed or self._reads_packets:
             return rows
         table = self._packet_table(context)
         return self._kernels.foresee_plain(
@@ -678,297 +552,6 @@ class TriggeredBroadcaster(SampleAndHold):
 
     def DoGetWitnessFunctions(self, context):
         return self._watched if self._watching.Eval(context) else []
-
-
-def chattering(record: BroadcastRecord, row: int, count: int, burst: int, window: float):
-    """(t, span) where the last `burst` + 1 of the `count` broadcasts of row `row` span
-    less than `window` s up to t (more than max_rate * window within it), else None."""
-    if not count > burst:
-        return None
-    t = record.time(row, count - 1)
-    span = t - record.time(row, count - 1 - burst)
-    return (t, span) if span < window else None
-
-
-def chattering_message(uav: int, burst: int, span: float, t: float, max_rate: float,
-                       threshold: float) -> str:
-    """Why a run stopped on a chattering UAV, and what to do."""
-    rate = burst / span if span > 0 else math.inf
-    return (f"UAV {uav} is chattering: {burst + 1} broadcasts within {span:.3g} s up to "
-            f"t = {t:.6f} s ({rate:.0f} per second, above coordination.chattering.max_rate "
-            f"= {max_rate:g}); the threshold there is {float(threshold):.3g}. Set "
-            "coordination.chattering.action: dwell to go on under a minimum inter-event "
-            "time, or choose a Zeno-free law (coordination.trigger: !RestartingClock).")
-
-
-class Watch:
-    """The UAVs of a group that are due (`rows`), as the witness needs them: the time
-    before which none of them can broadcast (`start`), the foreseen times of those watched
-    at an instant known in advance (`timed`, as `time - t`), and of the others, which
-    cross the law's witness (`crossing`), each (the threshold's form, the end of its
-    dwell, and e_i's flow (t0, e0, a, b): e_i = error_at(t, t0, e0, a, b)), the form and
-    the flow from `states(rows)`, the foresight's march states. Plain floats: a witness
-    is evaluated many times an event, for a few UAVs."""
-
-    def __init__(self, rows, time, dated, t_k, dwell, isolation, states):
-        self.rows = rows
-        times, ends = time.tolist(), (t_k + dwell).tolist()
-        self.start = min(times) - isolation if times else np.inf
-        dated = dated.tolist()
-        known = [k for k, when in enumerate(dated) if when == when]          # not NaN
-        crossing = [k for k, when in enumerate(dated) if when != when]
-        self.timed = [times[k] for k in known]
-        self.crossing_rows = rows[crossing]
-        self.order = np.concatenate([rows[known], self.crossing_rows])   # as `gaps` gives
-        self.crossing = [(form, ends[k], t0, e0, a, b) for (form, t0, e0, a, b), k in zip(
-            states(self.crossing_rows), crossing)]
-        # Past a crossing foreseen (where the law's w_i is <= 0), w_i is taken as
-        # min(w_i, foreseen - t): the law's own crossing, found first, decides, and a
-        # Simulator step that ends well past it still sees w_i <= 0, whatever e_i does
-        # later (a step of a system with no continuous state can be long).
-        self.timers = [moment if entry[0] is not None and moment < math.inf
-                       and self._law_gap(entry, moment) <= 0.0 else math.inf
-                       for entry, moment in zip(self.crossing, (times[k] for k in crossing))]
-
-    @staticmethod
-    def _law_gap(entry, t) -> float:
-        form, end, t0, e0, a, b = entry
-        threshold = threshold_and_rate(form, t)[0] if type(form) is tuple else form(t)
-        return max(threshold - abs(error_at(t, t0, e0, a, b)), end - t)
-
-    def gaps(self, t) -> list[float]:
-        """w_i at t of every row that is due, timed ones first, then those that cross."""
-        out = [time - t for time in self.timed]
-        for entry, timer in zip(self.crossing, self.timers):
-            out.append(min(self._law_gap(entry, t), timer - t))
-        return out
-
-
-class ThresholdTrigger:
-    """Eq. (5) and its kin: broadcast when |e_i| reaches `threshold`, a
-    `triggers.GroupThreshold` (a law of triggers.ThresholdLaw bound to the group's rows).
-    A law with a closed form is marched on it exactly (`kernels.march`); one known by its
-    values (a `triggers.LawRow`) by `march_bounded` or `scan`, and its crossings dated by
-    bisection. `view`: what a law that reads the packets sees of the row (else None)."""
-
-    def __init__(self, threshold):
-        self.threshold = threshold
-
-    def _form(self, t_k, row, view):
-        return self.threshold.form(t_k, row) if view is None else \
-            self.threshold.form(t_k, row, view)
-
-    def gap_row(self, row, t, t_k, e, view=None) -> float:
-        """threshold - |e_i| of one row at t."""
-        form = self._form(t_k, row, view)
-        if isinstance(form, LawRow):
-            return form(t) - abs(e)
-        return threshold_and_rate(form, t)[0] - abs(e)
-
-    def crossing_row(self, row, t, t_k, e, a, b, view=None) -> float:
-        """The root of w's tangent at t, within [t_k, t] (de_i/dt = -(a + b t)); for a law
-        known by its values, w's own root by bisection."""
-        form = self._form(t_k, row, view)
-        if isinstance(form, LawRow):
-            return min(max(form.crossing(t, t_k, e, a, b), t_k), t)
-        thr, rate = threshold_and_rate(form, t)
-        w = thr - abs(e)
-        slope = rate + math.copysign(1.0, e) * (a + b * t)
-        return min(max(t - w / slope, t_k), t) if slope < 0.0 else t
-
-    def foresee(self, row, t, t_k, e, a, b, begin, horizon, kernels, view=None):
-        """(time, dated, exact, march state) of one row: one step of the march from
-        `begin` (`kernels.march` of the table given)."""
-        state = (self._form(t_k, row, view), float(t), float(e), float(a), float(b))
-        if isinstance(state[0], LawRow):
-            s, crossed = state[0].march(float(begin), *state[1:], horizon, 1)
-        else:
-            s, crossed = kernels.march(state[0], float(begin), *state[1:], horizon, 1)
-        return s, np.nan, crossed, state
-
-
-class PeriodicTrigger:
-    """Broadcast every `period` s from t_start on (the 10 Hz baseline): every broadcast is
-    at an instant known in advance, so none crosses a law's witness."""
-
-    def __init__(self, period: float):
-        self.period = float(period)
-
-    def threshold(self, t, t_k, rows=slice(None)):
-        return np.full(np.shape(t), np.nan)
-
-    def gap_row(self, row, t, t_k, e, view=None) -> float:
-        return t_k + self.period - t
-
-    def crossing_row(self, row, t, t_k, e, a, b, view=None) -> float:
-        return t_k + self.period
-
-    def foresee(self, row, t, t_k, e, a, b, begin, horizon, kernels, view=None):
-        due = t_k + self.period
-        return (due if due <= horizon else math.inf), due, True, None
-
-
-class DynamicTriggeredBroadcaster(TriggeredBroadcaster):
-    """A dynamic event-triggered law after Yi, Liu, Dimarogonas and Johansson (2019):
-    an internal variable eta_i >= 0 follows
-        d eta_i / dt = -beta eta_i + delta (sigma q_i - e_i^2),
-    q_i = 1/4 sum_{j in N_i} (gamma-hat_i - gamma-hat_j)^2 from the packets UAV i holds,
-    and UAV i broadcasts when theta (e_i^2 - sigma q_i) reaches eta_i (witness
-    w_i = eta_i + theta (sigma q_i - e_i^2)). Zeno-free for beta > 0, delta in [0, 1],
-    theta > (1 - delta) / beta and eta_i(0) > 0. Extra input `inbox`; output `eta`.
-
-    eta_i is a linear ODE forced by a polynomial between two packets (q_i is quadratic,
-    e_i^2 quartic), so it is held at its row's anchor with e_i and q_i's coefficients and
-    evaluated in closed form (`flows.eta_at`); it stays at eta0 until UAV i's first packet.
-
-    The law's own crossings are not foreseen, so its witness is watched at every step,
-    and a step is no longer than `scan` seconds (a periodic event that does nothing):
-    with no continuous state, nothing else would bound it.
-    A neighbour's packet can make the condition true at once (q_i jumps down), which no
-    witness sees (w_i is already <= 0 when the next step starts); the foresight made
-    after that arrival sees it, and UAV i broadcasts one isolation `window` later, its
-    packet dated at the arrival, the instant its condition became true.
-    """
-
-    def __init__(self, group: Group, *, sigma: float, theta: float, delta: float,
-                 beta: float, eta0: float, window: float, scan: float, dwell: float = 0.0,
-                 horizon: float = math.inf, silent_from: dict | None = None):
-        self._sigma, self._theta, self._delta, self._beta = sigma, theta, delta, beta
-        self._eta0 = eta0
-        super().__init__(group, None, isolation=window, dwell=dwell, max_rate=math.inf,
-                         window=1.0, horizon=horizon, silent_from=silent_from)
-        self.DeclareVectorOutputPort(
-            "eta", group.n, lambda context, output: output.SetFromVector(self._eta(context)),
-            prerequisites_of_calc={self.time_ticket(), self._anchors.ticket})
-        self.DeclarePeriodicPublishEvent(scan, 0.0, lambda context: None)
-
-    def _declare_flow_state(self):
-        """Per row, anchors (`flows.FlowAnchors`) of e_i, eta_i, whether UAV i has sent
-        (eta_i moves from then on) and q_i's coefficients; a row is anchored anew when mu_i
-        or its date change (q_i changes with the packets that date mu_i)."""
-        n = self._n
-        values0 = np.concatenate([np.zeros(n), np.full(n, float(self._eta0)), np.zeros(4 * n)])
-        self._anchors = FlowAnchors(self, n, values0, self._mu, self._since, self._moved,
-                                    dated_key=True)
-
-    def _flow_tickets(self) -> set:
-        return super()._flow_tickets() | {self._anchors.ticket}
-
-    def _sent(self, context, state, rows, when):
-        """The anchors of `rows` moved to their broadcasts, with e_i = 0 there."""
-        anchors = self._anchors.current(context)          # any change pending, committed
-        split = self._anchors.split(anchors)              # views into `anchors`
-        moved = self._moved(context, rows, when, split)
-        moved[0] = 0.0                                   # e_i(t_k) = 0
-        t0, _, _, values = split
-        t0[rows] = when
-        values[:, rows] = moved
-        state.get_mutable_discrete_state(self._anchors.index).SetFromVector(anchors)
-
-    def _takes_inbox(self) -> bool:
-        return True                               # q_i is made of the neighbours' packets
-
-    def _eta_of(self, t, t0, a, b, values):
-        e0, eta0, sent = values[0], values[1], values[2]
-        eta = eta_at(t, t0, eta0, e0, a, b, values[3:6], beta=self._beta, delta=self._delta,
-                     sigma=self._sigma)
-        return np.where(sent > 0.0, eta, eta0)
-
-    def _gaps_at(self, context, when):
-        """gamma-hat_i - gamma-hat_j of every link at `when` (an n-vector: a time per
-        receiving row) and its rate, from the packets held now."""
-        own = self._packet_table(context)
-        inbox = self._inbox.Eval(context).reshape(-1, ENTRY_SIZE)
-        mine_sent = (own[:, COUNT] > 0.0)[self._link_row]
-        theirs_sent = inbox[:, COUNT] > 0.0
-        offset = np.where(mine_sent, (own[:, GAMMA_K] - own[:, T_K])[self._link_row], 0.0) \
-            - np.where(theirs_sent, inbox[:, GAMMA_K] - inbox[:, T_K], 0.0)
-        slope = mine_sent.astype(float) - theirs_sent.astype(float)
-        return offset + slope * when[self._link_row], slope
-
-    def _moved(self, context, rows, since, old):
-        """e_i and eta_i at `since` under the old flow; whether UAV i has sent and q_i's
-        coefficients there from the packets it holds now."""
-        t0, a, b, values = old
-        values, t0, a, b = values[:, rows], t0[rows], a[rows], b[rows]
-        when = np.zeros(self._n)
-        when[rows] = since
-        q = q_coefficients(*self._gaps_at(context, when), self._link_row, self._n)[:, rows]
-        sent = self._packet_table(context)[rows, COUNT] > 0.0
-        return np.vstack([error_at(since, t0, values[0], a, b),
-                          self._eta_of(since, t0, a, b, values), sent.astype(float), q])
-
-    def _flow_now(self, context, rows):
-        """e_i, eta_i and q_i now of `rows`, and d(sigma q_i)/dt."""
-        t = context.get_time()
-        t0, a, b, values = self._anchors.get(context)
-        t0, a, b, values = t0[rows], a[rows], b[rows], values[:, rows]
-        u = t - t0
-        q = values[3] + values[4] * u + values[5] * u * u
-        q_rate = values[4] + 2.0 * values[5] * u
-        return (error_at(t, t0, values[0], a, b), self._eta_of(t, t0, a, b, values), q,
-                self._sigma * q_rate)
-
-    def _eta(self, context) -> np.ndarray:
-        return self._flow_now(context, slice(None))[1]
-
-    def _law_gap(self, context, rows) -> np.ndarray:
-        e, eta, q, _ = self._flow_now(context, rows)
-        return eta + self._theta * (self._sigma * q - e * e)
-
-    def _gap_row(self, context, row, t, t_k, e) -> float:
-        return float(self._law_gap(context, np.array([row]))[0])
-
-    def _crossing_row(self, context, row, t, t_k, e, a, b) -> float:
-        """The root of the witness's tangent, not before the newest packet took effect
-        (mu_i's date: UAV i's own t_k or an arrival): one that made the condition hold at
-        once dates the broadcast."""
-        e, eta, q, sigma_q_rate = (float(v[0]) for v in self._flow_now(context, np.array([row])))
-        w = eta + self._theta * (self._sigma * q - e * e)
-        slope = -self._beta * eta + self._delta * (self._sigma * q - e * e) \
-            + self._theta * (sigma_q_rate + 2.0 * e * (a + b * t))
-        root = t - w / slope if slope < 0.0 else t
-        return min(max(root, t_k, float(self._since.Eval(context)[row])), t)
-
-    def _law_foresee(self, context, row, t, t_k, e, a, b, begin):
-        return np.inf, np.nan, True, None         # its own crossings are watched, not foreseen
-
-    def _met_at_row(self, context, row, when, t, t_k, e, a, b) -> bool:
-        return False                              # eta_i's future is not foreseen
-
-    def _active(self, context) -> bool:
-        return bool(np.any(self._live(context))) or super()._active(context)
-
-    def _live(self, context) -> np.ndarray:
-        return (self._packet_table(context)[:, COUNT] > 0.0) & ~self._silenced(context)
-
-    def _watch_prerequisites(self) -> set:
-        return super()._watch_prerequisites() | {self.discrete_state_ticket(self._silent)}
-
-    def _calc_watch(self, context) -> "Watch":
-        """Every UAV that has sent and can send is watched, from now."""
-        foresight = self._foresight.Eval(context)
-        due = np.flatnonzero(foresight.exact & (foresight.time <= self._team_next.Eval(
-            context)[0] + ACTIVE_MARGIN))
-        rows = np.union1d(np.flatnonzero(self._live(context)), due).astype(int)
-        watch = Watch(rows, foresight.time[rows], foresight.dated[rows],
-                      self._packet_table(context)[rows, T_K], self._dwells(context)[rows],
-                      self._isolation, lambda rows: [(None, 0.0, 0.0, 0.0, 0.0)] * len(rows))
-        watch.start = -np.inf
-        return watch
-
-    def _gaps(self, context) -> list[float]:
-        """Timed rows as `Watch.gaps`; the others by the law's witness (a dwell included)."""
-        watch = self._watch.Eval(context)
-        t = context.get_time()
-        rows = watch.crossing_rows
-        t_k = self._packet_table(context)[rows, T_K]
-        crossing = np.maximum(self._law_gap(context, rows), t_k + self._dwells(context)[rows] - t)
-        return [time - t for time in watch.timed] + crossing.tolist()
-
-    def _witness(self, context) -> float:
-        gaps = self._gaps(context)
-        return min(gaps) if gaps else 1.0
 
 
 class ControlTickBroadcaster(SampleAndHold):

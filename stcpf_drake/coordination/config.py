@@ -17,12 +17,12 @@ import numpy as np
 
 from ..checks import ScenarioError, check, non_negative, one_of, positive, probability
 from . import triggers
-from .broadcaster import (ContinuousBroadcaster, ControlTickBroadcaster,
-                          DynamicTriggeredBroadcaster, PeriodicTrigger, ThresholdTrigger,
-                          TriggeredBroadcaster)
+from .broadcaster import ContinuousBroadcaster, ControlTickBroadcaster, TriggeredBroadcaster
+from .dynamic import DynamicTriggeredBroadcaster
 from .network import IdealNetwork, LossyNetwork
 from .team import TeamCoordination
 from .triggers import GroupThreshold
+from .witnesses import PeriodicTrigger, ThresholdTrigger
 
 # Keys that would name a variant instead of its tag (`law`, `protocol`, `model`): each is
 # refused with what to write.

@@ -18,8 +18,8 @@ from pydrake.systems.framework import (BasicVector, EventStatus, LeafSystem,
                                        ValueProducer, WitnessFunctionDirection)
 
 from . import kernels
-from .broadcaster import (ACTIVE_MARGIN, LATE, MARCH_STEPS, OFFSET, BroadcastRecord,
-                          MissedBroadcast, chattering, chattering_message)
+from .foresight import ACTIVE_MARGIN, LATE, MARCH_STEPS, OFFSET
+from .record import BroadcastRecord, MissedBroadcast, chattering, chattering_message
 from .flows import gamma_rate_at
 from .group import Group, TeamLinks
 from .kernels import team_fields   # plain: views in Python cost less than a compiled tuple
