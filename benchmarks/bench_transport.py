@@ -3,18 +3,21 @@
 Prints, in one run, and rewrites results/transport.json (medians over --repeats, the runs
 of every repeat interleaved so that a shared machine's noise falls on all alike):
 
-- the plant-only floor: the same plant (three quadrotors, the payload on the ground) with
-  no Python system, its rotors driven by a C++ hover law (constant thrust m g / 4);
-- the physics and control side alone: the plant with the cables, the drag, the path
-  followers, the velocity trackers, the desired paths and the loggers, each UAV's gamma
-  replayed by a C++ source instead of the coordination; and the same with gamma from the
-  coordination's mission clocks (closed form, mu_i replayed and held at the log period);
-- paper_experiment (160 s) and transport_six (140 s) with massless cables, and
-  paper_experiment with 8-bead cables: each as wall time, real-time factor and ratio to
-  the floor; the coordination's share is paper_experiment less the physics and control;
-  paper_experiment is also run in the team layout (one set of coordination systems for
-  the three UAVs, each UAV's flight in a sub-diagram of its own; transport_six, of six
-  UAVs, runs in it by default), which flies the same flight bit for bit;
+- the plant-only floors: each team's plant (three quadrotors, and transport_six's six,
+  the payload on the ground) with no Python system, its rotors driven by a C++ hover law
+  (constant thrust m g / 4); every case is measured against the floor of its own team
+  (the 8-bead flight against the three-UAV plant: its beads are the cables' system's
+  state, not bodies of the plant);
+- the physics and control side alone: the plant with the cables, the drag, the team's
+  flight systems (the desired paths, path followers, velocity trackers and rotors, one
+  of each as the team layout has them) and their loggers, the team's gamma replayed by
+  a C++ source instead of the coordination;
+- paper_experiment (160 s) in both layouts (per_uav: the paper's per-UAV sub-diagrams;
+  team: the team's coordination one system, its flight one system of each kind; the same
+  flight bit for bit), transport_six (140 s, six UAVs, team layout) and paper_experiment
+  with 8-bead cables: each as wall time, real-time factor and ratio to its floor; the
+  coordination's share is the team layout's run less the physics and control;
+- where a plant step of paper_experiment in the team layout goes (cProfile, by file);
 - what runs after the flight in `stcpf-drake run`: the second simulation of the
   coordination (the other trigger check) and the figures;
 - event-time accuracy: the broadcasts of the full run against the coordination alone
@@ -29,7 +32,9 @@ from __future__ import annotations
 
 import argparse
 import copy
+import cProfile
 import json
+import pstats
 import statistics
 import tempfile
 import time
@@ -40,14 +45,14 @@ import numpy as np
 from pydrake.multibody.plant import ExternallyAppliedSpatialForceMultiplexer, Propeller
 from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
 from pydrake.systems.framework import DiagramBuilder
-from pydrake.systems.primitives import (ConstantVectorSource, TrajectorySource, VectorLogSink,
-                                        ZeroOrderHold)
+from pydrake.systems.primitives import (ConstantVectorSource, Multiplexer, TrajectorySource,
+                                        VectorLogSink)
 from pydrake.trajectories import PiecewisePolynomial
 
 from stcpf_drake import load_scenario, simulate
 from stcpf_drake.control.flight import add_flight
+from stcpf_drake.control.follower import UAV_STATE
 from stcpf_drake.builder import isolation_window
-from stcpf_drake.coordination import MissionClocks, make_groups
 from stcpf_drake.physics import GRAVITY, add_transport_plant
 from stcpf_drake.physics.assembly import add_physics
 from stcpf_drake.results import coordination_alone, other_check, run_scenario, write_results
@@ -70,7 +75,8 @@ def _rotors(builder, physics, hover_law):
 
 
 def floor_diagram(scenario):
-    """The plant alone, its rotors at a constant m g / 4 (a C++ hover law)."""
+    """The scenario's plant alone (its team, the payload on the ground), its rotors at a
+    constant m g / 4 (a C++ hover law)."""
     builder = DiagramBuilder()
     physics = add_transport_plant(builder, scenario)
     hover = np.full(4, physics.model.mass * GRAVITY / 4.0)
@@ -80,67 +86,39 @@ def floor_diagram(scenario):
 
 
 def coordinated_clocks(scenario):
-    """gamma_i(t) of the coordination alone (the physics feeds nothing back into gamma),
-    sampled at the log period: per UAV a first-order hold through the samples."""
+    """gamma(t) of the team under the coordination alone (the physics feeds nothing back
+    into gamma), sampled at the log period: a first-order hold through the samples, a row
+    a UAV."""
     run = simulate(coordination_alone(scenario))
     if run.status != "completed":
         raise RuntimeError(f"the coordination alone did not complete: {run.message}")
-    t = run.series["t"]
-    return [PiecewisePolynomial.FirstOrderHold(t, gamma[None, :]) for gamma in run.series["gamma"]]
+    return PiecewisePolynomial.FirstOrderHold(run.series["t"], run.series["gamma"])
 
 
-def physics_and_control_diagram(scenario, clocks=False):
-    """The transport's physics and flight systems without the coordination: each UAV's
-    gamma_i and d gamma_i/dt from a C++ TrajectorySource replaying the coordination's
-    gamma_i(t) (`coordinated_clocks`), so that the team flies the mission as in the full
-    run. With `clocks`, gamma_i comes from the coordination's own mission clock
-    (`MissionClocks` of the UAV's group of one, eq. 2, in closed form), its mu_i the
-    replayed rate less 1, and its packet (gamma_i(s), s, 1) and mu_i's date s held by C++
-    ZeroOrderHolds at the log period (so the clock integrates mu_i from each sample s and
-    its inputs change at the log period, not at every step)."""
+def physics_and_control_diagram(scenario):
+    """The transport's physics and the team's flight systems (as the team layout has them,
+    one of each, `control.flight.add_flight`) without the coordination: the team's gamma
+    and d gamma/dt from C++ TrajectorySources replaying the coordination's gamma(t)
+    (`coordinated_clocks`), so that the team flies the mission as in the full run."""
     builder = DiagramBuilder()
     physics = add_physics(builder, scenario)
     plant = physics.plant
-    forces = []
-    groups = make_groups(scenario.graph(), scenario.team.start_times, "per_uav")
-    period = scenario.output.log_period
-    for uav, gamma_of_t in enumerate(coordinated_clocks(scenario), start=1):
-        sub = DiagramBuilder()
-        rate_of_t = gamma_of_t.derivative(1)
-        rate = sub.AddSystem(TrajectorySource(rate_of_t))
-        if clocks:
-            clock = sub.AddSystem(MissionClocks(groups[uav - 1]))
-            t = rate_of_t.get_segment_times()
-            mu = PiecewisePolynomial.ZeroOrderHold(t, np.vstack([
-                [rate_of_t.value(s)[0, 0] - 1.0 for s in t], np.zeros(len(t))]))
-            now = PiecewisePolynomial.FirstOrderHold([t[0], t[-1]], [[t[0], t[-1]]])
-            packet = PiecewisePolynomial.FirstOrderHold(t, np.vstack([
-                [gamma_of_t.value(s)[0, 0] for s in t], t, np.ones(len(t))]))
-            for name, source, width in (("mu_affine", mu, 2), ("mu_since", now, 1),
-                                        ("packets", packet, 3)):
-                held = sub.AddSystem(ZeroOrderHold(period, width))   # held at the log period
-                sub.Connect(sub.AddSystem(TrajectorySource(source)).get_output_port(),
-                            held.get_input_port())
-                sub.Connect(held.get_output_port(), clock.GetInputPort(name))
-            zero = sub.AddSystem(ConstantVectorSource([0.0]))   # the integrals from s
-            for name in ("mu_area", "sampled_area"):
-                sub.Connect(zero.get_output_port(), clock.GetInputPort(name))
-            gamma = clock.GetOutputPort("gamma")
-        else:
-            gamma = sub.AddSystem(TrajectorySource(gamma_of_t)).get_output_port()
-        telemetry, _ = add_flight(sub, scenario, physics, uav, gamma, rate.get_output_port())
-        for name, port in telemetry.items():
-            log = sub.AddSystem(VectorLogSink(port.size(), scenario.output.log_period))
-            sub.Connect(port, log.get_input_port())
-        member = builder.AddSystem(sub.Build())
-        builder.Connect(plant.get_state_output_port(plant.GetModelInstanceByName(f"uav{uav}")),
-                        member.GetInputPort("uav_state"))
-        builder.Connect(plant.get_body_poses_output_port(), member.GetInputPort("body_poses"))
-        forces.append(member.GetOutputPort("rotor_forces"))
-    mux = builder.AddSystem(ExternallyAppliedSpatialForceMultiplexer(len(forces)))
-    for k, port in enumerate(forces):
-        builder.Connect(port, mux.get_input_port(k))
-    builder.Connect(mux.get_output_port(), plant.get_applied_spatial_force_input_port())
+    gamma_of_t = coordinated_clocks(scenario)
+    gamma, rate = (builder.AddSystem(TrajectorySource(trajectory))
+                   for trajectory in (gamma_of_t, gamma_of_t.derivative(1)))
+    telemetry, ports = add_flight(builder, scenario, physics, list(range(1, scenario.n + 1)),
+                                  gamma.get_output_port(), rate.get_output_port())
+    for port in telemetry.values():
+        log = builder.AddSystem(VectorLogSink(port.size(), scenario.output.log_period))
+        builder.Connect(port, log.get_input_port())
+    states = builder.AddSystem(Multiplexer([UAV_STATE] * scenario.n))
+    for k in range(scenario.n):
+        builder.Connect(plant.get_state_output_port(plant.GetModelInstanceByName(
+            f"uav{k + 1}")), states.get_input_port(k))
+    for port in ports["uav_state"]:
+        builder.Connect(states.get_output_port(), port)
+    builder.Connect(plant.get_body_poses_output_port(), ports["body_poses"])
+    builder.Connect(ports["rotor_forces"], plant.get_applied_spatial_force_input_port())
     return builder.Build()
 
 
@@ -169,6 +147,30 @@ def completed(scenario) -> float:
     return run.wall_time
 
 
+def step_profile(scenario) -> dict[str, float]:
+    """Microseconds a plant step of `simulate(scenario)`, by where the time goes (cProfile's
+    own time of each function, summed by the file it is in; `Simulator (C++)` is the
+    Simulator's own time: the plant, Drake's framework and its C++ systems). cProfile's
+    hooks cost time of their own, so the Python shares read high."""
+    profiler = cProfile.Profile()
+    profiler.enable()
+    run = simulate(scenario)
+    profiler.disable()
+    steps = scenario.duration / scenario.transport.plant.time_step
+    by_place = {}
+    for (path, _, name), (_, _, own, _, _) in pstats.Stats(profiler).stats.items():
+        if "stcpf_drake" in path:
+            place = path.split("stcpf_drake/")[-1]
+        elif name.startswith("<built-in method pydrake.systems.analysis.AdvanceTo"):
+            place = "Simulator (C++)"
+        else:
+            place = "pydrake's bindings, numpy and Python"
+        by_place[place] = by_place.get(place, 0.0) + own
+    del run
+    return {place: 1e6 * seconds / steps for place, seconds in
+            sorted(by_place.items(), key=lambda item: -item[1])}
+
+
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeats", type=int, default=3)
@@ -178,36 +180,35 @@ def main():
     six = load_scenario("transport_six")
     beads = load_scenario("paper_experiment", overrides=BEADS)
     team = load_scenario("paper_experiment", overrides={"team.layout": "team"})
+    # name: (simulated s, the floor it is measured against, the run)
     cases = {
-        "floor": (paper.duration, lambda: time_diagram(floor_diagram(paper), paper.duration)),
-        "physics_and_control": (paper.duration, lambda: time_diagram(
+        "floor": (paper.duration, None, lambda: time_diagram(floor_diagram(paper),
+                                                             paper.duration)),
+        "floor_six": (six.duration, None, lambda: time_diagram(floor_diagram(six),
+                                                               six.duration)),
+        "physics_and_control": (paper.duration, "floor", lambda: time_diagram(
             physics_and_control_diagram(paper), paper.duration, paper)),
-        "physics_and_control_with_clocks": (paper.duration, lambda: time_diagram(
-            physics_and_control_diagram(paper, clocks=True), paper.duration, paper)),
-        "paper_experiment": (paper.duration, lambda: completed(paper)),
-        "paper_experiment_team_layout": (paper.duration, lambda: completed(team)),
-        "transport_six": (six.duration, lambda: completed(six)),
-        "paper_experiment_8_beads": (beads.duration, lambda: completed(beads)),
+        "paper_experiment": (paper.duration, "floor", lambda: completed(paper)),
+        "paper_experiment_team_layout": (paper.duration, "floor", lambda: completed(team)),
+        "transport_six": (six.duration, "floor_six", lambda: completed(six)),
+        "paper_experiment_8_beads": (beads.duration, "floor", lambda: completed(beads)),
     }
     walls = {name: [] for name in cases}
     for _ in range(args.repeats):
-        for name, (_, run) in cases.items():
+        for name, (_, _, run) in cases.items():
             walls[name].append(run())
-    floor = statistics.median(walls["floor"])
     results = {"drake": version("drake"), "plant_time_step_s": paper.transport.plant.time_step,
                "repeats": args.repeats, "runs": {}}
-    for name, (duration, _) in cases.items():
+    for name, (duration, floor, _) in cases.items():
         wall = statistics.median(walls[name])
         results["runs"][name] = {
             "simulated_s": duration, "wall_time_s_median": wall, "wall_time_s_all": walls[name],
-            "realtime_factor": duration / wall,
-            "ratio_to_floor": wall / floor * paper.duration / duration}
+            "realtime_factor": duration / wall, "floor": floor or name,
+            "ratio_to_floor": wall / statistics.median(walls[floor or name])}
     runs = results["runs"]
-    results["coordination_share_s"] = (runs["paper_experiment"]["wall_time_s_median"]
+    results["coordination_share_s"] = (runs["paper_experiment_team_layout"]["wall_time_s_median"]
                                        - runs["physics_and_control"]["wall_time_s_median"])
-    results["coordination_share_clocks_s"] = (
-        runs["physics_and_control_with_clocks"]["wall_time_s_median"]
-        - runs["physics_and_control"]["wall_time_s_median"])
+    results["per_plant_step_us"] = step_profile(team)
 
     run = simulate(paper)
     stats = run.statistics
@@ -245,13 +246,14 @@ def main():
     out.write_text(json.dumps(results, indent=2) + "\n")
     print(f"medians of {args.repeats} runs, plant step {paper.transport.plant.time_step * 1e3:g} ms")
     for name, r in runs.items():
-        print(f"{name:26s} {r['simulated_s']:5.0f} s simulated: {r['wall_time_s_median']:6.2f} s "
-              f"wall, {r['realtime_factor']:5.1f}x real time, {r['ratio_to_floor']:4.2f}x the "
-              "floor (per simulated second)")
-    print(f"coordination's share of paper_experiment: {results['coordination_share_s']:.2f} s "
-          "(paper_experiment less the physics and control side), of which "
-          f"{results['coordination_share_clocks_s']:.2f} s the mission clocks' Python at every "
-          "plant step (the physics and control with the mission clocks)")
+        print(f"{name:29s} {r['simulated_s']:5.0f} s simulated: {r['wall_time_s_median']:6.2f} s "
+              f"wall, {r['realtime_factor']:5.1f}x real time, {r['ratio_to_floor']:4.2f}x "
+              f"{r['floor']}")
+    print(f"coordination's share of paper_experiment in the team layout: "
+          f"{results['coordination_share_s']:.2f} s (less the physics and control side)")
+    print("a plant step of paper_experiment in the team layout, under cProfile:")
+    for place, us in results["per_plant_step_us"].items():
+        print(f"  {us:7.1f} us  {place}")
     after = results["after_the_flight_s"]
     print(f"after the flight: the coordination again with the other trigger check "
           f"{after['coordination_with_the_other_check']:.2f} s; files and figures "

@@ -11,8 +11,9 @@ same Diagram (`team.layout`):
 - `team`: on the ideal network with a law of closed form or a period, one system `team`
   (`coordination.team.TeamCoordination`: clocks, broadcasts, consensus and inboxes of the
   whole team); otherwise one sub-diagram `team` holding the same three systems for the
-  whole team; with `transport`, each UAV's flight systems in a sub-diagram `uav1`, `uav2`,
-  ... of their own, driven by its row of the team's gamma (`gamma_split`).
+  whole team; with `transport`, the flight systems of the whole team beside it, one of
+  each (`desired_path`, `path_follower`, `velocity_tracker`, `rotors`), driven by the
+  team's gamma and reading the UAVs' states from the plant (`uav_states`).
 
 Top level (but for the team's one system): the `network` between the groups, the
 `schedule` of the next self-triggered broadcast; the team's `telemetry` bus feeding the
@@ -28,9 +29,10 @@ import math
 import numpy as np
 from pydrake.multibody.plant import ExternallyAppliedSpatialForceMultiplexer
 from pydrake.systems.framework import Diagram, DiagramBuilder, InputPortIndex
-from pydrake.systems.primitives import Demultiplexer, PassThrough
+from pydrake.systems.primitives import Demultiplexer, Multiplexer
 
 from .control.flight import FLIGHT_TELEMETRY, add_flight
+from .control.follower import UAV_STATE
 from .coordination import (ConsensusLaw, ContinuousMissionClocks, Group, MissionClocks,
                            TriggeredBroadcaster, TriggerSchedule, make_groups)
 from .coordination.config import Continuous, Ideal
@@ -136,10 +138,12 @@ class _SubDiagram(Diagram):
 
     def _export_flight(self, builder: DiagramBuilder, scenario: Scenario,
                        physics: TransportPlant, uav: int, gamma, gamma_rate):
-        """UAV `uav`'s flight systems (control.flight.add_flight, which exports `uav_state`,
-        `body_poses` and `rotor_forces`) and their telemetry."""
-        telemetry, exported = add_flight(builder, scenario, physics, uav, gamma, gamma_rate)
-        self._exported.update(exported)
+        """UAV `uav`'s flight systems (control.flight.add_flight, a group of one), exporting
+        `uav_state`, `body_poses` and `rotor_forces`, and their telemetry."""
+        telemetry, ports = add_flight(builder, scenario, physics, [uav], gamma, gamma_rate)
+        self._export_input(builder, "uav_state", *ports["uav_state"])
+        self._export_input(builder, "body_poses", ports["body_poses"])
+        self._export_output(builder, "rotor_forces", ports["rotor_forces"])
         for name, port in telemetry.items():
             self._export_output(builder, name, port, telemetry=True)
 
@@ -275,31 +279,6 @@ class GroupDiagram(_SubDiagram):
     def gamma(self, context) -> np.ndarray:
         """gamma_i of the group's UAVs at the root `context`'s time."""
         return self.get_gamma_output_port().Eval(self.GetMyContextFromRoot(context))
-
-
-class FlightDiagram(_SubDiagram):
-    """The sub-diagram `uav{uav}` of the team layout's transport: UAV `uav`'s flight systems
-    (control.flight.add_flight) alone, driven by its row of the team's clocks. Inputs
-    `gamma`, `gamma_rate`, `uav_state` and `body_poses`; outputs `rotor_forces` and the
-    flight telemetry."""
-
-    def __init__(self, scenario: Scenario, physics: TransportPlant, uav: int):
-        super().__init__()
-        builder = DiagramBuilder()
-        gamma, rate = (builder.AddNamedSystem(name, PassThrough(1))
-                       for name in ("gamma", "gamma_rate"))
-        self._export_input(builder, "gamma", gamma.get_input_port())
-        self._export_input(builder, "gamma_rate", rate.get_input_port())
-        self._export_flight(builder, scenario, physics, uav, gamma.get_output_port(),
-                            rate.get_output_port())
-        builder.BuildInto(self)
-        self.set_name(f"uav{uav}")
-
-    def get_gamma_input_port(self):
-        return self._port("gamma")
-
-    def get_gamma_rate_input_port(self):
-        return self._port("gamma_rate")
 
 
 @dataclasses.dataclass
@@ -539,23 +518,17 @@ def build(scenario: Scenario, meshcat=None, winch=None) -> Built:
         if scenario.transport is not None else None
     coordination = add_coordination(builder, scenario, physics=physics)
     layout, groups, members = coordination.layout, coordination.groups, coordination.members
-    # the sub-diagrams holding each UAV's flight systems, in UAV order
-    if physics is None:
-        fliers = []
-    elif layout == "per_uav":
-        fliers = members
-    else:
-        fliers = add_flights(builder, scenario, physics, coordination)
-    logged = [(m, g.n) for g, m in zip(groups, members)]
-    if layout == "team":
-        logged += [(flight, 1) for flight in fliers]
-    log_layout = add_log(builder, [(system.get_name(), n, system.telemetry_output_ports())
-                                   for system, n in logged], scenario.output.log_period)
-    if physics is not None:
+    sources = [(m.get_name(), g.n, m.telemetry_output_ports())
+               for g, m in zip(groups, members)]
+    if physics is not None and layout == "team":
+        sources.append(("flight", scenario.n, add_team_flight(builder, scenario, physics,
+                                                              coordination)))
+    log_layout = add_log(builder, sources, scenario.output.log_period)
+    if physics is not None and layout == "per_uav":     # each UAV's flight in its diagram
         plant = physics.plant
         mux = builder.AddNamedSystem("rotor_forces",
-                                     ExternallyAppliedSpatialForceMultiplexer(len(fliers)))
-        for k, flier in enumerate(fliers):
+                                     ExternallyAppliedSpatialForceMultiplexer(len(members)))
+        for k, flier in enumerate(members):
             instance = plant.GetModelInstanceByName(flier.get_name())
             builder.Connect(plant.get_state_output_port(instance),
                             flier.get_uav_state_input_port())
@@ -568,17 +541,25 @@ def build(scenario: Scenario, meshcat=None, winch=None) -> Built:
     return Built(diagram, coordination, log_layout)
 
 
-def add_flights(builder: DiagramBuilder, scenario: Scenario, physics: TransportPlant,
-                coordination: Coordination) -> list[FlightDiagram]:
-    """The team layout's flight sub-diagrams `uav1` ... `uavN`, each driven by its row of
-    the team's gamma and gamma_rate (`Coordination.gamma`, `gamma_rate`)."""
-    flights = []
-    for i in range(1, scenario.n + 1):
-        flight = builder.AddSystem(FlightDiagram(scenario, physics, i))
-        builder.Connect(coordination.gamma[i - 1], flight.get_gamma_input_port())
-        builder.Connect(coordination.gamma_rate[i - 1], flight.get_gamma_rate_input_port())
-        flights.append(flight)
-    return flights
+def add_team_flight(builder: DiagramBuilder, scenario: Scenario, physics: TransportPlant,
+                    coordination: Coordination) -> dict:
+    """The team layout's flight: the desired paths, path followers, velocity trackers and
+    rotors of every UAV, one system of each (control.flight.add_flight), driven by the
+    team's gamma and gamma_rate, reading the UAVs' states from the plant (`uav_states`)
+    and pushing the rotors' forces into it. Returns the flight's telemetry ports."""
+    team, plant = coordination.members[0], physics.plant
+    telemetry, ports = add_flight(builder, scenario, physics, list(range(1, scenario.n + 1)),
+                                  team.get_gamma_output_port(),
+                                  team.get_gamma_rate_output_port())
+    states = builder.AddNamedSystem("uav_states", Multiplexer([UAV_STATE] * scenario.n))
+    for k in range(scenario.n):
+        builder.Connect(plant.get_state_output_port(plant.GetModelInstanceByName(
+            f"uav{k + 1}")), states.get_input_port(k))
+    for port in ports["uav_state"]:
+        builder.Connect(states.get_output_port(), port)
+    builder.Connect(plant.get_body_poses_output_port(), ports["body_poses"])
+    builder.Connect(ports["rotor_forces"], plant.get_applied_spatial_force_input_port())
+    return telemetry
 
 
 def build_diagram(scenario: Scenario, meshcat=None, winch=None) -> Diagram:

@@ -16,8 +16,7 @@ from .scenario import Scenario, load_scenario, scenario_path
 def scenario_sources(name: str, scenario: Scenario, uav: int = 1) -> dict[str, str]:
     """name -> GraphViz source, Drake's system ids made stable: the scenario's Diagram (top
     level, sub-diagrams collapsed) as `name`, and, expanded, UAV `uav`'s sub-diagram as
-    name_uav<uav> (team.layout per_uav; in the team layout, a transport's flight systems
-    of that UAV) and the team's as name_inside (where the team's coordination is a
+    name_uav<uav> (team.layout per_uav) and the team's as name_inside (where the team's coordination is a
     sub-diagram: a lossy network's)."""
     diagram = build_diagram(scenario)
     out = {name: stable_ids(diagram.GetGraphvizString(max_depth=1))}
@@ -32,7 +31,8 @@ def diagram_sources() -> dict[str, str]:
     """The diagrams committed in diagrams/: the coordination of paper_simulation in both
     layouts (with its UAV 2; in the team layout one system, and on a lossy network the
     team's sub-diagram), the transport of paper_experiment (and its UAV 1) and that of
-    transport_six in the team layout (UAV 1's flight)."""
+    transport_six in the team layout (the team's flight systems beside its one
+    system)."""
     team = load_scenario("paper_simulation", overrides={"team.layout": "team"})
     lossy = load_scenario("paper_simulation", overrides={"team.layout": "team",
                                                          "network": "!Lossy {loss: 0.1}"})

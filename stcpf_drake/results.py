@@ -112,10 +112,14 @@ def continuous_run(scenario: Scenario, times) -> Run:
 
 def other_check(scenario: Scenario) -> Scenario:
     """The coordination alone, its trigger checked the other way (witness <-> control
-    tick): the physics feeds nothing back into gamma, so this gives the other counts."""
+    tick): the physics feeds nothing back into gamma, so this gives the other counts. Only
+    its broadcasts are read: in the team layout (the same events as per_uav's, in fewer
+    systems), its log keeping the start and the end alone."""
     other = coordination_alone(scenario)
     other.coordination.check = ControlTick() if isinstance(other.coordination.check, Witness) \
         else Witness()
+    other.output.log_period = other.duration
+    other.team.layout = "team"
     return other
 
 

@@ -4,6 +4,7 @@ import importlib.util
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 BENCH_DIR = Path(__file__).resolve().parent.parent / "benchmarks"
@@ -35,15 +36,25 @@ def test_the_transport_benchmark_refuses_a_baseline_that_stops_short():
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("clocks", [False, True], ids=["replayed_gamma", "mission_clocks"])
-def test_the_transport_benchmarks_baselines_fly_the_whole_mission(clocks):
-    """The physics-and-control baselines fly paper_experiment's 160 s, as the full run
-    does (time_diagram raises if they stop short)."""
-    from stcpf_drake import load_scenario
+def test_the_transport_benchmarks_baseline_flies_the_full_runs_mission():
+    """The physics-and-control baseline (the team's gamma replayed from the coordination
+    alone, held first-order between log samples) flies paper_experiment's 160 s as the
+    full run does: every UAV ends within 0.1 mm of where the full run's ends (5e-6 m
+    measured: the hold's error)."""
+    from pydrake.systems.analysis import Simulator
+    from stcpf_drake import load_scenario, simulate
+    from stcpf_drake.physics.assembly import uav_bodies
     bench = _bench("bench_transport")
-    paper = load_scenario("paper_experiment")
-    assert bench.time_diagram(bench.physics_and_control_diagram(paper, clocks=clocks),
-                              paper.duration, paper) > 0.0
+    paper = load_scenario("paper_experiment", overrides={"team.layout": "team"})
+    diagram = bench.physics_and_control_diagram(paper)
+    simulator = Simulator(diagram)
+    simulator.AdvanceTo(paper.duration)
+    plant = diagram.GetSubsystemByName("plant")
+    context = plant.GetMyContextFromRoot(simulator.get_context())
+    ends = np.array([body.EvalPoseInWorld(context).translation()
+                     for body in uav_bodies(plant, paper.n)])
+    full = simulate(paper).physics["uav_position"][:, :, -1]
+    assert np.abs(ends - full).max() < 1e-4, np.abs(ends - full).max()
 
 
 def test_the_sensitivity_study_perturbs_by_its_delta_and_measures_spreads():

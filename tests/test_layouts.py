@@ -78,9 +78,11 @@ def test_a_hundred_uavs_broadcast_alike_in_both_layouts():
 
 
 def test_the_transport_flies_alike_in_both_layouts():
-    """In the team layout each UAV's flight systems are a sub-diagram of their own, driven
-    by its row of the team's clocks: the same broadcasts and the same flight, bit for bit,
-    as the per-UAV sub-diagrams (a UAV radio failing halfway included)."""
+    """In the team layout the team's flight is one system of each kind (the desired paths,
+    the path followers, the velocity trackers, the rotors), driven by the team's clocks:
+    the same broadcasts and the same flight, bit for bit, as the per-UAV sub-diagrams,
+    each holding those systems for a group of one (a UAV radio failing halfway
+    included)."""
     scenario = load_scenario("paper_experiment", overrides={
         "duration": "56", "faults.radio_failures": "[{uav: 1, at: 53.0}]"})
     per_uav, team_layout = both(scenario)
@@ -92,9 +94,11 @@ def test_the_transport_flies_alike_in_both_layouts():
         np.testing.assert_array_equal(value, team_layout.physics[key], err_msg=key)
     from stcpf_drake import build
     built = build(load_scenario(None, data=scenario.to_yaml(), overrides={"team.layout": "team"}))
-    flight = built.diagram.GetSubsystemByName("uav2")
-    assert flight.HasSubsystemNamed("path_follower") and not flight.HasSubsystemNamed("broadcaster")
-    assert built.diagram.HasSubsystemNamed("gamma_split")
+    names = {system.get_name() for system in built.diagram.GetSystems()}
+    assert {"desired_path", "path_follower", "velocity_tracker", "rotors", "uav_states"} <= names
+    assert not {"uav1", "uav2", "uav3", "gamma_split"} & names
+    tracker = built.diagram.GetSubsystemByName("velocity_tracker")
+    assert tracker.GetInputPort("uav_state").size() == 13 * scenario.n
 
 
 def test_what_a_layout_cannot_do_is_refused():

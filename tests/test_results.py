@@ -1,4 +1,5 @@
 """Results folders: one run each, with provenance; read back, redrawn and compared."""
+import copy
 import csv
 import datetime
 import importlib.metadata
@@ -11,13 +12,13 @@ import numpy as np
 import pytest
 
 import stcpf_drake
-from stcpf_drake import load_run, load_scenario, run_scenario
+from stcpf_drake import load_run, load_scenario, run_scenario, simulate
 from stcpf_drake.analysis.compare import compare_runs, match_events, scenario_differences
 from stcpf_drake.analysis.metrics import summary
 from stcpf_drake.analysis.transport import transport_summary
 from stcpf_drake.cli import EXIT_BAD_INPUT, EXIT_STOPPED, main
 from stcpf_drake.results import (COORDINATION_FIGURES, OUTPUT_FILES, TRANSPORT_FIGURES,
-                                 FolderError, prepare_folder)
+                                 FolderError, other_check, prepare_folder)
 
 SHORT_TRANSPORT = {"duration": "4.0", "team.start_times": "[0.5, 1.0, 1.5]"}
 
@@ -253,3 +254,19 @@ def test_an_unexpected_error_in_a_run_is_a_failed_status_not_a_traceback(tmp_pat
         load_run(tmp_path)
     monkeypatch.undo()
     assert main(["run", "paper_simulation", "--out", str(tmp_path), "--no-figures"]) == 0
+
+
+def test_the_other_trigger_check_counts_what_the_paper_layout_counts():
+    """The other check after a flight runs the coordination alone in the team layout with
+    a log of two samples: the control tick's broadcasts of paper_experiment's team are those
+    of the per-UAV systems with the full log, bit for bit."""
+    scenario = load_scenario("paper_experiment")
+    other = other_check(scenario)
+    assert other.transport is None and other.team.layout == "team"
+    assert other.coordination.check.name == "control_tick"
+    paper = copy.deepcopy(other)
+    paper.team.layout, paper.output.log_period = "per_uav", scenario.output.log_period
+    cheap, full = simulate(other), simulate(paper)
+    assert len(cheap.series["t"]) == 2 and len(full.series["t"]) > 3000
+    for mine, theirs in zip(cheap.broadcasts, full.broadcasts):
+        np.testing.assert_array_equal(mine, theirs)

@@ -252,7 +252,7 @@ def test_mission_reference_matches_the_printed_formulas():
     integral = p[:, :1] + np.concatenate(
         [np.zeros((3, 1)), np.cumsum(0.5 * (d[:, 1:] + d[:, :-1]) * np.diff(g), axis=1)], axis=1)
     np.testing.assert_allclose(p, integral, atol=1e-6)
-    system = desired_path(path, [1.0, -2.0, 0.5])            # the C++ system, in closed form
+    system = desired_path(path, [[1.0, -2.0, 0.5]])          # the C++ system, in closed form
     context = system.CreateDefaultContext()
     for gamma in (0.0, 7.3, 12.0, 18.2, 50.0, 101.5, 110.0):
         system.get_input_port().FixValue(context, [gamma])
@@ -406,28 +406,51 @@ def reference_tracker(model, x, command, integral, *, dt=0.01, kv=2.5, ki=0.6, t
     return rotors, integral
 
 
-def test_the_velocity_tracker_on_floats_matches_the_numpy_law():
+@pytest.mark.parametrize("n", [1, 3])
+def test_the_velocity_tracker_on_floats_matches_the_numpy_law(n):
+    """A group's tracker (one UAV, the per-UAV block; three, the team's) against the
+    numpy law, UAV by UAV."""
     from stcpf_drake.control import VelocityTracker
     from stcpf_drake.physics import QuadrotorModel
     model = QuadrotorModel.from_config(load_scenario("paper_experiment").transport.quadrotor)
-    tracker = VelocityTracker(model, period=0.01, velocity_gain=2.5, integral_gain=0.6,
+    tracker = VelocityTracker(model, n, period=0.01, velocity_gain=2.5, integral_gain=0.6,
                               max_tilt_deg=30.0, attitude_frequency=12.0, attitude_damping=0.9)
     context = tracker.CreateDefaultContext()
     values = tracker.CreateDefaultContext().get_mutable_discrete_state()
     rng = np.random.default_rng(3)
-    for _ in range(50):
-        q = rng.normal(size=4)
-        x = np.concatenate([q / np.linalg.norm(q), rng.normal(size=3), rng.normal(size=3),
-                            3 * rng.normal(size=3)])
-        command, integral = 3 * rng.normal(size=3), rng.normal(size=3)
-        tracker.GetInputPort("velocity_command").FixValue(context, command)
-        tracker.GetInputPort("uav_state").FixValue(context, x)
-        context.SetDiscreteState(np.concatenate([np.zeros(4), integral]))
+    for _ in range(20):
+        q = rng.normal(size=(n, 4))
+        x = np.hstack([q / np.linalg.norm(q, axis=1, keepdims=True), rng.normal(size=(n, 3)),
+                       rng.normal(size=(n, 3)), 3 * rng.normal(size=(n, 3))])
+        command, integral = 3 * rng.normal(size=(n, 3)), rng.normal(size=(n, 3))
+        tracker.GetInputPort("velocity_command").FixValue(context, command.ravel())
+        tracker.GetInputPort("uav_state").FixValue(context, x.ravel())
+        context.SetDiscreteState(np.concatenate([np.zeros(4 * n), integral.ravel()]))
         tracker._update(context, values)
-        rotors, expected = reference_tracker(model, x, command, integral)
         out = values.get_vector(0).value().ravel()
-        np.testing.assert_allclose(out[:4], rotors, rtol=1e-12, atol=1e-9)
-        np.testing.assert_allclose(out[4:], expected, rtol=1e-12, atol=1e-12)
+        for i in range(n):
+            rotors, expected = reference_tracker(model, x[i], command[i], integral[i])
+            np.testing.assert_allclose(out[4 * i:4 * i + 4], rotors, rtol=1e-12, atol=1e-9)
+            np.testing.assert_allclose(out[4 * n + 3 * i:4 * n + 3 * i + 3], expected,
+                                       rtol=1e-12, atol=1e-12)
+
+
+def test_a_groups_desired_paths_are_each_uavs():
+    """The desired paths of a group (the team's one system) give, UAV by UAV, what each
+    UAV's own gives: positions first, then tangents."""
+    path, offsets = MissionPath(), [[1.0, -2.0, 0.5], [0.0, 3.0, 0.0], [-4.0, 0.0, 1.0]]
+    group = desired_path(path, offsets)
+    own = [desired_path(path, [offset]) for offset in offsets]
+    context = group.CreateDefaultContext()
+    contexts = [system.CreateDefaultContext() for system in own]
+    for gamma in ([0.0, 7.3, 12.0], [50.0, 101.5, 110.0]):
+        group.get_input_port().FixValue(context, gamma)
+        out = group.get_output_port().Eval(context)
+        for i, (system, mine) in enumerate(zip(own, contexts)):
+            system.get_input_port().FixValue(mine, [gamma[i]])
+            alone = system.get_output_port().Eval(mine)
+            np.testing.assert_array_equal(out[3 * i:3 * i + 3], alone[:3])
+            np.testing.assert_array_equal(out[9 + 3 * i:9 + 3 * i + 3], alone[3:])
 
 
 @functools.lru_cache(maxsize=None)
