@@ -303,3 +303,26 @@ def test_a_bead_cable_closing_fast_never_pushes_and_keeps_its_momentum(closing):
                                atol=1e-9)
     if closing >= 1.0:
         assert np.all(top == 0.0) and np.all(bottom == 0.0)
+
+
+@pytest.mark.parametrize("closing", [-50.0, -200.0])
+def test_a_bead_chain_closing_fast_goes_slack_and_never_pushes(closing):
+    """A stretched chain whose UAV end falls onto the payload faster than its stretch can
+    hold (k (d - l) + c d' < 0 in every piece): a rope cannot push, so every piece is slack
+    for the step, the beads fall freely (v + g h) and the bodies at the ends feel only their
+    half bead of rope weight. (A linear step that kept the pieces taut would push the UAV
+    up and brake the beads.)"""
+    from stcpf_drake.physics.cables import BeadChains, Rope
+    rope = Rope(axial_stiffness=25000.0, damping=50.0, density=0.01, breaking_strain=1.0)
+    chains, L, h = BeadChains(1, 3, rope), np.array([4.0]), 0.01
+    ends = np.array([[[0.0, 0.0, 4.04], [0.0, 0.0, 0.0]]])          # stretched by 1 %
+    x = np.array([[[0.0, 0.0, 3.03], [0.0, 0.0, 2.02], [0.0, 0.0, 1.01]]])
+    end_velocities = np.array([[[0.0, 0.0, closing], [0.0, 0.0, 0.0]]])
+    v = np.zeros((1, 3, 3))
+    v[..., 2] = closing * np.array([0.75, 0.5, 0.25])
+    assert np.all(rope.axial_stiffness * 0.01 + rope.damping * closing / 4 < 0.0)
+    x1, v1, top, bottom = chains.step(ends, end_velocities, x, v, L, h, np.array([True]))
+    np.testing.assert_allclose(v1, v + np.array([0.0, 0.0, -GRAVITY]) * h, rtol=0, atol=1e-12)
+    half = 0.5 * rope.density * L[0] / 4 * GRAVITY
+    np.testing.assert_allclose(top[0], [0.0, 0.0, -half], atol=1e-12)
+    np.testing.assert_allclose(bottom[0], [0.0, 0.0, -half], atol=1e-12)
