@@ -45,13 +45,11 @@ import numpy as np
 from pydrake.multibody.plant import ExternallyAppliedSpatialForceMultiplexer, Propeller
 from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
 from pydrake.systems.framework import DiagramBuilder
-from pydrake.systems.primitives import (ConstantVectorSource, Multiplexer, TrajectorySource,
-                                        VectorLogSink)
+from pydrake.systems.primitives import ConstantVectorSource, TrajectorySource, VectorLogSink
 from pydrake.trajectories import PiecewisePolynomial
 
 from stcpf_drake import load_scenario, simulate
-from stcpf_drake.control.flight import add_flight
-from stcpf_drake.control.follower import UAV_STATE
+from stcpf_drake.control.flight import add_flight, fly_in_plant
 from stcpf_drake.builder import isolation_window
 from stcpf_drake.physics import GRAVITY, add_transport_plant
 from stcpf_drake.physics.assembly import add_physics
@@ -102,23 +100,16 @@ def physics_and_control_diagram(scenario):
     (`coordinated_clocks`), so that the team flies the mission as in the full run."""
     builder = DiagramBuilder()
     physics = add_physics(builder, scenario)
-    plant = physics.plant
     gamma_of_t = coordinated_clocks(scenario)
     gamma, rate = (builder.AddSystem(TrajectorySource(trajectory))
                    for trajectory in (gamma_of_t, gamma_of_t.derivative(1)))
-    telemetry, ports = add_flight(builder, scenario, physics, list(range(1, scenario.n + 1)),
-                                  gamma.get_output_port(), rate.get_output_port())
+    uavs = list(range(1, scenario.n + 1))
+    telemetry, ports = add_flight(builder, scenario, physics, uavs, gamma.get_output_port(),
+                                  rate.get_output_port())
     for port in telemetry.values():
         log = builder.AddSystem(VectorLogSink(port.size(), scenario.output.log_period))
         builder.Connect(port, log.get_input_port())
-    states = builder.AddSystem(Multiplexer([UAV_STATE] * scenario.n))
-    for k in range(scenario.n):
-        builder.Connect(plant.get_state_output_port(plant.GetModelInstanceByName(
-            f"uav{k + 1}")), states.get_input_port(k))
-    for port in ports["uav_state"]:
-        builder.Connect(states.get_output_port(), port)
-    builder.Connect(plant.get_body_poses_output_port(), ports["body_poses"])
-    builder.Connect(ports["rotor_forces"], plant.get_applied_spatial_force_input_port())
+    fly_in_plant(builder, physics, uavs, ports)
     return builder.Build()
 
 

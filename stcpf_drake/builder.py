@@ -29,10 +29,9 @@ import math
 import numpy as np
 from pydrake.multibody.plant import ExternallyAppliedSpatialForceMultiplexer
 from pydrake.systems.framework import Diagram, DiagramBuilder, InputPortIndex
-from pydrake.systems.primitives import Demultiplexer, Multiplexer
+from pydrake.systems.primitives import Demultiplexer
 
-from .control.flight import FLIGHT_TELEMETRY, add_flight
-from .control.follower import UAV_STATE
+from .control.flight import FLIGHT_TELEMETRY, add_flight, fly_in_plant
 from .coordination import (ConsensusLaw, ContinuousMissionClocks, Group, MissionClocks,
                            TriggeredBroadcaster, TriggerSchedule, make_groups)
 from .coordination.config import Continuous, Ideal
@@ -545,20 +544,13 @@ def add_team_flight(builder: DiagramBuilder, scenario: Scenario, physics: Transp
                     coordination: Coordination) -> dict:
     """The team layout's flight: the desired paths, path followers, velocity trackers and
     rotors of every UAV, one system of each (control.flight.add_flight), driven by the
-    team's gamma and gamma_rate, reading the UAVs' states from the plant (`uav_states`)
-    and pushing the rotors' forces into it. Returns the flight's telemetry ports."""
-    team, plant = coordination.members[0], physics.plant
-    telemetry, ports = add_flight(builder, scenario, physics, list(range(1, scenario.n + 1)),
+    team's gamma and gamma_rate and flying in the plant (`fly_in_plant`). Returns the
+    flight's telemetry ports."""
+    team, uavs = coordination.members[0], list(range(1, scenario.n + 1))
+    telemetry, ports = add_flight(builder, scenario, physics, uavs,
                                   team.get_gamma_output_port(),
                                   team.get_gamma_rate_output_port())
-    states = builder.AddNamedSystem("uav_states", Multiplexer([UAV_STATE] * scenario.n))
-    for k in range(scenario.n):
-        builder.Connect(plant.get_state_output_port(plant.GetModelInstanceByName(
-            f"uav{k + 1}")), states.get_input_port(k))
-    for port in ports["uav_state"]:
-        builder.Connect(states.get_output_port(), port)
-    builder.Connect(plant.get_body_poses_output_port(), ports["body_poses"])
-    builder.Connect(ports["rotor_forces"], plant.get_applied_spatial_force_input_port())
+    fly_in_plant(builder, physics, uavs, ports)
     return telemetry
 
 

@@ -4,12 +4,12 @@ from __future__ import annotations
 
 from pydrake.multibody.plant import Propeller
 from pydrake.systems.framework import DiagramBuilder, OutputPort
-from pydrake.systems.primitives import Demultiplexer
+from pydrake.systems.primitives import Demultiplexer, Multiplexer
 
 from ..coordination.config import Continuous
 from ..mission import desired_path
 from ..physics.plant import TransportPlant, mission_path
-from .follower import PathFollower, VelocityTracker
+from .follower import UAV_STATE, PathFollower, VelocityTracker
 
 # What the team's log holds of each UAV's flight: p_i^d (3), the velocity command (3), the
 # rotor thrusts (4).
@@ -58,3 +58,20 @@ def add_flight(builder: DiagramBuilder, scenario, physics: TransportPlant, uavs:
              "body_poses": rotors.get_body_poses_input_port(),
              "rotor_forces": rotors.get_spatial_forces_output_port()}
     return telemetry, ports
+
+
+def fly_in_plant(builder: DiagramBuilder, physics: TransportPlant, uavs: list[int],
+                 ports: dict):
+    """Wires the flight of the UAVs `uavs` (the ports `add_flight` gave) to the plant: their
+    states through a C++ Multiplexer `uav_states`, the bodies' poses, and the rotors' forces
+    as the plant's applied spatial forces (the only ones: the cables and the drag push
+    generalized forces)."""
+    plant = physics.plant
+    states = builder.AddNamedSystem("uav_states", Multiplexer([UAV_STATE] * len(uavs)))
+    for k, uav in enumerate(uavs):
+        builder.Connect(plant.get_state_output_port(plant.GetModelInstanceByName(
+            f"uav{uav}")), states.get_input_port(k))
+    for port in ports["uav_state"]:
+        builder.Connect(states.get_output_port(), port)
+    builder.Connect(plant.get_body_poses_output_port(), ports["body_poses"])
+    builder.Connect(ports["rotor_forces"], plant.get_applied_spatial_force_input_port())
