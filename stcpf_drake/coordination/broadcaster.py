@@ -16,7 +16,7 @@ from pydrake.systems.framework import (EventStatus, LeafSystem,
                                        UnrestrictedUpdateEvent, ValueProducer,
                                        WitnessFunctionDirection)
 
-from .flows import error_at, gamma_since, mu_area_at, threshold_and_rate
+from .flows import error_at, gamma_since, mu_area_at
 from .foresight import ACTIVE_MARGIN, LATE, OFFSET, ForesightTable, Watch
 from .group import Group
 from .packet import COUNT, ENTRY_SIZE, PACKET_SIZE, T_K, estimate_area
@@ -363,7 +363,7 @@ class TriggeredBroadcaster(SampleAndHold):
 
     def _threshold_at(self, context, t, t_k, row) -> float:
         form = self._law.threshold.form(t_k, row, self._view(context, row))
-        return float(threshold_and_rate(form, t)[0] if isinstance(form, tuple) else form(t))
+        return float(form(t))
 
     def _dwells(self, context) -> np.ndarray:
         return context.get_discrete_state(self._guard).value()[:self._n]

@@ -7,8 +7,8 @@ import math
 
 import numpy as np
 
-from .flows import error_at, threshold_and_rate
-from .triggers import LawRow
+from .flows import error_at
+from .triggers import ClosedForm
 
 ACTIVE_MARGIN = 1e-3     # s: a witness is watched this close to the team's next broadcast
 # A broadcast at an instant known in advance is watched as the witness
@@ -61,19 +61,19 @@ class ForesightTable:
         self.time[row], self.dated[row], self.exact[row] = time, dated, exact
         self.march[row] = None
         if march_state is not None:
-            form, *flow = march_state
-            if isinstance(form, LawRow):
+            if self.by_values:
                 self.march[row] = march_state
             else:
-                self.form[:, row], self.flow[:, row] = form, flow
+                self.form[:, row], self.flow[:, row] = march_state[0], march_state[1:]
 
     def states(self, rows) -> list:
         """The march state (form, t, e, a, b) of each of `rows`: e_i = error_at(s, t, e, a,
-        b) and the threshold's form (c0, A, c, o), or the `LawRow` of a law known by its
+        b) and the threshold's form: a `ClosedForm`, or the `LawRow` of a law known by its
         values."""
         if self.by_values:
             return [self.march[row] for row in rows.tolist()]
-        return list(zip(zip(*self.form[:, rows].tolist()), *self.flow[:, rows].tolist()))
+        return list(zip(map(ClosedForm._make, zip(*self.form[:, rows].tolist())),
+                        *self.flow[:, rows].tolist()))
 
     def refine(self, horizon: float, kernels):
         """Marches every row that is not exact and could be within ACTIVE_MARGIN of the
@@ -125,8 +125,7 @@ class Watch:
     @staticmethod
     def _law_gap(entry, t) -> float:
         form, end, t0, e0, a, b = entry
-        threshold = threshold_and_rate(form, t)[0] if type(form) is tuple else form(t)
-        return max(threshold - abs(error_at(t, t0, e0, a, b)), end - t)
+        return max(form(t) - abs(error_at(t, t0, e0, a, b)), end - t)
 
     def gaps(self, t) -> list[float]:
         """w_i at t of every row that is due, timed ones first, then those that cross."""

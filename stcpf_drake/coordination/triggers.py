@@ -24,7 +24,8 @@ import warnings
 
 import numpy as np
 
-from .flows import error_at
+from . import kernels
+from .flows import error_at, threshold_and_rate
 from .packet import LANDING
 
 
@@ -114,11 +115,30 @@ class ThresholdLaw(typing.Protocol):
     def threshold(self, t, t_k, view: RowView): ...
 
 
-def form_at(closed_form, t_k) -> tuple[float, float, float, float]:
+class ClosedForm(typing.NamedTuple):
+    """One row's threshold c0 + A exp(-c (s - o)) after its broadcast (a law's `form`):
+    what the foresight marches on exactly (`kernels.march`), with a `LawRow`'s calls."""
+
+    c0: float
+    big_a: float
+    c: float
+    o: float
+
+    def __call__(self, s) -> float:
+        """The threshold at s."""
+        return threshold_and_rate(self, s)[0]
+
+    def crossing(self, t, t_k, e, a, b) -> float:
+        """Where w = threshold - |e_i| crossed zero before t, within [t_k, t]: the root of
+        its tangent at t (`kernels._crossing`)."""
+        return kernels._crossing(0.0, tuple(self), t, t_k, e, a, b)
+
+
+def form_at(closed_form, t_k) -> ClosedForm:
     """The form (c0, A, c, o) after a broadcast at t_k of a law's closed form (c0, A, c,
     o, r) (`GroupThreshold.row_forms`) for one row."""
     c0, big_a, c, o, r = (float(f) for f in closed_form)
-    return c0, big_a, c, o + r * float(t_k)
+    return ClosedForm(c0, big_a, c, o + r * float(t_k))
 
 
 @dataclasses.dataclass(frozen=True)
@@ -320,9 +340,12 @@ class GroupThreshold:
             for f in law.closed_form(self.degrees))
 
     def form(self, t_k: float, row: int, view: RowView | None = None):
+        """The row's threshold after a broadcast at t_k: a `ClosedForm` for a law that
+        has one, else a `LawRow`; either is called for the threshold at a time and gives
+        where its witness crossed zero (`crossing`)."""
         view = self.views[row] if view is None else view
         if self.closed:
-            return self.law.form(t_k, view)
+            return ClosedForm(*(float(f) for f in self.law.form(t_k, view)))
         return LawRow(self.law, self.name, t_k, view)
 
     def row_forms(self) -> tuple | None:

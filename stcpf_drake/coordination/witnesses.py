@@ -7,9 +7,6 @@ import typing
 
 import numpy as np
 
-from .flows import threshold_and_rate
-from .triggers import LawRow
-
 
 class Trigger(typing.Protocol):
     """The witness w_i of a row, from e_i = e at t (mu_i = a + b t) and the row's last
@@ -49,30 +46,21 @@ class ThresholdTrigger:
 
     def gap_row(self, row, t, t_k, e, view=None) -> float:
         """threshold - |e_i| of one row at t."""
-        form = self._form(t_k, row, view)
-        if isinstance(form, LawRow):
-            return form(t) - abs(e)
-        return threshold_and_rate(form, t)[0] - abs(e)
+        return self._form(t_k, row, view)(t) - abs(e)
 
     def crossing_row(self, row, t, t_k, e, a, b, view=None) -> float:
         """The root of w's tangent at t, within [t_k, t] (de_i/dt = -(a + b t)); for a law
         known by its values, w's own root by bisection."""
-        form = self._form(t_k, row, view)
-        if isinstance(form, LawRow):
-            return min(max(form.crossing(t, t_k, e, a, b), t_k), t)
-        thr, rate = threshold_and_rate(form, t)
-        w = thr - abs(e)
-        slope = rate + math.copysign(1.0, e) * (a + b * t)
-        return min(max(t - w / slope, t_k), t) if slope < 0.0 else t
+        return min(max(self._form(t_k, row, view).crossing(t, t_k, e, a, b), t_k), t)
 
     def foresee(self, row, t, t_k, e, a, b, begin, horizon, kernels, view=None):
         """(time, dated, exact, march state) of one row: one step of the march from
         `begin` (`kernels.march` of the table given)."""
         state = (self._form(t_k, row, view), float(t), float(e), float(a), float(b))
-        if isinstance(state[0], LawRow):
+        if self.by_values:
             s, crossed = state[0].march(float(begin), *state[1:], horizon, 1)
         else:
-            s, crossed = kernels.march(state[0], float(begin), *state[1:], horizon, 1)
+            s, crossed = kernels.march(tuple(state[0]), float(begin), *state[1:], horizon, 1)
         return s, np.nan, crossed, state
 
 
