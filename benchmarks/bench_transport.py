@@ -243,8 +243,11 @@ def main():
     print(f"coordination's share of paper_experiment in the team layout: "
           f"{results['coordination_share_s']:.2f} s (less the physics and control side)")
     print("a plant step of paper_experiment in the team layout, under cProfile:")
-    for place, us in results["per_plant_step_us"].items():
-        print(f"  {us:7.1f} us  {place}")
+    steps = results["per_plant_step_us"]
+    for place, us in steps.items():
+        if us >= 1.0:
+            print(f"  {us:7.1f} us  {place}")
+    print(f"  {sum(us for us in steps.values() if us < 1.0):7.1f} us  the rest")
     after = results["after_the_flight_s"]
     print(f"after the flight: the coordination again with the other trigger check "
           f"{after['coordination_with_the_other_check']:.2f} s; files and figures "
