@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from stcpf_drake import bundled_scenarios, load_scenario
+from stcpf_drake import bundled_scenarios, load_scenario, simulate
 
 pytestmark = pytest.mark.slow
 
@@ -68,3 +68,30 @@ def test_a_bundled_scenario_gives_its_printed_figures_from_the_command_line(name
                                atol=0.5 * 10.0 ** -decimals + ROUND_OFF, rtol=0)
     digits = 10.0 ** (math.floor(math.log10(float(spread))) - 1)     # its two printed digits
     assert abs(summary["max_disagreement"] - float(spread)) <= 0.5 * digits + ROUND_OFF
+
+
+@pytest.mark.parametrize("name", ["paper_simulation", "as_printed", "seyboth", "periodic",
+                                  "experiment_timing"])
+def test_a_bundled_scenario_is_the_exact_event_driven_solution(name):
+    """Every broadcast of the bundled coordination scenarios whose law the exact solution
+    of tests/exact_reference.py takes (a threshold law or the period, from the start)
+    within round-off of it (`test_laws.late`), and the final gamma alike; `as_printed` up
+    to its stop on chattering (its last broadcasts 0.5 ms apart). `as_printed_dwell`
+    imposes its dwell when the run finds the chattering, which the reference does not
+    model; `continuous` has no broadcasts (its clocks are held to the matrix exponential in
+    test_coordination.py)."""
+    from test_laws import assert_same_events, late, reference
+    scenario = load_scenario(name)
+    run = simulate(scenario)
+    if name != "as_printed":
+        assert run.status == "completed", run.message
+        assert_same_events(run, *reference(scenario))
+        return
+    assert run.status == "stopped"           # at its last broadcast: the reference's up to it
+    scenario.duration = run.t_end + 1e-6
+    events, _ = reference(scenario)
+    for got, want in zip(run.broadcasts, events):
+        want = np.array(want).reshape(-1, 2)
+        assert len(got) == len(want)
+        assert np.all(np.abs(got - want) <= late(want[:, :1]))
+    assert sum(len(e) for e in events) > 200
