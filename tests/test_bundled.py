@@ -76,7 +76,7 @@ def test_a_bundled_scenario_is_the_exact_event_driven_solution(name):
     """Every broadcast of the bundled coordination scenarios whose law the exact solution
     of tests/exact_reference.py takes (a threshold law or the period, from the start)
     within round-off of it (`test_laws.late`), and the final gamma alike; `as_printed` up
-    to its stop on chattering (its last broadcasts 0.5 ms apart). `as_printed_dwell`
+    to its stop on chattering (its last broadcasts 8 ms apart). `as_printed_dwell`
     imposes its dwell when the run finds the chattering, which the reference does not
     model; `continuous` has no broadcasts (its clocks are held to the matrix exponential in
     test_coordination.py)."""
