@@ -435,6 +435,30 @@ def test_the_velocity_tracker_on_floats_matches_the_numpy_law(n):
                                        rtol=1e-12, atol=1e-12)
 
 
+def test_the_compiled_inner_loop_is_its_python_bit_for_bit():
+    """`track_rows` compiled (what the trackers run) against its plain Python, on random
+    states of three UAVs, tilt-limited ones among them."""
+    from stcpf_drake.control.follower import (TrackerGains, compiled_track_rows, track_rows)
+    from stcpf_drake.physics import QuadrotorModel
+    model = QuadrotorModel.from_config(load_scenario("paper_experiment").transport.quadrotor)
+    gains = TrackerGains(
+        dt=0.01, kv=2.5, ki=0.6, tan_tilt=np.tan(np.radians(30.0)),
+        J=tuple(tuple(row) for row in model.inertia.tolist()), kR=144.0, kW=21.6,
+        mixer=tuple(tuple(row) for row in np.linalg.inv(model.allocation).tolist()),
+        mass=model.mass, t_max=model.max_rotor_thrust)
+    rng = np.random.default_rng(5)
+    compiled = compiled_track_rows()
+    for _ in range(200):
+        q = rng.normal(size=(3, 4))
+        x = np.hstack([q / np.linalg.norm(q, axis=1, keepdims=True), rng.normal(size=(3, 3)),
+                       rng.normal(size=(3, 3)), 5 * rng.normal(size=(3, 3))]).ravel()
+        command, integral = 5 * rng.normal(size=9), rng.normal(size=9)
+        mine, theirs = np.empty(21), np.empty(21)
+        compiled(gains, x, command, integral, mine)
+        track_rows(gains, x.tolist(), command.tolist(), integral.tolist(), theirs)
+        np.testing.assert_array_equal(mine, theirs)
+
+
 def test_a_groups_desired_paths_are_each_uavs():
     """The desired paths of a group (the team's one system) give, UAV by UAV, what each
     UAV's own gives: positions first, then tangents."""

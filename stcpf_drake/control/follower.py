@@ -2,7 +2,9 @@
 command (as the vendor SDK receives it) and an inner loop that flies that velocity."""
 from __future__ import annotations
 
+import functools
 import math
+import types
 import typing
 
 import numpy as np
@@ -71,14 +73,14 @@ class TrackerGains(typing.NamedTuple):
     t_max: float
 
 
-def track(g: TrackerGains, x, command, integral) -> tuple[list[float], list[float]]:
+def track(g: TrackerGains, x, command, integral) -> tuple[tuple, tuple]:
     """One step of one UAV's inner loop (`VelocityTracker`): its four rotor thrusts and
     its velocity error integral, from its state `x` (UAV_STATE), the velocity `command`
-    and the integral before. On Python floats: 3-vectors as numpy arrays cost more than
-    they compute."""
-    w, qx, qy, qz, _, _, _, p, q, r, vx, vy, vz = x
-    cx, cy, cz = command
-    ix, iy, iz = integral
+    and the integral before. Scalar arithmetic, which Numba compiles (`track_rows`)."""
+    w, qx, qy, qz = x[0], x[1], x[2], x[3]
+    p, q, r, vx, vy, vz = x[7], x[8], x[9], x[10], x[11], x[12]
+    cx, cy, cz = command[0], command[1], command[2]
+    ix, iy, iz = integral[0], integral[1], integral[2]
     s = 2.0 / (w * w + qx * qx + qy * qy + qz * qz)
     R00, R01, R02 = 1 - s * (qy * qy + qz * qz), s * (qx * qy - w * qz), s * (qx * qz + w * qy)
     R10, R11, R12 = s * (qx * qy + w * qz), 1 - s * (qx * qx + qz * qz), s * (qy * qz - w * qx)
@@ -118,14 +120,43 @@ def track(g: TrackerGains, x, command, integral) -> tuple[list[float], list[floa
     my = J10 * wx + J11 * wy + J12 * wz + oz * jx - ox * jz
     mz = J20 * wx + J21 * wy + J22 * wz + ox * jy - oy * jx
     t_max = g.t_max
-    return [min(max(a * thrust + b * mx + c * my + d * mz, 0.0), t_max)
-            for a, b, c, d in g.mixer], [ix, iy, iz]
+    (a0, b0, c0, d0), (a1, b1, c1, d1), (a2, b2, c2, d2), (a3, b3, c3, d3) = g.mixer
+    return (min(max(a0 * thrust + b0 * mx + c0 * my + d0 * mz, 0.0), t_max),
+            min(max(a1 * thrust + b1 * mx + c1 * my + d1 * mz, 0.0), t_max),
+            min(max(a2 * thrust + b2 * mx + c2 * my + d2 * mz, 0.0), t_max),
+            min(max(a3 * thrust + b3 * mx + c3 * my + d3 * mz, 0.0), t_max)), (ix, iy, iz)
+
+
+def track_rows(g: TrackerGains, x, command, integral, out):
+    """`track` of every UAV of a group: states `x` (UAV_STATE a UAV), commands and integrals
+    (3 a UAV) to `out`, [the rotor thrusts (4 a UAV); the integrals (3 a UAV)]."""
+    n = len(command) // 3
+    for i in range(n):
+        rotors, held = track(g, x[UAV_STATE * i:UAV_STATE * (i + 1)],
+                             command[3 * i:3 * i + 3], integral[3 * i:3 * i + 3])
+        for k in range(4):
+            out[4 * i + k] = rotors[k]
+        for k in range(3):
+            out[4 * n + 3 * i + k] = held[k]
+
+
+@functools.cache
+def compiled_track_rows():
+    """`track_rows` compiled by Numba (once a process, cached on disk beside this module),
+    calling `track` compiled: the inner loop runs at every plant step."""
+    import numba
+    namespace = dict(globals())
+    namespace["track"] = numba.njit(cache=True)(types.FunctionType(
+        track.__code__, namespace, "track"))
+    return numba.njit(cache=True)(types.FunctionType(track_rows.__code__, namespace,
+                                                     "track_rows"))
 
 
 class VelocityTracker(LeafSystem):
     """Inner loop of every UAV of a group, every `period` s: tracks `velocity_command` on
     the rigid body (`track`).
 
+    Its step is `track_rows`, compiled (`compiled_track_rows`): it runs at every plant step.
     A PI velocity loop gives the desired acceleration (tilt-limited); the thrust vector
     m (a + g e3) fixes the desired body z axis, yaw is held at 0, and a geometric SO(3)
     attitude controller (Lee, Leok and McClamroch 2010) gives the moments; the mixer
@@ -157,16 +188,14 @@ class VelocityTracker(LeafSystem):
             np.concatenate([np.full(4 * n, model.mass * GRAVITY / 4.0), np.zeros(3 * n)]))
         self.DeclareStateOutputPort("state", self._state)
         self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._update)
+        self._track_rows = compiled_track_rows()
+        hover = np.tile(np.eye(1, UAV_STATE).ravel(), n)      # loaded now, not in the run
+        self._track_rows(self._gains, hover, np.zeros(3 * n), np.zeros(3 * n),
+                         np.empty(7 * n))
 
     def _update(self, context, discrete_state):
         n = self._n
-        x = self._uav.Eval(context).tolist()
-        command = self._command.Eval(context).tolist()
-        integral = context.get_discrete_state(self._state).value().tolist()[4 * n:]
-        thrusts, integrals = [], []
-        for i in range(n):
-            rotor, held = track(self._gains, x[UAV_STATE * i:UAV_STATE * (i + 1)],
-                                command[3 * i:3 * i + 3], integral[3 * i:3 * i + 3])
-            thrusts += rotor
-            integrals += held
-        discrete_state.set_value(self._state, thrusts + integrals)
+        out = np.empty(7 * n)
+        self._track_rows(self._gains, self._uav.Eval(context), self._command.Eval(context),
+                         context.get_discrete_state(self._state).value()[4 * n:], out)
+        discrete_state.set_value(self._state, out)
