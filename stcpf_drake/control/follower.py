@@ -4,12 +4,12 @@ from __future__ import annotations
 
 import functools
 import math
-import types
 import typing
 
 import numpy as np
 from pydrake.systems.framework import LeafSystem
 
+from ..compiled import compile_together
 from ..physics.quadrotor import GRAVITY, QuadrotorModel
 
 UAV_STATE = 13      # [qw qx qy qz x y z wx wy wz vx vy vz], world-frame velocities
@@ -144,12 +144,7 @@ def track_rows(g: TrackerGains, x, command, integral, out):
 def compiled_track_rows():
     """`track_rows` compiled by Numba (once a process, cached on disk beside this module),
     calling `track` compiled: the inner loop runs at every plant step."""
-    import numba
-    namespace = dict(globals())
-    namespace["track"] = numba.njit(cache=True)(types.FunctionType(
-        track.__code__, namespace, "track"))
-    return numba.njit(cache=True)(types.FunctionType(track_rows.__code__, namespace,
-                                                     "track_rows"))
+    return compile_together(globals(), ["track", "track_rows"]).track_rows
 
 
 class VelocityTracker(LeafSystem):

@@ -8,6 +8,7 @@ more than they compute); the bead chains are advanced together with numpy.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 
 import numpy as np
@@ -15,6 +16,7 @@ from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import (EventStatus, LeafSystem, UnrestrictedUpdateEvent,
                                        ValueProducer, WitnessFunctionDirection)
 
+from ..compiled import compile_together
 from .quadrotor import GRAVITY
 
 EXPLODING_SPEED = 200.0
@@ -46,16 +48,22 @@ class FloatingBodyIndex:
     q: int
     v: int          # into v, i.e. the state index is nq + v
 
-    def frame(self, x: list, nq: int) -> tuple:
-        """The body's rotation (9 floats, row after row), position, angular velocity and
-        velocity (world), from the plant's state `x` as a list of floats."""
-        q, v = self.q, nq + self.v
-        w, a, b, c = x[q], x[q + 1], x[q + 2], x[q + 3]
-        s = 2.0 / (w * w + a * a + b * b + c * c)
-        return ((1 - s * (b * b + c * c), s * (a * b - w * c), s * (a * c + w * b),
-                 s * (a * b + w * c), 1 - s * (a * a + c * c), s * (b * c - w * a),
-                 s * (a * c - w * b), s * (b * c + w * a), 1 - s * (a * a + b * b)),
-                x[q + 4:q + 7], x[v:v + 3], x[v + 3:v + 6])
+    def frame(self, x, nq: int) -> tuple:
+        """`body_frame` of this body in the plant's state `x`."""
+        return body_frame(x, self.q, nq + self.v)
+
+
+def body_frame(x, q: int, v: int) -> tuple:
+    """A floating body's rotation (9 floats, row after row), position, angular velocity
+    and velocity (world), from the plant's state `x` where its [qw qx qy qz x y z] start
+    at q and its [wx wy wz vx vy vz] at v."""
+    w, a, b, c = x[q], x[q + 1], x[q + 2], x[q + 3]
+    s = 2.0 / (w * w + a * a + b * b + c * c)
+    return ((1 - s * (b * b + c * c), s * (a * b - w * c), s * (a * c + w * b),
+             s * (a * b + w * c), 1 - s * (a * a + c * c), s * (b * c - w * a),
+             s * (a * c - w * b), s * (b * c + w * a), 1 - s * (a * a + b * b)),
+            (x[q + 4], x[q + 5], x[q + 6]), (x[v], x[v + 1], x[v + 2]),
+            (x[v + 3], x[v + 4], x[v + 5]))
 
 
 def attachment(frame: tuple, p: tuple) -> tuple:
@@ -97,15 +105,53 @@ class Faults:
     min_altitude: float
 
 
-def add_wrench(tau: list, body: FloatingBodyIndex, r, f):
-    """Adds the force f applied at lever arm r (world) to the generalized forces tau."""
-    v = body.v
+def add_wrench(tau, v: int, r, f):
+    """Adds the force f applied at lever arm r (world) to the generalized forces tau, on the
+    body whose [wx wy wz vx vy vz] start at v of the plant's velocities."""
     tau[v] += r[1] * f[2] - r[2] * f[1]
     tau[v + 1] += r[2] * f[0] - r[0] * f[2]
     tau[v + 2] += r[0] * f[1] - r[1] * f[0]
     tau[v + 3] += f[0]
     tau[v + 4] += f[1]
     tau[v + 5] += f[2]
+
+
+def massless_cables(x, nq, body_q, body_v, ends, p_ends, lengths, taut, whole, by_mode,
+                    stiffness, damping, rows, tensions, tau):
+    """A plant step of the massless ropes (`TensionOnlyCables`): per cable its row into
+    `rows` (d, d', the unit vector UAV -> payload, the UAV's attachment and the payload's,
+    nine floats each as `attachment` gives them), its tension into `tensions`, and the
+    ropes' pull added into the generalized forces `tau`. Bodies by index (`body_q`,
+    `body_v`: where each starts in q and v), each frame made once; `ends` the two bodies
+    of each cable, `p_ends` its two attachment points in their frames."""
+    frames = [body_frame(x, body_q[k], nq + body_v[k]) for k in range(len(body_q))]
+    for c in range(len(lengths)):
+        a = attachment(frames[ends[c, 0]], (p_ends[c, 0], p_ends[c, 1], p_ends[c, 2]))
+        b = attachment(frames[ends[c, 1]], (p_ends[c, 3], p_ends[c, 4], p_ends[c, 5]))
+        dx, dy, dz = b[0] - a[0], b[1] - a[1], b[2] - a[2]
+        d = math.sqrt(dx * dx + dy * dy + dz * dz)
+        u = (dx / d, dy / d, dz / d)
+        d_dot = u[0] * (b[3] - a[3]) + u[1] * (b[4] - a[4]) + u[2] * (b[5] - a[5])
+        rows[c, 0], rows[c, 1], rows[c, 2], rows[c, 3], rows[c, 4] = d, d_dot, u[0], u[1], u[2]
+        for k in range(9):
+            rows[c, 5 + k], rows[c, 14 + k] = a[k], b[k]
+        t = 0.0
+        length = lengths[c]
+        if whole[c] and d > length and (taut[c] > 0.5 or not by_mode):
+            t = max(0.0, (stiffness * (d - length) + damping * d_dot) / length)
+        tensions[c] = t
+        if t > 0.0:
+            f = (t * u[0], t * u[1], t * u[2])      # on the UAV, toward the payload
+            add_wrench(tau, body_v[ends[c, 0]], (a[6], a[7], a[8]), f)
+            add_wrench(tau, body_v[ends[c, 1]], (b[6], b[7], b[8]), (-f[0], -f[1], -f[2]))
+
+
+@functools.cache
+def compiled_massless_cables():
+    """`massless_cables` compiled by Numba (once a process, cached on disk), with the
+    frames, attachments and wrenches it calls: it runs at every plant step."""
+    return compile_together(globals(), ["body_frame", "attachment", "add_wrench",
+                                        "massless_cables"]).massless_cables
 
 
 class CableSystem(LeafSystem):
@@ -131,6 +177,11 @@ class CableSystem(LeafSystem):
         self._bodies = list(dict.fromkeys(body for c in cables for body in (c.uav, c.payload)))
         self._ends_of = [(self._bodies.index(c.uav), c.p_uav, self._bodies.index(c.payload),
                           c.p_payload) for c in cables]
+        self._body_q = np.array([body.q for body in self._bodies], dtype=np.int64)
+        self._body_v = np.array([body.v for body in self._bodies], dtype=np.int64)
+        self._end_bodies = np.array([(i, j) for i, _, j, _ in self._ends_of], dtype=np.int64)
+        self._end_points = np.array([tuple(p_i) + tuple(p_j) for _, p_i, _, p_j in
+                                     self._ends_of], dtype=float)
         self._breaks = bool(breaks)
         self._state = self.DeclareVectorInputPort("state", nq + nv)
         self._lengths = self.DeclareVectorInputPort("rest_lengths", self._n)
@@ -269,6 +320,13 @@ class TensionOnlyCables(CableSystem):
         # With a discrete plant a cable pulls from the step it is taut at (d > L); with a
         # continuous one from the mode its witness switched, so no step crosses the kink.
         self._by_mode = period == 0.0
+        self._step = compiled_massless_cables()
+        apart = np.zeros(nq + nv)                 # bodies 1 m apart: loaded now, not in the run
+        apart[self._body_q] = 1.0
+        apart[self._body_q + 6] = np.arange(len(self._body_q), dtype=float)
+        self._step(apart, nq, self._body_q, self._body_v, self._end_bodies, self._end_points,
+                   np.ones(n), np.zeros(n), np.ones(n, dtype=bool), self._by_mode, 1.0, 0.0,
+                   np.empty((n, 23)), np.empty(n), np.zeros(nv))
         if period > 0.0:
             # A discrete update, as the plant's own step is: both are computed from the
             # same Context, so the plant steps with this step's lengths.
@@ -277,49 +335,37 @@ class TensionOnlyCables(CableSystem):
             self.DeclarePerStepUnrestrictedUpdateEvent(self._check_step)
 
     def _evaluate(self, context, value):
-        """Everything a plant step needs, once: the state (a list), per cable its row (d,
-        d', the unit vector UAV -> payload, both lever arms, both attachment points), the
-        rest lengths, the tensions, the generalized forces and the modes it used."""
-        x = self._state.Eval(context).tolist()
-        L = self._lengths.Eval(context).tolist()
-        taut = context.get_discrete_state(self._taut).value().tolist()
-        stiffness, damping = self._rope.axial_stiffness, self._rope.damping
-        rows, tensions, tau = [], [], [0.0] * self._nv
-        for cable, (a, b), length, mode, whole in zip(self._cables, self._ends(x), L, taut,
-                                                      self._whole(context)):
-            dx, dy, dz = b[0] - a[0], b[1] - a[1], b[2] - a[2]
-            d = math.sqrt(dx * dx + dy * dy + dz * dz)
-            u = (dx / d, dy / d, dz / d)
-            d_dot = u[0] * (b[3] - a[3]) + u[1] * (b[4] - a[4]) + u[2] * (b[5] - a[5])
-            rows.append((d, d_dot, u, a, b))
-            t = 0.0
-            if whole and d > length and (mode > 0.5 or not self._by_mode):
-                t = max(0.0, (stiffness * (d - length) + damping * d_dot) / length)
-            tensions.append(t)
-            if t > 0.0:
-                f = (t * u[0], t * u[1], t * u[2])      # on the UAV, toward the payload
-                add_wrench(tau, cable.uav, a[6:9], f)
-                add_wrench(tau, cable.payload, b[6:9], (-f[0], -f[1], -f[2]))
+        """Everything a plant step needs, once (`massless_cables`, compiled): the state, per
+        cable its row (d, d', the unit vector UAV -> payload, both attachments with their
+        lever arms), the rest lengths, the tensions, the generalized forces and the modes
+        it used."""
+        x = self._state.Eval(context)
+        L = self._lengths.Eval(context)
+        taut = context.get_discrete_state(self._taut).value()
+        rows, tensions, tau = np.empty((self._n, 23)), np.empty(self._n), np.zeros(self._nv)
+        self._step(x, self._nq, self._body_q, self._body_v, self._end_bodies,
+                   self._end_points, L, taut, np.array(self._whole(context)), self._by_mode,
+                   self._rope.axial_stiffness, self._rope.damping, rows, tensions, tau)
         value.set_value((x, rows, L, tensions, tau, taut))
 
     def _tensions(self, context) -> list[float]:
         """Each cable's tension at the UAV, then at the payload (the same: a massless rope)."""
-        return 2 * self._cache.Eval(context)[3]
+        return 2 * self._cache.Eval(context)[3].tolist()
 
     def _calc_stretch(self, context, output):
         _, rows, L = self._cache.Eval(context)[:3]
-        output.SetFromVector([row[0] - length for row, length in zip(rows, L)])
+        output.SetFromVector(rows[:, 0] - L)
 
     def _calc_chain(self, context, output):
         rows = self._cache.Eval(context)[1]
-        output.SetFromVector([v for row in rows for v in row[3][0:3] + row[4][0:3]])
+        output.SetFromVector(np.hstack([rows[:, 5:8], rows[:, 14:17]]).ravel())
 
     def _update_modes(self, context, values) -> EventStatus:
         """Switches the modes that changed (d > L: taut) in the DiscreteValues `values`;
         they are left alone when none did, as at almost every plant step (DidNothing)."""
         _, rows, L, _, _, taut = self._cache.Eval(context)
-        modes = [float(row[0] > length) for row, length in zip(rows, L)]
-        if modes == taut:
+        modes = (rows[:, 0] > L).astype(float).tolist()
+        if modes == taut.tolist():
             return EventStatus.DidNothing()
         self._record_modes(context, values, modes)
         return EventStatus.Succeeded()
@@ -335,7 +381,7 @@ class TensionOnlyCables(CableSystem):
 
     def _check_faults(self, context):
         x, rows, L = self._cache.Eval(context)[:3]
-        return self._check(context, x, [row[0] / length - 1.0 for row, length in zip(rows, L)])
+        return self._check(context, x.tolist(), (rows[:, 0] / L - 1.0).tolist())
 
     def _update(self, context, values):
         """A plant step's modes, the extremes of the tensions the plant steps with (those
@@ -357,7 +403,7 @@ class WitnessedTensionOnlyCables(TensionOnlyCables):
         self._witnesses = [
             self.MakeWitnessFunction(
                 f"cable {i + 1} taut/slack", WitnessFunctionDirection.kCrossesZero,
-                lambda context, i=i: self._cache.Eval(context)[1][i][0]
+                lambda context, i=i: self._cache.Eval(context)[1][i, 0]
                 - self._cache.Eval(context)[2][i],
                 UnrestrictedUpdateEvent(lambda context, event, state:
                                         self._update_modes(context, state)))
@@ -552,8 +598,8 @@ class BeadCables(CableSystem):
         _, ends, _, _, _, _, _, top, bottom = self._advanced.Eval(context)
         tau = [0.0] * self._nv
         for cable, (a, b), f, g in zip(self._cables, ends, top.tolist(), bottom.tolist()):
-            add_wrench(tau, cable.uav, a[6:9], f)
-            add_wrench(tau, cable.payload, b[6:9], g)
+            add_wrench(tau, cable.uav.v, a[6:9], f)
+            add_wrench(tau, cable.payload.v, b[6:9], g)
         output.SetFromVector(tau)
 
     @staticmethod
