@@ -202,10 +202,34 @@ def cables_at(scenario, uav_shift, uav_velocity=(0, 0, 0), taut=(0.0, 0.0, 0.0))
 
 
 def test_a_slack_cable_transmits_no_force():
+    """A UAV climbing at 5 m/s on slack cables: no tension, and the generalized forces of
+    the cables' system are the climbing UAV's drag alone, area |w - v| (w - v) in still air
+    (`short()` has no wind)."""
     scenario = short()
-    out, _, _ = cables_at(scenario, [0, 0, 0], uav_velocity=(0, 0, 5.0))
-    assert np.all(out["stretch"] < 0)
-    assert np.all(out["tensions"] == 0) and np.all(out["generalized_forces"] == 0)
+    assert np.all(np.asarray(scenario.transport.wind.mean) == 0.0)
+    out, body, plant = cables_at(scenario, [0, 0, 0], uav_velocity=(0, 0, 5.0))
+    assert np.all(out["stretch"] < 0) and np.all(out["tensions"] == 0)
+    drag = np.zeros(plant.num_velocities())
+    v = body.floating_velocities_start_in_v()
+    drag[v + 5] = -scenario.transport.wind.uav_drag_area * 5.0 * 5.0
+    np.testing.assert_array_equal(out["generalized_forces"], drag)
+
+
+def test_a_steady_wind_drags_every_body_by_its_area():
+    """Every body at rest on slack cables in a steady 3 m/s wind along x: the cables'
+    system gives each UAV area_uav 3^2 and the payload area_payload 3^2 along the wind,
+    and nothing else."""
+    from stcpf_drake.physics.assembly import uav_bodies
+    scenario = short("transport: {wind: {mean: [3.0, 0.0, 0.0], gust_intensity: 0.0}}")
+    out, _, plant = cables_at(scenario, [0, 0, 0])
+    assert np.all(out["tensions"] == 0)
+    wind = scenario.transport.wind
+    expected = np.zeros(plant.num_velocities())
+    for body in uav_bodies(plant, scenario.n):
+        expected[body.floating_velocities_start_in_v() + 3] = wind.uav_drag_area * 9.0
+    expected[plant.GetBodyByName("payload").floating_velocities_start_in_v() + 3] = \
+        wind.payload_drag_area * 9.0
+    np.testing.assert_allclose(out["generalized_forces"], expected, rtol=1e-15, atol=0)
 
 
 def test_a_taut_cable_pulls_with_k_times_stretch_and_never_pushes():

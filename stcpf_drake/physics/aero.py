@@ -1,13 +1,12 @@
-"""Wind: a steady wind plus seeded gusts, and the drag it puts on each body."""
+"""Wind: a steady wind plus seeded gusts, and the drag it puts on each body (which the
+cables' system adds to the forces of a plant step: the plant is read once a step)."""
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
-from pydrake.systems.framework import LeafSystem
 from pydrake.trajectories import PiecewisePolynomial
-
-from .cables import FloatingBodyIndex
 
 
 def wind_trajectory(config, duration: float, dt: float = 0.05) -> PiecewisePolynomial:
@@ -30,28 +29,30 @@ def wind_trajectory(config, duration: float, dt: float = 0.05) -> PiecewisePolyn
     return PiecewisePolynomial.FirstOrderHold(times, np.asarray(config.mean)[:, None] + gust)
 
 
-class AerodynamicDrag(LeafSystem):
-    """F = drag_area * |w - v| (w - v) at each body's origin, from the wind `wind` and the
-    plant's `state`; output `generalized_forces`. On Python floats: a C++
-    SymbolicVectorSystem of the same law measured no faster inside the transport's Diagram
-    (see `symbolic_function`)."""
+@dataclasses.dataclass(frozen=True)
+class Drag:
+    """Where the wind pulls: per body, where its world velocity sits in the plant's state
+    (`velocity`), where its force goes in the generalized forces (`force`), and its drag
+    area (m^2: rho Cd A / 2)."""
 
-    def __init__(self, bodies: list[FloatingBodyIndex], drag_areas: list[float], *,
-                 nq: int, nv: int):
-        super().__init__()
-        self._bodies = [(nq + body.v + 3, body.v + 3, area)
-                        for body, area in zip(bodies, drag_areas)]
-        self._nv = nv
-        self._state = self.DeclareVectorInputPort("state", nq + nv)
-        self._wind = self.DeclareVectorInputPort("wind", 3)
-        self.DeclareVectorOutputPort("generalized_forces", nv, self._calc)
+    velocity: np.ndarray
+    force: np.ndarray
+    area: np.ndarray
 
-    def _calc(self, context, output):
-        x = self._state.Eval(context).tolist()
-        wx, wy, wz = self._wind.Eval(context).tolist()
-        tau = [0.0] * self._nv
-        for velocity, force, area in self._bodies:
-            rx, ry, rz = wx - x[velocity], wy - x[velocity + 1], wz - x[velocity + 2]
-            k = area * math.sqrt(rx * rx + ry * ry + rz * rz)
-            tau[force], tau[force + 1], tau[force + 2] = k * rx, k * ry, k * rz
-        output.SetFromVector(tau)
+    @classmethod
+    def of(cls, bodies, areas, nq: int) -> "Drag":
+        return cls(np.array([nq + body.v + 3 for body in bodies], dtype=np.int64),
+                   np.array([body.v + 3 for body in bodies], dtype=np.int64),
+                   np.array(areas, dtype=float))
+
+
+def add_drag(x, wind, velocity, force, area, tau):
+    """Adds to the generalized forces `tau` the drag F = area |w - v| (w - v) at each body's
+    origin (`Drag`'s rows), from the plant's state `x` and the wind `wind`."""
+    for k in range(len(area)):
+        i, f = velocity[k], force[k]
+        rx, ry, rz = wind[0] - x[i], wind[1] - x[i + 1], wind[2] - x[i + 2]
+        c = area[k] * math.sqrt(rx * rx + ry * ry + rz * rz)
+        tau[f] += c * rx
+        tau[f + 1] += c * ry
+        tau[f + 2] += c * rz

@@ -5,9 +5,9 @@ from __future__ import annotations
 
 import numpy as np
 from pydrake.systems.framework import Diagram, DiagramBuilder
-from pydrake.systems.primitives import Adder, TrajectorySource, VectorLogSink
+from pydrake.systems.primitives import TrajectorySource, VectorLogSink
 
-from .aero import AerodynamicDrag, wind_trajectory
+from .aero import Drag, wind_trajectory
 from .cables import (BeadCables, BeadChains, Faults, TensionOnlyCables,
                      WitnessedTensionOnlyCables, attachment, unit_quaternions)
 from .config import Massless
@@ -21,7 +21,10 @@ def _cables(physics: TransportPlant, scenario):
     nq, nv = plant.num_positions(), plant.num_velocities()
     faults = Faults(tuple(b.floating_positions_start() + 6 for b in physics.uavs),
                     transport.min_altitude)
-    common = dict(nq=nq, nv=nv, breaks={b.cable - 1: b.at for b in scenario.faults.cable_breaks},
+    drag = Drag.of(physics.uav_index + [physics.payload_index], [transport.wind.uav_drag_area]
+                   * len(physics.uavs) + [transport.wind.payload_drag_area], nq)
+    common = dict(nq=nq, nv=nv, drag=drag,
+                  breaks={b.cable - 1: b.at for b in scenario.faults.cable_breaks},
                   stop_on_break=scenario.faults.on_cable_break == "stop")
     cable = transport.cable
     if isinstance(cable.model, Massless) and transport.plant.time_step == 0.0:
@@ -47,24 +50,15 @@ def add_physics(builder: DiagramBuilder, scenario, meshcat=None, winch=None) -> 
     returns the output port (N lengths) that drives the cables' `rest_lengths`."""
     physics = add_transport_plant(builder, scenario)
     plant, transport = physics.plant, scenario.transport
-    nq, nv = plant.num_positions(), plant.num_velocities()
     cables = builder.AddNamedSystem("cables", _cables(physics, scenario))
     lengths = add_rest_lengths(builder, transport.cable, len(physics.uavs), scenario.duration) \
         if winch is None else winch(builder, plant, cables)
     builder.Connect(lengths, cables.GetInputPort("rest_lengths"))
     wind = builder.AddNamedSystem("wind", TrajectorySource(
         wind_trajectory(transport.wind, scenario.duration)))
-    drag = builder.AddNamedSystem("drag", AerodynamicDrag(
-        physics.uav_index + [physics.payload_index],
-        [transport.wind.uav_drag_area] * len(physics.uavs) + [transport.wind.payload_drag_area],
-        nq=nq, nv=nv))
-    disturbances = builder.AddNamedSystem("disturbances", Adder(2, nv))
     builder.Connect(plant.get_state_output_port(), cables.GetInputPort("state"))
-    builder.Connect(plant.get_state_output_port(), drag.GetInputPort("state"))
-    builder.Connect(wind.get_output_port(), drag.GetInputPort("wind"))
-    builder.Connect(cables.GetOutputPort("generalized_forces"), disturbances.get_input_port(0))
-    builder.Connect(drag.GetOutputPort("generalized_forces"), disturbances.get_input_port(1))
-    builder.Connect(disturbances.get_output_port(),
+    builder.Connect(wind.get_output_port(), cables.GetInputPort("wind"))
+    builder.Connect(cables.GetOutputPort("generalized_forces"),
                     plant.get_applied_generalized_force_input_port())
     period = scenario.output.log_period
     for name, port in (("plant_log", plant.get_state_output_port()),

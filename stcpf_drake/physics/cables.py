@@ -17,6 +17,7 @@ from pydrake.systems.framework import (EventStatus, LeafSystem, UnrestrictedUpda
                                        ValueProducer, WitnessFunctionDirection)
 
 from ..compiled import compile_together
+from .aero import Drag, add_drag
 from .quadrotor import GRAVITY
 
 EXPLODING_SPEED = 200.0
@@ -117,13 +118,14 @@ def add_wrench(tau, v: int, r, f):
 
 
 def massless_cables(x, nq, body_q, body_v, ends, p_ends, lengths, taut, whole, by_mode,
-                    stiffness, damping, rows, tensions, tau):
+                    stiffness, damping, wind, velocity, force, area, rows, tensions, tau):
     """A plant step of the massless ropes (`TensionOnlyCables`): per cable its row into
     `rows` (d, d', the unit vector UAV -> payload, the UAV's attachment and the payload's,
     nine floats each as `attachment` gives them), its tension into `tensions`, and the
-    ropes' pull added into the generalized forces `tau`. Bodies by index (`body_q`,
-    `body_v`: where each starts in q and v), each frame made once; `ends` the two bodies
-    of each cable, `p_ends` its two attachment points in their frames."""
+    ropes' pull and then the wind's drag (`aero.add_drag` of `velocity`, `force`, `area`)
+    added into the generalized forces `tau`. Bodies by index (`body_q`, `body_v`: where
+    each starts in q and v), each frame made once; `ends` the two bodies of each cable,
+    `p_ends` its two attachment points in their frames."""
     frames = [body_frame(x, body_q[k], nq + body_v[k]) for k in range(len(body_q))]
     for c in range(len(lengths)):
         a = attachment(frames[ends[c, 0]], (p_ends[c, 0], p_ends[c, 1], p_ends[c, 2]))
@@ -144,6 +146,7 @@ def massless_cables(x, nq, body_q, body_v, ends, p_ends, lengths, taut, whole, b
             f = (t * u[0], t * u[1], t * u[2])      # on the UAV, toward the payload
             add_wrench(tau, body_v[ends[c, 0]], (a[6], a[7], a[8]), f)
             add_wrench(tau, body_v[ends[c, 1]], (b[6], b[7], b[8]), (-f[0], -f[1], -f[2]))
+    add_drag(x, wind, velocity, force, area, tau)
 
 
 @functools.cache
@@ -151,14 +154,16 @@ def compiled_massless_cables():
     """`massless_cables` compiled by Numba (once a process, cached on disk), with the
     frames, attachments and wrenches it calls: it runs at every plant step."""
     return compile_together(globals(), ["body_frame", "attachment", "add_wrench",
-                                        "massless_cables"]).massless_cables
+                                        "add_drag", "massless_cables"]).massless_cables
 
 
 class CableSystem(LeafSystem):
-    """What both cable models share: the `state` and `rest_lengths` inputs, the ends of
-    every cable, injected breaks, the fault checks and the slack/taut bookkeeping.
+    """What both cable models share: the `state`, `rest_lengths` and `wind` inputs, the
+    ends of every cable, injected breaks, the fault checks and the slack/taut bookkeeping.
 
-    Outputs `generalized_forces` (for the plant's applied generalized force input),
+    Outputs `generalized_forces` (for the plant's applied generalized force input: the
+    ropes' pull and the wind's drag on every body of `drag`, one plant step's forces from
+    one reading of the plant),
     `tensions` (2N: at the UAVs, then at the payload), `stretch` (N: rope length in use
     minus L), `taut` (the mode of every segment), `transitions` ([taut->slack count,
     slack->taut count, time of the last switch], over segments), `broken` (when each cable
@@ -168,9 +173,10 @@ class CableSystem(LeafSystem):
     cable's nodes, from the UAV's attachment to the payload's, 3 per node)."""
 
     def __init__(self, cables: list[Cable], rope: Rope, faults: Faults, *, nq: int, nv: int,
-                 segments: int, breaks: dict[int, float] | None, stop_on_break: bool):
+                 drag: Drag, segments: int, breaks: dict[int, float] | None,
+                 stop_on_break: bool):
         super().__init__()
-        self._cables, self._rope, self._faults = cables, rope, faults
+        self._cables, self._rope, self._faults, self._drag = cables, rope, faults, drag
         self._nq, self._nv, self._n = nq, nv, len(cables)
         # Each body once (the payload is at the end of every cable), and per cable the
         # indices of its two bodies in that list: a plant step computes each frame once.
@@ -185,6 +191,7 @@ class CableSystem(LeafSystem):
         self._breaks = bool(breaks)
         self._state = self.DeclareVectorInputPort("state", nq + nv)
         self._lengths = self.DeclareVectorInputPort("rest_lengths", self._n)
+        self._wind = self.DeclareVectorInputPort("wind", 3)
         self._taut = self.DeclareDiscreteState(self._n * segments)
         # Injected faults: broken[i] = the time cable i broke (NaN while whole).
         self._broken = self.DeclareDiscreteState(np.full(self._n, np.nan))
@@ -300,14 +307,15 @@ class TensionOnlyCables(CableSystem):
     plant)."""
 
     def __init__(self, cables: list[Cable], rope: Rope, faults: Faults, *, nq: int, nv: int,
-                 period: float = 0.0, breaks: dict[int, float] | None = None,
+                 drag: Drag, period: float = 0.0, breaks: dict[int, float] | None = None,
                  stop_on_break: bool = False):
-        super().__init__(cables, rope, faults, nq=nq, nv=nv, segments=1, breaks=breaks,
-                         stop_on_break=stop_on_break)
+        super().__init__(cables, rope, faults, nq=nq, nv=nv, drag=drag, segments=1,
+                         breaks=breaks, stop_on_break=stop_on_break)
         n = self._n
         self._cache = self.DeclareCacheEntry(
             "cables", ValueProducer(allocate=lambda: AbstractValue.Make(()), calc=self._evaluate),
-            {self._state.ticket(), self._lengths.ticket(), self.all_state_ticket()})
+            {self._state.ticket(), self._lengths.ticket(), self._wind.ticket(),
+             self.all_state_ticket()})
         self.DeclareVectorOutputPort("generalized_forces", nv, lambda context, output:
                                      output.SetFromVector(self._cache.Eval(context)[4]))
         self.DeclareVectorOutputPort("tensions", 2 * n, lambda context, output:
@@ -326,7 +334,8 @@ class TensionOnlyCables(CableSystem):
         apart[self._body_q + 6] = np.arange(len(self._body_q), dtype=float)
         self._step(apart, nq, self._body_q, self._body_v, self._end_bodies, self._end_points,
                    np.ones(n), np.zeros(n), np.ones(n, dtype=bool), self._by_mode, 1.0, 0.0,
-                   np.empty((n, 23)), np.empty(n), np.zeros(nv))
+                   np.zeros(3), drag.velocity, drag.force, drag.area, np.empty((n, 23)),
+                   np.empty(n), np.zeros(nv))
         if period > 0.0:
             # A discrete update, as the plant's own step is: both are computed from the
             # same Context, so the plant steps with this step's lengths.
@@ -343,9 +352,11 @@ class TensionOnlyCables(CableSystem):
         L = self._lengths.Eval(context)
         taut = context.get_discrete_state(self._taut).value()
         rows, tensions, tau = np.empty((self._n, 23)), np.empty(self._n), np.zeros(self._nv)
+        drag = self._drag
         self._step(x, self._nq, self._body_q, self._body_v, self._end_bodies,
                    self._end_points, L, taut, np.array(self._whole(context)), self._by_mode,
-                   self._rope.axial_stiffness, self._rope.damping, rows, tensions, tau)
+                   self._rope.axial_stiffness, self._rope.damping, self._wind.Eval(context),
+                   drag.velocity, drag.force, drag.area, rows, tensions, tau)
         value.set_value((x, rows, L, tensions, tau, taut))
 
     def _tensions(self, context) -> list[float]:
@@ -547,9 +558,9 @@ class BeadCables(CableSystem):
     cable's tension at the UAV and at the payload."""
 
     def __init__(self, cables: list[Cable], rope: Rope, faults: Faults, *, nq: int, nv: int,
-                 beads: int, period: float, initial: np.ndarray,
+                 drag: Drag, beads: int, period: float, initial: np.ndarray,
                  breaks: dict[int, float] | None = None, stop_on_break: bool = False):
-        super().__init__(cables, rope, faults, nq=nq, nv=nv, segments=beads + 1,
+        super().__init__(cables, rope, faults, nq=nq, nv=nv, drag=drag, segments=beads + 1,
                          breaks=breaks, stop_on_break=stop_on_break)
         n = self._n
         self._h = period
@@ -561,7 +572,9 @@ class BeadCables(CableSystem):
                                       calc=self._advance),
             {self._state.ticket(), self._lengths.ticket(),
              self.discrete_state_ticket(self._beads), self.discrete_state_ticket(self._broken)})
-        self.DeclareVectorOutputPort("generalized_forces", nv, self._calc_forces)
+        self.DeclareVectorOutputPort("generalized_forces", nv, self._calc_forces,
+                                     prerequisites_of_calc={self._advanced.ticket(),
+                                                            self._wind.ticket()})
         self.DeclareVectorOutputPort("tensions", 2 * n, self._calc_tensions)
         self.DeclareVectorOutputPort("stretch", n, self._calc_stretch)
         self.DeclareVectorOutputPort("chain", 3 * (beads + 2) * n, self._calc_chain,
@@ -595,11 +608,14 @@ class BeadCables(CableSystem):
         value.set_value((x, ends, x1, v1, d, L / (self.chains.beads + 1), L, top, bottom))
 
     def _calc_forces(self, context, output):
-        _, ends, _, _, _, _, _, top, bottom = self._advanced.Eval(context)
+        x, ends, _, _, _, _, _, top, bottom = self._advanced.Eval(context)
         tau = [0.0] * self._nv
         for cable, (a, b), f, g in zip(self._cables, ends, top.tolist(), bottom.tolist()):
             add_wrench(tau, cable.uav.v, a[6:9], f)
             add_wrench(tau, cable.payload.v, b[6:9], g)
+        drag = self._drag
+        add_drag(x, self._wind.Eval(context).tolist(), drag.velocity.tolist(), drag.force.tolist(),
+                 drag.area.tolist(), tau)
         output.SetFromVector(tau)
 
     @staticmethod
