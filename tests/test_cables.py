@@ -326,3 +326,26 @@ def test_a_bead_chain_closing_fast_goes_slack_and_never_pushes(closing):
     half = 0.5 * rope.density * L[0] / 4 * GRAVITY
     np.testing.assert_allclose(top[0], [0.0, 0.0, -half], atol=1e-12)
     np.testing.assert_allclose(bottom[0], [0.0, 0.0, -half], atol=1e-12)
+
+
+def test_a_plant_steps_fault_is_found_alike_compiled_and_plain():
+    """`fault_of`, the faults a plant step ends a run on, in their order of precedence:
+    a state not finite, a speed past EXPLODING_SPEED, a UAV below min_altitude, a whole
+    cable past its breaking strain; the compiled function (inside the massless cables'
+    step) finds the same."""
+    from stcpf_drake.compiled import compile_together
+    from stcpf_drake.physics import cables
+    compiled = compile_together(vars(cables), ["fault_of"]).fault_of
+    nq, heights = 4, np.array([1, 3])
+    calm = np.array([0.0, 5.0, 0.0, 6.0, 1.0, -2.0])
+    cases = [(calm, [0.001, 0.002], cables.NO_FAULT, -1),
+             (np.where(np.arange(6) == 2, np.nan, calm), [0.0, 0.0], cables.NOT_FINITE, -1),
+             (np.where(np.arange(6) == 5, -250.0, calm), [0.0, 0.0], cables.EXPLODING, -1),
+             (np.where(np.arange(6) == 3, 0.5, calm), [0.0, 0.9], cables.TOO_LOW, 1),
+             (calm, [0.0, 0.9], cables.STRAINED, 1)]
+    for x, strains, kind, index in cases:
+        strains, whole = np.array(strains), np.array([True, True])
+        assert cables.fault_of(x, nq, heights, 1.0, strains, whole, 0.5) == (kind, index)
+        assert compiled(x, nq, heights, 1.0, strains, whole, 0.5) == (kind, index)
+    assert cables.fault_of(calm, nq, heights, 1.0, np.array([0.0, 0.9]),
+                           np.array([True, False]), 0.5) == (cables.NO_FAULT, -1)   # broken

@@ -117,15 +117,45 @@ def add_wrench(tau, v: int, r, f):
     tau[v + 5] += f[2]
 
 
+NO_FAULT, NOT_FINITE, EXPLODING, TOO_LOW, STRAINED = 0, 1, 2, 3, 4
+
+
+def fault_of(x, nq, heights, min_altitude, strains, whole, breaking_strain):
+    """The first fault of a plant step, as (kind, index): the state not finite, a speed
+    above EXPLODING_SPEED, UAV `index` below min_altitude (its height at x[heights[index]]),
+    whole cable `index` past its breaking strain (`strains`: each cable's largest); or
+    (NO_FAULT, -1)."""
+    total, fastest, slowest = 0.0, -math.inf, math.inf
+    for k in range(len(x)):
+        total += x[k]
+        if k >= nq:
+            fastest, slowest = max(fastest, x[k]), min(slowest, x[k])
+    if not math.isfinite(total):
+        return NOT_FINITE, -1
+    if fastest > EXPLODING_SPEED or -slowest > EXPLODING_SPEED:
+        return EXPLODING, -1
+    for i in range(len(heights)):
+        if x[heights[i]] < min_altitude:
+            return TOO_LOW, i
+    for i in range(len(strains)):
+        if whole[i] and strains[i] > breaking_strain:
+            return STRAINED, i
+    return NO_FAULT, -1
+
+
 def massless_cables(x, nq, body_q, body_v, ends, p_ends, lengths, taut, whole, by_mode,
-                    stiffness, damping, wind, velocity, force, area, rows, tensions, tau):
+                    stiffness, damping, wind, velocity, force, area, heights, min_altitude,
+                    breaking_strain, extremes, rows, tensions, tau, flags):
     """A plant step of the massless ropes (`TensionOnlyCables`): per cable its row into
     `rows` (d, d', the unit vector UAV -> payload, the UAV's attachment and the payload's,
     nine floats each as `attachment` gives them), its tension into `tensions`, and the
     ropes' pull and then the wind's drag (`aero.add_drag` of `velocity`, `force`, `area`)
     added into the generalized forces `tau`. Bodies by index (`body_q`, `body_v`: where
     each starts in q and v), each frame made once; `ends` the two bodies of each cable,
-    `p_ends` its two attachment points in their frames."""
+    `p_ends` its two attachment points in their frames. And what the step's update must
+    write, into `flags`: whether a mode switched (d > L against `taut`), whether a tension
+    passed the `extremes` so far (`CableSystem._record_extremes`), and the step's fault
+    (`fault_of`: kind, index), so that a step that writes nothing costs no more."""
     frames = [body_frame(x, body_q[k], nq + body_v[k]) for k in range(len(body_q))]
     for c in range(len(lengths)):
         a = attachment(frames[ends[c, 0]], (p_ends[c, 0], p_ends[c, 1], p_ends[c, 2]))
@@ -147,6 +177,19 @@ def massless_cables(x, nq, body_q, body_v, ends, p_ends, lengths, taut, whole, b
             add_wrench(tau, body_v[ends[c, 0]], (a[6], a[7], a[8]), f)
             add_wrench(tau, body_v[ends[c, 1]], (b[6], b[7], b[8]), (-f[0], -f[1], -f[2]))
     add_drag(x, wind, velocity, force, area, tau)
+    n = len(lengths)
+    flags[0], flags[1] = 0, 0
+    strains = np.empty(n)
+    for c in range(n):
+        if (1.0 if rows[c, 0] > lengths[c] else 0.0) != taut[c]:
+            flags[0] = 1
+        t = tensions[c]
+        for k in (c, n + c):                  # at the UAV, at the payload: the same
+            if t > extremes[k] or t < extremes[4 * n + k]:
+                flags[1] = 1
+        strains[c] = rows[c, 0] / lengths[c] - 1.0
+    flags[2], flags[3] = fault_of(x, nq, heights, min_altitude, strains, whole,
+                                  breaking_strain)
 
 
 @functools.cache
@@ -154,7 +197,8 @@ def compiled_massless_cables():
     """`massless_cables` compiled by Numba (once a process, cached on disk), with the
     frames, attachments and wrenches it calls: it runs at every plant step."""
     return compile_together(globals(), ["body_frame", "attachment", "add_wrench",
-                                        "add_drag", "massless_cables"]).massless_cables
+                                        "add_drag", "fault_of",
+                                        "massless_cables"]).massless_cables
 
 
 class CableSystem(LeafSystem):
@@ -189,6 +233,7 @@ class CableSystem(LeafSystem):
         self._end_points = np.array([tuple(p_i) + tuple(p_j) for _, p_i, _, p_j in
                                      self._ends_of], dtype=float)
         self._breaks = bool(breaks)
+        self._heights = np.array(faults.heights, dtype=np.int64)
         self._state = self.DeclareVectorInputPort("state", nq + nv)
         self._lengths = self.DeclareVectorInputPort("rest_lengths", self._n)
         self._wind = self.DeclareVectorInputPort("wind", 3)
@@ -262,35 +307,31 @@ class CableSystem(LeafSystem):
             new.SetAtIndex(2 * ends + k, tensions[k])
         return True
 
-    def _check(self, context, x: list, strains: list[float]):
-        """A ReachedTermination naming what, who and when, or DidNothing (it writes no
-        state, so a plant step whose updates all did nothing writes none): the plant's state
-        finite and below EXPLODING_SPEED, every UAV above min_altitude, every whole cable
-        within its breaking strain (`strains`: the largest strain of each cable)."""
+    def _check(self, context, x, strains):
+        """The faults of a plant step (`fault_of`) as an EventStatus: a ReachedTermination
+        naming what, who and when, or DidNothing (it writes no state, so a plant step whose
+        updates all did nothing writes none); `strains`: the largest strain of each cable."""
+        kind, index = fault_of(x, self._nq, self._heights, self._faults.min_altitude, strains,
+                               self._whole(context), self._rope.breaking_strain)
+        return self._fault_status(context, kind, index, x, strains)
+
+    def _fault_status(self, context, kind, index, x, strains):
+        """The EventStatus of a fault `kind` (`fault_of`) of UAV or cable `index`."""
+        if kind == NO_FAULT:
+            return EventStatus.DidNothing()
         t = context.get_time()
-        what = None
-        speeds = x[self._nq:]
-        if not math.isfinite(sum(x)):
+        if kind == NOT_FINITE:
             what = f"the plant state is not finite at t = {t:.3f} s"
-        elif max(speeds) > EXPLODING_SPEED or -min(speeds) > EXPLODING_SPEED:
+        elif kind == EXPLODING:
             what = (f"the plant state is exploding at t = {t:.3f} s: a speed above "
                     f"{EXPLODING_SPEED:g} (m/s or rad/s)")
+        elif kind == TOO_LOW:
+            what = (f"UAV {index + 1} is at z = {x[self._heights[index]]:.3f} m, below "
+                    f"transport.min_altitude = {self._faults.min_altitude} m, at t = {t:.3f} s")
         else:
-            limit = self._faults.min_altitude
-            for i, k in enumerate(self._faults.heights, start=1):
-                if x[k] < limit:
-                    what = (f"UAV {i} is at z = {x[k]:.3f} m, below transport.min_altitude = "
-                            f"{limit} m, at t = {t:.3f} s")
-                    break
-        if what is None:
-            strain = self._rope.breaking_strain
-            for i, (e, whole) in enumerate(zip(strains, self._whole(context)), start=1):
-                if whole and e > strain:
-                    what = (f"cable {i} is strained {e:.4f} (stretched {e * 100:.1f} %), "
-                            f"past its breaking strain {strain:g}, at t = {t:.3f} s")
-                    break
-        if what is None:
-            return EventStatus.DidNothing()
+            e, strain = strains[index], self._rope.breaking_strain
+            what = (f"cable {index + 1} is strained {e:.4f} (stretched {e * 100:.1f} %), "
+                    f"past its breaking strain {strain:g}, at t = {t:.3f} s")
         return EventStatus.ReachedTermination(self, what)
 
 
@@ -334,8 +375,9 @@ class TensionOnlyCables(CableSystem):
         apart[self._body_q + 6] = np.arange(len(self._body_q), dtype=float)
         self._step(apart, nq, self._body_q, self._body_v, self._end_bodies, self._end_points,
                    np.ones(n), np.zeros(n), np.ones(n, dtype=bool), self._by_mode, 1.0, 0.0,
-                   np.zeros(3), drag.velocity, drag.force, drag.area, np.empty((n, 23)),
-                   np.empty(n), np.zeros(nv))
+                   np.zeros(3), drag.velocity, drag.force, drag.area, self._heights, 0.0, 1.0,
+                   np.zeros(6 * n), np.empty((n, 23)), np.empty(n), np.zeros(nv),
+                   np.zeros(4, dtype=np.int64))
         if period > 0.0:
             # A discrete update, as the plant's own step is: both are computed from the
             # same Context, so the plant steps with this step's lengths.
@@ -352,12 +394,15 @@ class TensionOnlyCables(CableSystem):
         L = self._lengths.Eval(context)
         taut = context.get_discrete_state(self._taut).value()
         rows, tensions, tau = np.empty((self._n, 23)), np.empty(self._n), np.zeros(self._nv)
-        drag = self._drag
+        drag, flags = self._drag, np.zeros(4, dtype=np.int64)
         self._step(x, self._nq, self._body_q, self._body_v, self._end_bodies,
                    self._end_points, L, taut, np.array(self._whole(context)), self._by_mode,
                    self._rope.axial_stiffness, self._rope.damping, self._wind.Eval(context),
-                   drag.velocity, drag.force, drag.area, rows, tensions, tau)
-        value.set_value((x, rows, L, tensions, tau, taut))
+                   drag.velocity, drag.force, drag.area, self._heights,
+                   self._faults.min_altitude, self._rope.breaking_strain,
+                   context.get_discrete_state(self._extremes).value(), rows, tensions, tau,
+                   flags)
+        value.set_value((x, rows, L, tensions, tau, taut, flags))
 
     def _tensions(self, context) -> list[float]:
         """Each cable's tension at the UAV, then at the payload (the same: a massless rope)."""
@@ -374,7 +419,7 @@ class TensionOnlyCables(CableSystem):
     def _update_modes(self, context, values) -> EventStatus:
         """Switches the modes that changed (d > L: taut) in the DiscreteValues `values`;
         they are left alone when none did, as at almost every plant step (DidNothing)."""
-        _, rows, L, _, _, taut = self._cache.Eval(context)
+        _, rows, L, _, _, taut, _ = self._cache.Eval(context)
         modes = (rows[:, 0] > L).astype(float).tolist()
         if modes == taut.tolist():
             return EventStatus.DidNothing()
@@ -384,21 +429,31 @@ class TensionOnlyCables(CableSystem):
     def _check_step(self, context, state):
         """The faults and the tensions' extremes of a step of a continuous plant."""
         values = state.get_mutable_discrete_state()
-        recorded = self._record_extremes(context, values, self._tensions(context))
+        flags = self._cache.Eval(context)[6]
+        recorded = bool(flags[1]) and self._record_extremes(context, values,
+                                                            self._tensions(context))
         status = self._check_faults(context)
         if status.severity() == NOTHING and recorded:
             return EventStatus.Succeeded()
         return status
 
     def _check_faults(self, context):
-        x, rows, L = self._cache.Eval(context)[:3]
-        return self._check(context, x.tolist(), (rows[:, 0] / L - 1.0).tolist())
+        """The step's fault, found by `massless_cables` (`fault_of`), as an EventStatus."""
+        x, rows, L, _, _, _, flags = self._cache.Eval(context)
+        if flags[2] == NO_FAULT:
+            return EventStatus.DidNothing()
+        return self._fault_status(context, int(flags[2]), int(flags[3]), x.tolist(),
+                                  (rows[:, 0] / L - 1.0).tolist())
 
     def _update(self, context, values):
         """A plant step's modes, the extremes of the tensions the plant steps with (those
-        of this Context, as `generalized_forces`) and the faults."""
-        switched = self._update_modes(context, values)
-        recorded = self._record_extremes(context, values, self._tensions(context))
+        of this Context, as `generalized_forces`) and the faults: written only where the
+        step's `flags` say they changed."""
+        flags = self._cache.Eval(context)[6]
+        switched = self._update_modes(context, values) if flags[0] else \
+            EventStatus.DidNothing()
+        recorded = bool(flags[1]) and self._record_extremes(context, values,
+                                                            self._tensions(context))
         status = self._check_faults(context)
         if status.severity() != NOTHING:
             return status
