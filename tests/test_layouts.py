@@ -5,6 +5,8 @@ import pytest
 
 from exact_reference import solve, threshold_of
 from stcpf_drake import ScenarioError, load_scenario, simulate
+from stcpf_drake.builder import build
+from stcpf_drake.simulation import advance, make_simulator
 
 
 def team(seed: int, size: int, extra: dict | None = None, duration: float = 10.0):
@@ -106,3 +108,34 @@ def test_what_a_layout_cannot_do_is_refused():
         load_scenario("paper_simulation", overrides={"team.layout": "teams"})
     with pytest.raises(ScenarioError, match="output.log_period"):
         load_scenario("paper_simulation", data="team: {generate: {size: 200, graph: ring}}")
+
+
+@pytest.mark.parametrize("layout", ["per_uav", "team"])
+def test_gamma_rate_is_the_derivative_of_gamma(layout):
+    """`gamma_rate` (what a path follower takes as its set point's speed) is d gamma_i/dt of
+    the `gamma` the same state gives, eq. (2): between two events gamma_i is a quadratic in
+    t, so a central difference of it over +-h is its derivative to round-off; 0 before a
+    UAV starts. Checked at several instants of paper_simulation, UAVs before and after their
+    starts."""
+    scenario = load_scenario("paper_simulation", overrides={"team.layout": layout})
+    built = build(scenario)
+    simulator = make_simulator(built)
+    members = built.coordination.members
+    checked = 0
+    for t in (1.0, 3.1, 5.37, 9.9, 14.2, 27.5):
+        advance(simulator, built, t)
+        context = simulator.get_context().Clone()
+        rows = []
+        for shift in (-1e-4, 0.0, 1e-4):
+            context.SetTime(t + shift)
+            rows.append([np.concatenate([
+                np.atleast_1d(member.get_gamma_output_port().Eval(
+                    member.GetMyContextFromRoot(context))) for member in members]),
+                np.concatenate([np.atleast_1d(member.get_gamma_rate_output_port().Eval(
+                    member.GetMyContextFromRoot(context))) for member in members])])
+        (before, _), (_, rate), (after, _) = rows
+        started = t >= np.array(scenario.team.start_times)
+        np.testing.assert_allclose(rate, (after - before) / 2e-4, rtol=0, atol=1e-7)
+        assert np.all(rate[~started] == 0.0) and np.all(rate[started] > 0.5)
+        checked += started.sum()
+    assert checked >= 12

@@ -160,8 +160,7 @@ class FlowAnchors:
     def split(self, x) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """(t0, a, b, values (width, n)) of an anchor vector."""
         n, k = self._n, self._key
-        key = x[n:(1 + k) * n]
-        return x[:n], key[0:2 * n:2], key[1:2 * n:2], x[(1 + k) * n:].reshape(-1, n)
+        return x[:n], x[n:3 * n:2], x[n + 1:3 * n:2], x[(1 + k) * n:].reshape(-1, n)
 
     def get(self, context):
         """(t0, a, b, values) of the flow now, the change of mu_i pending included."""
