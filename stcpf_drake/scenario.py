@@ -29,7 +29,7 @@ from .coordination.config import (CHATTERING_ACTIONS, ChatteringConfig, Ideal, N
                                   OwnLaw, Protocol, SelfTriggered)
 from .graph import GRAPH_KINDS, CommunicationGraph
 from .physics.config import (CONTACT_MODELS, PAYLOAD_STARTS, RAMPS, REPLAY_CAMERAS,
-                             PathConfig, PayloadConfig, TransportConfig)
+                             Circle, PayloadConfig, TransportConfig, Waypoints)
 from .schema import current_tags, schema_error, tagged_yaml
 
 LAYOUTS = ("auto", "per_uav", "team")
@@ -384,7 +384,8 @@ def _choices(schema, name: str):
     """The names a string field of the scenario allows, for the messages of a wrong type."""
     return {(ChatteringConfig, "action"): CHATTERING_ACTIONS,
             (GenerateConfig, "graph"): GRAPH_KINDS, (TeamConfig, "layout"): LAYOUTS,
-            (FaultsConfig, "on_cable_break"): CABLE_BREAK_ACTIONS, (PathConfig, "ramp"): RAMPS,
+            (FaultsConfig, "on_cable_break"): CABLE_BREAK_ACTIONS, (Circle, "ramp"): RAMPS,
+            (Waypoints, "ramp"): RAMPS,
             (PayloadConfig, "start"): PAYLOAD_STARTS,
             (TransportConfig, "replay_camera"): REPLAY_CAMERAS,
             (MultibodyPlantConfig, "contact_model"): CONTACT_MODELS,

@@ -64,11 +64,16 @@ def path_following_error(run: Run) -> np.ndarray:
 
 def formation_error(run: Run) -> np.ndarray:
     """Formation-keeping error: the distance of each UAV from its place in the formation
-    about the team's centroid, |(p_i - p_mean) - (r_i - r_mean)|, (N, T)."""
-    positions = run.physics["uav_position"]
-    r = np.asarray(run.scenario.transport.formation, dtype=float)
+    about the team's centroid, |(p_i - p_mean) - (r_i - r_mean)|, (N, T); on a path that
+    turns the formation (`transport.path: !Waypoints`), r_i turned with the heading at the
+    team's mean mission time."""
+    physics = run.physics
+    positions = physics["uav_position"]
+    mean_gamma = np.interp(physics["t"], run.series["t"], run.series["gamma"].mean(axis=0))
+    r = mission_path(run.scenario.transport).formation(run.scenario.transport.formation,
+                                                        mean_gamma)
     relative = positions - positions.mean(axis=0, keepdims=True)
-    return np.linalg.norm(relative - (r - r.mean(axis=0))[:, :, None], axis=1)
+    return np.linalg.norm(relative - (r - r.mean(axis=0)), axis=1)
 
 
 def _stats(values: np.ndarray, keep: np.ndarray) -> dict:

@@ -13,6 +13,7 @@ the exact half period.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 
 import numpy as np
@@ -127,3 +128,188 @@ class MissionPath:
     def end(self) -> float:
         """The local mission time at which the path ends (both speeds are 0 after it)."""
         return self.horizontal.down + self.horizontal.width
+
+    def formation(self, offsets, g) -> np.ndarray:
+        """The formation's offsets r_i at mission times g, (N, 3, len(g)): the paper's
+        path keeps them as they are."""
+        r = np.asarray(offsets, dtype=float)
+        return np.repeat(r[:, :, None], len(np.atleast_1d(g)), axis=2)
+
+    def centre(self) -> np.ndarray:
+        """The circle's centre on the ground."""
+        start = self.position(0.0)
+        return np.array([start[0], start[1] - self.radius, 0.0])
+
+
+def _natural_spline(u, points) -> np.ndarray:
+    """The second derivatives, (m, 3), at the knots u (m,) of the natural cubic spline
+    through `points` (m, 3): second derivatives continuous, zero at both ends."""
+    m = len(u)
+    h = np.diff(u)
+    second = np.zeros((m, 3))
+    if m < 3:
+        return second
+    lower, diagonal, upper = h[:-1].copy(), 2.0 * (h[:-1] + h[1:]), h[1:].copy()
+    rhs = 6.0 * (np.diff(points[1:], axis=0) / h[1:, None]
+                 - np.diff(points[:-1], axis=0) / h[:-1, None])
+    for k in range(1, m - 2):                 # the tridiagonal system, forward sweep
+        w = lower[k] / diagonal[k - 1]
+        diagonal[k] -= w * upper[k - 1]
+        rhs[k] -= w * rhs[k - 1]
+    inner = np.zeros((m - 2, 3))
+    inner[-1] = rhs[-1] / diagonal[-1]
+    for k in range(m - 4, -1, -1):
+        inner[k] = (rhs[k] - upper[k] * inner[k + 1]) / diagonal[k]
+    second[1:-1] = inner
+    return second
+
+
+_GAUSS = np.polynomial.legendre.leggauss(8)
+
+
+@dataclasses.dataclass(frozen=True)
+class WaypointPath:
+    """p_mission(gamma) through waypoints (`transport.path: !Waypoints`): the natural cubic
+    spline through `points` in their chord length (its heading and curvature continuous),
+    flown along its arc length s at the paper's profile, `SpeedProfile`: a cosine ramp up
+    from gamma = `up` to `speed` m/s, the plateau, and the ramp down that ends at the last
+    point, where the path then stays. The horizontal direction of travel turns the
+    formation's offsets (`turned`)."""
+
+    points: tuple
+    speed: float = 2.0
+    up: float = 5.0
+    ramp: str = "printed"
+
+    @functools.cached_property
+    def _spline(self):
+        """(u knots, points, second derivatives, s at fine nodes, the fine nodes)."""
+        p = np.asarray(self.points, dtype=float)
+        u = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(p, axis=0), axis=1))])
+        second = _natural_spline(u, p)
+        nodes = np.concatenate([np.linspace(u[k], u[k + 1], 65)[:-1]
+                                for k in range(len(u) - 1)] + [[u[-1]]])
+        x, w = _GAUSS
+        a, b = nodes[:-1], nodes[1:]
+        inner = 0.5 * (b - a)[:, None] * x[None, :] + 0.5 * (b + a)[:, None]
+        speeds = np.linalg.norm(self._at(inner.ravel(), u, p, second, 1), axis=0)
+        pieces = 0.5 * (b - a) * (speeds.reshape(inner.shape) @ w)
+        return u, p, second, np.concatenate([[0.0], np.cumsum(pieces)]), nodes
+
+    @staticmethod
+    def _at(v, u, p, second, order):
+        """The spline's `order`-th derivative (0, 1, 2) with respect to u at v, (3, len(v))."""
+        k = np.clip(np.searchsorted(u, v, side="right") - 1, 0, len(u) - 2)
+        h = (u[k + 1] - u[k])[:, None]
+        a, b = (u[k + 1][:, None] - v[:, None]) / h, (v[:, None] - u[k][:, None]) / h
+        m0, m1, p0, p1 = second[k], second[k + 1], p[k], p[k + 1]
+        if order == 0:
+            out = a * p0 + b * p1 + ((a ** 3 - a) * m0 + (b ** 3 - b) * m1) * h * h / 6.0
+        elif order == 1:
+            out = (p1 - p0) / h + ((1 - 3 * a * a) * m0 + (3 * b * b - 1) * m1) * h / 6.0
+        else:
+            out = a * m0 + b * m1
+        return out.T
+
+    @property
+    def length(self) -> float:
+        """The arc length of the path, m."""
+        return float(self._spline[3][-1])
+
+    @property
+    def profile(self) -> SpeedProfile:
+        """The speed along the path, its ramp down placed so it ends at the last point."""
+        # its whole distance is speed * (down - up): the ramps' rise and fall add to
+        # speed * width whichever `ramp` they are
+        return SpeedProfile(up=self.up, down=self.up + self.length / self.speed,
+                            ramp=self.ramp, top=self.speed)
+
+    def _u_of(self, s):
+        """u at arc length s (an array), to round-off: the fine table, then Newton."""
+        u, p, second, table, nodes = self._spline
+        s = np.clip(np.asarray(s, dtype=float), 0.0, table[-1])
+        k = np.clip(np.searchsorted(table, s, side="right") - 1, 0, len(nodes) - 2)
+        v = nodes[k] + (s - table[k]) / np.maximum(
+            np.linalg.norm(self._at(nodes[k], u, p, second, 1), axis=0), 1e-300)
+        x, w = _GAUSS
+        for _ in range(2):
+            inner = 0.5 * (v - nodes[k])[:, None] * x[None, :] + 0.5 * (v + nodes[k])[:, None]
+            rate = np.linalg.norm(self._at(inner.ravel(), u, p, second, 1), axis=0)
+            here = table[k] + 0.5 * (v - nodes[k]) * (rate.reshape(inner.shape) @ w)
+            v = v - (here - s) / np.linalg.norm(self._at(v, u, p, second, 1), axis=0)
+        return np.clip(v, u[0], u[-1])
+
+    def frame(self, g):
+        """(position, unit tangent, d tangent / ds, speed) at gamma (an array), each a
+        column of a (3, len(g)) array but the speed (len(g),)."""
+        u, p, second, _, _ = self._spline
+        v = self._u_of(self.profile.distance(g))
+        first, curve = self._at(v, u, p, second, 1), self._at(v, u, p, second, 2)
+        norm = np.linalg.norm(first, axis=0)
+        tangent = first / norm
+        bend = (curve - (curve * tangent).sum(axis=0) * tangent) / (norm * norm)
+        return self._at(v, u, p, second, 0), tangent, bend, self.profile.speed(g)
+
+    @functools.cached_property
+    def _heading0(self) -> float:
+        tangent = self.frame(np.zeros(1))[1]
+        return float(np.arctan2(tangent[1, 0], tangent[0, 0]))
+
+    def position(self, g):
+        """p_mission(gamma), shape (3,) for a float, (3, len(g)) for an array."""
+        out = self.frame(np.atleast_1d(g))[0]
+        return out[:, 0] if np.ndim(g) == 0 else out
+
+    def derivative(self, g):
+        """d p_mission / d gamma = the unit tangent times the speed."""
+        _, tangent, _, speed = self.frame(np.atleast_1d(g))
+        out = tangent * speed
+        return out[:, 0] if np.ndim(g) == 0 else out
+
+    def turned(self, frame, offsets):
+        """Formation offsets r (one a column of `offsets`, (3, k)) turned with the heading
+        since the start, R_z(psi(gamma) - psi(0)) r, and their derivative with respect to
+        gamma, at the gammas of `frame` (`frame`, one a column): (2, 3, k)."""
+        _, tangent, bend, speed = frame
+        horizontal = tangent[0] ** 2 + tangent[1] ** 2
+        turn = (tangent[0] * bend[1] - tangent[1] * bend[0]) / horizontal   # d psi / ds
+        angle = np.arctan2(tangent[1], tangent[0]) - self._heading0
+        c, s = np.cos(angle), np.sin(angle)
+        r = np.asarray(offsets, dtype=float)
+        turned = np.array([c * r[0] - s * r[1], s * r[0] + c * r[1], r[2] + 0.0 * c])
+        rate = np.array([-turned[1], turned[0], 0.0 * c]) * turn * speed
+        return np.array([turned, rate])
+
+    def steepest(self) -> tuple[float, int]:
+        """The steepest climb or descent of the path (degrees from the horizontal) and the
+        waypoint nearest it."""
+        u, p, second, _, nodes = self._spline
+        first = self._at(nodes, u, p, second, 1)
+        angle = np.degrees(np.arctan2(np.abs(first[2]), np.hypot(first[0], first[1])))
+        at = int(np.argmax(angle))
+        return float(angle[at]), int(np.argmin(np.abs(u - nodes[at])))
+
+    def curvature(self) -> tuple[float, int]:
+        """The largest curvature of the path (1/m) and the waypoint nearest it."""
+        u, p, second, _, nodes = self._spline
+        first, curve = self._at(nodes, u, p, second, 1), self._at(nodes, u, p, second, 2)
+        kappa = np.linalg.norm(np.cross(first.T, curve.T), axis=1) / np.linalg.norm(
+            first, axis=0) ** 3
+        at = int(np.argmax(kappa))
+        return float(kappa[at]), int(np.argmin(np.abs(u - nodes[at])))
+
+    def end(self) -> float:
+        """The local mission time at which the path ends (the speed is 0 after it)."""
+        return self.profile.down + self.profile.width
+
+    def formation(self, offsets, g) -> np.ndarray:
+        """The formation's offsets r_i at mission times g, (N, 3, len(g)), turned with the
+        heading (`turned`)."""
+        g = np.atleast_1d(np.asarray(g, dtype=float))
+        frame = self.frame(g)
+        return np.array([self.turned(frame, np.repeat(np.asarray(r, dtype=float)[:, None],
+                                                      len(g), axis=1))[0] for r in offsets])
+
+    def centre(self) -> np.ndarray:
+        """The waypoints' mean on the ground."""
+        return np.append(np.mean(np.asarray(self.points, dtype=float)[:, :2], axis=0), 0.0)

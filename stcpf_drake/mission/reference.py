@@ -1,17 +1,24 @@
 """The desired paths of a group of UAVs, eq. (1), as a Drake system."""
 from __future__ import annotations
 
+import numpy as np
 from pydrake.symbolic import MakeVectorVariable
+from pydrake.systems.framework import LeafSystem
 
 from ..symbolic import symbolic_function
-from .path import MissionPath
+from .path import MissionPath, WaypointPath
 
 
-def desired_path(path: MissionPath, offsets, *, continuous_diagram: bool = False):
+def desired_path(path: MissionPath | WaypointPath, offsets, *,
+                 continuous_diagram: bool = False):
     """p_i^d(gamma_i) = p_mission(gamma_i) + r_i, eq. (1), and its derivative with respect to
-    gamma, in closed form, for each UAV of a group (`offsets`: r_i, one row a UAV): input
-    gamma (one a UAV); output [positions (3 a UAV); tangents (d p_i^d / d gamma, 3 a
-    UAV)]. A C++ SymbolicVectorSystem (`continuous_diagram`: see `symbolic_function`)."""
+    gamma, for each UAV of a group (`offsets`: r_i, one row a UAV): input gamma (one a UAV);
+    output [positions (3 a UAV); tangents (d p_i^d / d gamma, 3 a UAV)]. The paper's path
+    in closed form, a C++ SymbolicVectorSystem (`continuous_diagram`: see
+    `symbolic_function`); a path through waypoints `WaypointPaths`, its offsets turned with
+    its heading."""
+    if isinstance(path, WaypointPath):
+        return WaypointPaths(path, offsets)
     gamma = MakeVectorVariable(len(offsets), "gamma")
     positions, tangents = [], []
     for g, offset in zip(gamma, offsets):
@@ -19,3 +26,25 @@ def desired_path(path: MissionPath, offsets, *, continuous_diagram: bool = False
         positions += [position[k] + float(offset[k]) for k in range(3)]
         tangents += list(path.derivative(g))
     return symbolic_function(gamma, positions + tangents, continuous_diagram=continuous_diagram)
+
+
+class WaypointPaths(LeafSystem):
+    """p_i^d(gamma_i) = p_mission(gamma_i) + R_z(psi(gamma_i) - psi(0)) r_i along a path
+    through waypoints (`mission.path.WaypointPath`), and d p_i^d / d gamma, with the ports
+    of `desired_path`'s: the formation keeps its shape in the path's own frame. The path
+    followers read it at their period, so its Python runs there, not at every plant step."""
+
+    def __init__(self, path: WaypointPath, offsets):
+        super().__init__()
+        self._path, self._offsets = path, np.asarray(offsets, dtype=float).reshape(-1, 3)
+        n = len(self._offsets)
+        gamma = self.DeclareVectorInputPort("gamma", n)
+        self.DeclareVectorOutputPort(
+            "desired", 6 * n, lambda context, output: output.SetFromVector(
+                self._desired(gamma.Eval(context))), prerequisites_of_calc={gamma.ticket()})
+
+    def _desired(self, gamma) -> np.ndarray:
+        frame = self._path.frame(gamma)                 # every UAV's gamma at once
+        turned, rate = self._path.turned(frame, self._offsets.T)
+        positions, tangents = frame[0] + turned, frame[1] * frame[3] + rate
+        return np.concatenate([positions.T.ravel(), tangents.T.ravel()])

@@ -11,6 +11,7 @@ import numpy as np
 from pydrake.multibody.plant import MultibodyPlantConfig
 
 from ..checks import at_fixed_step, check, non_negative, one_of, positive
+from ..mission.path import MissionPath, WaypointPath
 from .cables import coupling_stable, largest_stable_step
 from .plant import (CORNER_RADIUS, initial_positions, mission_path, payload_attachments,
                     resting_height, rope)
@@ -179,8 +180,9 @@ class CableConfig:
 
 
 @dataclasses.dataclass
-class PathConfig:
-    """The mission path of Section V (`transport.path`).
+class Circle:
+    """The mission path of Section V (`transport.path: !Circle`, the default): a climb, then
+    a circle, each speed a plateau of 2 m/s between two cosine ramps.
 
     start_altitude: the path starts at [0, 0, start_altitude], m.
     ramp: `printed` (the speed ramps as printed, cos(2 (gamma - a) / pi)) or
@@ -188,9 +190,98 @@ class PathConfig:
     radius: the radius of the circle the path turns on, m.
     """
 
+    name: typing.ClassVar[str] = "circle"
+    kind: typing.ClassVar[str] = "mission path"
+
     start_altitude: float = 12.3
     ramp: str = "printed"
     radius: float = 30.0
+
+    def mission(self) -> MissionPath:
+        return MissionPath(start=(0.0, 0.0, self.start_altitude), ramp=self.ramp,
+                           radius=self.radius)
+
+    @property
+    def start_key(self) -> tuple[str, object]:
+        """The key (and its value) that sets where the path starts."""
+        return "transport.path.start_altitude", self.start_altitude
+
+    def validate(self, transport):
+        positive("transport.path.radius", self.radius)
+
+
+# The lateral acceleration a turn may ask of a UAV at the plateau speed, as a share of what
+# the inner loop's tilt limit gives, g tan(max_tilt): the rest is for the wind, the cables'
+# pull and the path follower's corrections.
+TURN_SHARE = 0.5
+MAX_CLIMB_DEG = 60.0     # a steeper path has no heading to turn the formation with
+
+
+@dataclasses.dataclass
+class Waypoints:
+    """A mission path through waypoints (`transport.path: !Waypoints`): the natural cubic
+    spline through `points` (its heading and curvature continuous), flown along its length
+    with the paper's speed profile, a cosine ramp up, a plateau and a ramp down that ends at
+    the last point; the formation's offsets turn with the path's heading.
+
+    points: the payload's reference positions [x, y, z], m, the first where the mission
+      starts (two at least, no two in a row the same).
+    speed: the plateau's speed along the path, m/s.
+    start: the mission time gamma at which the ramp up begins, s.
+    ramp: `printed` or `raised_cosine`, as the circle's.
+    """
+
+    name: typing.ClassVar[str] = "waypoints"
+    kind: typing.ClassVar[str] = "mission path"
+
+    points: list[list[float]] = dataclasses.field(
+        default_factory=lambda: [[0.0, 0.0, 12.3], [40.0, 0.0, 24.0], [80.0, 20.0, 24.0],
+                                 [80.0, 70.0, 24.0]])
+    speed: float = 2.0
+    start: float = 5.0
+    ramp: str = "printed"
+
+    def mission(self) -> WaypointPath:
+        return WaypointPath(tuple(tuple(float(v) for v in point) for point in self.points),
+                            speed=self.speed, up=self.start, ramp=self.ramp)
+
+    @property
+    def start_key(self) -> tuple[str, object]:
+        """The key (and its value) that sets where the path starts."""
+        return "transport.path.points[0]", self.points[0]
+
+    def validate(self, transport):
+        key = "transport.path.points"
+        check(isinstance(self.points, list) and len(self.points) >= 2, key, self.points,
+              "give two waypoints at least, each [x, y, z] in metres")
+        for i, point in enumerate(self.points):
+            check(len(point) == 3 and all(math.isfinite(v) for v in point), f"{key}[{i}]",
+                  point, "a waypoint is [x, y, z] in metres")
+        for i in range(1, len(self.points)):
+            gap = math.dist(self.points[i - 1], self.points[i])
+            check(gap > 1e-3, f"{key}[{i}]", self.points[i],
+                  f"the same point as waypoint {i - 1}: give each waypoint once")
+        positive("transport.path.speed", self.speed)
+        non_negative("transport.path.start", self.start)
+        steepest, near = self.mission().steepest()
+        check(steepest <= MAX_CLIMB_DEG, f"{key}[{near}]", self.points[near],
+              f"the path climbs or descends at {steepest:.0f} degrees there; the formation "
+              f"turns with the path's heading, which a path steeper than {MAX_CLIMB_DEG:g} "
+              "degrees hardly has: spread the waypoints out horizontally")
+        kappa, near = self.mission().curvature()
+        reach = max((math.hypot(r[0], r[1]) for r in transport.formation), default=0.0)
+        lateral = self.speed ** 2 * kappa * (1.0 + kappa * reach)   # the outermost UAV's
+        limit = TURN_SHARE * GRAVITY * math.tan(math.radians(transport.control.max_tilt_deg))
+        check(lateral <= limit, f"{key}[{near}]", self.points[near],
+              f"the path turns with a radius of {1.0 / kappa:.1f} m there, which asks "
+              f"{lateral:.2f} m/s^2 of the outermost UAV at {self.speed:g} m/s; a turn may "
+              f"ask {limit:.2f} (half of g tan(control.max_tilt_deg)): spread the waypoints "
+              "out or lower transport.path.speed")
+
+
+# The mission paths: the alternatives of the Union, the first one the default.
+PATHS = (Circle, Waypoints)
+MissionPathConfig = typing.Union[PATHS]
 
 
 @dataclasses.dataclass
@@ -257,7 +348,7 @@ class TransportConfig:
 
     plant: Drake's MultibodyPlantConfig (time_step, contact_model, ...).
     quadrotor, payload, cable, path, control, wind: the QuadrotorConfig, PayloadConfig,
-      CableConfig, PathConfig, ControlConfig and WindConfig.
+      CableConfig, Circle (or Waypoints), ControlConfig and WindConfig.
     formation: the offsets r_i of eq. (1), one [x, y, z] per UAV, m.
     meshcat: record the flight and save replay.html.
     replay_camera: `follow` (the camera follows the team through the flight) or `fixed`
@@ -275,7 +366,7 @@ class TransportConfig:
     formation: list[list[float]] = dataclasses.field(default_factory=lambda: [
         [0.0, 4.0 * math.sqrt(3.0), 0.0], [-6.0, -2.0 * math.sqrt(3.0), 0.0],
         [6.0, -2.0 * math.sqrt(3.0), 0.0]])
-    path: PathConfig = dataclasses.field(default_factory=PathConfig)
+    path: MissionPathConfig = dataclasses.field(default_factory=Circle)
     control: ControlConfig = dataclasses.field(default_factory=ControlConfig)
     wind: WindConfig = dataclasses.field(default_factory=WindConfig)
     meshcat: bool = False
@@ -299,6 +390,7 @@ def validate_transport(t: TransportConfig, n: int, duration: float, simulator):
     for i, r in enumerate(t.formation):
         check(len(r) == 3 and all(math.isfinite(v) for v in r), f"transport.formation[{i}]",
               r, "an offset is [x, y, z] in metres")
+    t.path.validate(t)
     q, p, cable = t.quadrotor, t.payload, t.cable
     length = cable.initial_length
     for key, value in (("quadrotor.mass", q.mass), ("quadrotor.wheelbase", q.wheelbase),
@@ -308,7 +400,6 @@ def validate_transport(t: TransportConfig, n: int, duration: float, simulator):
                        ("cable.diameter", cable.diameter),
                        ("cable.youngs_modulus", cable.youngs_modulus),
                        ("cable.breaking_strain", cable.breaking_strain),
-                       ("path.radius", t.path.radius),
                        ("control.period", t.control.period),
                        ("control.inner_period", t.control.inner_period),
                        ("control.position_gain", t.control.position_gain),
@@ -362,7 +453,8 @@ def validate_transport(t: TransportConfig, n: int, duration: float, simulator):
     below = np.array([0.0, 0.0, -q.attachment])
     start = np.asarray(mission_path(t).position(0.0))
     uavs = [start + np.asarray(r, dtype=float) for r in t.formation]
-    resting = np.array([0.0, 0.0, resting_height(t)])
+    resting = np.array([start[0], start[1], resting_height(t)])
+    start_key, start_value = t.path.start_key
     for i, (uav, attach) in enumerate(zip(uavs, payload_attachments(t))):
         a = uav + below
         b = resting + attach
@@ -370,19 +462,18 @@ def validate_transport(t: TransportConfig, n: int, duration: float, simulator):
         check(length > horizontal, "transport.cable.length", cable.length,
               f"shorter than the {horizontal:.2f} m from UAV {i + 1}'s formation offset to its "
               "attachment on the payload: the payload could never leave the ground")
-        check(uav[2] > t.min_altitude, "transport.path.start_altitude", t.path.start_altitude,
+        check(uav[2] > t.min_altitude, start_key, start_value,
               f"UAV {i + 1} would start below transport.min_altitude ({t.min_altitude} m)")
         if p.start == "ground":
             distance = float(np.linalg.norm(a - b))
             highest = b[2] + math.sqrt(length ** 2 - horizontal ** 2) + q.attachment
-            check(distance <= length, "transport.path.start_altitude",
-                  t.path.start_altitude,
+            check(distance <= length, start_key, start_value,
                   f"cable {i + 1} would start stretched ({distance:.2f} m > {length:g} m) "
                   f"over the payload on the ground; start at most {highest:.2f} m high")
     if p.start == "hanging":
         z = initial_positions(t)[1][2]
         rest = resting_height(t)
-        check(z > rest, "transport.path.start_altitude", t.path.start_altitude,
+        check(z > rest, start_key, start_value,
               f"too low for the payload to hang: it would be {rest - z:.2f} m into the "
               "ground; use payload.start: ground or fly higher")
     _validate_stability(t, n, duration)

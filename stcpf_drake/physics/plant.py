@@ -15,7 +15,7 @@ from pydrake.multibody.plant import (AddMultibodyPlant, CoulombFriction, Multibo
                                      PropellerInfo)
 from pydrake.multibody.tree import RigidBody, SpatialInertia, UnitInertia
 
-from ..mission.path import MissionPath
+from ..mission.path import MissionPath, WaypointPath
 from .cables import Cable, FloatingBodyIndex, Rope
 from .quadrotor import GRAVITY, QuadrotorModel
 
@@ -30,9 +30,9 @@ PAYLOAD_MODULUS = 1e7
 PAYLOAD_RESOLUTION = 0.02
 
 
-def mission_path(transport) -> MissionPath:
-    return MissionPath(start=(0.0, 0.0, transport.path.start_altitude),
-                       ramp=transport.path.ramp, radius=transport.path.radius)
+def mission_path(transport) -> MissionPath | WaypointPath:
+    """p_mission of `transport.path`: the paper's climb and circle, or the waypoints'."""
+    return transport.path.mission()
 
 
 def payload_attachments(transport) -> list[np.ndarray]:
@@ -83,8 +83,8 @@ def initial_positions(transport) -> tuple[list[np.ndarray], np.ndarray]:
     start = mission_path(transport).position(0.0)
     uavs = [start + np.asarray(r, dtype=float) for r in transport.formation]
     if transport.payload.start == "hanging":
-        return uavs, np.array([0.0, 0.0, hanging_height(transport, uavs)])
-    return uavs, np.array([0.0, 0.0, resting_height(transport)])
+        return uavs, np.array([start[0], start[1], hanging_height(transport, uavs)])
+    return uavs, np.array([start[0], start[1], resting_height(transport)])
 
 
 @dataclasses.dataclass

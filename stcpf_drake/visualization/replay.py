@@ -99,12 +99,12 @@ def camera_position(followed: np.ndarray, target: np.ndarray, distance: float) -
 
 
 def camera_geometry(transport) -> tuple[np.ndarray, np.ndarray, float]:
-    """The followed point at the start, the target (the mission path's circle centre on the
-    ground) and the distance that frames the formation and the cables."""
+    """The followed point at the start, the target (the mission path's centre on the
+    ground: the circle's, or the waypoints' mean) and the distance that frames the
+    formation and the cables."""
     uavs, payload = initial_positions(transport)
     followed = 0.5 * (np.mean(uavs, axis=0) + payload)
-    start = np.asarray(mission_path(transport).position(0.0))
-    target = np.array([start[0], start[1] - transport.path.radius, 0.0])
+    target = mission_path(transport).centre()
     span = max(np.ptp(np.asarray(uavs)[:, :2], axis=0).max(), transport.cable.initial_length)
     return followed, target, 1.25 * span
 
