@@ -609,8 +609,9 @@ class BeadCables(CableSystem):
     of the step, and the plant is given the end pieces' pull of that linear step, the very
     impulse the beads received (momentum is conserved). That is implicit in the pull on
     the bodies too: it adds a damping of about k h to a massless cable's explicit pull (k
-    the stiffness a body feels through the chain, EA / L for a light rope). Slack and taut are tracked per piece; `tensions` gives each
-    cable's tension at the UAV and at the payload."""
+    the stiffness a body feels through the chain, EA / L for a light rope). Slack and taut
+    are tracked per piece; `tensions` gives each cable's tension at the UAV and at the
+    payload."""
 
     def __init__(self, cables: list[Cable], rope: Rope, faults: Faults, *, nq: int, nv: int,
                  drag: Drag, beads: int, period: float, initial: np.ndarray,
