@@ -239,11 +239,31 @@ class WaypointPath:
             v = v - (here - s) / np.linalg.norm(self._at(v, u, p, second, 1), axis=0)
         return np.clip(v, u[0], u[-1])
 
+    @functools.cached_property
+    def _inverse(self):
+        """u of arc length s every 2 cm (`_u_of`, to round-off) with du/ds = 1 / |dP/du|
+        there: the cubic Hermite through them gives u(s) to about 1e-10 m."""
+        u, p, second, _, _ = self._spline
+        s = np.linspace(0.0, self.length, max(2, int(math.ceil(self.length / 0.02)) + 1))
+        v = self._u_of(s)
+        return s, v, 1.0 / np.linalg.norm(self._at(v, u, p, second, 1), axis=0)
+
+    def _u_at(self, s):
+        """u at arc length s (an array), by the cubic Hermite of `_inverse`."""
+        grid, v, rate = self._inverse
+        s = np.clip(np.asarray(s, dtype=float), 0.0, grid[-1])
+        k = np.clip(np.searchsorted(grid, s, side="right") - 1, 0, len(grid) - 2)
+        h = grid[k + 1] - grid[k]
+        x = (s - grid[k]) / h
+        x2, x3 = x * x, x * x * x
+        return ((2 * x3 - 3 * x2 + 1) * v[k] + (x3 - 2 * x2 + x) * h * rate[k]
+                + (-2 * x3 + 3 * x2) * v[k + 1] + (x3 - x2) * h * rate[k + 1])
+
     def frame(self, g):
         """(position, unit tangent, d tangent / ds, speed) at gamma (an array), each a
         column of a (3, len(g)) array but the speed (len(g),)."""
         u, p, second, _, _ = self._spline
-        v = self._u_of(self.profile.distance(g))
+        v = self._u_at(self.profile.distance(g))
         first, curve = self._at(v, u, p, second, 1), self._at(v, u, p, second, 2)
         norm = np.linalg.norm(first, axis=0)
         tangent = first / norm
