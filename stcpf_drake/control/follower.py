@@ -189,8 +189,6 @@ class VelocityTracker(LeafSystem):
                          np.empty(7 * n))
 
     def _update(self, context, discrete_state):
-        n = self._n
-        out = np.empty(7 * n)
         self._track_rows(self._gains, self._uav.Eval(context), self._command.Eval(context),
-                         context.get_discrete_state(self._state).value()[4 * n:], out)
-        discrete_state.set_value(self._state, out)
+                         context.get_discrete_state(self._state).value()[4 * self._n:],
+                         discrete_state.get_mutable_vector(self._state).get_mutable_value())
