@@ -89,3 +89,16 @@ def test_the_team_carries_the_payload_along_waypoints():
     last = np.array(scenario.transport.path.points[-1])
     payload = physics["payload_position"][:, -1]
     assert np.linalg.norm(payload[:2] - last[:2]) < 0.5 and payload[2] < last[2]
+
+
+def test_a_straight_path_is_taken_and_flown():
+    """A path of two waypoints has no curvature at all: it loads (its turn check asks no
+    radius of it), and the team sets off along it."""
+    scenario = load_scenario("paper_experiment", data=(
+        "transport: {path: !Waypoints {points: [[0, 0, 12.3], [80, 0, 20]]}}\nduration: 12\n"
+        "team: {start_times: [2.0, 2.5, 3.0]}\noutput: {compare_continuous: false, "
+        "figures: false}"))
+    assert scenario.transport.path.mission().curvature()[0] == 0.0
+    run = simulate(scenario)
+    assert run.status == "completed", run.message
+    assert np.all(np.diff(run.physics["desired_position"][:, 0, -2:], axis=1) > 0.0)

@@ -241,10 +241,12 @@ class WaypointPath:
 
     @functools.cached_property
     def _inverse(self):
-        """u of arc length s every 2 cm (`_u_of`, to round-off) with du/ds = 1 / |dP/du|
-        there: the cubic Hermite through them gives u(s) to about 1e-10 m."""
+        """u of arc length s every 2 cm (`_u_of`, to round-off; at most 200 000 points, a
+        path of 4 km and more has them further apart) with du/ds = 1 / |dP/du| there: the
+        cubic Hermite through them gives u(s) to about 1e-10 m."""
         u, p, second, _, _ = self._spline
-        s = np.linspace(0.0, self.length, max(2, int(math.ceil(self.length / 0.02)) + 1))
+        s = np.linspace(0.0, self.length,
+                        min(200_000, max(2, int(math.ceil(self.length / 0.02)) + 1)))
         v = self._u_of(s)
         return s, v, 1.0 / np.linalg.norm(self._at(v, u, p, second, 1), axis=0)
 

@@ -272,11 +272,12 @@ class Waypoints:
         reach = max((math.hypot(r[0], r[1]) for r in transport.formation), default=0.0)
         lateral = self.speed ** 2 * kappa * (1.0 + kappa * reach)   # the outermost UAV's
         limit = TURN_SHARE * GRAVITY * math.tan(math.radians(transport.control.max_tilt_deg))
-        check(lateral <= limit, f"{key}[{near}]", self.points[near],
-              f"the path turns with a radius of {1.0 / kappa:.1f} m there, which asks "
-              f"{lateral:.2f} m/s^2 of the outermost UAV at {self.speed:g} m/s; a turn may "
-              f"ask {limit:.2f} (half of g tan(control.max_tilt_deg)): spread the waypoints "
-              "out or lower transport.path.speed")
+        if lateral > limit:                    # kappa > 0 here
+            check(False, f"{key}[{near}]", self.points[near],
+                  f"the path turns with a radius of {1.0 / kappa:.1f} m there, which asks "
+                  f"{lateral:.2f} m/s^2 of the outermost UAV at {self.speed:g} m/s; a turn "
+                  f"may ask {limit:.2f} (half of g tan(control.max_tilt_deg)): spread the "
+                  "waypoints out or lower transport.path.speed")
 
 
 # The mission paths: the alternatives of the Union, the first one the default.
