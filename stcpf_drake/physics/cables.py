@@ -125,14 +125,10 @@ def fault_of(x, nq, heights, min_altitude, strains, whole, breaking_strain):
     above EXPLODING_SPEED, UAV `index` below min_altitude (its height at x[heights[index]]),
     whole cable `index` past its breaking strain (`strains`: each cable's largest); or
     (NO_FAULT, -1)."""
-    total, fastest, slowest = 0.0, -math.inf, math.inf
-    for k in range(len(x)):
-        total += x[k]
-        if k >= nq:
-            fastest, slowest = max(fastest, x[k]), min(slowest, x[k])
-    if not math.isfinite(total):
+    if not math.isfinite(sum(x)):
         return NOT_FINITE, -1
-    if fastest > EXPLODING_SPEED or -slowest > EXPLODING_SPEED:
+    speeds = x[nq:]
+    if max(speeds) > EXPLODING_SPEED or -min(speeds) > EXPLODING_SPEED:
         return EXPLODING, -1
     for i in range(len(heights)):
         if x[heights[i]] < min_altitude:
