@@ -5,14 +5,19 @@ from __future__ import annotations
 import types
 
 
-def compile_together(namespace: dict, names: list[str]) -> types.SimpleNamespace:
+def compile_together(namespace: dict, names: list[str],
+                     signatures: dict | None = None) -> types.SimpleNamespace:
     """The functions `names` of a module (`namespace`: its globals()) compiled by Numba,
     callees first, each in a namespace where the others are compiled: the module's own stay
-    plain. Cached on disk beside the module, so a process after the first loads them."""
+    plain. A function with a Numba signature in `signatures` is compiled for it at once,
+    the others for their callers' types. Cached on disk beside the module, so a process
+    after the first loads them."""
     import numba
     own = dict(namespace)
     for name in names:
         plain = namespace[name]
-        own[name] = numba.njit(cache=True)(types.FunctionType(
-            plain.__code__, own, name, plain.__defaults__))
+        signature = (signatures or {}).get(name)
+        jit = numba.njit(cache=True) if signature is None else \
+            numba.njit(signature, cache=True)
+        own[name] = jit(types.FunctionType(plain.__code__, own, name, plain.__defaults__))
     return types.SimpleNamespace(**{name: own[name] for name in names})

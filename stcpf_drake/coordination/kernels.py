@@ -23,6 +23,7 @@ import types
 import numpy as np
 
 from .flows import gamma_since, mu_area_at, mu_integral, threshold_and_rate
+from ..compiled import compile_together
 from .packet import LANDING, estimate_area
 
 COMPILE_FROM_LINKS = 32
@@ -650,11 +651,5 @@ def compiled_kernels() -> types.SimpleNamespace:
             wvec, numba.int64, rows_ro, vector, f, vector, vector, rows_ro, index, index,
             vector, f, vector, vector, vector, vector, vector, f, f, f, f, numba.int64, f)),
     ]
-    namespace = dict(globals())        # flows' and packet's functions too: our names
-    for name, signature in signatures:       # callees first: each is then found compiled
-        plain = globals()[name]
-        function = types.FunctionType(plain.__code__, namespace, name, plain.__defaults__)
-        jit = numba.njit(cache=True) if signature is None else \
-            numba.njit(signature, cache=True)  # None: compiled for its callers' types
-        namespace[name] = jit(function)
-    return types.SimpleNamespace(**{name: namespace[name] for name, _ in signatures})
+    # callees first; flows' and packet's functions too, compiled under our names
+    return compile_together(globals(), [name for name, _ in signatures], dict(signatures))
