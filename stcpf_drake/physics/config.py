@@ -263,21 +263,22 @@ class Waypoints:
                   f"the same point as waypoint {i - 1}: give each waypoint once")
         positive("transport.path.speed", self.speed)
         non_negative("transport.path.start", self.start)
-        steepest, near = self.mission().steepest()
+        path = self.mission()
+        steepest, near = path.steepest()
         check(steepest <= MAX_CLIMB_DEG, f"{key}[{near}]", self.points[near],
               f"the path climbs or descends at {steepest:.0f} degrees there; the formation "
               f"turns with the path's heading, which a path steeper than {MAX_CLIMB_DEG:g} "
               "degrees hardly has: spread the waypoints out horizontally")
-        kappa, near = self.mission().curvature()
+        kappa, near = path.curvature()
         reach = max((math.hypot(r[0], r[1]) for r in transport.formation), default=0.0)
         lateral = self.speed ** 2 * kappa * (1.0 + kappa * reach)   # the outermost UAV's
         limit = TURN_SHARE * GRAVITY * math.tan(math.radians(transport.control.max_tilt_deg))
-        if lateral > limit:                    # kappa > 0 here
-            check(False, f"{key}[{near}]", self.points[near],
-                  f"the path turns with a radius of {1.0 / kappa:.1f} m there, which asks "
-                  f"{lateral:.2f} m/s^2 of the outermost UAV at {self.speed:g} m/s; a turn "
-                  f"may ask {limit:.2f} (half of g tan(control.max_tilt_deg)): spread the "
-                  "waypoints out or lower transport.path.speed")
+        radius = 1.0 / kappa if kappa > 0.0 else math.inf
+        check(lateral <= limit, f"{key}[{near}]", self.points[near],
+              f"the path turns with a radius of {radius:.1f} m there, which asks "
+              f"{lateral:.2f} m/s^2 of the outermost UAV at {self.speed:g} m/s; a turn may "
+              f"ask {limit:.2f} (half of g tan(control.max_tilt_deg)): spread the waypoints "
+              "out or lower transport.path.speed")
 
 
 # The mission paths: the alternatives of the Union, the first one the default.
