@@ -216,7 +216,7 @@ class WaypointPath:
         """The arc length of the path, m."""
         return float(self._spline[3][-1])
 
-    @property
+    @functools.cached_property
     def profile(self) -> SpeedProfile:
         """The speed along the path, its ramp down placed so it ends at the last point."""
         # its whole distance is speed * (down - up): the ramps' rise and fall add to
