@@ -268,11 +268,11 @@ def continuous_protocol(edges, starts, k, times) -> np.ndarray:
             values = modal(gamma, rows, np.append(times[inside], end) - begin)
             out[:, inside], gamma = values[:, :-1], values[:, -1]
             continue
-        t = begin
+        t, weights = begin, started.astype(float)
         for target in np.append(times[inside], end):
             while t < target:
                 h = min(step, target - t)
-                gamma = series(gamma, started.astype(float), h)
+                gamma = series(gamma, weights, h)
                 t = t + h if target - t > step else target
             out[:, times == target] = gamma[:, None]
     return out
