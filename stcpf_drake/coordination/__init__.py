@@ -3,7 +3,7 @@ each a Drake system over a group of UAVs (one UAV, or the whole team), and the t
 coordination on the ideal network as one system (`TeamCoordination`)."""
 from .broadcaster import (ContinuousBroadcaster, ControlTickBroadcaster, SampleAndHold,
                           TriggeredBroadcaster)
-from .dynamic import DynamicTriggeredBroadcaster
+from .dynamic import DynamicTrigger
 from .record import BroadcastRecord, MissedBroadcast
 from .witnesses import PeriodicTrigger, ThresholdTrigger, Trigger
 from .clock import ContinuousMissionClocks, MissionClocks
@@ -23,8 +23,9 @@ __all__ = [
     "ThresholdLaw",
     "BroadcastRecord", "ConsensusLaw", "ContinuousBroadcaster", "ContinuousMissionClocks",
     "ControlTickBroadcaster",
-    "DynamicTriggeredBroadcaster", "ExponentialThreshold", "Group", "IdealNetwork",
+    "DynamicTrigger", "ExponentialThreshold", "Group", "IdealNetwork",
     "LossyNetwork", "MissedBroadcast", "MissionClocks", "PeriodicTrigger", "SampleAndHold",
     "SeybothThreshold", "TeamCoordination", "TeamLinks", "ThresholdTrigger", "TriggerSchedule",
-    "Trigger", "TriggeredBroadcaster", "estimate", "make_groups", "mu_at", "mu_integral", "zeno_bound",
+    "Trigger", "TriggeredBroadcaster", "estimate", "make_groups", "mu_at", "mu_integral",
+    "zeno_bound",
 ]

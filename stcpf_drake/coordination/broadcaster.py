@@ -16,7 +16,7 @@ from pydrake.systems.framework import (EventStatus, LeafSystem,
                                        UnrestrictedUpdateEvent, ValueProducer,
                                        WitnessFunctionDirection)
 
-from .flows import error_at, gamma_since, mu_area_at
+from .flows import FlowAnchors, anchor_rows, error_at, gamma_since, mu_area_at
 from .foresight import ACTIVE_MARGIN, LATE, OFFSET, ForesightTable, Watch
 from .group import Group
 from .packet import COUNT, ENTRY_SIZE, PACKET_SIZE, T_K, estimate_area
@@ -58,7 +58,6 @@ class SampleAndHold(LeafSystem):
         self._areas = self.DeclareDiscreteState(2 * n)
         self._silent = self.DeclareDiscreteState(n)
         self._record = self.DeclareAbstractState(AbstractValue.Make(BroadcastRecord(n)))
-        self._declare_flow_state()
         self._packets_out = self.DeclareStateOutputPort("packets", self._packets)
         areas = {self.discrete_state_ticket(self._areas)}
         self._estimate_area, self._sampled_area = (self.DeclareVectorOutputPort(
@@ -104,10 +103,6 @@ class SampleAndHold(LeafSystem):
 
     def get_sampled_area_output_port(self):
         return self._sampled_area
-
-    def _declare_flow_state(self):
-        """Declares what a subclass holds per row besides the packet (the dynamic law's
-        eta_i)."""
 
     def _flow_tickets(self) -> set:
         """What e_i's flow depends on besides time: the packets, their samples, mu_i."""
@@ -187,7 +182,8 @@ class SampleAndHold(LeafSystem):
         return rows.tolist()
 
     def _sent(self, context, state, rows, when):
-        """What a subclass holds per row besides the packet, moved to a broadcast at `when`."""
+        """What a subclass holds per row besides the packet (a law's rows), moved to the
+        broadcasts of `rows` at `when`."""
 
 
 class TriggeredBroadcaster(SampleAndHold):
@@ -225,6 +221,14 @@ class TriggeredBroadcaster(SampleAndHold):
     at once dates the broadcast at the packet, sent one isolation window later), and
     gives the output `threshold` (NaN before a UAV's first packet) for the log.
 
+    A law with a state of its own (the dynamic law's eta_i, `dynamic.DynamicTrigger`)
+    keeps it as rows (`Trigger.rows0`), held here in discrete state at each row's anchor
+    (`flows.FlowAnchors`), moved by the law where mu_i changes and at a broadcast, and
+    given as the law's outputs (`eta`). A law that is not foreseen (`Trigger.foreseen`)
+    has every row that has sent watched at every step, and a step is no longer than
+    `scan` seconds (a periodic event that does nothing): with no continuous state,
+    nothing else would bound it.
+
     Chattering guard: if UAV i sends more than max_rate * window packets within
     `window` seconds, the run stops with a message naming the UAV, the time and the rate
     (action "stop"), or from then on a dwell of `chatter_dwell` is imposed on that UAV and
@@ -234,13 +238,21 @@ class TriggeredBroadcaster(SampleAndHold):
     def __init__(self, group: Group, law, *, isolation: float, dwell: float = 0.0,
                  max_rate: float = 100.0, window: float = 0.5, action: str = "stop",
                  chatter_dwell: float = 0.01, horizon: float = math.inf,
-                 silent_from: dict | None = None):
+                 scan: float = math.inf, silent_from: dict | None = None):
         super().__init__(group, silent_from=silent_from)
         n = group.n
         self._law = law
-        # a threshold law that reads the packets UAV i holds (its own and its inbox)
-        self._reads_packets = bool(getattr(getattr(law, "threshold", None), "uses_packets",
-                                           False))
+        if not (law.foreseen or math.isfinite(scan)):
+            raise ValueError("a law that is not foreseen is watched at every step: it needs "
+                             "a finite scan")
+        # a law that reads the packets UAV i holds itself (`triggers.RowView`), not as rows
+        self._reads_packets = law.reads_inbox and law.rows0 is None
+        # the law's own rows, anchored at each row's last event
+        self._anchors = None if law.rows0 is None else FlowAnchors(
+            self, n, law.rows0, self._mu, self._since,
+            lambda context, rows, since, old: law.moved(rows, since, old, self._held(context)),
+            dated_key=law.reads_inbox)
+        law_flow = set() if self._anchors is None else {self._anchors.ticket}
         self._link_row = np.asarray(group.link_row)
         self._isolation = isolation
         self._offset = OFFSET * isolation
@@ -262,10 +274,10 @@ class TriggeredBroadcaster(SampleAndHold):
         # and the flow's anchor stay as they are, so Drake may cache it on those alone.
         self._foresight = self.DeclareCacheEntry(
             "foresight", ValueProducer(allocate=lambda: AbstractValue.Make(ForesightTable(
-                n, 7 if self._reads_packets else 6, self._by_values())),
+                n, 7 if self._reads_packets else 6, law.by_values)),
                                        calc=self._calc_foresight),
             {self.discrete_state_ticket(self._packets), self.discrete_state_ticket(self._guard),
-             self.discrete_state_ticket(self._silent)} | self._flow_tickets()
+             self.discrete_state_ticket(self._silent)} | self._flow_tickets() | law_flow
             | self._declare_law_inputs())
         self._next_broadcast = self.DeclareVectorOutputPort(
             "next_broadcast", 1, lambda context, output: output.SetAtIndex(
@@ -277,7 +289,8 @@ class TriggeredBroadcaster(SampleAndHold):
                                    calc=lambda context, value: value.set_value(
                                        self._calc_watch(context))),
             {self._foresight.ticket(), self._team_next.ticket()} | self._flow_tickets()
-            | self._watch_prerequisites())
+            | law_flow | {self.discrete_state_ticket(group) for group in (
+                self._packets, self._guard, self._silent)})
         self._trigger = self.MakeWitnessFunction(
             "eq. (5) trigger", WitnessFunctionDirection.kPositiveThenNonPositive,
             self._witness, UnrestrictedUpdateEvent(self._on_trigger))
@@ -296,6 +309,13 @@ class TriggeredBroadcaster(SampleAndHold):
                 self._thresholds(context)),
             prerequisites_of_calc={self.time_ticket(), self.discrete_state_ticket(
                 self._packets), self._inbox.ticket()}) if self._reads_packets else None
+        for name, value in law.outputs.items():
+            self.DeclareVectorOutputPort(
+                name, n, lambda context, output, value=value: output.SetFromVector(
+                    value(context.get_time(), self._anchors.get(context))),
+                prerequisites_of_calc={self.time_ticket(), self._anchors.ticket})
+        if not law.foreseen:
+            self.DeclarePeriodicPublishEvent(scan, 0.0, lambda context: None)
 
     def get_team_next_broadcast_input_port(self):
         return self._team_next
@@ -327,29 +347,44 @@ class TriggeredBroadcaster(SampleAndHold):
         if len(rows):
             self._send(context, state, rows, self._starts[rows])
 
-    def _takes_inbox(self) -> bool:
-        """Whether the law reads the packets UAV i holds (input `inbox`)."""
-        return self._reads_packets
-
     def _declare_law_inputs(self) -> set:
         """Declares the inputs the law needs besides the UAV's own state, and returns what
         its foresight depends on beyond the packet, the dwell, the radio and mu_i: the
         inbox, for a law that reads the packets."""
         self._inbox = None
-        if not self._takes_inbox():
+        if not self._law.reads_inbox:
             return set()
         self._inbox = self.DeclareVectorInputPort("inbox", ENTRY_SIZE * len(self._link_row))
         return {self._inbox.ticket()}
 
-    def _view(self, context, row) -> RowView | None:
-        """What a law that reads the packets sees of row `row` (None for the others): its
-        own packet and its inbox."""
+    def _view(self, context, row):
+        """What the law reads of row `row` beyond its packet: the anchors of its own rows,
+        for a law that keeps some; else, for a law that reads the packets, its own packet
+        and its inbox (a `RowView`); None for the others."""
+        if self._anchors is not None:
+            return anchor_rows(self._anchors.get(context), np.array([row]))
         if not self._reads_packets:
             return None
         inbox = self._inbox.Eval(context).reshape(-1, ENTRY_SIZE)
         return RowView(int(self._group.uavs[row]), float(self._group.degrees[row]),
                        self._packet_table(context)[row].copy(),
                        inbox[self._link_row == row].copy())
+
+    def _held(self, context) -> tuple[np.ndarray, np.ndarray]:
+        """The packets UAV i holds: the group's own (n, PACKET_SIZE) and its inbox."""
+        return (self._packet_table(context),
+                self._inbox.Eval(context).reshape(-1, ENTRY_SIZE))
+
+    def _sent(self, context, state, rows, when):
+        """The law's rows of `rows` anchored at their broadcasts (`Trigger.sent`)."""
+        if self._anchors is None:
+            return
+        anchors = self._anchors.current(context)          # any change pending, committed
+        split = self._anchors.split(anchors)              # views into `anchors`
+        values = self._law.sent(rows, when, split, self._held(context))
+        split[0][rows] = when
+        split[3][:, rows] = values
+        state.get_mutable_discrete_state(self._anchors.index).SetFromVector(anchors)
 
     def _thresholds(self, context) -> np.ndarray:
         """The threshold of every row now, as the law reads it (NaN before a packet)."""
@@ -396,7 +431,7 @@ class TriggeredBroadcaster(SampleAndHold):
 
     # The law's witness of one row, from e_i = e now (and mu_i = a + b t): its value, where
     # it crossed zero (the root of its tangent), whether it holds at a later time, and the
-    # foresight of its next crossing. The dynamic law has its own.
+    # foresight of its next crossing.
 
     def _gap_row(self, context, row, t, t_k, e) -> float:
         return self._law.gap_row(row, t, t_k, e, view=self._view(context, row))
@@ -405,24 +440,20 @@ class TriggeredBroadcaster(SampleAndHold):
         """For a law that reads the packets, not before the newest of them took effect
         (mu_i's date): one that made the condition hold at once dates the broadcast."""
         when = self._law.crossing_row(row, t, t_k, e, a, b, view=self._view(context, row))
-        if self._reads_packets:
+        if self._law.reads_inbox:
             when = min(max(when, float(self._since.Eval(context)[row])), t)
         return when
 
     def _met_at_row(self, context, row, when, t, t_k, e, a, b) -> bool:
-        return self._law.gap_row(row, when, t_k, error_at(when, t, e, a, b),
-                                 view=self._view(context, row)) <= 0.0
+        """Whether the condition holds at `when`, which a law not foreseen does not tell."""
+        return self._law.foreseen and self._law.gap_row(
+            row, when, t_k, error_at(when, t, e, a, b), view=self._view(context, row)) <= 0.0
 
     def _law_foresee(self, context, row, t, t_k, e, a, b, begin):
         return self._law.foresee(row, t, t_k, e, a, b, begin, self._horizon, self._kernels,
                                  view=self._view(context, row))
 
     # -- foresight ------------------------------------------------------------------------
-
-    def _by_values(self) -> bool:
-        """Whether the law is known by its values (`triggers.LawRow`), not a closed form
-        (a subclass with a law of its own, law None, says for itself)."""
-        return self._law is not None and self._law.by_values
 
     def _calc_foresight(self, context, value):
         foresight = value.get_mutable_value()
@@ -481,7 +512,7 @@ class TriggeredBroadcaster(SampleAndHold):
         send, have no dwell in force and whose condition does not hold yet, all in one
         (`kernels.foresee_plain`, as `kernels.march` row by row); returns the other rows."""
         law = self._law
-        if law is None or not law.closed or self._reads_packets:
+        if not law.closed or self._reads_packets:
             return rows
         table = self._packet_table(context)
         return self._kernels.foresee_plain(
@@ -492,17 +523,26 @@ class TriggeredBroadcaster(SampleAndHold):
 
     # -- events ---------------------------------------------------------------------------
 
-    def _watch_prerequisites(self) -> set:
-        return {self.discrete_state_ticket(self._packets), self.discrete_state_ticket(self._guard)}
-
     def _calc_watch(self, context) -> "Watch":
+        """The rows foreseen exactly within ACTIVE_MARGIN of the team's next broadcast; for
+        a law not foreseen, with every row that has sent and can send, watched from now by
+        the law's own witness (`Trigger.gaps`)."""
         foresight = self._foresight.Eval(context)
-        limit = self._team_next.Eval(context)[0] + ACTIVE_MARGIN
-        rows = np.flatnonzero(foresight.exact & (foresight.time <= limit)
-                              & (foresight.time < np.inf))
+        due = foresight.exact & (foresight.time <= self._team_next.Eval(context)[0]
+                                 + ACTIVE_MARGIN)
+        if self._law.foreseen:
+            rows, own = np.flatnonzero(due & (foresight.time < np.inf)), None
+        else:
+            rows = np.union1d(np.flatnonzero(self._live(context)),
+                              np.flatnonzero(due)).astype(int)
+            own = (self._law.gaps, self._anchors.get(context))
         table = self._packet_table(context)
         return Watch(rows, foresight.time[rows], foresight.dated[rows], table[rows, T_K],
-                     self._dwells(context)[rows], self._isolation, foresight.states)
+                     self._dwells(context)[rows], self._isolation, foresight.states, own)
+
+    def _live(self, context) -> np.ndarray:
+        """The rows that have sent and can send."""
+        return (self._packet_table(context)[:, COUNT] > 0.0) & ~self._silenced(context)
 
     def _due(self, context) -> np.ndarray:
         return self._watch.Eval(context).rows
@@ -547,8 +587,10 @@ class TriggeredBroadcaster(SampleAndHold):
 
 
     def _active(self, context) -> bool:
-        return self._foresight.Eval(context).soonest <= \
-            self._team_next.Eval(context)[0] + ACTIVE_MARGIN
+        """Near the team's next broadcast; for a law not foreseen, also while a row is live."""
+        return (not self._law.foreseen and bool(np.any(self._live(context)))) or \
+            self._foresight.Eval(context).soonest <= self._team_next.Eval(context)[0] \
+            + ACTIVE_MARGIN
 
     def DoGetWitnessFunctions(self, context):
         return self._watched if self._watching.Eval(context) else []

@@ -18,7 +18,7 @@ import numpy as np
 from ..checks import ScenarioError, check, non_negative, one_of, positive, probability
 from . import triggers
 from .broadcaster import ContinuousBroadcaster, ControlTickBroadcaster, TriggeredBroadcaster
-from .dynamic import DynamicTriggeredBroadcaster
+from .dynamic import DynamicTrigger
 from .network import IdealNetwork, LossyNetwork, burst_key, packet_fate
 from .team import TeamCoordination
 from .triggers import GroupThreshold
@@ -139,7 +139,7 @@ class Dynamic:
               _tagged(protocol.check), "the dynamic law runs on its witness only")
 
     def make(self):
-        return None               # its state is eta_i: DynamicTriggeredBroadcaster holds it
+        return None               # no threshold: its state is eta_i (`DynamicTrigger`)
 
     def zeno(self, rho2: float) -> dict:
         holds = self.beta > 0 and 0 <= self.delta <= 1 and \
@@ -337,7 +337,7 @@ class SelfTriggered:
 
     def threshold(self, degrees, uavs=None) -> GroupThreshold | None:
         """The threshold law of eq. (5) for UAVs of the given degrees l_ii (and ids);
-        None for the dynamic law, whose broadcaster holds its own."""
+        None for the dynamic law, which has none (`DynamicTrigger`: its witness is eta_i's)."""
         law = self.trigger.make()
         if law is None:
             return None
@@ -348,10 +348,11 @@ class SelfTriggered:
                     silent_from: dict):
         if isinstance(self.trigger, Dynamic):
             tr = self.trigger
-            return DynamicTriggeredBroadcaster(
-                group, sigma=tr.sigma, theta=tr.theta, delta=tr.delta, beta=tr.beta,
-                eta0=tr.eta0, window=isolation, scan=scan, dwell=self.dwell, horizon=horizon,
-                silent_from=silent_from)
+            return TriggeredBroadcaster(
+                group, DynamicTrigger(group, sigma=tr.sigma, theta=tr.theta, delta=tr.delta,
+                                      beta=tr.beta, eta0=tr.eta0),
+                isolation=isolation, dwell=self.dwell, max_rate=math.inf, window=1.0,
+                horizon=horizon, scan=scan, silent_from=silent_from)
         law = self.threshold(group.degrees, group.uavs)
         if isinstance(self.check, ControlTick):
             return ControlTickBroadcaster(group, law, self.check.tick, silent_from=silent_from)

@@ -118,6 +118,12 @@ def eta_at(t, t0, eta0, e0, a, b, q, *, beta, delta, sigma):
 
 # -- anchors: where a system's rows were at their last event ------------------------------
 
+def anchor_rows(anchors, rows):
+    """(t0, a, b, values) of `rows` of the anchors (t0, a, b, values (width, n))."""
+    t0, a, b, values = anchors
+    return t0[rows], a[rows], b[rows], values[:, rows]
+
+
 _DID_NOTHING = EventStatus.DidNothing()   # what most steps' commits return, made once
 
 

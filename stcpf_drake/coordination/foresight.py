@@ -7,7 +7,7 @@ import math
 
 import numpy as np
 
-from .flows import error_at
+from .flows import anchor_rows, error_at
 from .triggers import ClosedForm
 
 ACTIVE_MARGIN = 1e-3     # s: a witness is watched this close to the team's next broadcast
@@ -100,11 +100,16 @@ class Watch:
     cross the law's witness (`crossing`), each (the threshold's form, the end of its
     dwell, and e_i's flow (t0, e0, a, b): e_i = error_at(t, t0, e0, a, b)), the form and
     the flow from `states(rows)`, the foresight's march states. Plain floats: a witness
-    is evaluated many times an event, for a few UAVs."""
+    is evaluated many times an event, for a few UAVs.
 
-    def __init__(self, rows, time, dated, t_k, dwell, isolation, states):
+    `own`: for a law not foreseen, its witness (`Trigger.gaps`) and the anchors of its
+    rows: the rows that cross are watched from now on by the law's own w_i (a dwell
+    included), all at once."""
+
+    def __init__(self, rows, time, dated, t_k, dwell, isolation, states, own=None):
         self.rows = rows
-        times, ends = time.tolist(), (t_k + dwell).tolist()
+        ends = t_k + dwell
+        times = time.tolist()
         self.start = min(times) - isolation if times else np.inf
         dated = dated.tolist()
         known = [k for k, when in enumerate(dated) if when == when]          # not NaN
@@ -112,6 +117,13 @@ class Watch:
         self.timed = [times[k] for k in known]
         self.crossing_rows = rows[crossing]
         self.order = np.concatenate([rows[known], self.crossing_rows])   # as `gaps` gives
+        self._own = None
+        if own is not None:
+            law_gaps, anchors = own
+            self.start = -np.inf
+            self._own = (law_gaps, anchor_rows(anchors, self.crossing_rows), ends[crossing])
+            return
+        ends = ends.tolist()
         self.crossing = [(form, ends[k], t0, e0, a, b) for (form, t0, e0, a, b), k in zip(
             states(self.crossing_rows), crossing)]
         # Past a crossing foreseen (where the law's w_i is <= 0), w_i is taken as
@@ -130,6 +142,9 @@ class Watch:
     def gaps(self, t) -> list[float]:
         """w_i at t of every row that is due, timed ones first, then those that cross."""
         out = [time - t for time in self.timed]
+        if self._own is not None:
+            law_gaps, anchors, ends = self._own
+            return out + np.maximum(law_gaps(t, anchors), ends - t).tolist()
         for entry, timer in zip(self.crossing, self.timers):
             out.append(min(self._law_gap(entry, t), timer - t))
         return out

@@ -1,5 +1,6 @@
 """A UAV's trigger as its witness w_i, row by row: what a broadcaster asks of the law
-that decides its broadcasts (`Trigger`), for eq. (5)'s threshold laws and the period."""
+that decides its broadcasts (`Trigger`), for eq. (5)'s threshold laws and the period
+(the dynamic law, whose state is rows of its own, is `dynamic.DynamicTrigger`)."""
 from __future__ import annotations
 
 import math
@@ -10,13 +11,32 @@ import numpy as np
 
 class Trigger(typing.Protocol):
     """The witness w_i of a row, from e_i = e at t (mu_i = a + b t) and the row's last
-    broadcast t_k; `view` is what a law that reads the packets sees of the row (else
-    None). `by_values`: the law is known by its values (`triggers.LawRow`), foreseen by a
-    search and its march states held per row; `closed`: every row's first march step can
-    be taken at once on the threshold's closed forms (`kernels.foresee_plain`)."""
+    broadcast t_k; `view` is what the law reads of the row beyond its packet (else None).
+    `by_values`: the law is known by its values (`triggers.LawRow`), foreseen by a search
+    and its march states held per row; `closed`: every row's first march step can be
+    taken at once on the threshold's closed forms (`kernels.foresee_plain`).
+
+    What it reads: `reads_inbox`, the packets UAV i holds (the broadcaster's input
+    `inbox`; a crossing is then not dated before the newest of them took effect, mu_i's
+    date). A law of eq. (5)'s kind reads them through a `triggers.RowView`.
+
+    A law with a state of its own keeps it as rows: `rows0`, their values before any
+    event ((width, n); None for a law that keeps none). The broadcaster holds them, with
+    e_i's flow (mu_i = a + b t), at each row's anchor (`flows.FlowAnchors`), anchored anew
+    where mu_i or its date change (`moved`) and at the row's broadcasts (`sent`); `view`
+    is then the anchors (t0, a, b, values) of the row. `outputs`: {name: f(t, anchors)}
+    of the values its rows give (an n-vector each), a port of the broadcaster each.
+
+    `foreseen`: the law knows from the state now whether its condition holds at a later
+    time and where it crosses next. One that does not (the dynamic law) has every row
+    that has sent watched at every step by `gaps`, the Simulator's steps bounded."""
 
     by_values: bool
     closed: bool
+    reads_inbox: bool
+    foreseen: bool
+    rows0: np.ndarray | None
+    outputs: dict
 
     def gap_row(self, row, t, t_k, e, view=None) -> float:
         """w_i at t."""
@@ -27,6 +47,17 @@ class Trigger(typing.Protocol):
     def foresee(self, row, t, t_k, e, a, b, begin, horizon, kernels, view=None) -> tuple:
         """(time, dated, exact, march state): one step of the march from `begin`."""
 
+    def gaps(self, t, anchors) -> np.ndarray:
+        """w_i at t of the anchored rows (a law not foreseen)."""
+
+    def moved(self, rows, since, old, held) -> np.ndarray:
+        """The values (width, len(rows)) of `rows` anchored anew at `since`, from their old
+        anchors `old` (t0, a, b, values) and the packets held `held` (own (n, 3), inbox)."""
+
+    def sent(self, rows, when, old, held) -> np.ndarray:
+        """The same at their broadcasts at `when`, from the packets held up to them (the
+        new packet changes mu_i, which anchors the rows anew there)."""
+
 
 class ThresholdTrigger:
     """Eq. (5) and its kin: broadcast when |e_i| reaches `threshold`, a
@@ -35,10 +66,13 @@ class ThresholdTrigger:
     values (a `triggers.LawRow`) by `march_bounded` or `scan`, and its crossings dated by
     bisection. `view`: what a law that reads the packets sees of the row (else None)."""
 
+    foreseen, rows0, outputs = True, None, {}
+
     def __init__(self, threshold):
         self.threshold = threshold
         self.closed = bool(threshold.closed)
         self.by_values = not self.closed
+        self.reads_inbox = bool(threshold.uses_packets)
 
     def _form(self, t_k, row, view):
         return self.threshold.form(t_k, row) if view is None else \
@@ -68,7 +102,8 @@ class PeriodicTrigger:
     """Broadcast every `period` s from t_start on (the 10 Hz baseline): every broadcast is
     at an instant known in advance, so none crosses a law's witness."""
 
-    by_values = closed = False
+    by_values = closed = reads_inbox = False
+    foreseen, rows0, outputs = True, None, {}
 
     def __init__(self, period: float):
         self.period = float(period)
