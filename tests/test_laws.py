@@ -246,3 +246,43 @@ def test_the_dynamic_laws_internal_variable_is_its_ode(beta, span):
     ode = solve_ivp(rate, (t0, times[-1]), [eta0], t_eval=times, rtol=1e-12, atol=1e-14)
     got = eta_at(times, t0, eta0, e0, a, b, np.array(q), beta=beta, delta=delta, sigma=sigma)
     np.testing.assert_allclose(got, ode.y[0], rtol=1e-9, atol=1e-12)
+
+
+@pytest.mark.parametrize("layout", ["per_uav", "team"])
+def test_the_dynamic_laws_eta_output_keeps_above_its_decay_bound(layout):
+    """Yi et al.'s bound on the `eta` output along a run: while w_i >= 0, theta (sigma q_i
+    - e_i^2) >= -eta_i, so d eta_i/dt >= -(beta + delta / theta) eta_i and eta_i(t2) >=
+    eta_i(t1) e^{-(beta + delta / theta)(t2 - t1)} (13 % of margin on this run, sampled
+    every 0.25 s); eta_i stays at eta0 until UAV i's first packet."""
+    from stcpf_drake.builder import build
+    from stcpf_drake.simulation import advance, make_simulator
+    scenario = load_scenario("paper_simulation", data=(
+        "duration: 12.0\ncoordination: {trigger: !Dynamic {}}\n"
+        "output: {compare_continuous: false}\n"), overrides={"team.layout": layout})
+    built = build(scenario)
+    simulator = make_simulator(built)
+    simulator.Initialize()
+    context = simulator.get_context()
+    ports = []
+
+    def find(diagram):
+        for system in diagram.GetSystems():
+            if hasattr(system, "GetSystems"):
+                find(system)
+            elif system.HasOutputPort("eta"):
+                ports.append((system.GetOutputPort("eta"), system.GetMyContextFromRoot(context)))
+    find(built.diagram)
+
+    def eta():
+        return np.concatenate([port.Eval(own) for port, own in ports])
+    tr = scenario.coordination.trigger
+    decay = math.exp(-(tr.beta + tr.delta / tr.theta) * 0.25)
+    before = eta()
+    assert np.all(before == tr.eta0)
+    for t in np.arange(0.25, scenario.duration + 1e-9, 0.25):
+        advance(simulator, built, t)
+        now = eta()
+        assert np.all(now >= before * decay), f"t = {t}: {now} after {before}"
+        assert np.all(now[np.array(scenario.team.start_times) > t] == tr.eta0)
+        before = now
+    assert np.all(now < 0.1 * tr.eta0)
