@@ -28,8 +28,10 @@ class Trigger(typing.Protocol):
     of the values its rows give (an n-vector each), a port of the broadcaster each.
 
     `foreseen`: the law knows from the state now whether its condition holds at a later
-    time and where it crosses next. One that does not (the dynamic law) has every row
-    that has sent watched at every step by `gaps`, the Simulator's steps bounded."""
+    time and where it crosses next. One that does not (the dynamic law; it keeps rows)
+    has every row that has sent watched at every step by `gaps`, the Simulator's steps
+    bounded. `gaps` is asked only of a law not foreseen, `moved` and `sent` only of one
+    that keeps rows."""
 
     by_values: bool
     closed: bool
