@@ -112,6 +112,24 @@ def test_dynamic_law_matches_an_independent_solution_and_fires_with_its_neighbou
         np.testing.assert_allclose(got[:, 0], ref, atol=1e-9)
 
 
+def test_dynamic_law_under_a_dwell_matches_an_independent_solution():
+    """A dwell of 0.8 s binds the paper's team (UAV 1 at 4.29, 5.09, 5.89 and 6.69 s, UAV 3
+    at 7.8 s, its first packet's 7.0 + 0.8: a multiple of the 0.1-s step bound, where a
+    witness reaching zero at the dwell's very end could not be isolated)."""
+    scenario = load_scenario("paper_simulation", data=(
+        "duration: 12.0\ncoordination: {trigger: !Dynamic {}, dwell: 0.8}\n"
+        "output: {compare_continuous: false}\n"))
+    run = simulate(scenario)
+    assert run.status == "completed", run.message
+    events, gamma = dynamic_reference(scenario)
+    assert [len(b) for b in run.broadcasts] == [len(e) for e in events]
+    for got, want in zip(run.broadcasts, events):
+        np.testing.assert_allclose(got[:, 0], np.array(want)[:, 0], atol=1e-9)
+        assert np.diff(got[:, 0]).min() >= 0.8 - 1e-9
+    assert np.any(np.abs(run.broadcasts[2][:, 0] - 7.8) < 1e-9)
+    np.testing.assert_allclose(run.final_gamma, gamma, atol=1e-9)
+
+
 @pytest.mark.parametrize("seed", range(2))
 def test_dynamic_law_matches_an_independent_solution_on_random_teams(seed):
     base = random_team(seed, "dynamic", duration=8.0)

@@ -103,8 +103,8 @@ class Watch:
     is evaluated many times an event, for a few UAVs.
 
     `own`: for a law not foreseen, its witness (`Trigger.gaps`) and the anchors of its
-    rows: the rows that cross are watched from now on by the law's own w_i (a dwell
-    included), all at once."""
+    rows: the rows that cross are watched from now on by the law's own w_i, all at once,
+    a dwell's end as an instant known in advance (end + OFFSET * isolation - t)."""
 
     def __init__(self, rows, time, dated, t_k, dwell, isolation, states, own=None):
         self.rows = rows
@@ -121,7 +121,8 @@ class Watch:
         if own is not None:
             law_gaps, anchors = own
             self.start = -np.inf
-            self._own = (law_gaps, anchor_rows(anchors, self.crossing_rows), ends[crossing])
+            self._own = (law_gaps, anchor_rows(anchors, self.crossing_rows),
+                         ends[crossing] + OFFSET * isolation)
             return
         ends = ends.tolist()
         self.crossing = [(form, ends[k], t0, e0, a, b) for (form, t0, e0, a, b), k in zip(
