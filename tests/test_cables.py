@@ -46,6 +46,73 @@ def test_a_bead_cable_between_two_points_settles_to_the_elastic_catenary():
     assert errors[0] > errors[1] > errors[2]
 
 
+def dense_linear_step(taut, u, d, d_dot, closing, rest, mass, stiffness, damping, h,
+                      velocities, load):
+    """The linear step of `chain_linear_step` as one dense (3n x 3n) system, the pieces'
+    Jacobians K_s = alpha I + beta u u' and C_s = c u u' placed by the chain's incidence
+    matrix D (a piece's end node less its start node) and solved by LAPACK:
+    (M + D'(h C + h^2 K)D) dv = h (load - D' pull) - h^2 D' K D v. The beads' velocities
+    after it and every piece's force over the step, pull + K r + C (the change of its
+    relative velocity), r its relative displacement."""
+    n = len(load)
+    k, c = np.where(taut, stiffness / rest, 0.0), np.where(taut, damping / rest, 0.0)
+    pull = np.maximum(0.0, k * (d - rest) + c * d_dot)[:, None] * u
+    uu = u[:, :, None] * u[:, None, :]
+    K = (k * (1.0 - rest / d))[:, None, None] * np.eye(3) + (k * rest / d)[:, None, None] * uu
+    C = c[:, None, None] * uu
+    D = np.zeros((n + 1, n + 2))                        # pieces by nodes
+    D[np.arange(n + 1), np.arange(1, n + 2)], D[np.arange(n + 1), np.arange(n + 1)] = 1.0, -1.0
+    inner = D[:, 1:-1]                                  # on the beads
+    A = mass * np.eye(3 * n) + sum(np.kron(np.outer(inner[s], inner[s]), h * C[s] + h * h * K[s])
+                                   for s in range(n + 1))
+    drift = np.einsum("sab,sb->sa", K, D @ velocities)  # K (v_s+1 - v_s), the ends' too
+    b = h * (load - inner.T @ pull) - h * h * inner.T @ drift
+    dv = np.linalg.solve(A, b.ravel()).reshape(n, 3)
+    v1 = velocities[1:-1] + dv
+    r = h * (D @ np.concatenate([velocities[:1], v1, velocities[-1:]]))
+    change = inner @ dv
+    return v1, pull + np.einsum("sab,sb->sa", K, r) + np.einsum("sab,sb->sa", C, change)
+
+
+@pytest.mark.parametrize("beads, tolerance", [(1, 1e-12), (8, 1e-12), (40, 1e-11)])
+def test_the_chains_block_tridiagonal_solve_is_the_dense_one(beads, tolerance):
+    """A chain's linear step (`chain_linear_step`, compiled and plain) against the dense
+    system of `dense_linear_step`: a chain of the default rope (58.6 kN, 14 m) bent and
+    moving at random, every other piece stretched up to 0.1 % and the others slack, two of
+    the stretched ignored (slack for the step, as a pushing piece is): the same velocities
+    and forces to round-off, 1e-12 of their largest up to 8 beads, 1e-11 at 40 (the
+    system's condition grows as n^2: over 200 draws the largest differences were 3e-13 at
+    8 beads and 4e-12 at 40, where both solves are some 1.5e-12 from a 40-digit one)."""
+    from stcpf_drake.physics import cables
+    rng = np.random.default_rng(beads)
+    n, length, h = beads, 14.0, 0.01
+    rest = length / (n + 1)
+    u = rng.normal(size=(n + 1, 3))
+    u /= np.linalg.norm(u, axis=1, keepdims=True)
+    stretched = np.arange(n + 1) % 2 == 0
+    d = rest * np.where(stretched, 1.0 + rng.uniform(1e-4, 1e-3, n + 1),
+                        rng.uniform(0.9, 0.999, n + 1))
+    velocities = rng.normal(size=(n + 2, 3))
+    closing = np.diff(velocities, axis=0)
+    d_dot = (u * closing).sum(axis=1)
+    taut = d > rest
+    if n > 4:
+        taut[[2, 4]] = False
+    assert taut.any() and not taut.all()
+    mass = 0.0089 * rest
+    load = rng.normal(size=(n, 3))
+    expected_v1, expected_force = dense_linear_step(taut, u, d, d_dot, closing, rest, mass,
+                                                    58559.0, 136.3, h, velocities, load)
+    for step in (cables.chain_linear_step, cables.compiled_cables().chain_linear_step):
+        v1, force = np.empty((n, 3)), np.empty((n + 1, 3))
+        step(taut, u, d, d_dot, closing, rest, mass, 58559.0, 136.3, h, velocities, load,
+             v1, force)
+        np.testing.assert_allclose(v1, expected_v1, rtol=0,
+                                   atol=tolerance * np.abs(expected_v1).max())
+        np.testing.assert_allclose(force, expected_force, rtol=0,
+                                   atol=tolerance * np.abs(expected_force).max())
+
+
 def test_the_chain_at_rest_stays_at_rest_when_stepped():
     chains, ends, x, _, _ = hanging_chain(16)
     v = np.zeros_like(x)

@@ -2,8 +2,8 @@
 
 Both models read the plant's state and each cable's rest length L(t) (the `rest_lengths`
 input, so a winch can drive it) and give the plant the generalized forces of the ropes.
-The per-step arithmetic of the ends is on Python floats (3-vectors of numpy arrays cost
-more than they compute); the bead chains are advanced together with numpy.
+The per-step arithmetic is on floats in plain functions (3-vectors of numpy arrays cost
+more than they compute), compiled by Numba (`compiled_cables`).
 """
 from __future__ import annotations
 
@@ -264,15 +264,247 @@ def add_ropes_drag(rows, lengths, winds, end_drag, cable_area, body_v, ends, tau
         add_wrench(tau, body_v[ends[c, 1]], (rows[c, 20], rows[c, 21], rows[c, 22]), half)
 
 
+def cholesky3(S, f):
+    """The lower Cholesky factor l of the symmetric positive definite 3 x 3 S (its lower
+    triangle read) into f: l00, l10, l11, l20, l21, l22."""
+    f[0] = math.sqrt(S[0, 0])
+    f[1] = S[1, 0] / f[0]
+    f[2] = math.sqrt(S[1, 1] - f[1] * f[1])
+    f[3] = S[2, 0] / f[0]
+    f[4] = (S[2, 1] - f[3] * f[1]) / f[2]
+    f[5] = math.sqrt(S[2, 2] - f[3] * f[3] - f[4] * f[4])
+
+
+def cholesky3_solve(f, r0, r1, r2):
+    """S^-1 r (three floats), S = l l' of `cholesky3`'s factor f."""
+    z0 = r0 / f[0]
+    z1 = (r1 - f[1] * z0) / f[2]
+    z2 = (r2 - f[3] * z0 - f[4] * z1) / f[5]
+    x2 = z2 / f[5]
+    x1 = (z1 - f[4] * x2) / f[2]
+    return (z0 - f[1] * x1 - f[3] * x2) / f[0], x1, x2
+
+
+def chain_linear_step(taut, u, d, d_dot, closing, rest, mass, stiffness, damping, h,
+                      velocities, load, v1, force):
+    """One linearly implicit step of a chain's pieces `taut` (the others pull nothing),
+    (M + h C + h^2 K) dv = h (f + h K v) over its n beads: their velocities after it into
+    v1 (n, 3), and into `force` (n + 1, 3) the force of every piece on the node before it
+    over the step (its pull plus its Jacobians times the step's relative displacement and
+    velocity change: the impulse the beads receive). Per piece its length d, d', unit
+    vector u and `closing` velocity (the node after less the node before), all of rest
+    length `rest`; `velocities` (n + 2, 3) the nodes' at the step's start (the ends' through
+    it); `load` (n, 3) the beads' other forces. A taut piece's Jacobians are
+    K = alpha I + beta u u' (alpha = k (1 - l/d), beta = k l/d, k = EA / l) and C = c u u'
+    (c = eta / l): the matrix is block tridiagonal (3 x 3 blocks, symmetric positive
+    definite), solved by block Cholesky, bead after bead (the Thomas algorithm), O(n)."""
+    n = load.shape[0]
+    k, c = stiffness / rest, damping / rest
+    alpha, beta, viscous = np.empty(n + 1), np.empty(n + 1), np.empty(n + 1)
+    pull, w = np.empty((n + 1, 3)), np.empty((n + 1, 3))
+    G = np.empty((n + 1, 3, 3))                     # every piece's h C + h^2 K
+    for s in range(n + 1):
+        ks, cs = (k, c) if taut[s] else (0.0, 0.0)
+        alpha[s], beta[s], viscous[s] = ks * (1.0 - rest / d[s]), ks * rest / d[s], cs
+        t = max(0.0, ks * (d[s] - rest) + cs * d_dot[s])
+        for a in range(3):
+            pull[s, a] = t * u[s, a]
+            w[s, a] = alpha[s] * closing[s, a] + beta[s] * d_dot[s] * u[s, a]   # K (v' - v)
+            for b in range(3):
+                G[s, a, b] = (h * cs + h * h * beta[s]) * u[s, a] * u[s, b]
+            G[s, a, a] += h * h * alpha[s]
+    # Bead i's diagonal block is m I + G_i + G_i+1, its coupling to bead i + 1 -G_i+1.
+    # Forward: S_i = A_ii - G_i S_i-1^-1 G_i, q_i = S_i^-1 (b_i + G_i q_i-1), and
+    # Z_i+1 = S_i^-1 G_i+1; back: dv_i = q_i + Z_i+1 dv_i+1.
+    factor, S = np.empty(6), np.empty((3, 3))
+    q, Z, dv = np.empty((n, 3)), np.empty((n, 3, 3)), np.empty((n, 3))
+    y = np.empty(3)
+    for i in range(n):
+        for a in range(3):
+            y[a] = h * (pull[i + 1, a] - pull[i, a] + load[i, a]) + h * h * (w[i + 1, a]
+                                                                            - w[i, a])
+            for b in range(3):
+                S[a, b] = G[i, a, b] + G[i + 1, a, b]
+            S[a, a] += mass
+        if i > 0:
+            for a in range(3):
+                for b in range(3):
+                    S[a, b] -= G[i, a, 0] * Z[i, 0, b] + G[i, a, 1] * Z[i, 1, b] \
+                        + G[i, a, 2] * Z[i, 2, b]
+                y[a] += G[i, a, 0] * q[i - 1, 0] + G[i, a, 1] * q[i - 1, 1] \
+                    + G[i, a, 2] * q[i - 1, 2]
+        cholesky3(S, factor)
+        q[i, 0], q[i, 1], q[i, 2] = cholesky3_solve(factor, y[0], y[1], y[2])
+        if i + 1 < n:
+            for b in range(3):
+                Z[i + 1, 0, b], Z[i + 1, 1, b], Z[i + 1, 2, b] = cholesky3_solve(
+                    factor, G[i + 1, 0, b], G[i + 1, 1, b], G[i + 1, 2, b])
+    for i in range(n - 1, -1, -1):
+        for a in range(3):
+            dv[i, a] = q[i, a]
+            if i + 1 < n:
+                dv[i, a] += Z[i + 1, a, 0] * dv[i + 1, 0] + Z[i + 1, a, 1] * dv[i + 1, 1] \
+                    + Z[i + 1, a, 2] * dv[i + 1, 2]
+            v1[i, a] = velocities[i + 1, a] + dv[i, a]
+    # per piece, the relative displacement over the step (the ends moving at their given
+    # velocities) and the change of its closing speed
+    r, change = np.empty(3), np.empty(3)
+    for s in range(n + 1):
+        for a in range(3):
+            after = velocities[n + 1, a] if s == n else v1[s, a]
+            before = velocities[0, a] if s == 0 else v1[s - 1, a]
+            r[a] = h * (after - before)
+            change[a] = (dv[s, a] if s < n else 0.0) - (dv[s - 1, a] if s > 0 else 0.0)
+        along = beta[s] * (u[s, 0] * r[0] + u[s, 1] * r[1] + u[s, 2] * r[2]) + viscous[s] * (
+            u[s, 0] * change[0] + u[s, 1] * change[1] + u[s, 2] * change[2])
+        for a in range(3):
+            force[s, a] = pull[s, a] + alpha[s] * r[a] + along * u[s, a]
+
+
+def chain_step(nodes, velocities, length, h, attached, stiffness, damping, density, gravity,
+               x1, v1, top, bottom):
+    """A step h of one chain of `BeadChains`: from its nodes (n + 2, 3: the UAV's
+    attachment, the n beads, the payload's) and their velocities at the step's start (the
+    ends' through the step) and its rest length L, the beads' positions and velocities
+    after it into x1, v1 (n, 3) and the rope's pull on the body at each end into top and
+    bottom (3). `attached` False cuts the piece at the UAV, which then carries nothing.
+
+    A piece taut at the step's start whose linear step would push (its force along it
+    negative: a fast closing) is slack for the step, and the step solved again: a rope never
+    pushes, and the bodies get the impulse the beads got. Each end carries half a bead's
+    weight; a bead stays above the ground (z >= 0)."""
+    n = nodes.shape[0] - 2
+    rest = length / (n + 1)
+    mass = density * rest
+    d, d_dot = np.empty(n + 1), np.empty(n + 1)
+    u, closing = np.empty((n + 1, 3)), np.empty((n + 1, 3))
+    taut = np.empty(n + 1, dtype=np.bool_)
+    for s in range(n + 1):
+        dx, dy, dz = (nodes[s + 1, 0] - nodes[s, 0], nodes[s + 1, 1] - nodes[s, 1],
+                      nodes[s + 1, 2] - nodes[s, 2])
+        d[s] = math.sqrt(dx * dx + dy * dy + dz * dz)
+        u[s, 0], u[s, 1], u[s, 2] = dx / d[s], dy / d[s], dz / d[s]
+        for a in range(3):
+            closing[s, a] = velocities[s + 1, a] - velocities[s, a]
+        d_dot[s] = u[s, 0] * closing[s, 0] + u[s, 1] * closing[s, 1] + u[s, 2] * closing[s, 2]
+        taut[s] = d[s] > rest
+    taut[0] = taut[0] and attached
+    load = np.zeros((n, 3))
+    for i in range(n):
+        load[i, 2] = -mass * gravity
+    force = np.empty((n + 1, 3))
+    pushing = True
+    while pushing:
+        chain_linear_step(taut, u, d, d_dot, closing, rest, mass, stiffness, damping, h,
+                          velocities, load, v1, force)
+        pushing = False
+        for s in range(n + 1):
+            if taut[s] and u[s, 0] * force[s, 0] + u[s, 1] * force[s, 1] \
+                    + u[s, 2] * force[s, 2] < 0.0:
+                taut[s], pushing = False, True
+    for i in range(n):
+        for a in range(3):
+            x1[i, a] = nodes[i + 1, a] + h * v1[i, a]
+        if x1[i, 2] < 0.0:
+            x1[i, 2], v1[i, 2] = 0.0, max(v1[i, 2], 0.0)
+    half = 0.5 * mass * gravity
+    for a in range(3):
+        top[a] = force[0, a] if attached else 0.0
+        bottom[a] = -force[n, a]
+    top[2] -= half if attached else 0.0
+    bottom[2] -= half
+
+
+def bead_cables(x, nq, body_q, body_v, ends, p_ends, lengths, beads, whole, h, stiffness,
+                damping, density, gravity, t, wind, position, velocity, force, area, winds,
+                end_drag, cable_area, heights, min_altitude, breaking_strain, taut, extremes,
+                chain, stepped, modes, tensions, stretch, strains, tau, flags):
+    """A plant step of the bead chains (`BeadCables`): every cable's chain stepped
+    (`chain_step`) between its attachments as the plant's state `x` has them (its nodes,
+    ends and beads, into `chain`), the beads' positions then velocities of all cables read
+    from `beads` and written into `stepped` (its layout), the pull on the bodies at its
+    ends and the wind's drag on the bodies and on the cables (as `massless_cables`:
+    `add_drag`, `add_ropes_drag` on each cable's chord) added into `tau`; each cable's
+    tensions at the UAV and at the payload into `tensions` (2N), and of its pieces after
+    the step (the ends moved on at their velocities) the modes (1: longer than their rest
+    length) into `modes`, its length in use less L into `stretch` and its largest strain
+    into `strains`. Bodies and ends as `massless_cables` has them. And what the step's
+    update must write besides the beads, into `flags`: whether a piece's mode switched
+    (against `taut`), whether a tension passed the `extremes` so far, and the step's fault
+    (`fault_of`: kind, index)."""
+    frames = [body_frame(x, body_q[k], nq + body_v[k]) for k in range(len(body_q))]
+    N = len(lengths)
+    n = beads.size // (6 * N)
+    half = 3 * N * n
+    nodes, velocities = np.empty((n + 2, 3)), np.empty((n + 2, 3))
+    x1, v1, top, bottom = np.empty((n, 3)), np.empty((n, 3)), np.empty(3), np.empty(3)
+    rows = np.zeros((N, ROW))
+    flags[0] = 0
+    for c in range(N):
+        a = attachment(frames[ends[c, 0]], (p_ends[c, 0], p_ends[c, 1], p_ends[c, 2]))
+        b = attachment(frames[ends[c, 1]], (p_ends[c, 3], p_ends[c, 4], p_ends[c, 5]))
+        for k in range(3):
+            nodes[0, k], velocities[0, k] = a[k], a[3 + k]
+            nodes[n + 1, k], velocities[n + 1, k] = b[k], b[3 + k]
+            for i in range(n):
+                nodes[i + 1, k] = beads[3 * (c * n + i) + k]
+                velocities[i + 1, k] = beads[half + 3 * (c * n + i) + k]
+        for i in range(n + 2):
+            for k in range(3):
+                chain[3 * (c * (n + 2) + i) + k] = nodes[i, k]
+        chain_step(nodes, velocities, lengths[c], h, whole[c], stiffness, damping, density,
+                   gravity, x1, v1, top, bottom)
+        for i in range(n):
+            for k in range(3):
+                stepped[3 * (c * n + i) + k] = x1[i, k]
+                stepped[half + 3 * (c * n + i) + k] = v1[i, k]
+        add_wrench(tau, body_v[ends[c, 0]], (a[6], a[7], a[8]), (top[0], top[1], top[2]))
+        add_wrench(tau, body_v[ends[c, 1]], (b[6], b[7], b[8]),
+                   (bottom[0], bottom[1], bottom[2]))
+        tensions[c] = math.sqrt(top[0] * top[0] + top[1] * top[1] + top[2] * top[2])
+        tensions[N + c] = math.sqrt(bottom[0] * bottom[0] + bottom[1] * bottom[1]
+                                    + bottom[2] * bottom[2])
+        rest = lengths[c] / (n + 1)
+        total, strains[c] = 0.0, -math.inf
+        for s in range(n + 1):
+            p = (a[0] + h * a[3], a[1] + h * a[4], a[2] + h * a[5]) if s == 0 else \
+                (x1[s - 1, 0], x1[s - 1, 1], x1[s - 1, 2])
+            q = (b[0] + h * b[3], b[1] + h * b[4], b[2] + h * b[5]) if s == n else \
+                (x1[s, 0], x1[s, 1], x1[s, 2])
+            piece = math.sqrt((q[0] - p[0]) ** 2 + (q[1] - p[1]) ** 2 + (q[2] - p[2]) ** 2)
+            total += piece
+            strains[c] = max(strains[c], piece / rest - 1.0)
+            modes[c * (n + 1) + s] = 1.0 if piece > rest else 0.0
+            if modes[c * (n + 1) + s] != taut[c * (n + 1) + s]:
+                flags[0] = 1
+        stretch[c] = total - lengths[c]
+        dx, dy, dz = b[0] - a[0], b[1] - a[1], b[2] - a[2]
+        chord = math.sqrt(dx * dx + dy * dy + dz * dz)
+        rows[c, 2], rows[c, 3], rows[c, 4] = dx / chord, dy / chord, dz / chord
+        for k in range(9):
+            rows[c, 5 + k], rows[c, 14 + k] = a[k], b[k]
+    add_drag(x, t, wind, position, velocity, force, area, winds, tau)
+    add_ropes_drag(rows, lengths, winds, end_drag, cable_area, body_v, ends, tau)
+    flags[1] = 0
+    for k in range(2 * N):
+        if tensions[k] > extremes[k] or tensions[k] < extremes[4 * N + k]:
+            flags[1] = 1
+    flags[2], flags[3] = fault_of(x, nq, heights, min_altitude, strains, whole,
+                                  breaking_strain)
+
+
 @functools.cache
 def compiled_cables():
-    """`massless_cables` compiled by Numba (once a process, cached on disk), with the
-    frames, attachments, wrenches and drag it calls: it runs at every plant step (and
-    `add_drag`, which the bead cables call at every step)."""
+    """The cables' plant steps, `massless_cables` and `bead_cables`, compiled by Numba
+    (once a process, cached on disk), with the frames, attachments, wrenches, drag and
+    chain steps they call: they run at every plant step (and `chain_step` at every step
+    of `BeadChains.relax`)."""
     return compile_together(globals(), ["body_frame", "attachment", "add_wrench", "wind_at",
                                         "add_drag", "cable_drag", "add_ropes_drag",
                                         "fault_of", "sag_of", "sagging_tension",
-                                        "taut_excess", "massless_cables"])
+                                        "taut_excess", "massless_cables", "cholesky3",
+                                        "cholesky3_solve", "chain_linear_step", "chain_step",
+                                        "bead_cables"])
 
 
 class CableSystem(LeafSystem):
@@ -306,14 +538,14 @@ class CableSystem(LeafSystem):
         self._nq, self._nv, self._n = nq, nv, len(cables)
         # Each body once (the payload is at the end of every cable), and per cable the
         # indices of its two bodies in that list: a plant step computes each frame once.
-        self._bodies = list(dict.fromkeys(body for c in cables for body in (c.uav, c.payload)))
-        self._ends_of = [(self._bodies.index(c.uav), c.p_uav, self._bodies.index(c.payload),
-                          c.p_payload) for c in cables]
-        self._body_q = np.array([body.q for body in self._bodies], dtype=np.int64)
-        self._body_v = np.array([body.v for body in self._bodies], dtype=np.int64)
-        self._end_bodies = np.array([(i, j) for i, _, j, _ in self._ends_of], dtype=np.int64)
-        self._end_points = np.array([tuple(p_i) + tuple(p_j) for _, p_i, _, p_j in
-                                     self._ends_of], dtype=float)
+        bodies = list(dict.fromkeys(body for c in cables for body in (c.uav, c.payload)))
+        ends_of = [(bodies.index(c.uav), c.p_uav, bodies.index(c.payload), c.p_payload)
+                   for c in cables]
+        self._body_q = np.array([body.q for body in bodies], dtype=np.int64)
+        self._body_v = np.array([body.v for body in bodies], dtype=np.int64)
+        self._end_bodies = np.array([(i, j) for i, _, j, _ in ends_of], dtype=np.int64)
+        self._end_points = np.array([tuple(p_i) + tuple(p_j) for _, p_i, _, p_j in ends_of],
+                                    dtype=float)
         self._breaks = bool(breaks)
         self._heights = np.array(faults.heights, dtype=np.int64)
         self._state = self.DeclareVectorInputPort("state", nq + nv)
@@ -333,13 +565,6 @@ class CableSystem(LeafSystem):
             self.DeclarePeriodicUnrestrictedUpdateEvent(
                 math.inf, at, lambda context, state, i=i: self._break(context, state, i,
                                                                         stop_on_break))
-
-    def _ends(self, x: list) -> list[tuple]:
-        """Per cable: the UAV's attachment and the payload's, each nine floats
-        (position, velocity, lever arm; see `attachment`)."""
-        frames = [body.frame(x, self._nq) for body in self._bodies]
-        return [(attachment(frames[i], p_i), attachment(frames[j], p_j))
-                for i, p_i, j, p_j in self._ends_of]
 
     def _whole(self, context) -> list[bool]:
         if not self._breaks:
@@ -388,16 +613,11 @@ class CableSystem(LeafSystem):
             new.SetAtIndex(2 * ends + k, tensions[k])
         return True
 
-    def _check(self, context, x, strains):
-        """The faults of a plant step (`fault_of`) as an EventStatus: a ReachedTermination
-        naming what, who and when, or DidNothing (it writes no state, so a plant step whose
-        updates all did nothing writes none); `strains`: the largest strain of each cable."""
-        kind, index = fault_of(x, self._nq, self._heights, self._faults.min_altitude, strains,
-                               self._whole(context), self._rope.breaking_strain)
-        return self._fault_status(context, kind, index, x, strains)
-
     def _fault_status(self, context, kind, index, x, strains):
-        """The EventStatus of a fault `kind` (`fault_of`) of UAV or cable `index`."""
+        """The EventStatus of a fault `kind` (`fault_of`) of UAV or cable `index`: a
+        ReachedTermination naming what, who and when, or DidNothing (it writes no state, so
+        a plant step whose updates all did nothing writes none); `strains`: the largest
+        strain of each cable."""
         if kind == NO_FAULT:
             return EventStatus.DidNothing()
         t = context.get_time()
@@ -572,98 +792,30 @@ class BeadChains:
     spring-dampers of rest length l = L / (n + 1): a piece pulls with
     T = max(0, (EA (d - l) + eta d') / l) while d > l. The rope's mass is lumped at the
     nodes, density * l at each bead and half that at each end (which the bodies there
-    carry). The beads of all cables are advanced together by one linearly implicit
-    (backward) Euler step, (M + h C + h^2 K) dv = h (f + h K v), the Jacobians of the taut
-    pieces only (Baraff and Witkin 1998), so the stiff chain is stable at any step; a bead
+    carry). Each chain is advanced by one linearly implicit (backward) Euler step,
+    (M + h C + h^2 K) dv = h (f + h K v), the Jacobians of the taut pieces only (Baraff and
+    Witkin 1998), so the stiff chain is stable at any step (`chain_step`, compiled); a bead
     stays above the ground (z >= 0)."""
 
     def __init__(self, cables: int, beads: int, rope: Rope, gravity: float = GRAVITY):
         self.cables, self.beads, self.rope, self.gravity = cables, beads, rope, gravity
-        n = beads
-        # incidence[s, i, j] = D[s, i] D[s, j], D (n + 1, n) the pieces' difference operator
-        # on the beads (the ends are not unknowns): the assembly of the block Laplacian.
-        D = np.eye(n + 1, n, k=-1) - np.eye(n + 1, n)
-        self._incidence = D[:, :, None] * D[:, None, :]
-        self._eye = np.eye(3)
-
-    @staticmethod
-    def lengths(nodes):
-        """The length of every piece, (N, n + 1), from the (N, n + 2, 3) node positions."""
-        delta = nodes[:, 1:] - nodes[:, :-1]
-        return np.sqrt((delta * delta).sum(axis=-1))
+        self._step = compiled_cables().chain_step
 
     def step(self, ends, end_velocities, x, v, L, h, attached):
         """The beads' positions and velocities after a step h, the ends at `ends` ((N, 2, 3):
         UAV, payload) moving at `end_velocities` through the step, x, v (N, n, 3), L (N,);
         and the rope's pull on the body at each end, (N, 3) at the UAVs and at the payload.
-        `attached` (N,) False cuts the piece at the UAV.
-
-        A piece taut at the step's start whose linear step would push (its force along it
-        negative: a fast closing) is slack for the step, and the step solved again: a rope
-        never pushes, and the bodies get the impulse the beads got, as ever."""
-        n = self.beads
-        nodes = np.concatenate([ends[:, :1], x, ends[:, 1:]], axis=1)
-        velocities = np.concatenate([end_velocities[:, :1], v, end_velocities[:, 1:]], axis=1)
-        delta = nodes[:, 1:] - nodes[:, :-1]
-        d = np.sqrt((delta * delta).sum(axis=-1))
-        u = delta / d[..., None]
-        closing = velocities[:, 1:] - velocities[:, :-1]
-        d_dot = (u * closing).sum(axis=-1)
-        rest = (L / (n + 1))[:, None]
-        taut = d > rest
-        taut[:, 0] &= attached
-        mass = self.rope.density * L / (n + 1)
-        while True:
-            v1, force = self._linear_step(taut, u, d, d_dot, closing, rest, mass, v,
-                                          end_velocities, h)
-            pushing = taut & ((force * u).sum(axis=-1) < 0.0)
-            if not pushing.any():
-                break
-            taut &= ~pushing
-        x1 = x + h * v1
-        top, bottom = force[:, 0].copy(), -force[:, -1]
-        half = 0.5 * mass * self.gravity
-        top[:, 2] -= half
-        bottom[:, 2] -= half
-        below = x1[..., 2] < 0.0
-        if below.any():
-            x1[..., 2][below] = 0.0
-            v1[..., 2][below] = np.maximum(v1[..., 2][below], 0.0)
+        `attached` (N,) False cuts the piece at the UAV (`chain_step`)."""
+        x1, v1 = np.empty(np.shape(x)), np.empty(np.shape(x))
+        top, bottom = np.empty((self.cables, 3)), np.empty((self.cables, 3))
+        rope = self.rope
+        for c in range(self.cables):
+            self._step(np.concatenate([ends[c, :1], x[c], ends[c, 1:]]).astype(float),
+                       np.concatenate([end_velocities[c, :1], v[c],
+                                       end_velocities[c, 1:]]).astype(float),
+                       float(L[c]), h, bool(attached[c]), rope.axial_stiffness, rope.damping,
+                       rope.density, self.gravity, x1[c], v1[c], top[c], bottom[c])
         return x1, v1, top, bottom
-
-    def _linear_step(self, taut, u, d, d_dot, closing, rest, mass, v, end_velocities, h):
-        """One linearly implicit step of the pieces `taut` (the others pull nothing): the
-        beads' velocities after it and the force of every piece on the node before it over
-        the step, (N, n + 1, 3): its pull plus its Jacobians times the step's relative
-        displacement and velocity change, the impulse the beads receive."""
-        N, n = self.cables, self.beads
-        k = taut * (self.rope.axial_stiffness / rest)
-        c = taut * (self.rope.damping / rest)
-        pull = (np.maximum(0.0, k * (d - rest) + c * d_dot))[..., None] * u
-        f = pull[:, 1:] - pull[:, :-1]                  # on bead i: pieces i + 1 and i
-        f[..., 2] -= mass[:, None] * self.gravity
-        # The taut pieces' Jacobians, K = alpha I + beta u u' (alpha = k (1 - l/d),
-        # beta = k l/d) and C = c u u'; h C + h^2 K = gamma I + delta u u'.
-        alpha = k * (1.0 - rest / d)
-        beta = k * rest / d
-        w = alpha[..., None] * closing + (beta * d_dot)[..., None] * u       # K (v_k+1 - v_k)
-        b = h * f + h * h * (w[:, 1:] - w[:, :-1])
-        G = (h * h * alpha)[..., None, None] * self._eye \
-            + (h * c + h * h * beta)[..., None, None] * (u[..., :, None] * u[..., None, :])
-        A = np.tensordot(G, self._incidence, axes=([1], [0]))       # (N, 3, 3, n, n)
-        A = A.transpose(0, 3, 1, 4, 2).reshape(N, 3 * n, 3 * n)
-        A[:, range(3 * n), range(3 * n)] += np.repeat(mass, 3 * n).reshape(N, 3 * n)
-        dv = np.linalg.solve(A, b.reshape(N, 3 * n, 1)).reshape(N, n, 3)
-        v1 = v + dv
-        # per piece, the relative displacement over the step and the change of its closing
-        # speed (the ends move at their given velocities through the step)
-        r = h * np.diff(np.concatenate([end_velocities[:, :1], v1, end_velocities[:, 1:]],
-                                       axis=1), axis=1)
-        zero = np.zeros_like(end_velocities[:, :1])
-        ddv = np.diff(np.concatenate([zero, dv, zero], axis=1), axis=1)
-        change = alpha[..., None] * r + (beta * (u * r).sum(axis=-1)
-                                         + c * (u * ddv).sum(axis=-1))[..., None] * u
-        return v1, pull + change
 
     def relax(self, ends, x, L, h=0.05, steps=4000, tolerance=1e-10):
         """The chains at rest between fixed ends, from the guess x: implicit steps with the
@@ -691,7 +843,7 @@ class BeadChains:
 
 class BeadCables(CableSystem):
     """Each cable a chain of `beads` point masses (BeadChains), its positions and velocities
-    in discrete state, advanced every plant step `period`.
+    in discrete state, advanced every plant step `period` (`bead_cables`, compiled).
 
     The chain is stepped implicitly with its ends moving as the plant has them at the start
     of the step, and the plant is given the end pieces' pull of that linear step, the very
@@ -709,100 +861,64 @@ class BeadCables(CableSystem):
                          cable_area=cable_area, segments=beads + 1, breaks=breaks,
                          stop_on_break=stop_on_break)
         n = self._n
-        self._h = period
-        self.chains = BeadChains(n, beads, rope)
+        self._h, self._chain_beads = period, beads
+        self._step = compiled_cables().bead_cables
         self._beads = self.DeclareDiscreteState(
             np.concatenate([np.ravel(initial), np.zeros(initial.size)]))
         self._advanced = self.DeclareCacheEntry(
             "advanced", ValueProducer(allocate=lambda: AbstractValue.Make(()),
                                       calc=self._advance),
-            {self._state.ticket(), self._lengths.ticket(),
-             self.discrete_state_ticket(self._beads), self.discrete_state_ticket(self._broken)})
-        self.DeclareVectorOutputPort("generalized_forces", nv, self._calc_forces,
-                                     prerequisites_of_calc={self._advanced.ticket(),
-                                                            self.time_ticket()})
-        self.DeclareVectorOutputPort("tensions", 2 * n, self._calc_tensions)
-        self.DeclareVectorOutputPort("stretch", n, self._calc_stretch)
-        self.DeclareVectorOutputPort("chain", 3 * (beads + 2) * n, self._calc_chain,
-                                     prerequisites_of_calc={self._state.ticket(),
-                                                            self.all_state_ticket()})
+            {self._state.ticket(), self._lengths.ticket(), self.time_ticket(),
+             self.all_state_ticket()})
+        for name, size, item in (("generalized_forces", nv, 7), ("tensions", 2 * n, 4),
+                                 ("stretch", n, 5), ("chain", 3 * (beads + 2) * n, 1)):
+            self.DeclareVectorOutputPort(
+                name, size, lambda context, output, item=item:
+                output.SetFromVector(self._advanced.Eval(context)[item]),
+                prerequisites_of_calc={self._advanced.ticket()})
         # A discrete update, as the plant's own step is: both are computed from the same
         # Context, so the plant gets this step's pull.
         self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._update)
 
-    def _split(self, context):
-        value = context.get_discrete_state(self._beads).value()
-        shape = (self._n, self.chains.beads, 3)
-        half = value.size // 2
-        return value[:half].reshape(shape), value[half:].reshape(shape)
-
     def _advance(self, context, value):
-        """Everything one plant step needs, cached: the plant's state (a list), the ends, the
-        stepped beads and velocities, the pieces' lengths after the step and their rest
-        length, L, and the pull on the bodies at both ends."""
-        x = self._state.Eval(context).tolist()
-        ends = self._ends(x)
-        p = np.array([[a[0:3], b[0:3]] for a, b in ends])
-        p_dot = np.array([[a[3:6], b[3:6]] for a, b in ends])
-        L = self._lengths.Eval(context)
-        beads, beads_dot = self._split(context)
-        attached = np.array(self._whole(context))
-        x1, v1, top, bottom = self.chains.step(p, p_dot, beads, beads_dot, L, self._h, attached)
-        top[~attached] = 0.0
-        p = p + self._h * p_dot           # the ends at the step's end, as the beads were stepped
-        d = self.chains.lengths(np.concatenate([p[:, :1], x1, p[:, 1:]], axis=1))
-        value.set_value((x, ends, x1, v1, d, L / (self.chains.beads + 1), L, top, bottom))
-
-    def _calc_forces(self, context, output):
-        x, ends, _, _, _, _, L, top, bottom = self._advanced.Eval(context)
-        tau = [0.0] * self._nv
-        for cable, (a, b), f, g in zip(self._cables, ends, top.tolist(), bottom.tolist()):
-            add_wrench(tau, cable.uav.v, a[6:9], f)
-            add_wrench(tau, cable.payload.v, b[6:9], g)
-        output.SetFromVector(self._add_drag(context, x, ends, L, np.array(tau)))
-
-    def _add_drag(self, context, x, ends, L, tau):
-        """`tau` with the wind's drag on the bodies and on the cables (`add_ropes_drag`, on
-        each cable's chord, passed on to its ends as a massless cable's is)."""
-        drag, n = self._drag, self._n
-        compiled = compiled_cables()
-        winds = np.empty((len(drag.area), 3))
-        compiled.add_drag(np.array(x), context.get_time(), self._wind, drag.position,
-                          drag.velocity, drag.force, drag.area, winds, tau)
-        rows = np.zeros((n, 23))
-        rows[:, 5:14], rows[:, 14:23] = [a for a, _ in ends], [b for _, b in ends]
-        chord = rows[:, 14:17] - rows[:, 5:8]
-        rows[:, 2:5] = chord / np.linalg.norm(chord, axis=1)[:, None]
-        compiled.add_ropes_drag(rows, L, winds, self._end_drag,
-                                self._cable_area, self._body_v, self._end_bodies, tau)
-        return tau
-
-    @staticmethod
-    def _end_tensions(top, bottom) -> np.ndarray:
-        """Each cable's tension at the UAV, then at the payload: its pulls' magnitudes."""
-        return np.concatenate([np.linalg.norm(top, axis=1), np.linalg.norm(bottom, axis=1)])
-
-    def _calc_tensions(self, context, output):
-        output.SetFromVector(self._end_tensions(*self._advanced.Eval(context)[7:9]))
-
-    def _calc_stretch(self, context, output):
-        d, _, L = self._advanced.Eval(context)[4:7]
-        output.SetFromVector(d.sum(axis=1) - L)
-
-    def _calc_chain(self, context, output):
-        x = self._state.Eval(context).tolist()
-        beads, _ = self._split(context)
-        ends = np.array([[a[0:3], b[0:3]] for a, b in self._ends(x)])
-        output.SetFromVector(np.concatenate([ends[:, :1], beads, ends[:, 1:]], axis=1).ravel())
+        """Everything one plant step needs, once (`bead_cables`, compiled): the plant's
+        state, the chains' nodes, the stepped beads, the pieces' modes after the step, the
+        tensions, the stretches, the largest strains, the generalized forces and what the
+        update writes (`flags`)."""
+        x = self._state.Eval(context)
+        n, drag = self._n, self._drag
+        chain, stepped = np.empty(3 * n * (self._chain_beads + 2)), \
+            np.empty(6 * n * self._chain_beads)
+        modes, tensions = np.empty(n * (self._chain_beads + 1)), np.empty(2 * n)
+        stretch, strains = np.empty(n), np.empty(n)
+        tau, flags = np.zeros(self._nv), np.zeros(4, dtype=np.int64)
+        rope = self._rope
+        self._step(x, self._nq, self._body_q, self._body_v, self._end_bodies,
+                   self._end_points, self._lengths.Eval(context),
+                   context.get_discrete_state(self._beads).value(),
+                   np.array(self._whole(context)), self._h, rope.axial_stiffness,
+                   rope.damping, rope.density, GRAVITY, context.get_time(), self._wind,
+                   drag.position, drag.velocity, drag.force, drag.area,
+                   np.empty((len(drag.area), 3)), self._end_drag, self._cable_area,
+                   self._heights, self._faults.min_altitude, rope.breaking_strain,
+                   context.get_discrete_state(self._taut).value(),
+                   context.get_discrete_state(self._extremes).value(), chain, stepped,
+                   modes, tensions, stretch, strains, tau, flags)
+        value.set_value((x, chain, stepped, modes, tensions, stretch, strains, tau, flags))
 
     def _update(self, context, values):
-        x, _, x1, v1, d, rest, _, top, bottom = self._advanced.Eval(context)
-        values.get_mutable_vector(self._beads).SetFromVector(
-            np.concatenate([x1.ravel(), v1.ravel()]))
-        self._record_modes(context, values, (d > rest[:, None]).astype(float).ravel().tolist())
-        self._record_extremes(context, values, self._end_tensions(top, bottom).tolist())
-        status = self._check(context, x, (d / rest[:, None] - 1.0).max(axis=1).tolist())
-        return EventStatus.Succeeded() if status.severity() == NOTHING else status  # beads stepped
+        """A plant step: the stepped beads, and where the step's `flags` say they changed,
+        the pieces' modes, the tensions' extremes and the fault."""
+        x, _, stepped, modes, tensions, _, strains, _, flags = self._advanced.Eval(context)
+        values.get_mutable_vector(self._beads).SetFromVector(stepped)
+        if flags[0]:
+            self._record_modes(context, values, modes.tolist())
+        if flags[1]:
+            self._record_extremes(context, values, tensions.tolist())
+        if flags[2] != NO_FAULT:
+            return self._fault_status(context, int(flags[2]), int(flags[3]), x.tolist(),
+                                      strains.tolist())
+        return EventStatus.Succeeded()                  # the beads stepped
 
 
 def coupling_radius(rope: Rope, length: float, beads: int, mass: float, h: float) -> float:
