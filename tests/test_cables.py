@@ -122,6 +122,72 @@ def test_the_chain_at_rest_stays_at_rest_when_stepped():
     assert np.max(np.abs(x1 - x)) < 1e-6
 
 
+def steady_wind(velocity):
+    """A GustField of a uniform steady wind (no gusts)."""
+    from stcpf_drake.physics import GustField
+    from stcpf_drake.physics.config import WindConfig
+    return GustField.of(WindConfig(mean=list(velocity), gust_intensity=0.0))
+
+
+# rho Cd D / 2 of a 4 mm rope of Cd 1.2 (kg/m^2)
+CABLE_AREA = 0.5 * 1.225 * 1.2 * 0.004
+
+
+def test_a_bead_chain_at_rest_in_a_steady_wind_holds_its_weight_and_drag():
+    """16 beads on 12 m of 0.05 kg/m rope between fixed points 10 m apart across a 15 m/s
+    wind, at rest: blown downwind (its middle 2.25 m), and the pulls on its two ends add up
+    to its weight and its drag, the drag of every piece across its own chord,
+    rho Cd D l / 2 |w_n| w_n (w_n the wind across it), summed over the deflected chain
+    (6.0 N downwind, 0.94 N up), within 1e-7 of the weight (the rest shape's tolerance
+    leaves 2e-9)."""
+    rope, n, L = Rope(EA, 50.0, 0.05, 0.15), 16, np.array([12.0])
+    wind = np.array([15.0, 0.0, 0.0])
+    chains = BeadChains(1, n, rope, wind=steady_wind(wind), cable_area=CABLE_AREA)
+    ends = np.array([[[0.0, 0.0, 10.0], [0.0, 10.0, 11.0]]])
+    x = chains.relax(ends, chains.straight(ends, L), L)
+    _, _, top, bottom = chains.step(ends, np.zeros_like(ends), x, np.zeros_like(x), L, 0.01,
+                                    np.array([True]))
+    nodes = np.concatenate([ends[0, :1], x[0], ends[0, 1:]])
+    chord = np.diff(nodes, axis=0)
+    u = chord / np.linalg.norm(chord, axis=1, keepdims=True)
+    across = wind - (u @ wind)[:, None] * u
+    drag = (CABLE_AREA * L[0] / (n + 1) * np.linalg.norm(across, axis=1))[:, None] * across
+    weight = np.array([0.0, 0.0, -0.05 * GRAVITY * L[0]])
+    assert x[0, n // 2, 0] > 2.0                       # blown downwind
+    assert drag.sum(axis=0)[0] > 0.5 * abs(weight[2])
+    np.testing.assert_allclose(top[0] + bottom[0], weight + drag.sum(axis=0), rtol=0,
+                               atol=1e-7 * abs(weight[2]))
+
+
+def test_a_bead_chain_along_the_wind_feels_no_drag():
+    """A taut straight chain (gravity off) along a 20 m/s wind steps as in still air, to
+    round-off: the cross-flow drag has nothing across it. The same chain across the wind:
+    in the step from rest each bead is pushed downwind by its pieces' drag, h area l w^2 / m
+    (within 2 %: the chain barely holds it back in a step), and each end takes half an end
+    piece's."""
+    rope, n, L, h = Rope(EA, 50.0, 0.05, 0.15), 8, np.array([9.0]), 0.01
+    along = np.array([1.0, 2.0, 2.0]) / 3.0
+    ends = np.array([[[0.0, 0.0, 5.0], [0.0, 0.0, 5.0]]])
+    ends[0, 1] += 9.0 * (1.0 + 1e-4) * along
+    s = np.arange(1, n + 1) / (n + 1)
+    x = ends[:, :1] + s[None, :, None] * (ends[:, 1:] - ends[:, :1])
+    still = BeadChains(1, n, rope, gravity=0.0).step(
+        ends, np.zeros_like(ends), x, np.zeros_like(x), L, h, np.array([True]))
+    windy = BeadChains(1, n, rope, gravity=0.0, wind=steady_wind(20.0 * along),
+                       cable_area=CABLE_AREA).step(ends, np.zeros_like(ends), x,
+                                                   np.zeros_like(x), L, h, np.array([True]))
+    for a, b in zip(still, windy):
+        np.testing.assert_allclose(b, a, rtol=0, atol=1e-12 * max(np.abs(a).max(), 1.0))
+    across = np.array([2.0, 1.0, -2.0]) / 3.0               # at right angles to `along`
+    _, v1, top, bottom = BeadChains(1, n, rope, gravity=0.0, wind=steady_wind(20.0 * across),
+                                    cable_area=CABLE_AREA).step(
+        ends, np.zeros_like(ends), x, np.zeros_like(x), L, h, np.array([True]))
+    piece = CABLE_AREA * 1.0 * 20.0 ** 2                    # the drag of a 1 m piece
+    np.testing.assert_allclose(v1[0] @ across, h * piece / (0.05 * 1.0), rtol=0.02)
+    np.testing.assert_allclose(top[0] @ across, piece / 2, rtol=0.02)
+    np.testing.assert_allclose(bottom[0] @ across, piece / 2, rtol=0.02)
+
+
 def test_a_transverse_pulse_travels_a_taut_cable_at_sqrt_tension_over_density():
     rho, L, strain, beads, h = 0.01, 10.0, 1e-3, 100, 2e-4
     rope = Rope(EA, 0.0, rho, 0.15)
@@ -237,7 +303,8 @@ def test_a_massless_cable_carries_its_weight_as_the_bead_chain_does():
 def test_reeling_in_2_m_lifts_the_hanging_payload_by_2_m(model):
     """Reeled in from 10 to 8 m at 0.2 m/s, nearly vertical cables (UAVs 1 m apart) lift the
     payload by the geometry's 2.003 m within the cable's stretch; each cable then carries
-    half the payload's weight."""
+    half the payload's weight, once the snap of the reel's stop at 12 s has rung out (the
+    payload bounces on the 4-bead chains until 14.2 s)."""
     scenario = load_scenario("paper_experiment", data=HOVER.replace("duration: 6.0",
                                                                     "duration: 16.0")
                              .replace("[5.0, 5.5]", "[15.0, 15.5]") + f"""
@@ -256,7 +323,7 @@ def test_reeling_in_2_m_lifts_the_hanging_payload_by_2_m(model):
     assert before - after == pytest.approx(lift, abs=stretch)
     np.testing.assert_allclose(p["rest_length"][:, -1], 8.0)
     cos = math.sqrt(8.0 ** 2 - horizontal ** 2) / 8.0
-    assert p["tension_payload"][:, p["t"] > 14.0].mean(axis=1) == pytest.approx(
+    assert p["tension_payload"][:, p["t"] > 15.0].mean(axis=1) == pytest.approx(
         weight / 2 / cos, rel=0.01)
 
 

@@ -95,19 +95,23 @@ def test_ropes_shorter_than_their_reach_hang_slack_as_catenaries(hover_on_ground
 
 @pytest.mark.parametrize("model", ["massless", "beads"])
 def test_the_payload_stays_where_it_was_put_while_no_cable_pulls(model):
-    """paper_experiment up to 53 s, the wind (2.2 m/s and gusts) on the payload from t = 0
-    and the UAVs starting at 37.4-49.7 s: while every cable pulls the resting payload with
-    less than 0.5 N it moves less than 1 cm (a sphere rolled 0.94 m with massless cables,
-    0.06 m with beads), and it stands on its bottom face, its weight on the ground."""
+    """paper_experiment up to 53 s, the wind (2.2 m/s and gusts) on the payload and the
+    cables from t = 0 and the UAVs starting at 37.4-49.7 s: while every cable pulls the
+    resting payload with less than its rope's weight (1.22 N; hanging slack a massless one
+    pulls it with about 0.4 N, a chain of beads, whose pieces the wind blows aside, with
+    0.2-0.7 N) it moves less than 1 cm (a sphere rolled 0.94 m with massless cables, 0.06
+    m with beads), and it stands on its bottom face, its weight on the ground."""
     scenario = load_scenario("paper_experiment", overrides={
         "duration": "53.0", "output.figures": "false",
         "transport.cable.model": f"!{model.capitalize()}"})
     run = simulate(scenario)
     p, rest = run.physics, resting_height(scenario.transport)
-    moved, samples = drift_on_the_ground(p, rest)
+    cable = scenario.transport.cable
+    weight = cable.density * GRAVITY * cable.initial_length
+    moved, samples = drift_on_the_ground(p, rest, slack=weight)
     assert samples > 100                         # over 5 s of it, at the 0.05 s log period
     assert moved < 0.01
-    slack = (p["tension_payload"] < 0.5).all(axis=0)
+    slack = (p["tension_payload"] < weight).all(axis=0)
     assert np.abs(p["payload_position"][2, slack] - rest).max() < 1e-3
     np.testing.assert_allclose(np.abs(p["payload_quaternion"][0, slack]), 1.0, atol=1e-6)
 

@@ -74,6 +74,11 @@ class GustField:
         amplitudes = sigma * np.array([1.0, 1.0, ratio]) * math.sqrt(2.0 / max(modes, 1))
         return cls(mean, axes, wavenumbers, phases, amplitudes)
 
+    @classmethod
+    def calm(cls) -> "GustField":
+        """Still air: no mean wind and no gusts."""
+        return cls(np.zeros(3), np.eye(3), np.empty((3, 0, 3)), np.empty((3, 0)), np.zeros(3))
+
     def arrays(self) -> tuple:
         return self.mean, self.axes, self.wavenumbers, self.phases, self.amplitudes
 

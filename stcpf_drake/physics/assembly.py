@@ -16,15 +16,17 @@ from .reel import add_rest_lengths
 
 
 def _cables(physics: TransportPlant, scenario):
-    """The cable system of transport.cable.model, its beads at rest at the plant's start."""
+    """The cable system of transport.cable.model, its beads at rest at the plant's start
+    (in the wind then)."""
     plant, transport = physics.plant, scenario.transport
     nq, nv = plant.num_positions(), plant.num_velocities()
     faults = Faults(tuple(b.floating_positions_start() + 6 for b in physics.uavs),
                     transport.min_altitude)
     drag = Drag.of(physics.uav_index + [physics.payload_index], [transport.wind.uav_drag_area]
                    * len(physics.uavs) + [transport.wind.payload_drag_area], nq)
-    common = dict(nq=nq, nv=nv, drag=drag, wind=GustField.of(transport.wind),
-                  cable_area=cable_drag_area(transport.wind, transport.cable),
+    wind, cable_area = GustField.of(transport.wind), cable_drag_area(transport.wind,
+                                                                      transport.cable)
+    common = dict(nq=nq, nv=nv, drag=drag, wind=wind, cable_area=cable_area,
                   breaks={b.cable - 1: b.at for b in scenario.faults.cable_breaks},
                   stop_on_break=scenario.faults.on_cable_break == "stop")
     cable = transport.cable
@@ -37,7 +39,8 @@ def _cables(physics: TransportPlant, scenario):
     ends = np.array([[attachment(c.uav.frame(x, nq), c.p_uav)[:3],
                       attachment(c.payload.frame(x, nq), c.p_payload)[:3]]
                      for c in physics.cables])
-    chains = BeadChains(len(physics.cables), cable.model.segments, rope(transport))
+    chains = BeadChains(len(physics.cables), cable.model.segments, rope(transport),
+                        wind=wind, cable_area=cable_area)
     L = np.full(len(physics.cables), cable.initial_length)
     initial = chains.relax(ends, chains.straight(ends, L), L)
     return BeadCables(physics.cables, rope(transport), faults, beads=cable.model.segments,

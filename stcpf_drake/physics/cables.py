@@ -362,17 +362,20 @@ def chain_linear_step(taut, u, d, d_dot, closing, rest, mass, stiffness, damping
 
 
 def chain_step(nodes, velocities, length, h, attached, stiffness, damping, density, gravity,
-               x1, v1, top, bottom):
+               t, wind, cable_area, x1, v1, top, bottom):
     """A step h of one chain of `BeadChains`: from its nodes (n + 2, 3: the UAV's
     attachment, the n beads, the payload's) and their velocities at the step's start (the
-    ends' through the step) and its rest length L, the beads' positions and velocities
-    after it into x1, v1 (n, 3) and the rope's pull on the body at each end into top and
+    ends' through the step) and its rest `length` L, the beads' positions and velocities
+    after it into x1, v1 (n, 3) and the rope's force on the body at each end into top and
     bottom (3). `attached` False cuts the piece at the UAV, which then carries nothing.
 
     A piece taut at the step's start whose linear step would push (its force along it
     negative: a fast closing) is slack for the step, and the step solved again: a rope never
-    pushes, and the bodies get the impulse the beads got. Each end carries half a bead's
-    weight; a bead stays above the ground (z >= 0)."""
+    pushes, and the bodies get the impulse the beads got. Each piece's weight and the
+    wind's cross-flow drag on it (`cable_drag` of its rest length, `cable_area` rho Cd D / 2
+    a metre, along its chord in the air's velocity relative to its middle: the field `wind`
+    at time t there, less its two nodes' mean velocity) are half on each of its nodes, the
+    end nodes' on the bodies; a bead stays above the ground (z >= 0)."""
     n = nodes.shape[0] - 2
     rest = length / (n + 1)
     mass = density * rest
@@ -392,6 +395,26 @@ def chain_step(nodes, velocities, length, h, attached, stiffness, damping, densi
     load = np.zeros((n, 3))
     for i in range(n):
         load[i, 2] = -mass * gravity
+    half = 0.5 * mass * gravity
+    top[0], top[1], top[2] = 0.0, 0.0, -half
+    bottom[0], bottom[1], bottom[2] = 0.0, 0.0, -half
+    for s in range(n + 1 if cable_area > 0.0 else 0):
+        w0, w1, w2 = wind_at(0.5 * (nodes[s, 0] + nodes[s + 1, 0]),
+                             0.5 * (nodes[s, 1] + nodes[s + 1, 1]),
+                             0.5 * (nodes[s, 2] + nodes[s + 1, 2]), t, wind)
+        drag = cable_drag(w0 - 0.5 * (velocities[s, 0] + velocities[s + 1, 0]),
+                          w1 - 0.5 * (velocities[s, 1] + velocities[s + 1, 1]),
+                          w2 - 0.5 * (velocities[s, 2] + velocities[s + 1, 2]),
+                          u[s, 0], u[s, 1], u[s, 2], cable_area * rest)
+        for a in range(3):
+            if s > 0:
+                load[s - 1, a] += 0.5 * drag[a]
+            else:
+                top[a] += 0.5 * drag[a]
+            if s < n:
+                load[s, a] += 0.5 * drag[a]
+            else:
+                bottom[a] += 0.5 * drag[a]
     force = np.empty((n + 1, 3))
     pushing = True
     while pushing:
@@ -407,28 +430,25 @@ def chain_step(nodes, velocities, length, h, attached, stiffness, damping, densi
             x1[i, a] = nodes[i + 1, a] + h * v1[i, a]
         if x1[i, 2] < 0.0:
             x1[i, 2], v1[i, 2] = 0.0, max(v1[i, 2], 0.0)
-    half = 0.5 * mass * gravity
     for a in range(3):
-        top[a] = force[0, a] if attached else 0.0
-        bottom[a] = -force[n, a]
-    top[2] -= half if attached else 0.0
-    bottom[2] -= half
+        top[a] = top[a] + force[0, a] if attached else 0.0
+        bottom[a] -= force[n, a]
 
 
 def bead_cables(x, nq, body_q, body_v, ends, p_ends, lengths, beads, whole, h, stiffness,
                 damping, density, gravity, t, wind, position, velocity, force, area, winds,
-                end_drag, cable_area, heights, min_altitude, breaking_strain, taut, extremes,
-                chain, stepped, modes, tensions, stretch, strains, tau, flags):
+                cable_area, heights, min_altitude, breaking_strain, taut, extremes, chain,
+                stepped, modes, tensions, stretch, strains, tau, flags):
     """A plant step of the bead chains (`BeadCables`): every cable's chain stepped
     (`chain_step`) between its attachments as the plant's state `x` has them (its nodes,
     ends and beads, into `chain`), the beads' positions then velocities of all cables read
-    from `beads` and written into `stepped` (its layout), the pull on the bodies at its
-    ends and the wind's drag on the bodies and on the cables (as `massless_cables`:
-    `add_drag`, `add_ropes_drag` on each cable's chord) added into `tau`; each cable's
-    tensions at the UAV and at the payload into `tensions` (2N), and of its pieces after
-    the step (the ends moved on at their velocities) the modes (1: longer than their rest
-    length) into `modes`, its length in use less L into `stretch` and its largest strain
-    into `strains`. Bodies and ends as `massless_cables` has them. And what the step's
+    from `beads` and written into `stepped` (its layout), the rope's force on the bodies at
+    its ends (with the wind's drag on its pieces) and the wind's drag on the bodies
+    (`add_drag`) added into `tau`; each cable's tensions at the UAV and at the payload (the
+    magnitudes of those forces) into `tensions` (2N), and of its pieces after the step (the
+    ends moved on at their velocities) the modes (1: longer than their rest length) into
+    `modes`, its length in use less L into `stretch` and its largest strain into
+    `strains`. Bodies and ends as `massless_cables` has them. And what the step's
     update must write besides the beads, into `flags`: whether a piece's mode switched
     (against `taut`), whether a tension passed the `extremes` so far, and the step's fault
     (`fault_of`: kind, index)."""
@@ -438,7 +458,6 @@ def bead_cables(x, nq, body_q, body_v, ends, p_ends, lengths, beads, whole, h, s
     half = 3 * N * n
     nodes, velocities = np.empty((n + 2, 3)), np.empty((n + 2, 3))
     x1, v1, top, bottom = np.empty((n, 3)), np.empty((n, 3)), np.empty(3), np.empty(3)
-    rows = np.zeros((N, ROW))
     flags[0] = 0
     for c in range(N):
         a = attachment(frames[ends[c, 0]], (p_ends[c, 0], p_ends[c, 1], p_ends[c, 2]))
@@ -453,7 +472,7 @@ def bead_cables(x, nq, body_q, body_v, ends, p_ends, lengths, beads, whole, h, s
             for k in range(3):
                 chain[3 * (c * (n + 2) + i) + k] = nodes[i, k]
         chain_step(nodes, velocities, lengths[c], h, whole[c], stiffness, damping, density,
-                   gravity, x1, v1, top, bottom)
+                   gravity, t, wind, cable_area, x1, v1, top, bottom)
         for i in range(n):
             for k in range(3):
                 stepped[3 * (c * n + i) + k] = x1[i, k]
@@ -478,13 +497,7 @@ def bead_cables(x, nq, body_q, body_v, ends, p_ends, lengths, beads, whole, h, s
             if modes[c * (n + 1) + s] != taut[c * (n + 1) + s]:
                 flags[0] = 1
         stretch[c] = total - lengths[c]
-        dx, dy, dz = b[0] - a[0], b[1] - a[1], b[2] - a[2]
-        chord = math.sqrt(dx * dx + dy * dy + dz * dz)
-        rows[c, 2], rows[c, 3], rows[c, 4] = dx / chord, dy / chord, dz / chord
-        for k in range(9):
-            rows[c, 5 + k], rows[c, 14 + k] = a[k], b[k]
     add_drag(x, t, wind, position, velocity, force, area, winds, tau)
-    add_ropes_drag(rows, lengths, winds, end_drag, cable_area, body_v, ends, tau)
     flags[1] = 0
     for k in range(2 * N):
         if tensions[k] > extremes[k] or tensions[k] < extremes[4 * N + k]:
@@ -795,17 +808,23 @@ class BeadChains:
     carry). Each chain is advanced by one linearly implicit (backward) Euler step,
     (M + h C + h^2 K) dv = h (f + h K v), the Jacobians of the taut pieces only (Baraff and
     Witkin 1998), so the stiff chain is stable at any step (`chain_step`, compiled); a bead
-    stays above the ground (z >= 0)."""
+    stays above the ground (z >= 0). Each piece takes the cross-flow drag of the `wind`
+    (a GustField; none if not given) across its own chord, `cable_area` (rho Cd D / 2) a
+    metre of it."""
 
-    def __init__(self, cables: int, beads: int, rope: Rope, gravity: float = GRAVITY):
+    def __init__(self, cables: int, beads: int, rope: Rope, gravity: float = GRAVITY,
+                 wind: GustField | None = None, cable_area: float = 0.0):
         self.cables, self.beads, self.rope, self.gravity = cables, beads, rope, gravity
+        self._wind = (wind or GustField.calm()).arrays()
+        self._cable_area = cable_area
         self._step = compiled_cables().chain_step
 
-    def step(self, ends, end_velocities, x, v, L, h, attached):
-        """The beads' positions and velocities after a step h, the ends at `ends` ((N, 2, 3):
-        UAV, payload) moving at `end_velocities` through the step, x, v (N, n, 3), L (N,);
-        and the rope's pull on the body at each end, (N, 3) at the UAVs and at the payload.
-        `attached` (N,) False cuts the piece at the UAV (`chain_step`)."""
+    def step(self, ends, end_velocities, x, v, L, h, attached, t=0.0):
+        """The beads' positions and velocities after a step h from time t, the ends at
+        `ends` ((N, 2, 3): UAV, payload) moving at `end_velocities` through the step,
+        x, v (N, n, 3), L (N,); and the rope's force on the body at each end, (N, 3) at the
+        UAVs and at the payload. `attached` (N,) False cuts the piece at the UAV
+        (`chain_step`)."""
         x1, v1 = np.empty(np.shape(x)), np.empty(np.shape(x))
         top, bottom = np.empty((self.cables, 3)), np.empty((self.cables, 3))
         rope = self.rope
@@ -814,12 +833,14 @@ class BeadChains:
                        np.concatenate([end_velocities[c, :1], v[c],
                                        end_velocities[c, 1:]]).astype(float),
                        float(L[c]), h, bool(attached[c]), rope.axial_stiffness, rope.damping,
-                       rope.density, self.gravity, x1[c], v1[c], top[c], bottom[c])
+                       rope.density, self.gravity, float(t), self._wind, self._cable_area,
+                       x1[c], v1[c], top[c], bottom[c])
         return x1, v1, top, bottom
 
     def relax(self, ends, x, L, h=0.05, steps=4000, tolerance=1e-10):
-        """The chains at rest between fixed ends, from the guess x: implicit steps with the
-        velocity dropped after each (a damped Newton method on the static balance)."""
+        """The chains at rest between fixed ends, from the guess x, in the wind at t = 0:
+        implicit steps with the velocity dropped after each (a damped Newton method on the
+        static balance)."""
         still, zero = np.zeros_like(ends), np.zeros_like(x)
         attached = np.ones(self.cables, dtype=bool)
         for _ in range(steps):
@@ -849,9 +870,11 @@ class BeadCables(CableSystem):
     of the step, and the plant is given the end pieces' pull of that linear step, the very
     impulse the beads received (momentum is conserved). That is implicit in the pull on
     the bodies too: it adds a damping of about k h to a massless cable's explicit pull (k
-    the stiffness a body feels through the chain, EA / L for a light rope). Slack and taut
-    are tracked per piece; `tensions` gives each cable's tension at the UAV and at the
-    payload."""
+    the stiffness a body feels through the chain, EA / L for a light rope). The wind's drag
+    is on every piece, across its own chord, half on each of its nodes (`chain_step`).
+    Slack and taut are tracked per piece; `tensions` gives each cable's tension at the UAV
+    and at the payload: the magnitude of the rope's force on the body there (the end
+    piece's pull, and half that piece's weight and drag)."""
 
     def __init__(self, cables: list[Cable], rope: Rope, faults: Faults, *, nq: int, nv: int,
                  drag: Drag, wind: GustField, cable_area: float, beads: int, period: float,
@@ -899,8 +922,8 @@ class BeadCables(CableSystem):
                    np.array(self._whole(context)), self._h, rope.axial_stiffness,
                    rope.damping, rope.density, GRAVITY, context.get_time(), self._wind,
                    drag.position, drag.velocity, drag.force, drag.area,
-                   np.empty((len(drag.area), 3)), self._end_drag, self._cable_area,
-                   self._heights, self._faults.min_altitude, rope.breaking_strain,
+                   np.empty((len(drag.area), 3)), self._cable_area, self._heights,
+                   self._faults.min_altitude, rope.breaking_strain,
                    context.get_discrete_state(self._taut).value(),
                    context.get_discrete_state(self._extremes).value(), chain, stepped,
                    modes, tensions, stretch, strains, tau, flags)

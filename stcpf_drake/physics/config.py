@@ -485,7 +485,8 @@ class WindConfig:
     """Wind (`transport.wind`): a steady wind carrying a frozen field of low-altitude
     Dryden gusts (MIL-F-8785C; `physics.aero`), each body in it where it is. The force on a
     body is drag_area |w - v| (w - v), drag_area = rho Cd A / 2 (kg/m); each cable takes
-    the cross-flow drag of its length, passed on to its ends.
+    the cross-flow drag of its length: a massless one passes it on to its ends, a chain of
+    beads takes it on each of its pieces.
 
     mean: the steady wind [x, y, z], m/s; the gusts move with it.
     gust_intensity: the horizontal gusts' standard deviation sigma_u = sigma_v, m/s (0:
