@@ -15,8 +15,8 @@ of every repeat interleaved so that a shared machine's noise falls on all alike)
 - paper_experiment (160 s) in both layouts (per_uav: the paper's per-UAV sub-diagrams;
   team: the team's coordination one system, its flight one system of each kind; the same
   flight bit for bit), transport_six (140 s, six UAVs, team layout) and paper_experiment
-  with 8-bead cables: each as wall time, real-time factor and ratio to its floor; the
-  coordination's share is the team layout's run less the physics and control;
+  with 8-bead cables in both layouts: each as wall time, real-time factor and ratio to its
+  floor; the coordination's share is the team layout's run less the physics and control;
 - where a plant step of paper_experiment in the team layout goes (cProfile, by file);
 - what runs after the flight in `stcpf-drake run`: the second simulation of the
   coordination (the other trigger check) and the figures;
@@ -24,7 +24,10 @@ of every repeat interleaved so that a shared machine's noise falls on all alike)
   (the physics feeds nothing back into gamma), and the integrator steps (none: the
   Diagram has no continuous state).
 
-    python benchmarks/bench_transport.py [--repeats 3]
+    python benchmarks/bench_transport.py [--repeats 3] [--cases NAME ...]
+
+--cases times only the cases named (and the floors they are measured against) and prints
+their medians, writing no results file: e.g. `--cases paper_experiment_8_beads_team_layout`.
 
 What the plant step does to the flight's figures is benchmarks/step_study.py's.
 """
@@ -165,10 +168,13 @@ def step_profile(scenario) -> dict[str, float]:
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeats", type=int, default=3)
+    parser.add_argument("--cases", nargs="+", metavar="NAME",
+                        help="time only these cases and their floors; no results file")
     args = parser.parse_args()
     paper = load_scenario("paper_experiment")
     six = load_scenario("transport_six")
     beads = load_scenario("paper_experiment", overrides=BEADS)
+    beads_team = load_scenario("paper_experiment", overrides={**BEADS, "team.layout": "team"})
     team = load_scenario("paper_experiment", overrides={"team.layout": "team"})
     # name: (simulated s, the floor it is measured against, the run)
     cases = {
@@ -182,7 +188,15 @@ def main():
         "paper_experiment_team_layout": (paper.duration, "floor", lambda: completed(team)),
         "transport_six": (six.duration, "floor_six", lambda: completed(six)),
         "paper_experiment_8_beads": (beads.duration, "floor", lambda: completed(beads)),
+        "paper_experiment_8_beads_team_layout": (beads_team.duration, "floor",
+                                                 lambda: completed(beads_team)),
     }
+    if args.cases:
+        unknown = sorted(set(args.cases) - set(cases))
+        if unknown:
+            parser.error(f"no case {', '.join(unknown)}; the cases: {', '.join(cases)}")
+        keep = set(args.cases) | {cases[name][1] or name for name in args.cases}
+        cases = {name: case for name, case in cases.items() if name in keep}
     walls = {name: [] for name in cases}
     for _ in range(args.repeats):
         for name, (_, _, run) in cases.items():
@@ -196,6 +210,14 @@ def main():
             "realtime_factor": duration / wall, "floor": floor or name,
             "ratio_to_floor": wall / statistics.median(walls[floor or name])}
     runs = results["runs"]
+    print(f"medians of {args.repeats} runs, plant step "
+          f"{paper.transport.plant.time_step * 1e3:g} ms")
+    for name, r in runs.items():
+        print(f"{name:36s} {r['simulated_s']:5.0f} s simulated: {r['wall_time_s_median']:6.2f} s "
+              f"wall, {r['realtime_factor']:5.1f}x real time, {r['ratio_to_floor']:4.2f}x "
+              f"{r['floor']}")
+    if args.cases:
+        return
     results["coordination_share_s"] = (runs["paper_experiment_team_layout"]["wall_time_s_median"]
                                        - runs["physics_and_control"]["wall_time_s_median"])
     results["per_plant_step_us"] = step_profile(team)
@@ -223,11 +245,6 @@ def main():
 
     out = HERE / "results" / "transport.json"
     out.write_text(json.dumps(results, indent=2) + "\n")
-    print(f"medians of {args.repeats} runs, plant step {paper.transport.plant.time_step * 1e3:g} ms")
-    for name, r in runs.items():
-        print(f"{name:29s} {r['simulated_s']:5.0f} s simulated: {r['wall_time_s_median']:6.2f} s "
-              f"wall, {r['realtime_factor']:5.1f}x real time, {r['ratio_to_floor']:4.2f}x "
-              f"{r['floor']}")
     print(f"coordination's share of paper_experiment in the team layout: "
           f"{results['coordination_share_s']:.2f} s (less the physics and control side)")
     print("a plant step of paper_experiment in the team layout, under cProfile:")
