@@ -14,6 +14,11 @@ the connectivity threshold (the first connected seed from 3 on); the 1000-UAV on
 shorter duration (--short), and so do the per_uav runs of 100 UAVs: the table says so.
 
     python benchmarks/bench_scaling.py [--sizes 3 10 30 100 300 1000] [--duration 60]
+    python benchmarks/bench_scaling.py --witness-calls 100 ring 10
+
+`--witness-calls N GRAPH DURATION` runs that team in the team layout once with a counter on
+its system's witness and prints the evaluations and Simulator steps a broadcast (no
+timing: the counter costs time of its own).
 """
 from __future__ import annotations
 
@@ -65,6 +70,24 @@ def one(n: int, graph: str, duration: float, layout: str) -> dict:
             "peak_memory_mib": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024}
 
 
+def witness_calls(n: int, graph: str, duration: float) -> dict:
+    """How often Drake asks the team system's witness a broadcast, and its steps."""
+    from stcpf_drake import simulate
+    from stcpf_drake.coordination.team import TeamCoordination
+    calls = [0]
+    witness = TeamCoordination._witness
+
+    def counted(self, context):
+        calls[0] += 1
+        return witness(self, context)
+    TeamCoordination._witness = counted
+    run = simulate(team(n, graph, duration, "team"))
+    events = sum(len(b) for b in run.broadcasts)
+    return {"n": n, "graph": graph, "broadcasts": events,
+            "witness_calls_per_broadcast": calls[0] / events,
+            "steps_per_broadcast": run.statistics["simulator_steps"] / events}
+
+
 def measure(n: int, graph: str, duration: float, layout: str) -> dict:
     """`one` in a fresh process, so that its peak memory is its own."""
     done = subprocess.run([sys.executable, __file__, "--one", str(n), graph, str(duration),
@@ -80,7 +103,13 @@ def main():
                         help="duration of the 1000-UAV random geometric team and of the "
                              "per_uav runs of 100 UAVs")
     parser.add_argument("--one", nargs=4, help=argparse.SUPPRESS)
+    parser.add_argument("--witness-calls", nargs=3, metavar=("N", "GRAPH", "DURATION"),
+                        help="count the witness evaluations a broadcast of one team")
     args = parser.parse_args()
+    if args.witness_calls:
+        n, graph, duration = args.witness_calls
+        print(json.dumps(witness_calls(int(n), graph, float(duration))))
+        return
     if args.one:
         n, graph, duration, layout = args.one
         print(json.dumps(one(int(n), graph, float(duration), layout)))
