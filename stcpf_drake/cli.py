@@ -94,6 +94,14 @@ def _print_summary(s: dict):
               f"{tr['cable_tension_max_N']:.1f} N"
               + ("" if at is None else f" (at t = {at:.2f} s)")
               + f"; {tr['cable_events']} slack/taut switches")
+        bounce = tr.get("cable_bounce")
+        if bounce and bounce["faithful_step_s"] < bounce["time_step_s"]:
+            print(f"cable bounce: the plant step ({1e3 * bounce['time_step_s']:g} ms) damps the "
+                  f"payload's bounce on its cables ({bounce['natural_frequency_rad_s']:.0f} "
+                  f"rad/s) at {bounce['step_damping_ratio']:.2f} of critical, the rope's "
+                  f"{bounce['rope_damping_ratio']:.3f}; transport.plant.time_step "
+                  f"{1e3 * bounce['faithful_step_s']:.2g} ms or less keeps it within "
+                  f"{100 * bounce['faithful_within']:.0f} %")
         if tr.get("cable_breaks"):
             print("cable breaks: " + ", ".join(f"cable {b['cable']} at t = {b['time_s']:.3f} s"
                                                for b in tr["cable_breaks"]))

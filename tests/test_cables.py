@@ -9,7 +9,7 @@ import pytest
 from catenary import elastic_catenary
 from stcpf_drake import load_scenario, simulate
 from stcpf_drake.physics import GRAVITY, BeadChains, Rope
-from stcpf_drake.physics.cables import largest_stable_step
+from stcpf_drake.physics.cables import bounce, largest_stable_step
 from stcpf_drake.physics.plant import rope
 from stcpf_drake.scenario import ScenarioError
 
@@ -631,6 +631,49 @@ def test_a_kicked_bead_chains_damping_is_its_ropes_plus_the_steps():
     assert nominal < got < 1.35 * nominal
     coarse = kicked_chain(0.01)[0]
     assert got < coarse < 0.45
+
+
+def test_the_step_map_gives_the_kicked_chains_bounce():
+    """The damping ratio and frequency of a plant step's linear map (`cables.bounce`, its
+    eigenvalues), against the bounce `kicked_chain` flies and fits: the same within 2 % at
+    1 and at 10 ms, and the rope's own (no step) that of the chain's continuous equations
+    (within 2 %: the payload here carries no half bead)."""
+    length, share = 14.0, 1.7 / 3
+    eta = 2.0 * 0.1 * math.sqrt(EA / length * share) * length
+    the_rope = Rope(EA, eta, 0.01, 1.0)
+    for h in (0.001, 0.01):
+        fitted, omega, nominal, natural = kicked_chain(h)
+        zeta, frequency = bounce(the_rope, length, 8, share, h)
+        assert zeta == pytest.approx(fitted, rel=0.02), h
+        assert frequency == pytest.approx(omega, rel=0.02), h
+    zeta, frequency = bounce(the_rope, length, 8, share)
+    assert zeta == pytest.approx(nominal, rel=0.02)
+    assert frequency == pytest.approx(natural, rel=0.02)
+
+
+@pytest.mark.parametrize("model", ["!Massless {}", "!Beads {segments: 8}"])
+def test_the_runs_bounce_names_the_step_that_flies_the_ropes_damping(model):
+    """`physics.config.cable_bounce` of paper_experiment: a massless cable's pull from the
+    step's start damps its bounce as the rope does (its step is faithful); the bead chain's
+    implicit step damps it more, and the largest step it calls faithful is: within
+    FAITHFUL_DAMPING of the rope's there, past it at a step 10 % longer."""
+    from stcpf_drake.physics.config import FAITHFUL_DAMPING, cable_bounce
+    scenario = load_scenario("paper_experiment", overrides={"transport.cable.model": model})
+    t = scenario.transport
+    got = cable_bounce(t, scenario.n, scenario.duration)
+    assert got["time_step_s"] == t.plant.time_step
+    beads = 8 if "Beads" in model else 0
+    the_rope, share = rope(t), t.payload.mass / scenario.n
+    assert got["rope_damping_ratio"] == pytest.approx(bounce(the_rope, 14.0, beads, share)[0])
+    if not beads:
+        assert got["faithful_step_s"] == got["time_step_s"]
+        assert got["step_damping_ratio"] == pytest.approx(got["rope_damping_ratio"], rel=0.05)
+        return
+    step = got["faithful_step_s"]
+    assert got["step_damping_ratio"] > 3.0 * got["rope_damping_ratio"]
+    limit = (1.0 + FAITHFUL_DAMPING) * got["rope_damping_ratio"]
+    assert bounce(the_rope, 14.0, 8, share, step)[0] <= limit
+    assert bounce(the_rope, 14.0, 8, share, 1.1 * step)[0] > limit
 
 
 def two_uavs_on_cables(z_uavs, rest=10.0, breaking_strain=0.005, breaks=None, stop=False):

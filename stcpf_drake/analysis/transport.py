@@ -6,6 +6,7 @@ import numpy as np
 
 from ..mission.relay import SEGMENT
 from ..physics.cables import unit_quaternions
+from ..physics.config import cable_bounce
 from ..physics.plant import mission_path
 from ..simulation import Run
 
@@ -171,6 +172,7 @@ def transport_summary(run: Run) -> dict:
         "cable_breaks": [{"cable": i + 1, "time_s": float(t)}
                          for i, t in enumerate(p["cable_broken_at"]) if not np.isnan(t)],
         "table_I": table_one(run),
+        "cable_bounce": cable_bounce(run.scenario.transport, n, run.scenario.duration),
     }
     if keep.any():
         out["path_following_error_m"] = _stats(path_following_error(run), keep)

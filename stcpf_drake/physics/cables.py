@@ -944,12 +944,12 @@ class BeadCables(CableSystem):
         return EventStatus.Succeeded()                  # the beads stepped
 
 
-def coupling_radius(rope: Rope, length: float, beads: int, mass: float, h: float) -> float:
-    """The spectral radius of one plant step of a payload of `mass` hanging on a taut cable
-    from a fixed point, linearised along the cable: the payload stepped as the plant steps it
+def step_map(rope: Rope, length: float, beads: int, mass: float, h: float) -> np.ndarray:
+    """The linear map of one plant step of a payload of `mass` hanging on a taut cable from
+    a fixed point, linearised along the cable, on (bead displacements, bead velocities,
+    payload displacement, payload velocity): the payload stepped as the plant steps it
     (semi-implicit Euler), the beads as BeadCables steps them and the pull at the step's
-    end; a massless cable (no beads) pulls as TensionOnlyCables, from the step's start.
-    Above 1 the coupling is unstable."""
+    end; a massless cable (no beads) pulls as TensionOnlyCables, from the step's start."""
     n = beads
     k = rope.axial_stiffness * (n + 1) / length
     c = rope.damping * (n + 1) / length
@@ -977,7 +977,35 @@ def coupling_radius(rope: Rope, length: float, beads: int, mass: float, h: float
             pull = -k * xp - c * vp
         vp1 = vp + h * pull / mass
         T[:, j] = np.concatenate([x1, v1, [xp + h * vp1, vp1]])
-    return float(np.max(np.abs(np.linalg.eigvals(T))))
+    return T
+
+
+def coupling_radius(rope: Rope, length: float, beads: int, mass: float, h: float) -> float:
+    """The spectral radius of `step_map`: above 1 the coupling is unstable."""
+    return float(np.max(np.abs(np.linalg.eigvals(step_map(rope, length, beads, mass, h)))))
+
+
+def bounce(rope: Rope, length: float, beads: int, mass: float, h: float | None = None
+           ) -> tuple[float, float]:
+    """The damping ratio and natural frequency (rad/s) of the payload's bounce on its cable
+    (the system of `step_map`'s slowest oscillation): of the cable's own linear equations
+    (h None: what the rope's parameters say), or as the plant steps it at h (from the
+    eigenvalues mu of the step's map, s = log(mu) / h), which the schemes' own damping
+    adds to."""
+    n = beads
+    k = rope.axial_stiffness * (n + 1) / length
+    c = rope.damping * (n + 1) / length
+    if h is None:
+        D = np.eye(n + 1) - np.eye(n + 1, k=-1)        # the pieces, the top one fixed
+        inverse_mass = 1.0 / np.array([rope.density * length / (n + 1)] * n + [mass])
+        A = np.block([[np.zeros((n + 1, n + 1)), np.eye(n + 1)],
+                      [-k * inverse_mass[:, None] * (D.T @ D),
+                       -c * inverse_mass[:, None] * (D.T @ D)]])
+        s = np.linalg.eigvals(A)
+    else:
+        s = np.log(np.linalg.eigvals(step_map(rope, length, beads, mass, h)).astype(complex)) / h
+    slowest = min(s[s.imag > 0.0], key=abs)
+    return float(-slowest.real / abs(slowest)), float(abs(slowest))
 
 
 # An undamped cable's step has its eigenvalues on the unit circle, as the exact oscillation

@@ -15,7 +15,7 @@ from ..mission.path import MAX_LENGTH, MissionPath, WaypointPath
 from ..mission.plan import Plan
 from ..mission.relay import Release, plan_lengths
 from .aero import DRYDEN_HEIGHTS, level_flight_drag_area
-from .cables import coupling_stable, largest_stable_step
+from .cables import bounce, coupling_stable, largest_stable_step
 from .plant import (CORNER_RADIUS, initial_positions, mission_path, payload_attachments,
                     resting_height, rope)
 from .quadrotor import GRAVITY, QuadrotorModel
@@ -723,21 +723,54 @@ def _validate_cable(t: TransportConfig, duration: float):
               "(transport.cable.rope_length; null: the length at t = 0)")
 
 
+def _coupling(t: TransportConfig, n: int, duration: float) -> tuple:
+    """What a plant step couples: the rope, the shortest cable length the schedule asks
+    (where the coupling is stiffest), the beads (0: massless), each cable's share of the
+    payload and the step."""
+    cable = t.cable
+    shortest = min(L for _, L in cable.length_points(duration))
+    beads = cable.model.segments if isinstance(cable.model, Beads) else 0
+    return rope(t), shortest, beads, t.payload.mass / n, t.plant.time_step
+
+
 def _validate_stability(t: TransportConfig, n: int, duration: float):
     """The pull of a cable is applied for a whole plant step: at the shortest length the
     schedule asks, a cable and its share of the payload must be stable at that step."""
-    cable = t.cable
-    h = t.plant.time_step
-    if h > 0.0:
-        shortest = min(L for _, L in cable.length_points(duration))
-        beads = cable.model.segments if isinstance(cable.model, Beads) else 0
-        share = t.payload.mass / n
-        if not coupling_stable(rope(t), shortest, beads, share, h):
-            what = f"{beads} beads" if beads else "a massless cable"
-            check(False, "transport.plant.time_step", h,
-                  f"{what} of {shortest:g} m (the shortest the length schedule asks) with its "
-                  f"share of the payload ({share:.3g} kg) is unstable at this step: the pull "
-                  "of a cable is applied for a whole plant step; it needs a plant step of at "
-                  f"most {largest_stable_step(rope(t), shortest, beads, share):.4g} s "
-                  "(or a longer, softer cable)")
+    the_rope, shortest, beads, share, h = _coupling(t, n, duration)
+    if h > 0.0 and not coupling_stable(the_rope, shortest, beads, share, h):
+        what = f"{beads} beads" if beads else "a massless cable"
+        check(False, "transport.plant.time_step", h,
+              f"{what} of {shortest:g} m (the shortest the length schedule asks) with its "
+              f"share of the payload ({share:.3g} kg) is unstable at this step: the pull "
+              "of a cable is applied for a whole plant step; it needs a plant step of at "
+              f"most {largest_stable_step(the_rope, shortest, beads, share):.4g} s "
+              "(or a longer, softer cable)")
 
+
+FAITHFUL_DAMPING = 0.35     # how far the step's damping of the bounce may exceed the rope's
+
+
+def cable_bounce(t: TransportConfig, n: int, duration: float) -> dict | None:
+    """The payload's bounce on its cable at the shortest length the schedule asks: its
+    damping ratio as the rope's parameters give it and as the plant step flies it
+    (`cables.bounce`), its natural frequency, and the largest step whose damping is within
+    FAITHFUL_DAMPING of the rope's (None for a continuous plant, which steps nothing)."""
+    the_rope, shortest, beads, share, h = _coupling(t, n, duration)
+    if h <= 0.0:
+        return None
+    rope_zeta, omega = bounce(the_rope, shortest, beads, share)
+
+    def faithful(step):
+        return bounce(the_rope, shortest, beads, share, step)[0] \
+            <= (1.0 + FAITHFUL_DAMPING) * rope_zeta
+    lo, hi = 0.0, h
+    if faithful(h):
+        lo = h
+    else:
+        for _ in range(40):
+            mid = 0.5 * (lo + hi)
+            lo, hi = (mid, hi) if faithful(mid) else (lo, mid)
+    return {"cable_length_m": shortest, "natural_frequency_rad_s": omega,
+            "rope_damping_ratio": rope_zeta,
+            "step_damping_ratio": bounce(the_rope, shortest, beads, share, h)[0],
+            "time_step_s": h, "faithful_step_s": lo, "faithful_within": FAITHFUL_DAMPING}
