@@ -6,7 +6,7 @@ from scipy.linalg import expm
 from exact_reference import laplacian, random_connected_edges, random_law, solve, threshold_of
 from stcpf_drake import load_scenario, simulate
 from stcpf_drake.analysis import lyapunov, tau_inf
-from stcpf_drake.coordination.config import Continuous
+from stcpf_drake.coordination.config import Continuous, Ideal
 from stcpf_drake.coordination.flows import continuous_protocol
 from stcpf_drake.results import continuous_run
 from stcpf_drake.simulation import isolation_window
@@ -176,6 +176,35 @@ def test_continuous_reference_of_a_run_is_the_closed_form_the_simulator_integrat
         gaps.append(np.abs(run.series["gamma"] - solved).max())
     assert gaps[1] < 1e-6 and gaps[1] < gaps[0] / 100, gaps
     np.testing.assert_array_equal(reference.final_gamma, reference.series["gamma"][:, -1])
+
+
+@pytest.mark.parametrize("logged", ["to the end", "ending early", "nothing"])
+def test_continuous_reference_at_the_log_times_and_on_to_the_duration(logged):
+    """`results.continuous_run` solves eq. (3) at the log's times, and on to the duration in
+    100 equal steps if the log ends before it (from t = 0 if nothing was logged): its gamma
+    against the matrix exponential, in a completed Run of the continuous protocol on the
+    ideal network, without broadcasts, whose end and final gamma are its last time's."""
+    scenario = load_scenario("paper_simulation")
+    end = scenario.duration
+    steps, early = np.arange(1, 101) / 100, np.linspace(0.0, 12.0, 37)
+    times, expected = {
+        "to the end": (np.linspace(0.0, end, 61),) * 2,
+        "ending early": (early, np.concatenate([early, 12.0 + (end - 12.0) * steps])),
+        "nothing": (np.zeros(0), np.concatenate([[0.0], end * steps]))}[logged]
+    reference = continuous_run(scenario, times)
+    t, gamma = reference.series["t"], reference.series["gamma"]
+    np.testing.assert_allclose(t, expected, rtol=0, atol=1e-12)
+    assert t[-1] == end and reference.t_end == end
+    exact = _affine_exponential(scenario.n, np.array(scenario.graph().edges) - 1,
+                                np.array(scenario.team.start_times), scenario.coordination.k,
+                                expected)
+    np.testing.assert_allclose(gamma, exact, rtol=0, atol=1e-11)
+    np.testing.assert_allclose(reference.final_gamma, exact[:, -1], rtol=0, atol=1e-11)
+    assert isinstance(reference.scenario.coordination, Continuous)
+    assert isinstance(reference.scenario.network, Ideal)
+    assert (reference.status, reference.message, reference.wall_time) == ("completed", "", 0.0)
+    assert reference.broadcasts == reference.dwell_imposed == [None] * scenario.n
+    assert reference.statistics == {} and reference.physics is None
 
 
 @pytest.mark.parametrize("period", [0.1, 0.005])

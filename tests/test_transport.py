@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from catenary import catenary_pulls
-from stcpf_drake import load_scenario, simulate
+from stcpf_drake import load_run, load_scenario, simulate
 from stcpf_drake.analysis.transport import drift_on_the_ground, lift_off_time, transport_summary
 from stcpf_drake.builder import build_diagram
 from stcpf_drake.cli import EXIT_STOPPED, main
@@ -401,6 +401,8 @@ def test_bad_transport_input_names_the_key(yaml, key):
 
 
 def test_a_broken_cable_stops_the_run_and_keeps_its_results(tmp_path, capsys):
+    """A cable past its breaking strain fails the run at once; its results are kept and
+    read back: its status and reason, and no broadcasts, none having started."""
     out = tmp_path / "broken"
     path = tmp_path / "brittle.yaml"
     path.write_text(short("transport: {payload: {start: hanging}, path: {start_altitude: 20.0}, "
@@ -411,6 +413,10 @@ def test_a_broken_cable_stops_the_run_and_keeps_its_results(tmp_path, capsys):
     assert summary["status"] == "failed" and "cable" in summary["reason"]
     assert summary["sim_time_s"] < 1.0
     assert (out / "physics.npz").exists()
+    run = load_run(out)
+    assert (run.status, run.message) == ("failed", summary["reason"])
+    assert summary["broadcasts"] == [0, 0, 0]
+    assert [b.shape for b in run.broadcasts] == [(0, 2)] * 3
 
 
 def test_the_command_line_names_the_replay_it_wrote(tmp_path, capsys):
