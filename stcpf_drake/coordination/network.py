@@ -37,12 +37,13 @@ class _Senders:
                 for ports in (self.ports, self.area_ports) if ports}
 
     def packets(self, context, uavs=None) -> np.ndarray:
-        """(len(uavs), 3) packets of the given 1-based ids (all UAVs if None; read-only
-        where the team's packets come in one port)."""
+        """(len(uavs), 3) packets of the given 1-based ids (all UAVs if None), or where the
+        team's packets come in one port all of them, a read-only view of it."""
         return self._rows(context, self.ports, PACKET_SIZE, uavs)
 
     def areas(self, context, uavs=None) -> np.ndarray:
-        """The own estimates' areas of the given 1-based ids (all UAVs if None)."""
+        """The own estimates' areas of the given 1-based ids (all UAVs if None), or where
+        they come in one port all of them."""
         return self._rows(context, self.area_ports, 1, uavs).reshape(-1)
 
     def gathered(self, context, uavs) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -57,9 +58,8 @@ class _Senders:
         return packets, areas, index
 
     def _rows(self, context, ports, width, uavs) -> np.ndarray:
-        if len(ports) == 1:           # a read-only view of the port, or its rows of `uavs`
-            table = ports[0].EvalBasicVector(context).get_value().reshape(-1, width)
-            return table if uavs is None else table[np.asarray(uavs) - 1]
+        if len(ports) == 1:           # a read-only view of the port: every UAV's row
+            return ports[0].EvalBasicVector(context).get_value().reshape(-1, width)
         ids = np.arange(1, len(self.port_of) + 1) if uavs is None else np.asarray(uavs)
         return np.array([ports[self.port_of[j - 1]].Eval(context).reshape(
             -1, width)[self.row_of[j - 1]] for j in ids]).reshape(-1, width)
