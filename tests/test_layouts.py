@@ -6,6 +6,8 @@ import pytest
 from exact_reference import solve, threshold_of
 from stcpf_drake import ScenarioError, load_scenario, simulate
 from stcpf_drake.builder import build
+from stcpf_drake.coordination.kernels import COMPILE_FROM_LINKS
+from stcpf_drake.results import continuous_run
 from stcpf_drake.simulation import advance, make_simulator
 
 
@@ -66,6 +68,22 @@ def test_both_layouts_give_the_exact_events(size, seed):
             assert len(got) == len(want)
             np.testing.assert_allclose(got, want, atol=1e-9, rtol=0)
         np.testing.assert_allclose(run.final_gamma, gamma, atol=1e-9)
+
+
+def test_a_compiled_continuous_team_integrates_the_closed_form():
+    """A ring of 20 UAVs (40 links: the compiled kernels) under continuous communication,
+    eq. (3), in the team layout: its gamma at every log sample is the closed form
+    (`results.continuous_run`) to the integrator's accuracy. The ideal network's inbox
+    holds no areas there (NaN), which the compiled kernels take as floats like the rest."""
+    scenario = load_scenario("continuous", data=(
+        "team: {generate: {size: 20, graph: ring}}\nduration: 12.0\n"
+        "output: {compare_continuous: false, log_period: 0.1}"),
+        overrides={"team.layout": "team"})
+    assert 2 * len(scenario.graph().edges) >= COMPILE_FROM_LINKS
+    run = simulate(scenario)
+    assert run.status == "completed", run.message
+    solved = continuous_run(scenario, run.series["t"]).series["gamma"]
+    np.testing.assert_allclose(run.series["gamma"], solved, rtol=0, atol=1e-6)
 
 
 @pytest.mark.slow
