@@ -277,18 +277,40 @@ def figures(outcome: Outcome) -> list[tuple[str, Callable]]:
     return list(zip(TRANSPORT_FIGURES, makers))
 
 
-def write_figures(out_dir: str | Path, outcome: Outcome) -> list[str]:
-    """Draws the run's figures into `out_dir` (each written atomically); returns their names."""
+def _draw(out_dir: str | Path, makers: list[tuple[str, Callable]]):
+    """Draws each figure of `makers` into `out_dir`, written atomically."""
     import matplotlib.pyplot as plt
-    names = []
-    for name, make in figures(outcome):
+    for name, make in makers:
         fig = make()
         buffer = io.BytesIO()
         fig.savefig(buffer, format="png", dpi=120)
         plt.close(fig)
         _atomic_write(Path(out_dir) / name, buffer.getvalue())
-        names.append(name)
-    return names
+
+
+def write_figures(out_dir: str | Path, outcome: Outcome) -> list[str]:
+    """Draws the run's figures into `out_dir`; returns their names. matplotlib draws on one
+    processor: where there are more, a forked process draws every other figure beside this
+    one (it shares the run, nothing is copied); should it fail, this process draws those
+    too, so that an error is raised here, as it would be without it."""
+    import matplotlib.pyplot  # noqa: F401  (imported once, before the fork)
+    makers = figures(outcome)
+    theirs = makers[1::2] if hasattr(os, "fork") and (os.cpu_count() or 1) > 1 else []
+    pid = os.fork() if theirs else -1
+    if pid == 0:                                       # the forked process
+        code = 1
+        try:
+            _draw(out_dir, theirs)
+            code = 0
+        finally:
+            os._exit(code)
+    try:
+        _draw(out_dir, makers[0::2] if theirs else makers)
+    finally:
+        failed = pid > 0 and os.waitstatus_to_exitcode(os.waitpid(pid, 0)[1]) != 0
+    if failed:
+        _draw(out_dir, theirs)
+    return [name for name, _ in makers]
 
 
 def _write_summary(out: Path, summary: dict):

@@ -538,6 +538,46 @@ def test_the_figures_are_pngs_at_120_dpi_whatever_matplotlibs_defaults(tmp_path,
             assert image.format == "PNG" and tuple(map(round, image.info["dpi"])) == (120, 120)
 
 
+def test_figures_drawn_beside_a_forked_process_are_those_of_one(tmp_path, paper_outcome,
+                                                               monkeypatch):
+    """write_figures with a forked process drawing every other figure writes the same
+    bytes as one process drawing them all (one processor)."""
+    forked, alone = tmp_path / "forked", tmp_path / "alone"
+    forked.mkdir(), alone.mkdir()
+    assert write_figures(forked, paper_outcome) == list(COORDINATION_FIGURES)
+    monkeypatch.setattr("os.cpu_count", lambda: 1)
+    assert write_figures(alone, paper_outcome) == list(COORDINATION_FIGURES)
+    for name in COORDINATION_FIGURES:
+        assert (forked / name).read_bytes() == (alone / name).read_bytes(), name
+
+
+def test_a_figure_the_forked_process_fails_on_is_drawn_here_or_its_error_raised(
+        tmp_path, monkeypatch):
+    """The figure a forked process fails on is drawn by this one; one that fails here
+    too raises its error here, as without the fork."""
+    import os
+    import stcpf_drake.results as results
+    parent = os.getpid()
+
+    def drawn(fails):
+        def make():
+            if fails(os.getpid()):
+                raise RuntimeError("cannot draw")
+            fig = plt.figure()
+            plt.plot([0, 1])
+            return fig
+        return make
+    monkeypatch.setattr("os.cpu_count", lambda: 2)
+    monkeypatch.setattr(results, "figures", lambda outcome: [
+        ("a.png", drawn(lambda pid: False)), ("b.png", drawn(lambda pid: pid != parent))])
+    assert write_figures(tmp_path, None) == ["a.png", "b.png"]
+    assert (tmp_path / "b.png").read_bytes()[:4] == b"\x89PNG"
+    monkeypatch.setattr(results, "figures", lambda outcome: [
+        ("a.png", drawn(lambda pid: False)), ("c.png", drawn(lambda pid: True))])
+    with pytest.raises(RuntimeError, match="cannot draw"):
+        write_figures(tmp_path, None)
+
+
 @pytest.mark.parametrize("case", ["the paper's", "another run", "continuous"])
 def test_table_one_reads_back_as_the_summarys_rows(case):
     """Table I's markdown (of analysis.transport.table_one's rows): the summary's numbers,
