@@ -161,10 +161,10 @@ def test_the_forms_of_a_law_without_closed_form_are_its_rows_forms():
 
 
 class _Dip:
-    """1 but for 0.1 on (0.2, 0.3): a crossing of |e_i| = 0.5 narrower than 0.5 s."""
+    """1 but for 0.1 on (0.2, 0.3]: a crossing of |e_i| = 0.5 narrower than 0.5 s."""
 
     def threshold(self, t, t_k, view):
-        return 0.1 if 0.2 < t < 0.3 else 1.0
+        return 0.1 if 0.2 < t <= 0.3 else 1.0
 
 
 class _CoarseDip(_Dip):
@@ -227,9 +227,12 @@ class _Ramp:
 
 def test_a_law_rows_crossing_is_bisected_to_round_off():
     """Found from t = 0.8 (|e_i| = s, e_i(0.8) = 0.8): within 4e-16 past the crossing at
-    0.5, where the witness is <= 0."""
+    0.5, where the witness is <= 0; from the dip's last instant 0.3 (w > 0 just after it),
+    its start 0.2."""
     found = LawRow(_Ramp(), "ramp", 0.0, RowView(1, 1.0)).crossing(0.8, 0.0, 0.8, -1.0, 0.0)
     assert 0.5 <= found <= 0.5 + 4e-16
+    found = LawRow(_Dip(), "dip", 0.0, RowView(1, 1.0)).crossing(0.3, 0.0, 0.5, 0.0, 0.0)
+    assert 0.2 < found <= 0.2 + 4e-16
 
 
 def _at(c):
