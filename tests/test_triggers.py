@@ -239,11 +239,12 @@ def _at(c):
     return lambda s: c
 
 
+@pytest.mark.parametrize("sign", [-1.0, 1.0])
 @pytest.mark.parametrize("steps, want", [(2, (4.5, False)), (3, (4.5 + 4.5 * LANDING, True))])
-def test_an_exact_bound_steps_to_e_is_zero_then_to_the_crossing(steps, want):
-    """e_i = -1 + s / 2 under a constant 1.25 (min_rate 0, exact): the first step goes to
-    e_i = 0 at s = 2, the second to the crossing at 4.5, where the third lands."""
-    assert march_bounded(_at(1.25), 0.0, 0.0, 0.0, -1.0, -0.5, 0.0, 10.0, steps) == want
+def test_an_exact_bound_steps_to_e_is_zero_then_to_the_crossing(sign, steps, want):
+    """e_i = -/+(1 - s / 2) under a constant 1.25 (min_rate 0, exact): the first step goes
+    to e_i = 0 at s = 2, the second to the crossing at 4.5, where the third lands."""
+    assert march_bounded(_at(1.25), 0.0, 0.0, 0.0, sign, 0.5 * sign, 0.0, 10.0, steps) == want
 
 
 @pytest.mark.parametrize("steps, want", [(1, (0.5, False)), (2, (0.5 + LANDING, True))])
