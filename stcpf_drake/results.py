@@ -112,7 +112,8 @@ def continuous_run(scenario: Scenario, times) -> Run:
 
 def other_check(scenario: Scenario) -> Scenario:
     """The coordination alone, its trigger checked the other way (witness <-> control
-    tick): the physics feeds nothing back into gamma, so this gives the other counts. Only
+    tick; a law checked by its witness only, the dynamic one, has no other way): the
+    physics feeds nothing back into gamma, so this gives the other counts. Only
     its broadcasts are read: in the team layout (the same events as per_uav's, in fewer
     systems), its log keeping the start and the end alone."""
     other = coordination_alone(scenario)
@@ -200,7 +201,8 @@ def run_scenario(scenario: Scenario, out_dir: str | Path | None = None, *,
         result["transport"] = transport_summary(run)
         if "online_path" in result["transport"]:      # beside the broadcasts, per UAV
             result["segments_sent"] = result["transport"]["online_path"]["copies_sent"]
-        if whole and isinstance(scenario.coordination, SelfTriggered):
+        if whole and isinstance(scenario.coordination, SelfTriggered) \
+                and not scenario.coordination.trigger.witness_only:
             other = simulate(other_check(scenario))
             result["broadcasts_by_check"] = {
                 scenario.coordination.check.name: result["broadcasts"],

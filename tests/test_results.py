@@ -298,6 +298,20 @@ def test_a_reloaded_transport_run_gives_the_same_transport_figures(tmp_path):
     assert written <= set(OUTPUT_FILES) and sorted(written - {"summary.json"}) == saved["files"]
 
 
+def test_a_transport_on_the_dynamic_law_keeps_its_results(tmp_path, capsys):
+    """The dynamic law runs on its witness only: after its flight no other trigger check
+    is made (it would be refused as a bad scenario, losing the run's files); the run's
+    results are written, with no broadcasts by check."""
+    sets = [f"{key}={value}" for key, value in SHORT_TRANSPORT.items()]
+    sets.append("coordination.trigger=!Dynamic {}")
+    assert main(["run", "paper_experiment", "--out", str(tmp_path), "--no-figures"]
+                + [arg for value in sets for arg in ("--set", value)]) == 0
+    assert "broadcasts by trigger check" not in capsys.readouterr().out
+    saved = json.loads((tmp_path / "summary.json").read_text())
+    assert saved["status"] == "completed" and "broadcasts_by_check" not in saved
+    assert saved["broadcasts"] == [len(b) for b in load_run(tmp_path).broadcasts]
+
+
 def test_a_transport_with_a_cable_break_keeps_its_results(tmp_path, capsys):
     """The checks after the flight (the other trigger check, the continuous reference)
     take the coordination alone: a cable break, which needs cables, is left out of them,

@@ -46,6 +46,7 @@ class RestartingClock:
     RETIRED_KEYS: typing.ClassVar[dict] = {"law": _LAW_IS_A_TAG}
     name: typing.ClassVar[str] = "restarting_clock"
     kind: typing.ClassVar[str] = "law"
+    witness_only: typing.ClassVar[bool] = False    # !ControlTick checks it as well
 
     alpha: float = 0.5
     beta: float = 2.0
@@ -90,6 +91,7 @@ class Seyboth:
     RETIRED_KEYS: typing.ClassVar[dict] = {"law": _LAW_IS_A_TAG}
     name: typing.ClassVar[str] = "seyboth"
     kind: typing.ClassVar[str] = "law"
+    witness_only: typing.ClassVar[bool] = False
 
     c0: float = 0.0
     c1: float = 0.5
@@ -123,6 +125,7 @@ class Dynamic:
     RETIRED_KEYS: typing.ClassVar[dict] = {"law": _LAW_IS_A_TAG}
     name: typing.ClassVar[str] = "dynamic"
     kind: typing.ClassVar[str] = "law"
+    witness_only: typing.ClassVar[bool] = True     # its eta_i flows between checks
 
     sigma: float = 0.5
     theta: float = 1.0
@@ -169,6 +172,7 @@ class OwnLaw:
 
     name: typing.ClassVar[str] = "own"
     kind: typing.ClassVar[str] = "law"
+    witness_only: typing.ClassVar[bool] = False
 
     law: str = ""
     params: dict[str, float] = dataclasses.field(default_factory=dict)
