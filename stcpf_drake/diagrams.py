@@ -67,6 +67,9 @@ def export_diagrams(out: Path, scenario: str | Path | None = None,
                     overrides: dict[str, str] | None = None) -> int:
     """Writes the .dot files (and .svg, with GraphViz) of `scenario` (a bundled name or a
     file, with `overrides`), or of the committed diagrams if None, into `out`."""
+    if out.exists() and not out.is_dir():
+        from .results import FolderError
+        raise FolderError(f"{out} is a file, not a folder; give another --out")
     sources = diagram_sources() if scenario is None else scenario_sources(
         scenario_path(scenario).stem, load_scenario(scenario, overrides=overrides))
     out.mkdir(parents=True, exist_ok=True)
