@@ -108,11 +108,10 @@ def test_diagrams_of_a_scenario_of_ones_own(tmp_path, capsys):
     assert main(["diagrams", str(mine), "--out", str(tmp_path / "l")]) == 0   # five systems
     assert (tmp_path / "l" / "mine_inside.dot").read_text().startswith("digraph")
     assert main(["diagrams", "no_such", "--out", str(tmp_path / "e")]) == EXIT_BAD_INPUT
-    capsys.readouterr()
+    assert "bundled" in capsys.readouterr().err
     assert main(["diagrams", str(mine), "--out", str(mine)]) == EXIT_BAD_INPUT   # a file
     assert capsys.readouterr().err == (f"stcpf-drake: {mine} is a file, not a folder; give "
                                        "another --out\n")
-    assert "bundled" in capsys.readouterr().err
 
 
 def test_the_user_guide_names_every_bundled_scenario_and_study():
