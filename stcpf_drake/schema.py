@@ -277,7 +277,8 @@ def schema_error(schema, data, path: str = "", choices=None, *, _index=None,
                 hint = f"did you mean {close[0]!r}? " if close else ""
                 if elsewhere and not close:
                     hint = f"{elsewhere}. "
-                return f"{at}: unknown key; {hint}The keys of {where} are: {keys}"
+                listed = f"{'T' if hint else 't'}he keys of {where} are: {keys}"
+                return f"{at}: unknown key; {hint}{listed}"
             error = schema_error(fields[key], value, at, choices, _index=_index)
             if error is not None:
                 allowed = choices(schema, key)

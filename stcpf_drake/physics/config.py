@@ -738,9 +738,9 @@ def _validate_stability(t: TransportConfig, n: int, duration: float):
     schedule asks, a cable and its share of the payload must be stable at that step."""
     the_rope, shortest, beads, share, h = _coupling(t, n, duration)
     if h > 0.0 and not coupling_stable(the_rope, shortest, beads, share, h):
-        what = f"{beads} beads" if beads else "a massless cable"
+        what = f"a cable of {beads} beads" if beads else "a massless cable"
         check(False, "transport.plant.time_step", h,
-              f"{what} of {shortest:g} m (the shortest the length schedule asks) with its "
+              f"{what}, {shortest:g} m long (the shortest the length schedule asks), with its "
               f"share of the payload ({share:.3g} kg) is unstable at this step: the pull "
               "of a cable is applied for a whole plant step; it needs a plant step of at "
               f"most {largest_stable_step(the_rope, shortest, beads, share):.4g} s "
