@@ -252,6 +252,8 @@ def schema_error(schema, data, path: str = "", choices=None, *, _index=None,
             return schema_error(lists[0], data, path, choices, _index=_index)
         named = [v for v in tagged if isinstance(data, str) and data == getattr(v, "name", 0)]
         hint = f"; did you mean `{path}: {_tag(named[0])} {{}}`?" if named else ""
+        if isinstance(data, str) and data.startswith("!") and tagged:   # a tag in quotes
+            hint = f"; a quoted {data!r} is a string: write the tag unquoted, `{path}: {data}`"
         return f"{where} = {_shown(data)}: expected {describe(schema)}{hint}"
     fields = fields_of(schema)
     if fields is not None:

@@ -266,3 +266,13 @@ def test_a_transport_key_on_a_coordination_only_scenario_is_refused(tmp_path, ca
     # on a transport scenario the same key is a plain override
     assert load_scenario("paper_experiment",
                          overrides={"transport.meshcat": "true"}).transport.meshcat
+
+
+def test_a_tag_in_quotes_is_named_a_string_and_written_unquoted():
+    """A variant's tag written in quotes (a sweep's `'!Dynamic {}'`) is a string to YAML:
+    the message says so and shows the key with the tag unquoted."""
+    with pytest.raises(ScenarioError, match=r"coordination\.trigger = '!Dynamic \{\}': "
+                       r"expected one of the variants .*; a quoted '!Dynamic \{\}' is a "
+                       r"string: write the tag unquoted, `coordination\.trigger: !Dynamic "
+                       r"\{\}`$"):
+        load_scenario(data="coordination: {trigger: '!Dynamic {}'}")
