@@ -251,8 +251,9 @@ def table_one_markdown(summary: dict) -> str:
              "|---" * (8 if paper else 5) + "|"]
     for row in rows:
         reduction = "" if row["reduction"] is None else f"{100 * row['reduction']:.1f} %"
+        counted = "" if row["self_triggered"] is None else row["self_triggered"]
         line = (f"| {row['uav']} | {row['duration_s']:.1f} | {row['continuous_10Hz']} | "
-                f"{row['self_triggered']} | {reduction} |")
+                f"{counted} | {reduction} |")
         if paper:
             line += (f" {row['paper_row']} | {row['paper_duration_s']} | "
                      f"{row['paper_broadcasts']} |")

@@ -72,7 +72,7 @@ def assert_same_run(got, want):
 
 def read_table_one(text: str):
     """Table I's markdown read back: its header's names, each row's cells as numbers (None
-    where empty or "None"; a reduction in % as written) and the lines after the table."""
+    where empty; a reduction in % as written) and the lines after the table."""
     lines = text.split("\n")
     assert lines[-1] == "" and lines[-2] != ""           # ends with one line end
     table = [line for line in lines if line.startswith("|")]
@@ -81,7 +81,7 @@ def read_table_one(text: str):
     assert rule == ["---"] * len(header)
 
     def number(cell):
-        return None if cell in ("", "None") else float(cell.removesuffix(" %"))
+        return None if cell == "" else float(cell.removesuffix(" %"))
     return header, [[number(cell) for cell in row] for row in rows], lines[len(table):-1]
 
 
