@@ -2,6 +2,7 @@
 both layouts: the exact event-driven solution of exact_reference.solve for the threshold
 laws and periodic broadcasting, and a solve_ivp one for the dynamic law."""
 import math
+import re
 
 import numpy as np
 import pytest
@@ -304,3 +305,27 @@ def test_the_dynamic_laws_eta_output_keeps_above_its_decay_bound(layout):
         assert np.all(now[np.array(scenario.team.start_times) > t] == tr.eta0)
         before = now
     assert np.all(now < 0.1 * tr.eta0)
+
+
+@pytest.mark.parametrize("layout", ["per_uav", "team"])
+def test_the_chattering_guard_holds_the_dynamic_law_too(layout):
+    """The dynamic law decides its broadcasts, so `coordination.chattering` applies to it:
+    a rate bound it passes (more than 0.5 a second over 10 s) stops the run naming the UAV
+    (its message has no threshold to give: the law has none); with action `dwell` the run
+    goes on, each UAV given the dwell from the broadcast that passed the bound, and no two
+    of its later broadcasts closer than it."""
+    base = {"coordination.trigger": "!Dynamic {}", "team.layout": layout,
+            "coordination.chattering.max_rate": "0.5", "coordination.chattering.window": "10.0"}
+    stopped = simulate(load_scenario("paper_simulation", overrides=base))
+    assert stopped.status == "stopped" and stopped.t_end < 30.0
+    assert re.match(r"UAV \d is chattering: 6 broadcasts within [\d.]+ s up to t = [\d.]+ s "
+                    r"\(\d+ per second, above coordination\.chattering\.max_rate = 0\.5\)\. ",
+                    stopped.message), stopped.message
+    dwelt = simulate(load_scenario("paper_simulation", overrides={
+        **base, "coordination.chattering.action": "dwell",
+        "coordination.chattering.dwell": "2.0"}))
+    assert dwelt.status == "completed"
+    assert any(since is not None for since in dwelt.dwell_imposed)
+    for events, since in zip(dwelt.broadcasts, dwelt.dwell_imposed):
+        if since is not None:
+            assert np.diff(events[events[:, 0] > since, 0]).min() >= 2.0 - 1e-9

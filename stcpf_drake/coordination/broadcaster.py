@@ -579,8 +579,8 @@ class TriggeredBroadcaster(SampleAndHold):
                     guard[row] = max(guard[row], self._chatter_dwell)
                     guard[self._n + row] = t
                 continue
-            threshold = self._threshold_at(context, t, record.time(row, int(table[row, COUNT])
-                                                                   - 2), row)
+            threshold = None if self._law.threshold is None else self._threshold_at(
+                context, t, record.time(row, int(table[row, COUNT]) - 2), row)
             return EventStatus.ReachedTermination(self, chattering_message(
                 self._group.uavs[row], self._burst, span, t, self._max_rate, threshold))
         return EventStatus.Succeeded()

@@ -350,21 +350,22 @@ class SelfTriggered:
 
     def broadcaster(self, group, *, isolation: float, horizon: float, scan: float,
                     silent_from: dict):
+        ch = self.chattering
+        guard = dict(max_rate=ch.max_rate, window=ch.window, action=ch.action,
+                     chatter_dwell=ch.dwell)
         if isinstance(self.trigger, Dynamic):
             tr = self.trigger
             return TriggeredBroadcaster(
                 group, DynamicTrigger(group, sigma=tr.sigma, theta=tr.theta, delta=tr.delta,
                                       beta=tr.beta, eta0=tr.eta0),
-                isolation=isolation, dwell=self.dwell, max_rate=math.inf, window=1.0,
-                horizon=horizon, scan=scan, silent_from=silent_from)
+                isolation=isolation, dwell=self.dwell, horizon=horizon, scan=scan,
+                silent_from=silent_from, **guard)
         law = self.threshold(group.degrees, group.uavs)
         if isinstance(self.check, ControlTick):
             return ControlTickBroadcaster(group, law, self.check.tick, silent_from=silent_from)
-        ch = self.chattering
         return TriggeredBroadcaster(
             group, ThresholdTrigger(law), isolation=isolation, dwell=self.dwell,
-            max_rate=ch.max_rate, window=ch.window, action=ch.action, chatter_dwell=ch.dwell,
-            horizon=horizon, silent_from=silent_from)
+            horizon=horizon, silent_from=silent_from, **guard)
 
     def team_system(self, group, links, *, isolation: float, horizon: float,
                     silent_from: dict):

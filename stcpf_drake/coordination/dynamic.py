@@ -34,6 +34,7 @@ class DynamicTrigger:
     """
 
     by_values = closed = foreseen = False
+    threshold = None                     # its witness is eta_i's: no threshold of eq. (5)
     reads_inbox = True                   # q_i is made of the neighbours' packets
 
     def __init__(self, group: Group, *, sigma: float, theta: float, delta: float,

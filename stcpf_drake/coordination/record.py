@@ -65,11 +65,13 @@ def chattering(record: BroadcastRecord, row: int, count: int, burst: int, window
 
 
 def chattering_message(uav: int, burst: int, span: float, t: float, max_rate: float,
-                       threshold: float) -> str:
-    """Why a run stopped on a chattering UAV, and what to do."""
+                       threshold: float | None) -> str:
+    """Why a run stopped on a chattering UAV, and what to do (`threshold` None: a law
+    without one, the dynamic law)."""
     rate = burst / span if span > 0 else math.inf
+    there = "" if threshold is None else f"; the threshold there is {float(threshold):.3g}"
     return (f"UAV {uav} is chattering: {burst + 1} broadcasts within {span:.3g} s up to "
             f"t = {t:.6f} s ({rate:.0f} per second, above coordination.chattering.max_rate "
-            f"= {max_rate:g}); the threshold there is {float(threshold):.3g}. Set "
+            f"= {max_rate:g}){there}. Set "
             "coordination.chattering.action: dwell to go on under a minimum inter-event "
             "time, or choose a Zeno-free law (coordination.trigger: !RestartingClock).")
