@@ -1018,10 +1018,16 @@ def coupling_stable(rope: Rope, length: float, beads: int, mass: float, h: float
     return coupling_radius(rope, length, beads, mass, h) <= 1.0 + RADIUS_ROUND_OFF
 
 
-def largest_stable_step(rope: Rope, length: float, beads: int, mass: float) -> float:
-    """The largest plant step at which the coupling stays stable (bisection)."""
-    lo, hi = 0.0, 1.0
+def largest_step(holds, hi: float) -> float:
+    """The largest step in (0, hi) at which `holds(step)`, by 40 bisections (`holds` true
+    below it, false above)."""
+    lo = 0.0
     for _ in range(40):
         mid = 0.5 * (lo + hi)
-        lo, hi = (mid, hi) if coupling_stable(rope, length, beads, mass, mid) else (lo, mid)
+        lo, hi = (mid, hi) if holds(mid) else (lo, mid)
     return lo
+
+
+def largest_stable_step(rope: Rope, length: float, beads: int, mass: float) -> float:
+    """The largest plant step at which the coupling stays stable."""
+    return largest_step(lambda h: coupling_stable(rope, length, beads, mass, h), 1.0)

@@ -15,7 +15,7 @@ from ..mission.path import MAX_LENGTH, MissionPath, WaypointPath
 from ..mission.plan import Plan
 from ..mission.relay import Release, plan_lengths
 from .aero import DRYDEN_HEIGHTS, level_flight_drag_area
-from .cables import bounce, coupling_stable, largest_stable_step
+from .cables import bounce, coupling_stable, largest_stable_step, largest_step
 from .plant import (CORNER_RADIUS, initial_positions, mission_path, payload_attachments,
                     resting_height, rope)
 from .quadrotor import GRAVITY, QuadrotorModel
@@ -759,18 +759,10 @@ def cable_bounce(t: TransportConfig, n: int, duration: float) -> dict | None:
     if h <= 0.0:
         return None
     rope_zeta, omega = bounce(the_rope, shortest, beads, share)
-
-    def faithful(step):
-        return bounce(the_rope, shortest, beads, share, step)[0] \
-            <= (1.0 + FAITHFUL_DAMPING) * rope_zeta
-    lo, hi = 0.0, h
-    if faithful(h):
-        lo = h
-    else:
-        for _ in range(40):
-            mid = 0.5 * (lo + hi)
-            lo, hi = (mid, hi) if faithful(mid) else (lo, mid)
+    limit = (1.0 + FAITHFUL_DAMPING) * rope_zeta
+    step_zeta = bounce(the_rope, shortest, beads, share, h)[0]
+    faithful = h if step_zeta <= limit else largest_step(
+        lambda step: bounce(the_rope, shortest, beads, share, step)[0] <= limit, h)
     return {"cable_length_m": shortest, "natural_frequency_rad_s": omega,
-            "rope_damping_ratio": rope_zeta,
-            "step_damping_ratio": bounce(the_rope, shortest, beads, share, h)[0],
-            "time_step_s": h, "faithful_step_s": lo, "faithful_within": FAITHFUL_DAMPING}
+            "rope_damping_ratio": rope_zeta, "step_damping_ratio": step_zeta,
+            "time_step_s": h, "faithful_step_s": faithful, "faithful_within": FAITHFUL_DAMPING}
