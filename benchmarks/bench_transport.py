@@ -6,8 +6,8 @@ of every repeat interleaved so that a shared machine's noise falls on all alike)
 - the plant-only floors: each team's plant (three quadrotors, and transport_six's six,
   the payload on the ground) with no Python system, its rotors driven by a C++ hover law
   (constant thrust m g / 4); every case is measured against the floor of its own team
-  (the 8-bead flight against the three-UAV plant: its beads are the cables' system's
-  state, not bodies of the plant);
+  at its own plant step (the 8-bead flight against the three-UAV plant at the bead
+  model's sub-step: its beads are the cables' system's state, not bodies of the plant);
 - the physics and control side alone: the plant with the cables, the drag, the team's
   flight systems (the desired paths, path followers, velocity trackers and rotors, one
   of each as the team layout has them) and their loggers, the team's gamma replayed by
@@ -56,6 +56,7 @@ from stcpf_drake.control.flight import add_flight, fly_in_plant
 from stcpf_drake.builder import isolation_window
 from stcpf_drake.physics import GRAVITY, add_transport_plant
 from stcpf_drake.physics.assembly import add_physics
+from stcpf_drake.physics.config import plant_config
 from stcpf_drake.results import coordination_alone, other_check, run_scenario, write_results
 
 HERE = Path(__file__).resolve().parent
@@ -79,7 +80,8 @@ def floor_diagram(scenario):
     """The scenario's plant alone (its team, the payload on the ground), its rotors at a
     constant m g / 4 (a C++ hover law)."""
     builder = DiagramBuilder()
-    physics = add_transport_plant(builder, scenario)
+    physics = add_transport_plant(builder, scenario, plant_config(
+        scenario.transport, scenario.n, scenario.duration))
     hover = np.full(4, physics.model.mass * GRAVITY / 4.0)
     _rotors(builder, physics, lambda i: builder.AddSystem(
         ConstantVectorSource(hover)).get_output_port())
@@ -182,13 +184,16 @@ def main():
                                                              paper.duration)),
         "floor_six": (six.duration, None, lambda: time_diagram(floor_diagram(six),
                                                                six.duration)),
+        "floor_beads": (beads.duration, None, lambda: time_diagram(floor_diagram(beads),
+                                                                   beads.duration)),
         "physics_and_control": (paper.duration, "floor", lambda: time_diagram(
             physics_and_control_diagram(paper), paper.duration, paper)),
         "paper_experiment": (paper.duration, "floor", lambda: completed(paper)),
         "paper_experiment_team_layout": (paper.duration, "floor", lambda: completed(team)),
         "transport_six": (six.duration, "floor_six", lambda: completed(six)),
-        "paper_experiment_8_beads": (beads.duration, "floor", lambda: completed(beads)),
-        "paper_experiment_8_beads_team_layout": (beads_team.duration, "floor",
+        "paper_experiment_8_beads": (beads.duration, "floor_beads",
+                                     lambda: completed(beads)),
+        "paper_experiment_8_beads_team_layout": (beads_team.duration, "floor_beads",
                                                  lambda: completed(beads_team)),
     }
     if args.cases:

@@ -70,6 +70,19 @@ def _overrides(pairs: list[str]) -> dict[str, str]:
 LISTED_UAVS = 12      # the summary printed lists each UAV's figures up to this team size
 
 
+def _table_one_entry(row: dict) -> str:
+    """A UAV's entry of Table I on one line: its broadcasts against 10 Hz continuous
+    broadcasting, and the paper's row beside it."""
+    if row["continuous_10Hz"] == 0:
+        return f"UAV {row['uav']} not started"
+    paper = f"paper's row {row['paper_row']}: {row['paper_broadcasts']}" \
+        if row["paper_row"] else None
+    fewer = None if row["reduction"] is None else f"{100 * row['reduction']:.1f} % fewer"
+    notes = "; ".join(x for x in (fewer, paper) if x)
+    return f"UAV {row['uav']} {row['self_triggered']} of {row['continuous_10Hz']}" + (
+        f" ({notes})" if notes else "")
+
+
 def _print_summary(s: dict):
     print(f"{s['status']}: {s['sim_time_s']:g} s simulated, Simulator wall time "
           f"{s['wall_time_s']:.3f} s (its advance alone)")
@@ -95,13 +108,17 @@ def _print_summary(s: dict):
               + ("" if at is None else f" (at t = {at:.2f} s)")
               + f"; {tr['cable_events']} slack/taut switches")
         bounce = tr.get("cable_bounce")
-        if bounce and bounce["faithful_step_s"] < bounce["time_step_s"]:
-            print(f"cable bounce: the plant step ({1e3 * bounce['time_step_s']:g} ms) damps the "
-                  f"payload's bounce on its cables ({bounce['natural_frequency_rad_s']:.0f} "
-                  f"rad/s) at {bounce['step_damping_ratio']:.2f} of critical, the rope's "
-                  f"{bounce['rope_damping_ratio']:.3f}; transport.plant.time_step "
-                  f"{1e3 * bounce['faithful_step_s']:.2g} ms or less keeps it within "
-                  f"{100 * bounce['faithful_within']:.0f} %")
+        if bounce and bounce["step_damping_ratio"] > (1.0 + bounce["faithful_within"]) \
+                * bounce["rope_damping_ratio"]:
+            advice = ("leave transport.cable.model.substeps null to sub-step the plant as the "
+                      "rope's damping needs" if bounce["beads"] else
+                      f"transport.plant.time_step {1e3 * bounce['faithful_step_s']:.2g} ms or "
+                      f"less keeps it within {100 * bounce['faithful_within']:.0f} %")
+            print(f"cable bounce: the plant step ({1e3 * bounce['time_step_s']:.3g} ms) damps "
+                  f"the payload's bounce on its cables "
+                  f"({bounce['natural_frequency_rad_s']:.0f} rad/s) at "
+                  f"{bounce['step_damping_ratio']:.2f} of critical, the rope's "
+                  f"{bounce['rope_damping_ratio']:.3f}; {advice}")
         if tr.get("cable_breaks"):
             print("cable breaks: " + ", ".join(f"cable {b['cable']} at t = {b['time_s']:.3f} s"
                                                for b in tr["cable_breaks"]))
@@ -110,12 +127,7 @@ def _print_summary(s: dict):
             if key in tr:
                 print(f"{label} error after lift-off, max / RMS per UAV (m): " + ", ".join(
                     f"{m:.2f} / {r:.2f}" for m, r in zip(tr[key]["max"], tr[key]["rms"])))
-        print("Table I: " + "; ".join(
-            f"UAV {row['uav']} {row['self_triggered']} of {row['continuous_10Hz']} "
-            f"({100 * row['reduction']:.1f} % fewer"
-            + (f"; paper's row {row['paper_row']}: {row['paper_broadcasts']})"
-               if row["paper_row"] else ")")
-            for row in tr["table_I"]))
+        print("Table I: " + "; ".join(_table_one_entry(row) for row in tr["table_I"]))
         if "online_path" in tr:
             online = tr["online_path"]
             lost = " / ".join("never whole" if x is None else f"{x:.1f}"

@@ -9,7 +9,7 @@ import pytest
 from catenary import elastic_catenary
 from stcpf_drake import load_scenario, simulate
 from stcpf_drake.physics import GRAVITY, BeadChains, Rope
-from stcpf_drake.physics.cables import bounce, largest_stable_step
+from stcpf_drake.physics.cables import bounce, largest_stable_step, sub_stepped
 from stcpf_drake.physics.plant import rope
 from stcpf_drake.scenario import ScenarioError
 
@@ -335,6 +335,11 @@ def test_reeling_in_2_m_lifts_the_hanging_payload_by_2_m(model):
     ("transport: {cable: {length: [[5.0]]}}", r"transport.cable.length\[0\]"),
     ("transport: {cable: {length: [[0.0, 14.0], [20.0, 1.0]]}}", "plant step of at most 0.0043"),
     ("transport: {cable: {model: !Beads {segments: 0}}}", "transport.cable.model.segments"),
+    ("transport: {cable: {model: !Beads {substeps: 0}}}", "transport.cable.model.substeps"),
+    ("transport: {cable: {model: !Beads {}, damping_ratio: 0.0}}",
+     "an undamped chain of beads is damped by every plant step"),
+    ("transport: {cable: {model: !Beads {}, youngs_modulus: 1.0e14}}",
+     r"needs \d+ sub-steps of this step \(more than 1000\)"),
     ("transport: {cable: {density: -1.0}}", "transport.cable.density"),
     ("transport: {cable: {model: !Beads {}, density: 0.0}}", "a chain of beads needs a rope"),
     ("transport: {cable: {model: !Beads {density: 0.1}}}",
@@ -574,17 +579,24 @@ def test_a_free_fall_snatch_keeps_its_energy_to_the_steps_own_error():
     assert errors.max() < 1e-3
 
 
-def kicked_chain(h, beads=8, length=14.0, share=1.7 / 3, kick=0.05, duration=1.0):
+def kicked_chain(h, beads=8, length=14.0, share=1.7 / 3, kick=0.05, duration=1.0,
+                 sub_step=False):
     """A payload's share hanging on a bead chain (the default rope, 10 g/m, damped at 0.1 of
     critical for the share) from a fixed point, kicked down at `kick` m/s: stepped as
     BeadCables and the plant step them (the chain by `BeadChains.step`, the payload by
     semi-implicit Euler with the pull the step gives it). The damping ratio and frequency
     of its bounce, fitted to the payload's height; and those of the chain's continuous
-    linear equations (the bounce's eigenvalue), what its parameters say."""
+    linear equations (the bounce's eigenvalue), what its parameters say. With `sub_step`,
+    h is the scenario's plant step, which the chain and the payload take in the sub-steps
+    and with the rope of `cables.sub_stepped`, as a run of the bead model does."""
     from scipy.optimize import curve_fit
     k = EA / length
     eta = 2.0 * 0.1 * math.sqrt(k * share) * length
     rope, n = Rope(EA, eta, 0.01, 1.0), beads
+    stepped = rope
+    if sub_step:
+        substeps, stepped = sub_stepped(rope, length, n, share, h)
+        h /= substeps
     piece, bead = length / (n + 1), 0.01 * length / (n + 1)
     # along the chain: each piece stretched by what hangs below it, the top fixed
     D = np.eye(n + 1) - np.eye(n + 1, k=-1)
@@ -596,7 +608,7 @@ def kicked_chain(h, beads=8, length=14.0, share=1.7 / 3, kick=0.05, duration=1.0
     bounce = min(lam[lam.imag > 0], key=abs)
     below = share + bead / 2 + bead * np.arange(n, -1, -1)
     z = 30.0 - np.cumsum(piece * (1.0 + below * GRAVITY / EA))
-    chains = BeadChains(1, n, rope)
+    chains = BeadChains(1, n, stepped)
     x, v = np.zeros((1, n, 3)), np.zeros((1, n, 3))
     x[0, :, 2] = z[:-1]
     zp, vp = z[-1], -kick
@@ -633,6 +645,18 @@ def test_a_kicked_bead_chains_damping_is_its_ropes_plus_the_steps():
     assert got < coarse < 0.45
 
 
+def test_a_kicked_bead_chain_sub_stepped_as_a_run_steps_it_damps_at_its_ropes_ratio():
+    """`kicked_chain` as a run of the bead model flies it at the default 10 ms plant step
+    (`cables.sub_stepped`: 6 sub-steps, the rope's damping less what they add): the fitted
+    damping ratio of the bounce is the rope's own within 3 % (0.40 without the sub-steps),
+    its frequency within 2 % (as the step map's, the payload here carrying half a bead
+    more); a 2 ms plant step (2 sub-steps) the same."""
+    for h in (0.01, 0.002):
+        got, omega, nominal, natural = kicked_chain(h, sub_step=True)
+        assert got == pytest.approx(nominal, rel=0.03), (h, got, nominal)
+        assert omega == pytest.approx(natural, rel=0.02), h
+
+
 def test_the_step_map_gives_the_kicked_chains_bounce():
     """The damping ratio and frequency of a plant step's linear map (`cables.bounce`, its
     eigenvalues), against the bounce `kicked_chain` flies and fits: the same within 2 % at
@@ -651,32 +675,43 @@ def test_the_step_map_gives_the_kicked_chains_bounce():
     assert frequency == pytest.approx(natural, rel=0.02)
 
 
-@pytest.mark.parametrize("model", ["!Massless {}", "!Beads {segments: 8}"])
-def test_the_runs_bounce_names_the_step_that_flies_the_ropes_damping(model):
+@pytest.mark.parametrize("model", ["!Massless {}", "!Beads {segments: 8}",
+                                   "!Beads {segments: 8, substeps: 1}"])
+def test_the_runs_bounce_is_the_ropes_as_the_plant_steps_it(model):
     """`physics.config.cable_bounce` of paper_experiment: a massless cable's pull from the
-    step's start damps its bounce as the rope does (its step is faithful); the bead chain's
-    implicit step damps it more, and the largest step it calls faithful is: within
-    FAITHFUL_DAMPING of the rope's there, past it at a step 10 % longer."""
-    from stcpf_drake.physics.config import FAITHFUL_DAMPING, cable_bounce
+    step's start damps its bounce as the rope does at 10 ms (the step is faithful); a bead
+    chain is stepped in the fewest sub-steps of the 10 ms whose own damping of the bounce
+    is at most half the rope's (one fewer adds more), with the rope's damping less that, so
+    that it damps at the rope's ratio; in one step (substeps: 1) backward Euler damps it
+    more than three times over, with none of the rope's left."""
+    from stcpf_drake.physics.config import cable_bounce
     scenario = load_scenario("paper_experiment", overrides={"transport.cable.model": model})
     t = scenario.transport
     got = cable_bounce(t, scenario.n, scenario.duration)
-    assert got["time_step_s"] == t.plant.time_step
     beads = 8 if "Beads" in model else 0
     the_rope, share = rope(t), t.payload.mass / scenario.n
-    assert got["rope_damping_ratio"] == pytest.approx(bounce(the_rope, 14.0, beads, share)[0])
+    zeta = bounce(the_rope, 14.0, beads, share)[0]
+    assert got["rope_damping_ratio"] == pytest.approx(zeta)
+    assert got["time_step_s"] * got["substeps"] == pytest.approx(t.plant.time_step)
     if not beads:
+        assert got["substeps"] == 1 and got["rope_damping_in_step"] == 1.0
         assert got["faithful_step_s"] == got["time_step_s"]
-        assert got["step_damping_ratio"] == pytest.approx(got["rope_damping_ratio"], rel=0.05)
+        assert got["step_damping_ratio"] == pytest.approx(zeta, rel=0.05)
         return
-    step = got["faithful_step_s"]
-    assert got["step_damping_ratio"] > 3.0 * got["rope_damping_ratio"]
-    limit = (1.0 + FAITHFUL_DAMPING) * got["rope_damping_ratio"]
-    assert bounce(the_rope, 14.0, 8, share, step)[0] <= limit
-    assert bounce(the_rope, 14.0, 8, share, 1.1 * step)[0] > limit
+    if "substeps: 1" in model:
+        assert got["substeps"] == 1 and got["rope_damping_in_step"] < 1e-9
+        assert got["step_damping_ratio"] > 3.0 * zeta
+        return
+    assert got["step_damping_ratio"] == pytest.approx(zeta, rel=1e-6)
+    assert 0.5 <= got["rope_damping_in_step"] < 1.0
+    undamped = Rope(the_rope.axial_stiffness, 0.0, the_rope.density, 1.0)
+    k = got["substeps"]
+    assert bounce(undamped, 14.0, 8, share, 0.01 / k)[0] <= 0.5 * zeta
+    assert bounce(undamped, 14.0, 8, share, 0.01 / (k - 1))[0] > 0.5 * zeta
 
 
-def two_uavs_on_cables(z_uavs, rest=10.0, breaking_strain=0.005, breaks=None, stop=False):
+def two_uavs_on_cables(z_uavs, rest=10.0, breaking_strain=0.005, breaks=None, stop=False,
+                       wind=None, area=0.0):
     """Two free UAVs above a free payload at the origin, a massless cable from each (both
     attached at the bodies' origins), the plant stepped every 10 ms: a Simulator of the
     cables alone, the plant's state a fixed input."""
@@ -688,7 +723,8 @@ def two_uavs_on_cables(z_uavs, rest=10.0, breaking_strain=0.005, breaks=None, st
     cables = [Cable(bodies[i], bodies[2], (0.0, 0.0, 0.0), (0.0, 0.0, 0.0)) for i in (0, 1)]
     system = TensionOnlyCables(
         cables, Rope(EA, 0.0, 0.01, breaking_strain), Faults((6, 13), 0.5), nq=21, nv=18,
-        drag=Drag.of(bodies, [0.0] * 3, 21), wind=GustField.of(WindConfig()), cable_area=0.0,
+        drag=Drag.of(bodies, [area] * 3, 21), wind=GustField.of(wind or WindConfig()),
+        cable_area=0.0,
         period=0.01, breaks=breaks, stop_on_break=stop)
     simulator = Simulator(system)
     context = simulator.get_mutable_context()
@@ -701,6 +737,38 @@ def two_uavs_on_cables(z_uavs, rest=10.0, breaking_strain=0.005, breaks=None, st
     place(z_uavs)
     system.GetInputPort("rest_lengths").FixValue(context, np.full(2, rest))
     return system, simulator, place
+
+
+def test_the_gusts_on_the_bodies_are_frozen_and_carried_by_the_mean_wind():
+    """Taylor's frozen turbulence: the drag a body at rest feels at p + U t at time t is
+    what it felt at p at t = 0, though the gust at p has changed by then (the massless
+    cables' step samples the field at its time); and it is area |w| w, what the bodies'
+    generalized forces gain over those of no drag area (the slack ropes' weight)."""
+    from stcpf_drake.physics import GustField
+    from stcpf_drake.physics.config import WindConfig
+    mean = np.array([2.0, 1.0, 0.0])
+    wind = WindConfig(mean=mean.tolist(), gust_intensity=0.8, seed=3)
+    system, simulator, _ = two_uavs_on_cables((5.0, 5.0), rest=300.0, wind=wind, area=0.2)
+    context = simulator.get_mutable_context()
+    start = system.GetInputPort("state").Eval(context).copy()
+    forces = []
+    for t in (0.0, 7.3, 40.0):
+        x = start.copy()
+        for q in (4, 11, 18):                     # each body's position
+            x[q:q + 3] += mean * t
+        context.SetTime(t)
+        system.GetInputPort("state").FixValue(context, x)
+        tau = system.GetOutputPort("generalized_forces").Eval(context)
+        forces.append(tau.reshape(3, 6)[:, 3:])
+    gust = GustField.of(wind)
+    assert np.linalg.norm(gust.at((1.0, 0.0, 5.0), 40.0) - gust.at((1.0, 0.0, 5.0), 0.0)) > 0.1
+    for f in forces[1:]:
+        np.testing.assert_allclose(f, forces[0], rtol=1e-9)
+    still, simulator, _ = two_uavs_on_cables((5.0, 5.0), rest=300.0, wind=wind)
+    weight = still.GetOutputPort("generalized_forces").Eval(simulator.get_context())
+    w = gust.at((1.0, 0.0, 5.0), 0.0)
+    np.testing.assert_allclose(forces[0][0] - weight[3:6], 0.2 * np.linalg.norm(w) * w,
+                               rtol=1e-12)
 
 
 @pytest.mark.parametrize("z, says", [

@@ -146,3 +146,23 @@ def test_a_scenario_file_with_no_key_exits_2_and_runs_nothing(tmp_path, capsys, 
     assert f"bad scenario: {path}: " in err and "no key" in err
     assert "bundled scenario" in err and "at least one key" in err
     assert not out.exists()
+
+
+def test_table_one_of_a_run_ended_before_a_uav_started_counts_nothing_for_it():
+    """A run interrupted at 40 s, before UAV 3's start at 49.7 s: its row has no mission,
+    no continuous broadcasts and no reduction (not a negative count), and the command's
+    line says it had not started; the others are counted from their starts at 10 Hz."""
+    import types
+    from stcpf_drake.analysis.transport import table_one
+    from stcpf_drake import load_scenario
+    from stcpf_drake.cli import _table_one_entry
+    scenario = load_scenario("paper_experiment")
+    run = types.SimpleNamespace(scenario=scenario, t_end=40.0,
+                                broadcasts=[np.array([38.0, 39.0]), np.array([]), np.array([])])
+    rows = table_one(run)
+    assert [r["continuous_10Hz"] for r in rows] == [27, 0, 0]      # 37.4 s to 40 s: 2.6 s
+    assert [r["duration_s"] for r in rows] == pytest.approx([2.6, 0.0, 0.0])
+    assert rows[0]["reduction"] == pytest.approx(1.0 - 2 / 27)
+    assert rows[1]["reduction"] is None and rows[2]["reduction"] is None
+    assert [_table_one_entry(r) for r in rows] == [
+        "UAV 1 2 of 27 (92.6 % fewer)", "UAV 2 not started", "UAV 3 not started"]

@@ -34,21 +34,21 @@ SECTION_V = {
         "other check: broadcasts[2]": 74,
         "other check: broadcasts[3]": 41,
         "last_finish_time_s": 152.25,
-        "lift_off_time_s": 54.62,
-        "path_following_error_m.max[1]": (0.682, 0.693),
-        "path_following_error_m.max[2]": (0.794, 0.805),
-        "path_following_error_m.max[3]": (0.723, 0.734),
-        "path_following_error_m.rms[1]": (0.1360, 0.1371),
-        "path_following_error_m.rms[2]": (0.1577, 0.1588),
-        "path_following_error_m.rms[3]": (0.1413, 0.1424),
-        "formation_error_m.max[1]": (0.177, 0.188),
-        "formation_error_m.max[2]": (0.188, 0.199),
-        "formation_error_m.max[3]": (0.162, 0.173),
-        "formation_error_m.rms[1]": (0.0431, 0.0442),
-        "formation_error_m.rms[2]": (0.0570, 0.0581),
-        "formation_error_m.rms[3]": (0.0446, 0.0457),
-        "cable_tension_max_N": (55.44, 55.55),
-        "cable_tension_mean_steady_N": (7.5887, 7.5898),
+        "lift_off_time_s": 54.66,
+        "path_following_error_m.max[1]": (0.679, 0.690),
+        "path_following_error_m.max[2]": (0.798, 0.809),
+        "path_following_error_m.max[3]": (0.710, 0.721),
+        "path_following_error_m.rms[1]": (0.1418, 0.1429),
+        "path_following_error_m.rms[2]": (0.1666, 0.1677),
+        "path_following_error_m.rms[3]": (0.1423, 0.1434),
+        "formation_error_m.max[1]": (0.169, 0.180),
+        "formation_error_m.max[2]": (0.181, 0.192),
+        "formation_error_m.max[3]": (0.151, 0.162),
+        "formation_error_m.rms[1]": (0.0470, 0.0481),
+        "formation_error_m.rms[2]": (0.0623, 0.0634),
+        "formation_error_m.rms[3]": (0.0461, 0.0472),
+        "cable_tension_max_N": (57.73, 57.84),
+        "cable_tension_mean_steady_N": (7.6254, 7.6265),
     },
     "transport_six": {
         "broadcasts before 60 s[1]": 30,
@@ -185,8 +185,7 @@ def test_the_steady_cable_tension_is_the_static_share_of_the_payload(experiment)
     the payload hangs under the formation's centre, each cable from |r_i - r_mean| less the
     attachment's radius, out over its length, and a taut rope's pull at the payload holds
     m g / N up, at the UAV m g / N + W, their horizontal parts alike, its mean (the chord's)
-    along its slant (the wind on the payload shifts a few per cent of the load from one
-    cable to another)."""
+    along its slant."""
     outcome, out = experiment
     scenario = load_scenario("paper_experiment")
     tr, physics = scenario.transport, np.load(out / "physics.npz")
@@ -200,9 +199,46 @@ def test_the_steady_cable_tension_is_the_static_share_of_the_payload(experiment)
         static = np.hypot(across, up)
         each = physics[end][:, steady].mean(axis=1)
         assert each.mean() == pytest.approx(static.mean(), rel=0.01)      # the team's share
-        # the wind on the payload shifts up to 9 % of it between them (a cube's drag area,
-        # 0.058 kg/m: 7.45 / 8.31 / 7.49 N measured at the UAVs against 7.76 N)
-        np.testing.assert_allclose(each, static, rtol=0.12)
+
+
+@pytest.mark.slow
+def test_the_cables_split_the_load_as_newtons_law_for_the_payload_says(experiment):
+    """How the load is shared follows from the payload's motion alone: at every 0.2 s of
+    steady flight, m a = sum of the ropes' pulls along their chords, less half each rope's
+    weight, + m g + the drag on the payload and half the drag on each cable (area
+    |w - v| (w - v), and across the chord for a cable, in the gust field at the bodies);
+    three chords, three pulls. Their mean at each payload attachment matches the tension
+    the cables pulled with within 3 %; the horizontal drag on nearly vertical cables
+    shifts 40 % of the load between them (5.2 to 8.5 N)."""
+    from stcpf_drake.physics import GRAVITY, GustField
+    from stcpf_drake.physics.aero import cable_drag_area
+    outcome, out = experiment
+    tr, physics = load_scenario("paper_experiment").transport, np.load(out / "physics.npz")
+    t, x = physics["t"], physics["payload_position"]
+    v = np.gradient(x, t, axis=1)
+    a = np.gradient(v, t, axis=1)
+    field, area = GustField.of(tr.wind), cable_drag_area(tr.wind, tr.cable)
+    m, L = tr.payload.mass, tr.cable.initial_length
+    W = tr.cable.density * GRAVITY * L
+    steady = np.nonzero(t >= outcome.summary["transport"]["lift_off_time_s"]
+                        + STEADY_AFTER_S)[0][::4]                 # every 0.2 s
+    balanced = []
+    for k in steady:
+        relative = field.at(x[:, k], t[k]) - v[:, k]
+        drag = tr.wind.payload_drag_area * np.linalg.norm(relative) * relative
+        chords = physics["chain"][:, 0, :, k] - physics["chain"][:, 1, :, k]
+        chords /= np.linalg.norm(chords, axis=1)[:, None]
+        for i, e in enumerate(chords):
+            flow = 0.5 * (field.at(physics["uav_position"][i, :, k], t[k]) + relative
+                          - physics["uav_velocity"][i, :, k])     # at the cable's middle
+            across = flow - (flow @ e) * e
+            drag = drag + 0.5 * area * L * np.linalg.norm(across) * across
+        pulls = np.linalg.solve(chords.T, m * a[:, k] + [0.0, 0.0, m * GRAVITY + 1.5 * W]
+                                - drag)
+        balanced.append(np.linalg.norm(pulls[:, None] * chords - [0.0, 0.0, W / 2], axis=1))
+    pulled = physics["tension_payload"][:, steady].mean(axis=1)
+    np.testing.assert_allclose(pulled, np.mean(balanced, axis=0), rtol=0.03)
+    assert pulled.max() - pulled.min() > 0.3 * pulled.mean()
 
 
 @pytest.mark.slow

@@ -119,8 +119,9 @@ def test_the_cable_stiffness_study(tmp_path):
     """The snatch at lift-off grows with the rope's stiffness as an elastic snatch does, the
     peak about v sqrt(k m) over the static share (within 35 % of the square root of the
     stiffnesses' ratio to the 2 GPa rope's: which cable tightens first, how the box tips
-    and, on the softest rope, its sag scatter it), and the payload lifts off within 0.2 s
-    whatever the rope; the coordination does not move (the physics feeds nothing back)."""
+    and, on the softest rope, its sag scatter it; 25 % measured), and the payload lifts off
+    within 0.2 s whatever the rope; the coordination does not move (the physics feeds
+    nothing back)."""
     points_ = study("cable_stiffness", tmp_path, lambda o: None)
     assert len(points_) == 5
     points_.sort(key=lambda p: p[0]["transport.cable.youngs_modulus"])
@@ -129,7 +130,7 @@ def test_the_cable_stiffness_study(tmp_path):
     assert len({row["broadcasts"] for row in rows}) == 1
     peaks = np.array([float(row["tension_max_N"]) for row in rows])
     stiffness = np.array([o["transport.cable.youngs_modulus"] for o, *_ in points_])
-    assert peaks[-1] > 5 * peaks[0], peaks
+    assert np.all(np.diff(peaks) > 0.0), peaks
     static = 6.37
     np.testing.assert_allclose((peaks - static) / (peaks[1] - static),
                                np.sqrt(stiffness / stiffness[1]), rtol=0.35)

@@ -595,17 +595,21 @@ def through_lift_off(model: str, log_period: float, density: float = 0.01):
 def test_the_tension_a_run_reports_is_every_plant_steps_not_the_logs(model, periods):
     """The cables keep the extremes of the tensions the plant steps with, and every switch
     between slack and taut: through paper_experiment's snap at lift-off, a log of every
-    plant step (0.01 s) has the same largest and smallest tension to the last bit, and
-    neither the scenario's 0.05 s log (which misses the peak) nor a 0.005 s one (massless
-    cables) changes them, the switches, the lift-off (the first plant step the payload is
-    clear) or the payload's largest swing after it: what the run's summary reports."""
-    every = through_lift_off(model, 0.01).physics
-    lift = lift_off_time(through_lift_off(model, 0.01))
+    plant step (0.01 s; a ninth of it, the bead chain's sub-step) has the same largest and
+    smallest tension to the last bit, and neither the scenario's 0.05 s log (which misses
+    the peak) nor a 0.005 s one (massless cables) changes them, the switches, the lift-off
+    (the first plant step the payload is clear) or the payload's largest swing after it:
+    what the run's summary reports."""
+    step = transport_summary(through_lift_off(model, 0.05))["cable_bounce"]["time_step_s"]
+    assert step == (0.01 if model == "!Massless" else 0.01 / 9)
+    run = through_lift_off(model, step)
+    every = run.physics
+    lift = lift_off_time(run)
     assert lift is not None and lift % 0.05 > 1e-6         # between the 0.05 s log's samples
     reported = ("lift_off_time_s", "cable_tension_min_N", "cable_tension_max_N",
                 "cable_tension_max_at_s", "cable_tension_at_payload_min_N",
                 "cable_tension_at_payload_max_N", "cable_events", "payload_swing_max_deg")
-    summary = transport_summary(through_lift_off(model, 0.01))
+    summary = transport_summary(run)
     logged = np.concatenate([every["tension"], every["tension_payload"]])
     np.testing.assert_array_equal(every["tension_max"], logged.max(axis=1))
     np.testing.assert_array_equal(every["tension_min"], logged.min(axis=1))

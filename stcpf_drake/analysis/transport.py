@@ -142,11 +142,13 @@ def table_one(run: Run, rate: float = 10.0) -> list[dict]:
     for i, start in enumerate(run.scenario.team.start_times):
         events = run.broadcasts[i]
         sent = int(len(events)) if events is not None else None
-        continuous = int(np.floor((run.t_end - start) * rate)) + 1
-        rows.append({"uav": i + 1, "duration_s": run.t_end - start,
+        duration = max(0.0, run.t_end - start)       # 0: a run that ended before its start
+        continuous = int(np.floor(duration * rate)) + 1 if run.t_end >= start else 0
+        rows.append({"uav": i + 1, "duration_s": duration,
                      "continuous_10Hz": continuous,
                      "self_triggered": sent,
-                     "reduction": None if sent is None else 1.0 - sent / continuous,
+                     "reduction": None if sent is None or continuous == 0
+                     else 1.0 - sent / continuous,
                      "paper_row": paper[i]["row"] if paper else None,
                      "paper_duration_s": paper[i]["duration_s"] if paper else None,
                      "paper_broadcasts": paper[i]["broadcasts"] if paper else None})

@@ -10,7 +10,7 @@ from pydrake.systems.primitives import VectorLogSink
 from .aero import Drag, GustField, cable_drag_area
 from .cables import (BeadCables, BeadChains, Faults, TensionOnlyCables,
                      WitnessedTensionOnlyCables, attachment, unit_quaternions)
-from .config import Massless
+from .config import Massless, plant_config, stepping
 from .plant import TransportPlant, add_transport_plant, rope
 from .reel import add_rest_lengths
 
@@ -30,6 +30,7 @@ def _cables(physics: TransportPlant, scenario):
                   breaks={b.cable - 1: b.at for b in scenario.faults.cable_breaks},
                   stop_on_break=scenario.faults.on_cable_break == "stop")
     cable = transport.cable
+    steps = stepping(transport, len(physics.uavs), scenario.duration)
     if isinstance(cable.model, Massless) and transport.plant.time_step == 0.0:
         return WitnessedTensionOnlyCables(physics.cables, rope(transport), faults, **common)
     if isinstance(cable.model, Massless):
@@ -39,12 +40,12 @@ def _cables(physics: TransportPlant, scenario):
     ends = np.array([[attachment(c.uav.frame(x, nq), c.p_uav)[:3],
                       attachment(c.payload.frame(x, nq), c.p_payload)[:3]]
                      for c in physics.cables])
-    chains = BeadChains(len(physics.cables), cable.model.segments, rope(transport),
+    chains = BeadChains(len(physics.cables), cable.model.segments, steps.rope,
                         wind=wind, cable_area=cable_area)
     L = np.full(len(physics.cables), cable.initial_length)
     initial = chains.relax(ends, chains.straight(ends, L), L)
-    return BeadCables(physics.cables, rope(transport), faults, beads=cable.model.segments,
-                      period=transport.plant.time_step, initial=initial, **common)
+    return BeadCables(physics.cables, steps.rope, faults, beads=cable.model.segments,
+                      period=steps.step, initial=initial, **common)
 
 
 def add_physics(builder: DiagramBuilder, scenario, meshcat=None, winch=None) -> TransportPlant:
@@ -52,7 +53,8 @@ def add_physics(builder: DiagramBuilder, scenario, meshcat=None, winch=None) -> 
     the physics and, given a Meshcat, its replay. The rest lengths come from the scenario's
     schedule, or from `winch(builder, plant, cables)`, which adds a user's own systems and
     returns the output port (N lengths) that drives the cables' `rest_lengths`."""
-    physics = add_transport_plant(builder, scenario)
+    physics = add_transport_plant(builder, scenario, plant_config(
+        scenario.transport, len(scenario.transport.formation), scenario.duration))
     plant, transport = physics.plant, scenario.transport
     cables = builder.AddNamedSystem("cables", _cables(physics, scenario))
     lengths = add_rest_lengths(builder, transport.cable, len(physics.uavs), scenario.duration) \
@@ -72,7 +74,7 @@ def add_physics(builder: DiagramBuilder, scenario, meshcat=None, winch=None) -> 
     # The plant's state at every plant step (every Simulator step with a continuous plant):
     # the lift-off and the payload's swing, whatever the log period.
     steps = builder.AddNamedSystem("step_log", VectorLogSink(
-        plant.num_multibody_states(), transport.plant.time_step))
+        plant.num_multibody_states(), plant.time_step()))
     builder.Connect(plant.get_state_output_port(), steps.get_input_port())
     transitions = builder.AddNamedSystem("cable_event_log", VectorLogSink(
         cables.GetOutputPort("taut").size(), 0.0))

@@ -216,13 +216,13 @@ def massless_cables(x, nq, body_q, body_v, ends, p_ends, lengths, taut, whole, b
         static, slope = sagging_tension(d, length, compliance, sag)
         rows[c, 23] = compliance * static if static > 0.0 else d - length
         rows[c, 24] = taut_excess(d, length, compliance, sag, weight * length)
-        t = 0.0
+        pull = 0.0
         # a weightless rope kinks at d = L: a continuous plant pulls in its witnessed mode
         if whole[c] and (taut[c] > 0.5 or not by_mode or weight > 0.0):
-            t = max(0.0, static + damping / stiffness * slope * d_dot)
+            pull = max(0.0, static + damping / stiffness * slope * d_dot)
         half = 0.5 * weight * length if whole[c] else 0.0
-        f = (t * u[0], t * u[1], t * u[2] - half)         # on the UAV, toward the payload
-        g = (-t * u[0], -t * u[1], -t * u[2] - half)      # on the payload
+        f = (pull * u[0], pull * u[1], pull * u[2] - half)      # on the UAV, toward the payload
+        g = (-pull * u[0], -pull * u[1], -pull * u[2] - half)   # on the payload
         tensions[c] = math.sqrt(f[0] * f[0] + f[1] * f[1] + f[2] * f[2])
         tensions[n + c] = math.sqrt(g[0] * g[0] + g[1] * g[1] + g[2] * g[2])
         if tensions[c] > 0.0:
@@ -1018,9 +1018,9 @@ def coupling_stable(rope: Rope, length: float, beads: int, mass: float, h: float
     return coupling_radius(rope, length, beads, mass, h) <= 1.0 + RADIUS_ROUND_OFF
 
 
-def largest_step(holds, hi: float) -> float:
-    """The largest step in (0, hi) at which `holds(step)`, by 40 bisections (`holds` true
-    below it, false above)."""
+def largest_holding(holds, hi: float) -> float:
+    """The largest x in (0, hi) at which `holds(x)` (a step, a damping), by 40 bisections
+    (`holds` true below it, false above)."""
     lo = 0.0
     for _ in range(40):
         mid = 0.5 * (lo + hi)
@@ -1030,4 +1030,38 @@ def largest_step(holds, hi: float) -> float:
 
 def largest_stable_step(rope: Rope, length: float, beads: int, mass: float) -> float:
     """The largest plant step at which the coupling stays stable."""
-    return largest_step(lambda h: coupling_stable(rope, length, beads, mass, h), 1.0)
+    return largest_holding(lambda h: coupling_stable(rope, length, beads, mass, h), 1.0)
+
+
+ROPE_SHARE = 0.5    # of the bounce's damping, the least the sub-steps leave to the rope
+MAX_SUBSTEPS = 1000
+
+
+@functools.cache
+def sub_stepped(rope: Rope, length: float, beads: int, mass: float, h: float,
+                substeps: int | None = None) -> tuple[int, Rope]:
+    """The plant steps a bead chain takes in h, and the rope it steps, for the payload's
+    bounce (`bounce`) to damp at the rope's own ratio: `substeps` (None: the fewest at which
+    the steps' own damping of the bounce, an undamped rope's, is at most 1 - ROPE_SHARE of
+    the rope's), and the rope with its damping less what those steps add (none left where
+    they add more; more than MAX_SUBSTEPS are returned with the rope as it is, not stepped).
+    Backward Euler in the chain and the pull at the step's end on the body
+    damp the bounce by about omega h / 2 each: sub-steps cut that, and the rope's damping
+    makes up the rest. The chain's faster modes, which no plant step of the flight
+    resolves, stay damped by the step."""
+    zeta = bounce(rope, length, beads, mass)[0]
+    undamped = dataclasses.replace(rope, damping=0.0)
+
+    def faithful(step):
+        return bounce(undamped, length, beads, mass, step)[0] <= (1.0 - ROPE_SHARE) * zeta
+    if substeps is None:
+        if zeta == 0.0:
+            raise ValueError("an undamped rope: every step damps its bounce, however short")
+        longest = h if faithful(h) else largest_holding(faithful, h)
+        substeps = math.ceil(h / longest) if longest > 0.0 else math.inf
+        if substeps > MAX_SUBSTEPS:
+            return substeps, rope
+    step = h / substeps
+    damping = largest_holding(lambda c: bounce(dataclasses.replace(rope, damping=c), length,
+                                               beads, mass, step)[0] <= zeta, rope.damping)
+    return substeps, dataclasses.replace(rope, damping=damping)

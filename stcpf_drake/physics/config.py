@@ -3,6 +3,7 @@ cables and their models, the path, the control, the wind, the plant; each checks
 values, and `TransportConfig.validate` what the team can physically do (lift the payload,
 reach it with the cables, keep the cables stable at the plant step), with the physics'
 own models."""
+import copy
 import dataclasses
 import math
 import typing
@@ -15,7 +16,8 @@ from ..mission.path import MAX_LENGTH, MissionPath, WaypointPath
 from ..mission.plan import Plan
 from ..mission.relay import Release, plan_lengths
 from .aero import DRYDEN_HEIGHTS, level_flight_drag_area
-from .cables import bounce, coupling_stable, largest_stable_step, largest_step
+from .cables import (MAX_SUBSTEPS, Rope, bounce, coupling_stable, largest_holding,
+                     largest_stable_step, sub_stepped)
 from .plant import (CORNER_RADIUS, initial_positions, mission_path, payload_attachments,
                     resting_height, rope)
 from .quadrotor import GRAVITY, QuadrotorModel
@@ -101,6 +103,10 @@ class Beads:
     unit length, stepped with the plant; its mass is `transport.cable.density`'s.
 
     segments: the number of beads, 1 to 200.
+    substeps: the plant's steps in each transport.plant.time_step, 1 to 1000, or null for
+      the fewest at which the payload's bounce on the chain damps at the rope's own ratio
+      with at least half of it the rope's (`cables.sub_stepped`: 9 for the default rope at
+      10 ms).
     """
 
     RETIRED_KEYS: typing.ClassVar[dict] = {
@@ -111,11 +117,17 @@ class Beads:
     kind: typing.ClassVar[str] = "cable model"
 
     segments: int = 8
+    substeps: typing.Optional[int] = None
 
     def validate(self, key: str, plant_step: float):
         check(isinstance(self.segments, int) and 1 <= self.segments <= MAX_BEADS,
               f"{key}.segments", self.segments,
               f"the number of beads: an integer from 1 to {MAX_BEADS}")
+        check(self.substeps is None or (isinstance(self.substeps, int)
+                                        and 1 <= self.substeps <= MAX_SUBSTEPS),
+              f"{key}.substeps", self.substeps, f"plant steps in each "
+              f"transport.plant.time_step: an integer from 1 to {MAX_SUBSTEPS}, or null for "
+              "as many as the bounce's damping needs")
         check(plant_step > 0.0, "transport.plant.time_step", plant_step,
               "the beads are stepped with the plant: cable.model !Beads needs a discrete "
               "plant (time_step > 0)")
@@ -726,17 +738,60 @@ def _validate_cable(t: TransportConfig, duration: float):
 def _coupling(t: TransportConfig, n: int, duration: float) -> tuple:
     """What a plant step couples: the rope, the shortest cable length the schedule asks
     (where the coupling is stiffest), the beads (0: massless), each cable's share of the
-    payload and the step."""
+    payload and the step transport.plant.time_step asks."""
     cable = t.cable
     shortest = min(L for _, L in cable.length_points(duration))
     beads = cable.model.segments if isinstance(cable.model, Beads) else 0
     return rope(t), shortest, beads, t.payload.mass / n, t.plant.time_step
 
 
+class Stepping(typing.NamedTuple):
+    """How the plant steps the cables (a run's, not a key of the scenario).
+
+    step: the plant's step, s.
+    substeps: its steps in each transport.plant.time_step.
+    rope: the Rope the cables step with (a bead chain's damping less what its steps add to
+      the payload's bounce: `cables.sub_stepped`).
+    """
+
+    step: float
+    substeps: int
+    rope: Rope
+
+
+def stepping(t: TransportConfig, n: int, duration: float) -> Stepping:
+    """The Stepping of a team of n on transport `t`: a massless cable's and a continuous
+    plant's the plant's step and the rope as it is."""
+    the_rope, shortest, beads, share, h = _coupling(t, n, duration)
+    if not beads or h == 0.0:
+        return Stepping(h, 1, the_rope)
+    substeps, stepped = sub_stepped(the_rope, shortest, beads, share, h, t.cable.model.substeps)
+    return Stepping(h / substeps, substeps, stepped)
+
+
+def plant_config(t: TransportConfig, n: int, duration: float) -> MultibodyPlantConfig:
+    """transport.plant with the step the plant takes (`stepping`)."""
+    config = copy.copy(t.plant)
+    config.time_step = stepping(t, n, duration).step
+    return config
+
+
 def _validate_stability(t: TransportConfig, n: int, duration: float):
     """The pull of a cable is applied for a whole plant step: at the shortest length the
     schedule asks, a cable and its share of the payload must be stable at that step."""
-    the_rope, shortest, beads, share, h = _coupling(t, n, duration)
+    _, shortest, beads, share, h = _coupling(t, n, duration)
+    if beads and h > 0.0 and t.cable.model.substeps is None:
+        check(t.cable.damping_ratio > 0.0, "transport.cable.damping_ratio",
+              t.cable.damping_ratio, "an undamped chain of beads is damped by every plant "
+              "step, however short: no number of sub-steps flies it undamped; give "
+              "transport.cable.model.substeps (the run says how much its steps damp it)")
+        needed = stepping(t, n, duration).substeps
+        check(needed <= MAX_SUBSTEPS, "transport.plant.time_step", h,
+              f"a cable of {beads} beads, {shortest:g} m long, needs {needed:g} sub-steps of "
+              f"this step (more than {MAX_SUBSTEPS}) for the rope to damp its bounce: a "
+              "shorter step, a softer or longer rope, or transport.cable.model.substeps")
+    steps = stepping(t, n, duration)
+    the_rope, h = steps.rope, steps.step
     if h > 0.0 and not coupling_stable(the_rope, shortest, beads, share, h):
         what = f"a cable of {beads} beads" if beads else "a massless cable"
         check(False, "transport.plant.time_step", h,
@@ -752,17 +807,24 @@ FAITHFUL_DAMPING = 0.35     # how far the step's damping of the bounce may excee
 
 def cable_bounce(t: TransportConfig, n: int, duration: float) -> dict | None:
     """The payload's bounce on its cable at the shortest length the schedule asks: its
-    damping ratio as the rope's parameters give it and as the plant step flies it
-    (`cables.bounce`), its natural frequency, and the largest step whose damping is within
-    FAITHFUL_DAMPING of the rope's (None for a continuous plant, which steps nothing)."""
+    damping ratio as the rope's parameters give it and as the plant's steps fly it
+    (`cables.bounce`, with the rope the cables step with: `stepping`), its natural
+    frequency, the step, the steps in each transport.plant.time_step and the share of the
+    rope's damping the cables step with; for a massless cable the largest step whose
+    damping is within FAITHFUL_DAMPING of the rope's (None for a continuous plant, which
+    steps nothing)."""
     the_rope, shortest, beads, share, h = _coupling(t, n, duration)
     if h <= 0.0:
         return None
+    steps = stepping(t, n, duration)
     rope_zeta, omega = bounce(the_rope, shortest, beads, share)
     limit = (1.0 + FAITHFUL_DAMPING) * rope_zeta
-    step_zeta = bounce(the_rope, shortest, beads, share, h)[0]
-    faithful = h if step_zeta <= limit else largest_step(
+    step_zeta = bounce(steps.rope, shortest, beads, share, steps.step)[0]
+    faithful = None if beads else h if step_zeta <= limit else largest_holding(
         lambda step: bounce(the_rope, shortest, beads, share, step)[0] <= limit, h)
-    return {"cable_length_m": shortest, "natural_frequency_rad_s": omega,
+    return {"cable_length_m": shortest, "beads": beads, "natural_frequency_rad_s": omega,
             "rope_damping_ratio": rope_zeta, "step_damping_ratio": step_zeta,
-            "time_step_s": h, "faithful_step_s": faithful, "faithful_within": FAITHFUL_DAMPING}
+            "time_step_s": steps.step, "substeps": steps.substeps,
+            "rope_damping_in_step": steps.rope.damping / the_rope.damping
+            if the_rope.damping > 0.0 else 1.0,
+            "faithful_step_s": faithful, "faithful_within": FAITHFUL_DAMPING}

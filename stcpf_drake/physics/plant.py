@@ -12,7 +12,7 @@ from pydrake.geometry import (AddCompliantHydroelasticProperties, AddContactMate
                               SceneGraphConfig, Sphere)
 from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.multibody.plant import (AddMultibodyPlant, CoulombFriction, MultibodyPlant,
-                                     PropellerInfo)
+                                     MultibodyPlantConfig, PropellerInfo)
 from pydrake.multibody.tree import RigidBody, SpatialInertia, UnitInertia
 
 from ..mission.path import MissionPath, WaypointPath
@@ -197,11 +197,11 @@ def scene_graph_config(transport) -> SceneGraphConfig:
         hydroelastic_modulus=None, resolution_hint=None))
 
 
-def add_transport_plant(builder, scenario) -> TransportPlant:
-    """Adds the MultibodyPlant (and SceneGraph) of scenario.transport to `builder`."""
+def add_transport_plant(builder, scenario, config: MultibodyPlantConfig) -> TransportPlant:
+    """Adds the MultibodyPlant (and SceneGraph) of scenario.transport to `builder`, as
+    `config` has it (`config.plant_config`: at the step its cables need)."""
     transport = scenario.transport
-    plant, scene_graph = AddMultibodyPlant(transport.plant, scene_graph_config(transport),
-                                           builder)
+    plant, scene_graph = AddMultibodyPlant(config, scene_graph_config(transport), builder)
     model = QuadrotorModel.from_config(transport.quadrotor)
     uav_start, payload_start = initial_positions(transport)
     uavs = []
