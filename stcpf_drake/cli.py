@@ -70,6 +70,28 @@ def _overrides(pairs: list[str]) -> dict[str, str]:
 LISTED_UAVS = 12      # the summary printed lists each UAV's figures up to this team size
 
 
+def _bounce_line(bounce: dict | None) -> str | None:
+    """The line that says how much more than the rope the plant's steps damp the payload's
+    bounce on its bead chains (`physics.config.cable_bounce`), and what damps it less; None
+    where they damp it within `faithful_within` of the rope, as a massless cable's always
+    do."""
+    if not bounce or bounce["step_damping_ratio"] <= (1.0 + bounce["faithful_within"]) \
+            * bounce["rope_damping_ratio"]:
+        return None
+    if bounce["rope_damping_ratio"] > 1e-9:          # an undamped rope's: round-off
+        advice = "transport.cable.model.substeps: null sub-steps the plant as the rope's " \
+            "damping needs"
+    else:
+        advice = "more sub-steps (transport.cable.model.substeps) damp it less"
+    step = f"{1e3 * bounce['time_step_s']:.3g} ms" + (
+        f", {bounce['substeps']} in each transport.plant.time_step"
+        if bounce["substeps"] > 1 else "")
+    return (f"cable bounce: the plant's step ({step}) damps the payload's bounce on its "
+            f"cables ({bounce['natural_frequency_rad_s']:.0f} rad/s) at "
+            f"{bounce['step_damping_ratio']:.2f} of critical, the rope's "
+            f"{bounce['rope_damping_ratio']:.3f}; {advice}")
+
+
 def _table_one_entry(row: dict) -> str:
     """A UAV's entry of Table I on one line: its broadcasts against 10 Hz continuous
     broadcasting, and the paper's row beside it."""
@@ -107,18 +129,9 @@ def _print_summary(s: dict):
               f"{tr['cable_tension_max_N']:.1f} N"
               + ("" if at is None else f" (at t = {at:.2f} s)")
               + f"; {tr['cable_events']} slack/taut switches")
-        bounce = tr.get("cable_bounce")
-        if bounce and bounce["step_damping_ratio"] > (1.0 + bounce["faithful_within"]) \
-                * bounce["rope_damping_ratio"]:
-            advice = ("leave transport.cable.model.substeps null to sub-step the plant as the "
-                      "rope's damping needs" if bounce["beads"] else
-                      f"transport.plant.time_step {1e3 * bounce['faithful_step_s']:.2g} ms or "
-                      f"less keeps it within {100 * bounce['faithful_within']:.0f} %")
-            print(f"cable bounce: the plant step ({1e3 * bounce['time_step_s']:.3g} ms) damps "
-                  f"the payload's bounce on its cables "
-                  f"({bounce['natural_frequency_rad_s']:.0f} rad/s) at "
-                  f"{bounce['step_damping_ratio']:.2f} of critical, the rope's "
-                  f"{bounce['rope_damping_ratio']:.3f}; {advice}")
+        line = _bounce_line(tr.get("cable_bounce"))
+        if line:
+            print(line)
         if tr.get("cable_breaks"):
             print("cable breaks: " + ", ".join(f"cable {b['cable']} at t = {b['time_s']:.3f} s"
                                                for b in tr["cable_breaks"]))

@@ -695,7 +695,6 @@ def test_the_runs_bounce_is_the_ropes_as_the_plant_steps_it(model):
     assert got["time_step_s"] * got["substeps"] == pytest.approx(t.plant.time_step)
     if not beads:
         assert got["substeps"] == 1 and got["rope_damping_in_step"] == 1.0
-        assert got["faithful_step_s"] == got["time_step_s"]
         assert got["step_damping_ratio"] == pytest.approx(zeta, rel=0.05)
         return
     if "substeps: 1" in model:
@@ -708,6 +707,25 @@ def test_the_runs_bounce_is_the_ropes_as_the_plant_steps_it(model):
     k = got["substeps"]
     assert bounce(undamped, 14.0, 8, share, 0.01 / k)[0] <= 0.5 * zeta
     assert bounce(undamped, 14.0, 8, share, 0.01 / (k - 1))[0] > 0.5 * zeta
+
+
+def test_a_massless_cables_step_damps_its_bounce_as_its_rope_at_any_stable_step():
+    """Where the bounce line of `stcpf-drake run` is never needed: a massless cable of 1 to
+    14 m, damped at 0.1 to 1 of critical, with its share of the payload, damps its bounce
+    within FAITHFUL_DAMPING of the rope's at every step up to its stability limit (at most
+    15 % over it, near the limit of a short, heavily damped one)."""
+    import dataclasses
+    from stcpf_drake.physics.config import FAITHFUL_DAMPING, TransportConfig
+    t = TransportConfig()
+    the_rope, share = rope(t), t.payload.mass / 3
+    for length in (1.0, 3.0, 14.0):
+        for ratio in (0.1, 0.5, 1.0):
+            damped = dataclasses.replace(the_rope, damping=the_rope.damping * ratio)
+            zeta = bounce(damped, length, 0, share)[0]
+            limit = largest_stable_step(damped, length, 0, share)
+            for f in np.linspace(0.02, 0.999, 40):
+                got = bounce(damped, length, 0, share, f * limit)[0]
+                assert got <= (1.0 + FAITHFUL_DAMPING) * zeta, (length, ratio, f, got, zeta)
 
 
 def two_uavs_on_cables(z_uavs, rest=10.0, breaking_strain=0.005, breaks=None, stop=False,
@@ -787,6 +805,21 @@ def test_a_fault_ends_the_run_naming_the_uav_or_cable_and_how_far(z, says):
     assert status.reason() == status.ReturnReason.kReachedTerminationCondition
     assert status.system() is system
     assert re.search(says + r"0\.000 s$", status.message()), status.message()
+
+
+def test_a_massless_cables_stretch_is_its_ropes_elastic_stretch():
+    """The `stretch` output of two massless cables of 10 g/m and 10 m, one 9.05 m between
+    its ends (sagging, so pulling a little) and one 10.25 m: each its compliance L / EA
+    times the static tension of the small-sag catenary (`sagging_tension`) there, not
+    how far the ends are past where it would pull its weight."""
+    from stcpf_drake.physics.cables import sag_of, sagging_tension
+    system, simulator, _ = two_uavs_on_cables((9.0, 10.2), rest=10.0)
+    got = system.GetOutputPort("stretch").Eval(simulator.get_context())
+    for c, z in enumerate((9.0, 10.2)):
+        d = math.hypot(1.0, z)
+        static = sagging_tension(d, 10.0, 10.0 / EA, sag_of(0.01 * GRAVITY, -z / d, d))[0]
+        assert got[c] == pytest.approx(10.0 / EA * static, rel=1e-9)
+    assert 0.0 < got[0] < 1e-4 < got[1]
 
 
 def test_a_high_uav_on_a_slack_cable_is_no_fault():
@@ -888,3 +921,277 @@ def test_a_quaternions_rotation_is_drakes():
     for q in rng.normal(size=(20, 4)):
         want = RotationMatrix(Quaternion(q / np.linalg.norm(q))).matrix()
         np.testing.assert_allclose(quaternion_to_rotation(q), want, atol=1e-14)
+
+
+def test_a_rope_is_taut_from_where_it_pulls_its_own_weight():
+    """`taut_excess` crosses zero where the static tension of `sagging_tension` (Newton on
+    the small-sag catenary) equals the rope's weight W = w L, positive past it, negative
+    short of it, for ropes of 0.05 to 2 kg/m (W below and above 1 N) on chords from vertical
+    (no sag) to nearly level; a weightless rope's is d - L."""
+    from stcpf_drake.physics.cables import sag_of, sagging_tension, taut_excess
+    length, ea = 14.0, 5.86e4
+    a = length / ea
+    for w in (0.005, 0.09, 2.0):
+        weight = w * GRAVITY * length
+        for u_z in (-1.0, -0.6, -0.1):
+            def tension(d):
+                return sagging_tension(d, length, a, sag_of(w * GRAVITY, u_z, d))[0]
+            lo, hi = 0.5 * length, 1.1 * length
+            for _ in range(200):                      # d where T(d) = W, by bisection
+                mid = 0.5 * (lo + hi)
+                lo, hi = (mid, hi) if tension(mid) < weight else (lo, mid)
+            d = 0.5 * (lo + hi)
+
+            def excess(x):
+                return taut_excess(x, length, a, sag_of(w * GRAVITY, u_z, x), weight)
+            assert abs(excess(d)) < 1e-9, (w, u_z, excess(d))
+            assert excess(d + 1e-4) > 0.0 > excess(d - 1e-4), (w, u_z)
+    for d in (13.0, 14.5):
+        assert taut_excess(d, length, a, 0.0, 0.0) == d - length
+
+
+def massless_step_against_drake(taut, whole, by_mode, weight, stretch, extremes=None):
+    """Two free bodies of a MultibodyPlant at random poses and velocities, two massless
+    cables between random points of them (the second from the payload's other point): the
+    rows, tensions, generalized forces and flags of `cables.massless_cables` against what
+    Drake's kinematics give, the pull along each chord the rope's static tension
+    (`sagging_tension`) damped on the chord's rate, less half the rope's weight at each
+    end (none on a broken cable), the generalized force J^T f of each end's force."""
+    from pydrake.multibody.plant import MultibodyPlant
+    from pydrake.multibody.tree import JacobianWrtVariable, SpatialInertia
+    from stcpf_drake.physics import GustField
+    from stcpf_drake.physics.aero import Drag
+    from stcpf_drake.physics.cables import (ROW, massless_cables, sag_of, sagging_tension,
+                                            taut_excess)
+    from stcpf_drake.physics.config import WindConfig
+    rng = np.random.default_rng(4)
+    plant = MultibodyPlant(0.0)
+    bodies = [plant.AddRigidBody(name, SpatialInertia.SolidSphereWithMass(1.0, 0.1))
+              for name in ("uav", "payload")]
+    plant.Finalize()
+    nq, nv = plant.num_positions(), plant.num_velocities()
+    context = plant.CreateDefaultContext()
+    q = np.zeros(nq)
+    for body, origin in zip(bodies, ([0.3, -0.2, 20.0], [1.0, 0.5, 20.0 - 10.0])):
+        quaternion = rng.normal(size=4)
+        q[body.floating_positions_start():][:7] = np.r_[quaternion / np.linalg.norm(quaternion),
+                                                       origin]
+    plant.SetPositions(context, q)
+    plant.SetVelocities(context, rng.normal(size=nv))
+    points = rng.normal(scale=0.2, size=(2, 2, 3))         # per cable, at the UAV, payload
+    world = plant.world_frame()
+
+    def kinematics(c, end):
+        frame = bodies[end].body_frame()
+        p = plant.CalcPointsPositions(context, frame, points[c, end], world).ravel()
+        J = plant.CalcJacobianTranslationalVelocity(context, JacobianWrtVariable.kV, frame,
+                                                    points[c, end], world, world)
+        return p, J
+    ends = np.array([[0, 1], [0, 1]])
+    ea, damping = 5.0e4, 40.0
+    rows, tensions, tau, flags = np.empty((2, ROW)), np.empty(4), np.zeros(nv), \
+        np.zeros(4, dtype=np.int64)
+    lengths = np.empty(2)
+    for c in range(2):
+        (a, _), (b, _) = kinematics(c, 0), kinematics(c, 1)
+        lengths[c] = np.linalg.norm(b - a) - stretch[c]
+    x = plant.GetPositionsAndVelocities(context)
+    extremes = np.zeros(12) if extremes is None else extremes
+    massless_cables(x, nq, np.array([b.floating_positions_start() for b in bodies]),
+                    np.array([b.floating_velocities_start_in_v() for b in bodies]), ends,
+                    points.reshape(2, 6), lengths, np.array(taut, dtype=float),
+                    np.array(whole), by_mode, ea, damping, weight, 0.0,
+                    GustField.of(WindConfig()).arrays(), *Drag.of([], [], nq).__dict__.values(),
+                    np.empty((0, 3)), np.full((2, 2), -1), 0.0, np.array([6]), -math.inf, 1.0,
+                    extremes, rows, tensions, tau, flags)
+    want_tau = np.zeros(nv)
+    v = plant.GetVelocities(context)
+    for c in range(2):
+        (a, Ja), (b, Jb) = kinematics(c, 0), kinematics(c, 1)
+        d = np.linalg.norm(b - a)
+        u = (b - a) / d
+        d_dot = u @ (Jb @ v - Ja @ v)
+        np.testing.assert_allclose(rows[c, :5], np.r_[d, d_dot, u], rtol=1e-12, atol=1e-12)
+        np.testing.assert_allclose(rows[c, 5:11], np.r_[a, Ja @ v], rtol=1e-12, atol=1e-12)
+        np.testing.assert_allclose(rows[c, 14:20], np.r_[b, Jb @ v], rtol=1e-12, atol=1e-12)
+        a_c, sag = lengths[c] / ea, sag_of(weight, u[2], d)
+        static, slope = sagging_tension(d, lengths[c], a_c, sag)
+        assert rows[c, 23] == pytest.approx(a_c * static if static > 0.0 else d - lengths[c],
+                                            rel=1e-12)
+        assert rows[c, 24] == taut_excess(d, lengths[c], a_c, sag, weight * lengths[c])
+        pulls = whole[c] and (taut[c] or not by_mode or weight > 0.0)
+        pull = max(0.0, static + damping / ea * slope * d_dot) if pulls else 0.0
+        half = 0.5 * weight * lengths[c] if whole[c] else 0.0
+        f, g = pull * u - [0.0, 0.0, half], -pull * u - [0.0, 0.0, half]
+        np.testing.assert_allclose(tensions[[c, 2 + c]], [np.linalg.norm(f), np.linalg.norm(g)],
+                                   rtol=1e-12, atol=1e-12)
+        want_tau += Ja.T @ f + Jb.T @ g
+    np.testing.assert_allclose(tau, want_tau, rtol=1e-10, atol=1e-10)
+    return tensions, rows, flags
+
+
+@pytest.mark.parametrize("taut, whole, by_mode, weight, stretch", [
+    ((1, 1), (True, True), False, 0.087, (0.05, 0.002)),        # weighted, taut, one lightly
+    ((0, 1), (True, False), True, 0.087, (0.05, 0.05)),         # the second broken
+    ((1, 0), (True, True), True, 0.0, (0.05, 0.05)),            # weightless, by mode
+    ((0, 0), (True, True), False, 0.0, (-0.3, 2e-5)),           # slack, and under 1 N
+    ((0, 0), (True, True), False, 0.087, (-0.3, -0.05)),        # sagging, under 1 N
+], ids=["weighted", "broken", "by_mode", "slack", "sagging"])
+def test_the_massless_step_is_drakes_kinematics_and_the_ropes_law(taut, whole, by_mode,
+                                                                  weight, stretch):
+    """`massless_step_against_drake` in each case: a taut weighted rope and a lightly
+    stretched one, a broken cable (no pull, no weight), a weightless rope pulling by its
+    mode in a continuous plant (its mode slack: none, though stretched), a slack one and
+    one pulling under 1 N, and ropes shorter than their chords that pull as they sag
+    (under 1 N). The step's flags: a mode that changed, a tension past the extremes so
+    far."""
+    tensions, rows, flags = massless_step_against_drake(taut, whole, by_mode, weight, stretch)
+    modes = (rows[:, 24] > 0.0).astype(int)
+    assert flags[0] == int(tuple(modes) != tuple(taut))
+    assert flags[1] == int(np.any(tensions > 0.0))
+    if by_mode and weight == 0.0:
+        assert tensions[1] == 0.0 < tensions[0]                # stretched, its mode slack
+    settled, _, _ = massless_step_against_drake(modes, whole, by_mode, weight, stretch)
+    _, _, same = massless_step_against_drake(modes, whole, by_mode, weight, stretch,
+                                             extremes=np.r_[settled, np.zeros(4), settled])
+    assert same[0] == 0 and same[1] == 0
+
+
+def test_the_bead_step_wires_drakes_kinematics_to_its_chains():
+    """`cables.bead_cables` on two 3-bead cables between random points of two free bodies
+    of a MultibodyPlant (300 m up, at random poses and velocities; the second cable broken):
+    each chain stepped as `chain_step` steps it between the attachments Drake's kinematics
+    give, its beads read from and written to their places, the generalized forces J^T f of
+    its end pulls, its tensions, and of its pieces after the step (the ends moved on at
+    their velocities) the modes, the stretch and the largest strain; the flags of a mode
+    that changed and a tension past the extremes, and no fault."""
+    from pydrake.multibody.plant import MultibodyPlant
+    from pydrake.multibody.tree import JacobianWrtVariable, SpatialInertia
+    from stcpf_drake.physics import GustField
+    from stcpf_drake.physics.aero import Drag
+    from stcpf_drake.physics.cables import NO_FAULT, bead_cables, chain_step
+    from stcpf_drake.physics.config import WindConfig
+    rng = np.random.default_rng(7)
+    plant = MultibodyPlant(0.0)
+    bodies = [plant.AddRigidBody(name, SpatialInertia.SolidSphereWithMass(1.0, 0.1))
+              for name in ("uav", "payload")]
+    plant.Finalize()
+    nq, nv = plant.num_positions(), plant.num_velocities()
+    context = plant.CreateDefaultContext()
+    q = np.zeros(nq)
+    for body, origin in zip(bodies, ([0.3, -0.2, 300.0], [1.0, 0.5, 290.5])):
+        quaternion = rng.normal(size=4)
+        q[body.floating_positions_start():][:7] = np.r_[quaternion / np.linalg.norm(quaternion),
+                                                       origin]
+    plant.SetPositions(context, q)
+    plant.SetVelocities(context, rng.normal(size=nv))
+    v = plant.GetVelocities(context)
+    points = rng.normal(scale=0.2, size=(2, 2, 3))
+    world = plant.world_frame()
+
+    def kinematics(c, end):
+        frame = bodies[end].body_frame()
+        p = plant.CalcPointsPositions(context, frame, points[c, end], world).ravel()
+        J = plant.CalcJacobianTranslationalVelocity(context, JacobianWrtVariable.kV, frame,
+                                                    points[c, end], world, world)
+        return p, J
+    N, n, h, the_rope = 2, 3, 0.002, Rope(5.0e4, 40.0, 0.05, 1.0)
+    chord = np.linalg.norm(kinematics(0, 1)[0] - kinematics(0, 0)[0])
+    lengths, whole = np.array([0.9 * chord, 10.2]), np.array([True, False])
+    beads = np.empty(6 * N * n)
+    for c in range(N):
+        (a, _), (b, _) = kinematics(c, 0), kinematics(c, 1)
+        along = a + np.outer(np.arange(1, n + 1) / (n + 1), b - a)
+        beads[3 * c * n:3 * (c + 1) * n] = (along + rng.normal(scale=0.05, size=(n, 3))).ravel()
+        beads[3 * N * n + 3 * c * n:3 * N * n + 3 * (c + 1) * n] = rng.normal(size=3 * n)
+    wind, drag = GustField.of(WindConfig()).arrays(), Drag.of([], [], nq)
+    taut, extremes = np.ones(N * (n + 1)), np.full(6 * N, 1.0)
+    chain, stepped, modes = np.empty(3 * N * (n + 2)), np.empty(6 * N * n), np.empty(N * (n + 1))
+    tensions, stretch, strains, tau = np.empty(2 * N), np.empty(N), np.empty(N), np.zeros(nv)
+    flags = np.zeros(4, dtype=np.int64)
+    bead_cables(plant.GetPositionsAndVelocities(context), nq,
+                np.array([b.floating_positions_start() for b in bodies]),
+                np.array([b.floating_velocities_start_in_v() for b in bodies]),
+                np.array([[0, 1], [0, 1]]), points.reshape(2, 6), lengths, beads, whole, h,
+                the_rope.axial_stiffness, the_rope.damping, the_rope.density, GRAVITY, 0.0,
+                wind, drag.position, drag.velocity, drag.force, drag.area, np.empty((0, 3)),
+                0.0, np.array([6]), -math.inf, 1.0, taut, extremes, chain, stepped, modes,
+                tensions, stretch, strains, tau, flags)
+    want_tau = np.zeros(nv)
+    for c in range(N):
+        (a, Ja), (b, Jb) = kinematics(c, 0), kinematics(c, 1)
+        mine = slice(3 * c * n, 3 * (c + 1) * n)
+        nodes = np.vstack([a, beads[mine].reshape(n, 3), b])
+        moving = np.vstack([Ja @ v, beads[3 * N * n:][mine].reshape(n, 3), Jb @ v])
+        np.testing.assert_allclose(chain[3 * c * (n + 2):3 * (c + 1) * (n + 2)], nodes.ravel(),
+                                   rtol=1e-12, atol=1e-12)
+        x1, v1, top, bottom = np.empty((n, 3)), np.empty((n, 3)), np.empty(3), np.empty(3)
+        chain_step(nodes, moving, lengths[c], h, whole[c], the_rope.axial_stiffness,
+                   the_rope.damping, the_rope.density, GRAVITY, 0.0, wind, 0.0, x1, v1, top,
+                   bottom)
+        np.testing.assert_allclose(stepped[mine], x1.ravel(), rtol=1e-12, atol=1e-12)
+        np.testing.assert_allclose(stepped[3 * N * n:][mine], v1.ravel(), rtol=1e-12,
+                                   atol=1e-12)
+        np.testing.assert_allclose(tensions[[c, N + c]],
+                                   [np.linalg.norm(top), np.linalg.norm(bottom)], rtol=1e-12)
+        want_tau += Ja.T @ top + Jb.T @ bottom
+        after = np.vstack([a + h * (Ja @ v), x1, b + h * (Jb @ v)])
+        pieces = np.linalg.norm(np.diff(after, axis=0), axis=1)
+        rest = lengths[c] / (n + 1)
+        np.testing.assert_array_equal(modes[c * (n + 1):(c + 1) * (n + 1)], pieces > rest)
+        assert stretch[c] == pytest.approx(pieces.sum() - lengths[c], rel=1e-12)
+        assert strains[c] == pytest.approx((pieces / rest - 1.0).max(), rel=1e-12)
+    np.testing.assert_allclose(tau, want_tau, rtol=1e-10, atol=1e-10)
+    assert tensions[1] < 1e-9 < tensions[0]          # the broken one pulls no UAV
+    assert 0.0 < modes.sum() < len(modes)                            # some pieces slack
+    assert flags[0] == 1 and flags[1] == 1 and flags[2] == NO_FAULT
+    def step_again(taut, extremes):
+        again = np.zeros(4, dtype=np.int64)
+        bead_cables(plant.GetPositionsAndVelocities(context), nq,
+                    np.array([b.floating_positions_start() for b in bodies]),
+                    np.array([b.floating_velocities_start_in_v() for b in bodies]),
+                    np.array([[0, 1], [0, 1]]), points.reshape(2, 6), lengths, beads, whole,
+                    h, the_rope.axial_stiffness, the_rope.damping, the_rope.density, GRAVITY,
+                    0.0, wind, drag.position, drag.velocity, drag.force, drag.area,
+                    np.empty((0, 3)), 0.0, np.array([6]), -math.inf, 1.0, taut, extremes,
+                    np.empty_like(chain), np.empty_like(stepped), np.empty_like(modes),
+                    np.empty_like(tensions), np.empty(N), np.empty(N), np.zeros(nv), again)
+        return again
+    within = np.r_[tensions, np.zeros(2 * N), tensions]
+    assert list(step_again(modes.copy(), within)[:2]) == [0, 0]
+    below = within.copy()
+    below[4 * N + N] += 1.0                          # cable 1's payload end: a new least
+    assert list(step_again(modes.copy(), below)[:2]) == [0, 1]
+
+
+def test_the_ropes_own_bounce_is_its_chains_slowest_oscillation():
+    """`cables.bounce` without a step against the chain's linear equations written out
+    here: n beads of rho L / (n + 1) on n + 1 springs of EA (n + 1) / L and dampers of
+    eta (n + 1) / L, the top fixed, the payload's share at the bottom; the slowest
+    oscillating eigenvalue's damping ratio and frequency to 1e-9, for 1, 2 and 8 beads
+    (and a massless rope's sqrt(k / m) and c / 2 sqrt(k m))."""
+    length, share, the_rope = 14.0, 0.567, Rope(5.86e4, 136.0, 0.0089, 1.0)
+    for n in (1, 2, 8):
+        k = the_rope.axial_stiffness * (n + 1) / length
+        c = the_rope.damping * (n + 1) / length
+        masses = [the_rope.density * length / (n + 1)] * n + [share]
+        K, C = np.zeros((n + 1, n + 1)), np.zeros((n + 1, n + 1))
+        for piece in range(n + 1):        # between node piece - 1 (the top: fixed) and piece
+            for i in (piece - 1, piece):
+                for j in (piece - 1, piece):
+                    if i >= 0 and j >= 0:
+                        sign = 1.0 if i == j else -1.0
+                        K[i, j] += sign * k
+                        C[i, j] += sign * c
+        M = np.diag(masses)
+        A = np.block([[np.zeros((n + 1, n + 1)), np.eye(n + 1)],
+                      [-np.linalg.solve(M, K), -np.linalg.solve(M, C)]])
+        s = np.linalg.eigvals(A)
+        slowest = min(s[s.imag > 0.0], key=abs)
+        zeta, omega = bounce(the_rope, length, n, share)
+        assert zeta == pytest.approx(-slowest.real / abs(slowest), rel=1e-9), n
+        assert omega == pytest.approx(abs(slowest), rel=1e-9), n
+    k, c = the_rope.axial_stiffness / length, the_rope.damping / length
+    zeta, omega = bounce(the_rope, length, 0, share)
+    assert omega == pytest.approx(math.sqrt(k / share), rel=1e-12)
+    assert zeta == pytest.approx(c / (2.0 * math.sqrt(k * share)), rel=1e-12)

@@ -166,3 +166,29 @@ def test_table_one_of_a_run_ended_before_a_uav_started_counts_nothing_for_it():
     assert rows[1]["reduction"] is None and rows[2]["reduction"] is None
     assert [_table_one_entry(r) for r in rows] == [
         "UAV 1 2 of 27 (92.6 % fewer)", "UAV 2 not started", "UAV 3 not started"]
+
+
+@pytest.mark.parametrize("data, says", [
+    ("", None),
+    ("transport: {cable: {model: !Beads {}}}", None),
+    ("transport: {cable: {model: !Beads {substeps: 1}}}",
+     r"^cable bounce: the plant's step \(10 ms\) damps the payload's bounce on its cables "
+     r"\(83 rad/s\) at 0\.4\d of critical, the rope's 0\.097; transport\.cable\.model\."
+     r"substeps: null sub-steps the plant as the rope's damping needs$"),
+    ("transport: {cable: {model: !Beads {substeps: 4}, damping_ratio: 0.0}}",
+     r"^cable bounce: the plant's step \(2\.5 ms, 4 in each transport\.plant\.time_step\) "
+     r".* the rope's 0\.000; more sub-steps \(transport\.cable\.model\.substeps\) damp it less$"),
+    ("transport: {plant: {time_step: 0.02}}", None),
+], ids=["massless", "beads", "one_step", "undamped", "coarse_massless"])
+def test_the_run_says_where_its_steps_damp_the_bounce_and_what_damps_it_less(data, says):
+    """`stcpf-drake run`'s cable bounce line: none at the defaults (a massless cable at
+    10 ms, beads sub-stepped) nor for a massless cable at a coarse step (20 ms); beads in
+    one step, or undamped in 4, name the sub-steps."""
+    import re
+    from stcpf_drake import load_scenario
+    from stcpf_drake.cli import _bounce_line
+    from stcpf_drake.physics.config import cable_bounce
+    scenario = load_scenario("paper_experiment", data=data) if data else \
+        load_scenario("paper_experiment")
+    line = _bounce_line(cable_bounce(scenario.transport, scenario.n, scenario.duration))
+    assert (line is None) if says is None else re.search(says, line), line

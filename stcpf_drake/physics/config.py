@@ -16,8 +16,8 @@ from ..mission.path import MAX_LENGTH, MissionPath, WaypointPath
 from ..mission.plan import Plan
 from ..mission.relay import Release, plan_lengths
 from .aero import DRYDEN_HEIGHTS, level_flight_drag_area
-from .cables import (MAX_SUBSTEPS, Rope, bounce, coupling_stable, largest_holding,
-                     largest_stable_step, sub_stepped)
+from .cables import (MAX_SUBSTEPS, Rope, bounce, coupling_stable, largest_stable_step,
+                     sub_stepped)
 from .plant import (CORNER_RADIUS, initial_positions, mission_path, payload_attachments,
                     resting_height, rope)
 from .quadrotor import GRAVITY, QuadrotorModel
@@ -129,8 +129,8 @@ class Beads:
               f"transport.plant.time_step: an integer from 1 to {MAX_SUBSTEPS}, or null for "
               "as many as the bounce's damping needs")
         check(plant_step > 0.0, "transport.plant.time_step", plant_step,
-              "the beads are stepped with the plant: cable.model !Beads needs a discrete "
-              "plant (time_step > 0)")
+              "the beads are stepped with the plant: transport.cable.model !Beads needs a "
+              "discrete plant (time_step > 0)")
 
 
 # The cable models: the alternatives of the Union, the first one the default.
@@ -161,7 +161,7 @@ class CableConfig:
     density: the rope's mass per length, kg/m, for either model (0: a weightless rope,
       massless only; the default AmSteel-Blue's 8.9 g/m).
     model: `!Massless {}` (one spring-damper carrying the rope's weight) or
-      `!Beads {segments}` (a chain of point-mass beads).
+      `!Beads {segments, substeps}` (a chain of point-mass beads).
     """
 
     RETIRED_KEYS: typing.ClassVar[dict] = {
@@ -791,15 +791,18 @@ def _validate_stability(t: TransportConfig, n: int, duration: float):
               f"this step (more than {MAX_SUBSTEPS}) for the rope to damp its bounce: a "
               "shorter step, a softer or longer rope, or transport.cable.model.substeps")
     steps = stepping(t, n, duration)
-    the_rope, h = steps.rope, steps.step
-    if h > 0.0 and not coupling_stable(the_rope, shortest, beads, share, h):
+    the_rope, step = steps.rope, steps.step
+    if step > 0.0 and not coupling_stable(the_rope, shortest, beads, share, step):
         what = f"a cable of {beads} beads" if beads else "a massless cable"
+        stable = largest_stable_step(the_rope, shortest, beads, share)
+        at = "this step" if steps.substeps == 1 else \
+            f"its {steps.substeps} sub-steps of {step:.4g} s"
+        more = f", or transport.cable.model.substeps: {math.ceil(h / stable)}" if beads else ""
         check(False, "transport.plant.time_step", h,
               f"{what}, {shortest:g} m long (the shortest the length schedule asks), with its "
-              f"share of the payload ({share:.3g} kg) is unstable at this step: the pull "
-              "of a cable is applied for a whole plant step; it needs a plant step of at "
-              f"most {largest_stable_step(the_rope, shortest, beads, share):.4g} s "
-              "(or a longer, softer cable)")
+              f"share of the payload ({share:.3g} kg) is unstable at {at}: the pull of a "
+              f"cable is applied for a whole plant step; it needs a plant step of at most "
+              f"{stable:.4g} s{more} (or a longer, softer cable)")
 
 
 FAITHFUL_DAMPING = 0.35     # how far the step's damping of the bounce may exceed the rope's
@@ -810,21 +813,18 @@ def cable_bounce(t: TransportConfig, n: int, duration: float) -> dict | None:
     damping ratio as the rope's parameters give it and as the plant's steps fly it
     (`cables.bounce`, with the rope the cables step with: `stepping`), its natural
     frequency, the step, the steps in each transport.plant.time_step and the share of the
-    rope's damping the cables step with; for a massless cable the largest step whose
-    damping is within FAITHFUL_DAMPING of the rope's (None for a continuous plant, which
-    steps nothing)."""
+    rope's damping the cables step with (None for a continuous plant, which steps
+    nothing). A massless cable's step damps it within FAITHFUL_DAMPING of the rope's at
+    any step it is stable at (tests/test_cables.py)."""
     the_rope, shortest, beads, share, h = _coupling(t, n, duration)
     if h <= 0.0:
         return None
     steps = stepping(t, n, duration)
     rope_zeta, omega = bounce(the_rope, shortest, beads, share)
-    limit = (1.0 + FAITHFUL_DAMPING) * rope_zeta
     step_zeta = bounce(steps.rope, shortest, beads, share, steps.step)[0]
-    faithful = None if beads else h if step_zeta <= limit else largest_holding(
-        lambda step: bounce(the_rope, shortest, beads, share, step)[0] <= limit, h)
     return {"cable_length_m": shortest, "beads": beads, "natural_frequency_rad_s": omega,
             "rope_damping_ratio": rope_zeta, "step_damping_ratio": step_zeta,
             "time_step_s": steps.step, "substeps": steps.substeps,
             "rope_damping_in_step": steps.rope.damping / the_rope.damping
             if the_rope.damping > 0.0 else 1.0,
-            "faithful_step_s": faithful, "faithful_within": FAITHFUL_DAMPING}
+            "faithful_within": FAITHFUL_DAMPING}
