@@ -729,21 +729,22 @@ def test_a_massless_cables_step_damps_its_bounce_as_its_rope_at_any_stable_step(
 
 
 def two_uavs_on_cables(z_uavs, rest=10.0, breaking_strain=0.005, breaks=None, stop=False,
-                       wind=None, area=0.0):
+                       wind=None, area=0.0, continuous=False):
     """Two free UAVs above a free payload at the origin, a massless cable from each (both
     attached at the bodies' origins), the plant stepped every 10 ms: a Simulator of the
     cables alone, the plant's state a fixed input."""
     from pydrake.systems.analysis import Simulator
     from stcpf_drake.physics import Cable, Drag, FloatingBodyIndex, GustField, TensionOnlyCables
-    from stcpf_drake.physics.cables import Faults
+    from stcpf_drake.physics.cables import Faults, WitnessedTensionOnlyCables
     from stcpf_drake.physics.config import WindConfig
     bodies = [FloatingBodyIndex(0, 0), FloatingBodyIndex(7, 6), FloatingBodyIndex(14, 12)]
     cables = [Cable(bodies[i], bodies[2], (0.0, 0.0, 0.0), (0.0, 0.0, 0.0)) for i in (0, 1)]
-    system = TensionOnlyCables(
-        cables, Rope(EA, 0.0, 0.01, breaking_strain), Faults((6, 13), 0.5), nq=21, nv=18,
-        drag=Drag.of(bodies, [area] * 3, 21), wind=GustField.of(wind or WindConfig()),
-        cable_area=0.0,
-        period=0.01, breaks=breaks, stop_on_break=stop)
+    common = dict(nq=21, nv=18, drag=Drag.of(bodies, [area] * 3, 21),
+                  wind=GustField.of(wind or WindConfig()), cable_area=0.0, breaks=breaks,
+                  stop_on_break=stop)
+    the_rope, faults = Rope(EA, 0.0, 0.01, breaking_strain), Faults((6, 13), 0.5)
+    system = WitnessedTensionOnlyCables(cables, the_rope, faults, **common) if continuous \
+        else TensionOnlyCables(cables, the_rope, faults, period=0.01, **common)
     simulator = Simulator(system)
     context = simulator.get_mutable_context()
 
@@ -796,11 +797,13 @@ def test_the_gusts_on_the_bodies_are_frozen_and_carried_by_the_mean_wind():
      r"at t = "),
     ((np.nan, 5.0), r"^the plant state is not finite at t = "),
 ], ids=["too_low", "strained", "not_finite"])
-def test_a_fault_ends_the_run_naming_the_uav_or_cable_and_how_far(z, says):
+@pytest.mark.parametrize("continuous", [False, True], ids=["discrete", "continuous"])
+def test_a_fault_ends_the_run_naming_the_uav_or_cable_and_how_far(z, says, continuous):
     """UAV 2 below the floor, cable 2 at 10 % strain (11 m between its ends, 10 m of rope)
     past a breaking strain of 0.5 %, or a state not finite: the step's check stops the run
-    saying which and how far, UAV and cable numbered from 1."""
-    system, simulator, _ = two_uavs_on_cables(z)
+    saying which and how far, UAV and cable numbered from 1, with a discrete plant's cables
+    and a continuous one's (whose first step also records the tensions' extremes)."""
+    system, simulator, _ = two_uavs_on_cables(z, continuous=continuous)
     status = simulator.AdvanceTo(0.05)
     assert status.reason() == status.ReturnReason.kReachedTerminationCondition
     assert status.system() is system
@@ -820,6 +823,20 @@ def test_a_massless_cables_stretch_is_its_ropes_elastic_stretch():
         static = sagging_tension(d, 10.0, 10.0 / EA, sag_of(0.01 * GRAVITY, -z / d, d))[0]
         assert got[c] == pytest.approx(10.0 / EA * static, rel=1e-9)
     assert 0.0 < got[0] < 1e-4 < got[1]
+
+
+def test_a_massless_cables_mode_follows_its_ends_at_every_plant_step():
+    """Two cables of `two_uavs_on_cables`, slack, then the first UAV 10.2 m up (its cable
+    taut), then back where it was: the `taut` output after each plant step is the mode the
+    ends give (taut: pulling more than the rope weighs), though the last switch passes no
+    tension's extreme (the slack tension is the one of the first step)."""
+    system, simulator, place = two_uavs_on_cables((5.0, 5.0))
+    modes = []
+    for t, z in ((0.01, (5.0, 5.0)), (0.02, (10.2, 5.0)), (0.03, (5.0, 5.0))):
+        place(z)
+        simulator.AdvanceTo(t)
+        modes.append(list(system.GetOutputPort("taut").Eval(simulator.get_context())))
+    assert modes == [[0.0, 0.0], [1.0, 0.0], [0.0, 0.0]]
 
 
 def test_a_high_uav_on_a_slack_cable_is_no_fault():
