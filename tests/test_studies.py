@@ -119,7 +119,7 @@ def test_the_cable_stiffness_study(tmp_path):
     """The snatch at lift-off grows with the rope's stiffness as an elastic snatch does, the
     peak about v sqrt(k m) over the static share (within 35 % of the square root of the
     stiffnesses' ratio to the 2 GPa rope's: which cable tightens first, how the box tips
-    and, on the softest rope, its sag scatter it; 25 % measured), and the payload lifts off
+    and, on the softest rope, its sag scatter it; 21 % measured), and the payload lifts off
     within 0.2 s whatever the rope; the coordination does not move (the physics feeds
     nothing back)."""
     points_ = study("cable_stiffness", tmp_path, lambda o: None)
