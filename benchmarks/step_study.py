@@ -8,7 +8,7 @@ over 100-140 s), the path-following and formation errors' maxima, the payload's 
 swing, the broadcasts, and the UAVs' and payload's largest distance from the 1 ms run's
 positions over the flight.
 
-    python benchmarks/step_study.py        # about 20 s on 2 cores
+    python benchmarks/step_study.py        # about 30 s on 2 cores
 """
 from __future__ import annotations
 
