@@ -729,13 +729,13 @@ def test_a_massless_cables_step_damps_its_bounce_as_its_rope_at_any_stable_step(
 
 
 def two_uavs_on_cables(z_uavs, rest=10.0, breaking_strain=0.005, breaks=None, stop=False,
-                       wind=None, area=0.0, continuous=False):
+                       wind=None, area=0.0, continuous=False, beads=0):
     """Two free UAVs above a free payload at the origin, a massless cable from each (both
     attached at the bodies' origins), the plant stepped every 10 ms: a Simulator of the
     cables alone, the plant's state a fixed input."""
     from pydrake.systems.analysis import Simulator
     from stcpf_drake.physics import Cable, Drag, FloatingBodyIndex, GustField, TensionOnlyCables
-    from stcpf_drake.physics.cables import Faults, WitnessedTensionOnlyCables
+    from stcpf_drake.physics.cables import BeadCables, Faults, WitnessedTensionOnlyCables
     from stcpf_drake.physics.config import WindConfig
     bodies = [FloatingBodyIndex(0, 0), FloatingBodyIndex(7, 6), FloatingBodyIndex(14, 12)]
     cables = [Cable(bodies[i], bodies[2], (0.0, 0.0, 0.0), (0.0, 0.0, 0.0)) for i in (0, 1)]
@@ -743,8 +743,17 @@ def two_uavs_on_cables(z_uavs, rest=10.0, breaking_strain=0.005, breaks=None, st
                   wind=GustField.of(wind or WindConfig()), cable_area=0.0, breaks=breaks,
                   stop_on_break=stop)
     the_rope, faults = Rope(EA, 0.0, 0.01, breaking_strain), Faults((6, 13), 0.5)
-    system = WitnessedTensionOnlyCables(cables, the_rope, faults, **common) if continuous \
-        else TensionOnlyCables(cables, the_rope, faults, period=0.01, **common)
+    if beads:
+        ends = np.array([[[1.0, 0.0, z_uavs[0]], [0.0, 0.0, 0.0]],
+                         [[-1.0, 0.0, z_uavs[1]], [0.0, 0.0, 0.0]]])
+        chains, L = BeadChains(2, beads, the_rope), np.full(2, rest)
+        initial = chains.relax(ends, chains.straight(ends, L), L)
+        system = BeadCables(cables, the_rope, faults, beads=beads, period=0.01,
+                            initial=initial, **common)
+    elif continuous:
+        system = WitnessedTensionOnlyCables(cables, the_rope, faults, **common)
+    else:
+        system = TensionOnlyCables(cables, the_rope, faults, period=0.01, **common)
     simulator = Simulator(system)
     context = simulator.get_mutable_context()
 
@@ -797,13 +806,15 @@ def test_the_gusts_on_the_bodies_are_frozen_and_carried_by_the_mean_wind():
      r"at t = "),
     ((np.nan, 5.0), r"^the plant state is not finite at t = "),
 ], ids=["too_low", "strained", "not_finite"])
-@pytest.mark.parametrize("continuous", [False, True], ids=["discrete", "continuous"])
-def test_a_fault_ends_the_run_naming_the_uav_or_cable_and_how_far(z, says, continuous):
+@pytest.mark.parametrize("cables", ["discrete", "continuous", "beads"])
+def test_a_fault_ends_the_run_naming_the_uav_or_cable_and_how_far(z, says, cables):
     """UAV 2 below the floor, cable 2 at 10 % strain (11 m between its ends, 10 m of rope)
     past a breaking strain of 0.5 %, or a state not finite: the step's check stops the run
-    saying which and how far, UAV and cable numbered from 1, with a discrete plant's cables
-    and a continuous one's (whose first step also records the tensions' extremes)."""
-    system, simulator, _ = two_uavs_on_cables(z, continuous=continuous)
+    saying which and how far, UAV and cable numbered from 1, with a discrete plant's
+    massless cables, a continuous one's (whose first step also records the tensions'
+    extremes) and 3-bead chains."""
+    system, simulator, _ = two_uavs_on_cables(z, continuous=cables == "continuous",
+                                              beads=3 if cables == "beads" else 0)
     status = simulator.AdvanceTo(0.05)
     assert status.reason() == status.ReturnReason.kReachedTerminationCondition
     assert status.system() is system
@@ -837,6 +848,25 @@ def test_a_massless_cables_mode_follows_its_ends_at_every_plant_step():
         simulator.AdvanceTo(t)
         modes.append(list(system.GetOutputPort("taut").Eval(simulator.get_context())))
     assert modes == [[0.0, 0.0], [1.0, 0.0], [0.0, 0.0]]
+
+
+def test_a_bead_cables_piece_modes_are_its_pieces_after_every_plant_step():
+    """3-bead chains of `two_uavs_on_cables`, slack, the first UAV pulled up to 10.6 m for
+    0.2 s, then let back: after every plant step the `taut` output is, piece by piece,
+    whether the chain (`chain`, the nodes the step left) is longer there than its rest
+    length, taut pieces and slack ones both seen."""
+    system, simulator, place = two_uavs_on_cables((5.0, 5.0), beads=3)
+    seen, rest = set(), 10.0 / 4
+    for k in range(1, 61):
+        place((10.6, 5.0) if 10 <= k < 30 else (5.0, 5.0))
+        simulator.AdvanceTo(0.01 * k)
+        context = simulator.get_context()
+        nodes = system.GetOutputPort("chain").Eval(context).reshape(2, 5, 3)
+        pieces = np.linalg.norm(np.diff(nodes, axis=1), axis=2).ravel()
+        taut = system.GetOutputPort("taut").Eval(context)
+        np.testing.assert_array_equal(taut, pieces > rest, err_msg=f"step {k}")
+        seen |= set(taut.tolist())
+    assert seen == {0.0, 1.0}
 
 
 def test_a_high_uav_on_a_slack_cable_is_no_fault():
