@@ -997,34 +997,26 @@ def test_a_rope_is_taut_from_where_it_pulls_its_own_weight():
         assert taut_excess(d, length, a, 0.0, 0.0) == d - length
 
 
-def massless_step_against_drake(taut, whole, by_mode, weight, stretch, extremes=None):
-    """Two free bodies of a MultibodyPlant at random poses and velocities, two massless
-    cables between random points of them (the second from the payload's other point): the
-    rows, tensions, generalized forces and flags of `cables.massless_cables` against what
-    Drake's kinematics give, the pull along each chord the rope's static tension
-    (`sagging_tension`) damped on the chord's rate, less half the rope's weight at each
-    end (none on a broken cable), the generalized force J^T f of each end's force."""
+def two_free_bodies(rng, origins):
+    """A MultibodyPlant of two free bodies (a UAV and a payload) at `origins`, random
+    attitudes and velocities from `rng`, and random points on them, two a body (per
+    cable, at the UAV and at the payload): the plant, its bodies and context, the points,
+    and `kinematics(c, end)`, Drake's world position of cable c's point on body `end` and
+    the translational Jacobian (wrt v) there."""
     from pydrake.multibody.plant import MultibodyPlant
     from pydrake.multibody.tree import JacobianWrtVariable, SpatialInertia
-    from stcpf_drake.physics import GustField
-    from stcpf_drake.physics.aero import Drag
-    from stcpf_drake.physics.cables import (ROW, massless_cables, sag_of, sagging_tension,
-                                            taut_excess)
-    from stcpf_drake.physics.config import WindConfig
-    rng = np.random.default_rng(4)
     plant = MultibodyPlant(0.0)
     bodies = [plant.AddRigidBody(name, SpatialInertia.SolidSphereWithMass(1.0, 0.1))
               for name in ("uav", "payload")]
     plant.Finalize()
-    nq, nv = plant.num_positions(), plant.num_velocities()
     context = plant.CreateDefaultContext()
-    q = np.zeros(nq)
-    for body, origin in zip(bodies, ([0.3, -0.2, 20.0], [1.0, 0.5, 20.0 - 10.0])):
+    q = np.zeros(plant.num_positions())
+    for body, origin in zip(bodies, origins):
         quaternion = rng.normal(size=4)
         q[body.floating_positions_start():][:7] = np.r_[quaternion / np.linalg.norm(quaternion),
                                                        origin]
     plant.SetPositions(context, q)
-    plant.SetVelocities(context, rng.normal(size=nv))
+    plant.SetVelocities(context, rng.normal(size=plant.num_velocities()))
     points = rng.normal(scale=0.2, size=(2, 2, 3))         # per cable, at the UAV, payload
     world = plant.world_frame()
 
@@ -1034,6 +1026,24 @@ def massless_step_against_drake(taut, whole, by_mode, weight, stretch, extremes=
         J = plant.CalcJacobianTranslationalVelocity(context, JacobianWrtVariable.kV, frame,
                                                     points[c, end], world, world)
         return p, J
+    return plant, bodies, context, points, kinematics
+
+
+def massless_step_against_drake(taut, whole, by_mode, weight, stretch, extremes=None):
+    """Two free bodies of a MultibodyPlant at random poses and velocities, two massless
+    cables between random points of them (the second from the payload's other point): the
+    rows, tensions, generalized forces and flags of `cables.massless_cables` against what
+    Drake's kinematics give, the pull along each chord the rope's static tension
+    (`sagging_tension`) damped on the chord's rate, less half the rope's weight at each
+    end (none on a broken cable), the generalized force J^T f of each end's force."""
+    from stcpf_drake.physics import GustField
+    from stcpf_drake.physics.aero import Drag
+    from stcpf_drake.physics.cables import (ROW, massless_cables, sag_of, sagging_tension,
+                                            taut_excess)
+    from stcpf_drake.physics.config import WindConfig
+    plant, bodies, context, points, kinematics = two_free_bodies(
+        np.random.default_rng(4), ([0.3, -0.2, 20.0], [1.0, 0.5, 20.0 - 10.0]))
+    nq, nv = plant.num_positions(), plant.num_velocities()
     ends = np.array([[0, 1], [0, 1]])
     ea, damping = 5.0e4, 40.0
     rows, tensions, tau, flags = np.empty((2, ROW)), np.empty(4), np.zeros(nv), \
@@ -1112,36 +1122,15 @@ def test_the_bead_step_wires_drakes_kinematics_to_its_chains():
     its end pulls, its tensions, and of its pieces after the step (the ends moved on at
     their velocities) the modes, the stretch and the largest strain; the flags of a mode
     that changed and a tension past the extremes, and no fault."""
-    from pydrake.multibody.plant import MultibodyPlant
-    from pydrake.multibody.tree import JacobianWrtVariable, SpatialInertia
     from stcpf_drake.physics import GustField
     from stcpf_drake.physics.aero import Drag
     from stcpf_drake.physics.cables import NO_FAULT, bead_cables, chain_step
     from stcpf_drake.physics.config import WindConfig
     rng = np.random.default_rng(7)
-    plant = MultibodyPlant(0.0)
-    bodies = [plant.AddRigidBody(name, SpatialInertia.SolidSphereWithMass(1.0, 0.1))
-              for name in ("uav", "payload")]
-    plant.Finalize()
+    plant, bodies, context, points, kinematics = two_free_bodies(
+        rng, ([0.3, -0.2, 300.0], [1.0, 0.5, 290.5]))
     nq, nv = plant.num_positions(), plant.num_velocities()
-    context = plant.CreateDefaultContext()
-    q = np.zeros(nq)
-    for body, origin in zip(bodies, ([0.3, -0.2, 300.0], [1.0, 0.5, 290.5])):
-        quaternion = rng.normal(size=4)
-        q[body.floating_positions_start():][:7] = np.r_[quaternion / np.linalg.norm(quaternion),
-                                                       origin]
-    plant.SetPositions(context, q)
-    plant.SetVelocities(context, rng.normal(size=nv))
     v = plant.GetVelocities(context)
-    points = rng.normal(scale=0.2, size=(2, 2, 3))
-    world = plant.world_frame()
-
-    def kinematics(c, end):
-        frame = bodies[end].body_frame()
-        p = plant.CalcPointsPositions(context, frame, points[c, end], world).ravel()
-        J = plant.CalcJacobianTranslationalVelocity(context, JacobianWrtVariable.kV, frame,
-                                                    points[c, end], world, world)
-        return p, J
     N, n, h, the_rope = 2, 3, 0.002, Rope(5.0e4, 40.0, 0.05, 1.0)
     chord = np.linalg.norm(kinematics(0, 1)[0] - kinematics(0, 0)[0])
     lengths, whole = np.array([0.9 * chord, 10.2]), np.array([True, False])
@@ -1152,18 +1141,23 @@ def test_the_bead_step_wires_drakes_kinematics_to_its_chains():
         beads[3 * c * n:3 * (c + 1) * n] = (along + rng.normal(scale=0.05, size=(n, 3))).ravel()
         beads[3 * N * n + 3 * c * n:3 * N * n + 3 * (c + 1) * n] = rng.normal(size=3 * n)
     wind, drag = GustField.of(WindConfig()).arrays(), Drag.of([], [], nq)
-    taut, extremes = np.ones(N * (n + 1)), np.full(6 * N, 1.0)
-    chain, stepped, modes = np.empty(3 * N * (n + 2)), np.empty(6 * N * n), np.empty(N * (n + 1))
-    tensions, stretch, strains, tau = np.empty(2 * N), np.empty(N), np.empty(N), np.zeros(nv)
-    flags = np.zeros(4, dtype=np.int64)
-    bead_cables(plant.GetPositionsAndVelocities(context), nq,
-                np.array([b.floating_positions_start() for b in bodies]),
-                np.array([b.floating_velocities_start_in_v() for b in bodies]),
-                np.array([[0, 1], [0, 1]]), points.reshape(2, 6), lengths, beads, whole, h,
-                the_rope.axial_stiffness, the_rope.damping, the_rope.density, GRAVITY, 0.0,
-                wind, drag.position, drag.velocity, drag.force, drag.area, np.empty((0, 3)),
-                0.0, np.array([6]), -math.inf, 1.0, taut, extremes, chain, stepped, modes,
-                tensions, stretch, strains, tau, flags)
+
+    def step(taut, extremes):
+        """`bead_cables` of this state: chain, stepped, modes, tensions, stretch, strains,
+        tau and flags."""
+        out = (np.empty(3 * N * (n + 2)), np.empty(6 * N * n), np.empty(N * (n + 1)),
+               np.empty(2 * N), np.empty(N), np.empty(N), np.zeros(nv),
+               np.zeros(4, dtype=np.int64))
+        bead_cables(plant.GetPositionsAndVelocities(context), nq,
+                    np.array([b.floating_positions_start() for b in bodies]),
+                    np.array([b.floating_velocities_start_in_v() for b in bodies]),
+                    np.array([[0, 1], [0, 1]]), points.reshape(2, 6), lengths, beads, whole,
+                    h, the_rope.axial_stiffness, the_rope.damping, the_rope.density, GRAVITY,
+                    0.0, wind, drag.position, drag.velocity, drag.force, drag.area,
+                    np.empty((0, 3)), 0.0, np.array([6]), -math.inf, 1.0, taut, extremes, *out)
+        return out
+    chain, stepped, modes, tensions, stretch, strains, tau, flags = step(
+        np.ones(N * (n + 1)), np.full(6 * N, 1.0))
     want_tau = np.zeros(nv)
     for c in range(N):
         (a, Ja), (b, Jb) = kinematics(c, 0), kinematics(c, 1)
@@ -1192,23 +1186,11 @@ def test_the_bead_step_wires_drakes_kinematics_to_its_chains():
     assert tensions[1] < 1e-9 < tensions[0]          # the broken one pulls no UAV
     assert 0.0 < modes.sum() < len(modes)                            # some pieces slack
     assert flags[0] == 1 and flags[1] == 1 and flags[2] == NO_FAULT
-    def step_again(taut, extremes):
-        again = np.zeros(4, dtype=np.int64)
-        bead_cables(plant.GetPositionsAndVelocities(context), nq,
-                    np.array([b.floating_positions_start() for b in bodies]),
-                    np.array([b.floating_velocities_start_in_v() for b in bodies]),
-                    np.array([[0, 1], [0, 1]]), points.reshape(2, 6), lengths, beads, whole,
-                    h, the_rope.axial_stiffness, the_rope.damping, the_rope.density, GRAVITY,
-                    0.0, wind, drag.position, drag.velocity, drag.force, drag.area,
-                    np.empty((0, 3)), 0.0, np.array([6]), -math.inf, 1.0, taut, extremes,
-                    np.empty_like(chain), np.empty_like(stepped), np.empty_like(modes),
-                    np.empty_like(tensions), np.empty(N), np.empty(N), np.zeros(nv), again)
-        return again
     within = np.r_[tensions, np.zeros(2 * N), tensions]
-    assert list(step_again(modes.copy(), within)[:2]) == [0, 0]
+    assert list(step(modes.copy(), within)[-1][:2]) == [0, 0]
     below = within.copy()
     below[4 * N + N] += 1.0                          # cable 1's payload end: a new least
-    assert list(step_again(modes.copy(), below)[:2]) == [0, 1]
+    assert list(step(modes.copy(), below)[-1][:2]) == [0, 1]
 
 
 def test_the_ropes_own_bounce_is_its_chains_slowest_oscillation():

@@ -780,17 +780,19 @@ def _validate_stability(t: TransportConfig, n: int, duration: float):
     """The pull of a cable is applied for a whole plant step: at the shortest length the
     schedule asks, a cable and its share of the payload must be stable at that step."""
     _, shortest, beads, share, h = _coupling(t, n, duration)
-    if beads and h > 0.0 and t.cable.model.substeps is None:
+    chosen = beads and h > 0.0 and t.cable.model.substeps is None
+    if chosen:
         check(t.cable.damping_ratio > 0.0, "transport.cable.damping_ratio",
               t.cable.damping_ratio, "an undamped chain of beads is damped by every plant "
               "step, however short: no number of sub-steps flies it undamped; give "
               "transport.cable.model.substeps (the run says how much its steps damp it)")
-        needed = stepping(t, n, duration).substeps
-        check(needed <= MAX_SUBSTEPS, "transport.plant.time_step", h,
-              f"a cable of {beads} beads, {shortest:g} m long, needs {needed:g} sub-steps of "
-              f"this step (more than {MAX_SUBSTEPS}) for the rope to damp its bounce: a "
-              "shorter step, a softer or longer rope, or transport.cable.model.substeps")
     steps = stepping(t, n, duration)
+    if chosen:
+        check(steps.substeps <= MAX_SUBSTEPS, "transport.plant.time_step", h,
+              f"a cable of {beads} beads, {shortest:g} m long, needs {steps.substeps:g} "
+              f"sub-steps of this step (more than {MAX_SUBSTEPS}) for the rope to damp its "
+              "bounce: a shorter step, a softer or longer rope, or "
+              "transport.cable.model.substeps")
     the_rope, step = steps.rope, steps.step
     if step > 0.0 and not coupling_stable(the_rope, shortest, beads, share, step):
         what = f"a cable of {beads} beads" if beads else "a massless cable"
