@@ -958,6 +958,66 @@ def test_with_a_continuous_plant_the_tension_extremes_bound_the_logged_tensions(
     assert np.all(p["tension_min"] <= logged.min(axis=1) * (1 + 1e-12))
 
 
+def test_a_continuous_plants_snatch_switches_the_cable_where_the_two_body_spring_says():
+    """Two free bodies of a continuous MultibodyPlant without gravity on a weightless,
+    undamped rope of length L, the UAV leaving the payload at rest at v0 from L - 0.5 m:
+    the witness makes the cable taut at t1 = 0.5 / v0, and the two-body spring k = EA / L
+    of reduced mass mu throws it slack again half its period later, t1 + pi sqrt(mu / k),
+    the bodies parting at v0 (the collision is elastic) with momentum kept."""
+    from pydrake.math import RigidTransform
+    from pydrake.multibody.math import SpatialVelocity
+    from pydrake.multibody.plant import MultibodyPlant
+    from pydrake.multibody.tree import SpatialInertia
+    from pydrake.systems.analysis import Simulator
+    from pydrake.systems.framework import DiagramBuilder
+    from stcpf_drake.physics import Cable, Drag, FloatingBodyIndex, GustField
+    from stcpf_drake.physics.cables import Faults, WitnessedTensionOnlyCables
+    from stcpf_drake.physics.config import WindConfig
+    L, v0, masses, ea = 10.0, 1.0, (2.0, 1.0), 5.0e3
+    builder = DiagramBuilder()
+    plant = builder.AddSystem(MultibodyPlant(0.0))
+    plant.mutable_gravity_field().set_gravity_vector(np.zeros(3))
+    bodies = [plant.AddRigidBody(name, SpatialInertia.SolidSphereWithMass(m, 0.1))
+              for name, m in zip(("uav", "payload"), masses)]
+    plant.Finalize()
+    ends = [FloatingBodyIndex(b.floating_positions_start(), b.floating_velocities_start_in_v())
+            for b in bodies]
+    nq, nv = plant.num_positions(), plant.num_velocities()
+    cables = builder.AddSystem(WitnessedTensionOnlyCables(
+        [Cable(ends[0], ends[1], (0.0, 0.0, 0.0), (0.0, 0.0, 0.0))], Rope(ea, 0.0, 0.0, 1.0),
+        Faults((ends[0].q + 6,), 0.5), nq=nq, nv=nv, drag=Drag.of(ends, [0.0, 0.0], nq),
+        wind=GustField.of(WindConfig()), cable_area=0.0))
+    builder.Connect(plant.get_state_output_port(), cables.GetInputPort("state"))
+    builder.Connect(cables.GetOutputPort("generalized_forces"),
+                    plant.get_applied_generalized_force_input_port())
+    diagram = builder.Build()
+    simulator = Simulator(diagram)
+    context = simulator.get_mutable_context()
+    context.SetAccuracy(1e-6)
+    cables.GetInputPort("rest_lengths").FixValue(
+        cables.GetMyContextFromRoot(context), np.array([L]))
+    plant_context = plant.GetMyContextFromRoot(context)
+    plant.SetFreeBodyPose(plant_context, bodies[0], RigidTransform([0.0, 0.0, L - 0.5]))
+    plant.SetFreeBodySpatialVelocity(plant_context, bodies[0],
+                                     SpatialVelocity(np.zeros(3), [0.0, 0.0, v0]))
+
+    def switches():
+        return cables.GetOutputPort("transitions").Eval(cables.GetMyContextFromRoot(context))
+    mu = masses[0] * masses[1] / sum(masses)
+    t1 = 0.5 / v0
+    t2 = t1 + math.pi * math.sqrt(mu * L / ea)
+    simulator.AdvanceTo(0.5 * (t1 + t2))
+    down, up, when = switches()
+    assert (down, up) == (0, 1) and when == pytest.approx(t1, abs=1e-5)
+    simulator.AdvanceTo(t2 + 0.5)
+    down, up, when = switches()
+    assert (down, up) == (1, 1) and when == pytest.approx(t2, abs=1e-5)
+    v = [plant.EvalBodySpatialVelocityInWorld(plant_context, b).translational()[2]
+         for b in bodies]
+    assert v[1] - v[0] == pytest.approx(v0, rel=1e-3)              # elastic
+    assert np.dot(masses, v) == pytest.approx(masses[0] * v0, rel=1e-9)
+
+
 def test_a_quaternions_rotation_is_drakes():
     """quaternion_to_rotation against Drake's RotationMatrix of the same quaternion
     normalised, for random attitudes given off unit norm (as a discrete plant drifts)."""

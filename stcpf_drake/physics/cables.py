@@ -792,8 +792,8 @@ class WitnessedTensionOnlyCables(TensionOnlyCables):
             self.MakeWitnessFunction(
                 f"cable {i + 1} taut/slack", WitnessFunctionDirection.kCrossesZero,
                 lambda context, i=i: self._cache.Eval(context)[1][i, 24],
-                UnrestrictedUpdateEvent(lambda context, event, state:
-                                        self._update_modes(context, state)))
+                UnrestrictedUpdateEvent(lambda context, event, state: self._update_modes(
+                    context, state.get_mutable_discrete_state())))
             for i in range(self._n)]
 
     def DoGetWitnessFunctions(self, context):
