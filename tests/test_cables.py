@@ -729,7 +729,7 @@ def test_a_massless_cables_step_damps_its_bounce_as_its_rope_at_any_stable_step(
 
 
 def two_uavs_on_cables(z_uavs, rest=10.0, breaking_strain=0.005, breaks=None, stop=False,
-                       wind=None, area=0.0, continuous=False, beads=0):
+                       wind=None, area=0.0, continuous=False, beads=0, density=0.01):
     """Two free UAVs above a free payload at the origin, a massless cable from each (both
     attached at the bodies' origins), the plant stepped every 10 ms: a Simulator of the
     cables alone, the plant's state a fixed input."""
@@ -742,7 +742,7 @@ def two_uavs_on_cables(z_uavs, rest=10.0, breaking_strain=0.005, breaks=None, st
     common = dict(nq=21, nv=18, drag=Drag.of(bodies, [area] * 3, 21),
                   wind=GustField.of(wind or WindConfig()), cable_area=0.0, breaks=breaks,
                   stop_on_break=stop)
-    the_rope, faults = Rope(EA, 0.0, 0.01, breaking_strain), Faults((6, 13), 0.5)
+    the_rope, faults = Rope(EA, 0.0, density, breaking_strain), Faults((6, 13), 0.5)
     if beads:
         ends = np.array([[[1.0, 0.0, z_uavs[0]], [0.0, 0.0, 0.0]],
                          [[-1.0, 0.0, z_uavs[1]], [0.0, 0.0, 0.0]]])
@@ -886,6 +886,24 @@ def test_a_cable_broken_by_the_scenario_stops_the_run_naming_it():
     assert status.return_time() == 0.02
     broken = system.GetOutputPort("broken").Eval(simulator.get_context())
     assert np.isnan(broken[0]) and broken[1] == 0.02
+
+
+@pytest.mark.parametrize("continuous", [True, False])
+def test_a_weightless_rope_pulls_by_its_mode_with_a_continuous_plant(continuous):
+    """A weightless rope taut (cable 1, 5 % stretched) pulls only in its taut mode with a
+    continuous plant, so the integrator never steps across its kink at d = L, and by its
+    length with a discrete one; the mode starts as the rope's length says (the
+    initialization)."""
+    high = math.sqrt(10.5 ** 2 - 1.0)
+    system, simulator, _ = two_uavs_on_cables((high, 5.0), continuous=continuous, density=0.0)
+    forces = system.GetOutputPort("generalized_forces")
+    before = forces.Eval(simulator.get_context()).copy()      # the modes' defaults: slack
+    simulator.Initialize()
+    pull = forces.Eval(simulator.get_context())
+    k = EA / 10.0
+    np.testing.assert_allclose(np.linalg.norm(pull[3:6]), k * 0.5, rtol=1e-12)   # on UAV 1
+    np.testing.assert_array_equal(pull[9:12], 0.0)                              # slack
+    np.testing.assert_array_equal(before, 0.0 * pull if continuous else pull)
 
 
 def test_the_switch_counts_are_the_modes_changes_after_the_start():
