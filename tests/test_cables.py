@@ -1179,7 +1179,7 @@ def test_the_massless_step_is_drakes_kinematics_and_the_ropes_law(taut, whole, b
     mode in a continuous plant (its mode slack: none, though stretched), a slack one and
     one pulling under 1 N, and ropes shorter than their chords that pull as they sag
     (under 1 N). The step's flags: a mode that changed, a tension past the extremes so
-    far."""
+    far (at any one end)."""
     tensions, rows, flags = massless_step_against_drake(taut, whole, by_mode, weight, stretch)
     modes = (rows[:, 24] > 0.0).astype(int)
     assert flags[0] == int(tuple(modes) != tuple(taut))
@@ -1190,6 +1190,13 @@ def test_the_massless_step_is_drakes_kinematics_and_the_ropes_law(taut, whole, b
     _, _, same = massless_step_against_drake(modes, whole, by_mode, weight, stretch,
                                              extremes=np.r_[settled, np.zeros(4), settled])
     assert same[0] == 0 and same[1] == 0
+    for end in range(4):                            # one end alone past its largest, smallest
+        for at in (end, 8 + end):
+            extremes = np.r_[settled, np.zeros(4), settled]
+            extremes[at] += -1.0 if at < 4 else 1.0
+            _, _, flags = massless_step_against_drake(modes, whole, by_mode, weight, stretch,
+                                                      extremes=extremes)
+            assert flags[1] == 1, (end, at)
 
 
 def test_the_bead_step_wires_drakes_kinematics_to_its_chains():
