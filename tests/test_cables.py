@@ -821,6 +821,39 @@ def test_a_fault_ends_the_run_naming_the_uav_or_cable_and_how_far(z, says, cable
     assert re.search(says + r"0\.000 s$", status.message()), status.message()
 
 
+@pytest.mark.parametrize("continuous", [False, True])
+def test_the_strain_a_fault_reports_is_a_heavy_ropes_elastic_stretch_over_its_length(continuous):
+    """A heavy rope (2 kg/m, 196 N on 10 m) at 11 m between its ends, its breaking strain
+    9.5 %: the strain that breaks it is its elastic stretch over L (the `stretch` output,
+    1.00003 m), not how far it is taut past its own weight (0.93 m)."""
+    system, simulator, _ = two_uavs_on_cables((5.0, math.sqrt(11.0 ** 2 - 1.0)), density=2.0,
+                                              breaking_strain=0.095, continuous=continuous)
+    stretch = system.GetOutputPort("stretch").Eval(simulator.get_context())[1]
+    message = simulator.AdvanceTo(0.05).message()
+    strain = float(re.search(r"^cable 2 is strained (\d\.\d{4}) ", message).group(1))
+    assert strain == pytest.approx(stretch / 10.0, abs=5e-5) and stretch > 1.0, message
+
+
+def test_a_cables_drag_is_its_middles_cross_flow_split_between_its_ends():
+    """`add_ropes_drag` on a vertical 10 m cable in a wind of 3 m/s at its UAV's end and
+    1 m/s at the payload's (along x), the UAV's end moving at 2 m/s along y: the air at its
+    middle moves at (2, -1, 0) relative to it, all across it, so the drag is
+    rho Cd D L / 2 |r| r, half on each end at its lever arm."""
+    from stcpf_drake.physics.cables import ROW, add_ropes_drag
+    rows = np.zeros((1, ROW))
+    rows[0, 2:5] = (0.0, 0.0, -1.0)                           # the chord, UAV -> payload
+    rows[0, 8:11] = (0.0, 2.0, 0.0)                           # the UAV end's velocity
+    rows[0, 11:14] = (0.1, 0.0, 0.0)                          # lever arms
+    rows[0, 20:23] = (0.0, 0.0, 0.2)
+    winds = np.array([[3.0, 0.0, 0.0], [1.0, 0.0, 0.0]])
+    tau = np.zeros(12)
+    add_ropes_drag(rows, np.array([10.0]), winds, np.array([[0, 1]]), 0.01,
+                   np.array([0, 6]), np.array([[0, 1]]), tau)
+    half = 0.5 * 0.1 * math.sqrt(5.0) * np.array([2.0, -1.0, 0.0])
+    np.testing.assert_allclose(tau, np.r_[np.cross([0.1, 0.0, 0.0], half), half,
+                                          np.cross([0.0, 0.0, 0.2], half), half], rtol=1e-14)
+
+
 def test_a_massless_cables_stretch_is_its_ropes_elastic_stretch():
     """The `stretch` output of two massless cables of 10 g/m and 10 m, one 9.05 m between
     its ends (sagging, so pulling a little) and one 10.25 m: each its compliance L / EA
