@@ -835,23 +835,35 @@ def test_the_strain_a_fault_reports_is_a_heavy_ropes_elastic_stretch_over_its_le
 
 
 def test_a_cables_drag_is_its_middles_cross_flow_split_between_its_ends():
-    """`add_ropes_drag` on a vertical 10 m cable in a wind of 3 m/s at its UAV's end and
-    1 m/s at the payload's (along x), the UAV's end moving at 2 m/s along y: the air at its
-    middle moves at (2, -1, 0) relative to it, all across it, so the drag is
-    rho Cd D L / 2 |r| r, half on each end at its lever arm."""
+    """`add_ropes_drag` against the formula written out: per cable the air at its middle
+    relative to it, r = the mean of its ends' winds less the mean of their velocities, its
+    flow across the chord u, r_n = r - (r . u) u, and the drag A L |r_n| r_n, half on each
+    end at its lever arm; none for a cable with an end of no drag row (-1). Random chords,
+    velocities, lever arms and winds of three bodies, four cables, two of them without
+    drag (before the others)."""
     from stcpf_drake.physics.cables import ROW, add_ropes_drag
-    rows = np.zeros((1, ROW))
-    rows[0, 2:5] = (0.0, 0.0, -1.0)                           # the chord, UAV -> payload
-    rows[0, 8:11] = (0.0, 2.0, 0.0)                           # the UAV end's velocity
-    rows[0, 11:14] = (0.1, 0.0, 0.0)                          # lever arms
-    rows[0, 20:23] = (0.0, 0.0, 0.2)
-    winds = np.array([[3.0, 0.0, 0.0], [1.0, 0.0, 0.0]])
-    tau = np.zeros(12)
-    add_ropes_drag(rows, np.array([10.0]), winds, np.array([[0, 1]]), 0.01,
-                   np.array([0, 6]), np.array([[0, 1]]), tau)
-    half = 0.5 * 0.1 * math.sqrt(5.0) * np.array([2.0, -1.0, 0.0])
-    np.testing.assert_allclose(tau, np.r_[np.cross([0.1, 0.0, 0.0], half), half,
-                                          np.cross([0.0, 0.0, 0.2], half), half], rtol=1e-14)
+    rng = np.random.default_rng(7)
+    ends = np.array([[1, 2], [0, 2], [2, 1], [1, 0]])
+    end_drag = np.array([[-1, 2], [0, 2], [2, -1], [1, 0]])
+    rows = rng.normal(size=(4, ROW))
+    rows[:, 2:5] /= np.linalg.norm(rows[:, 2:5], axis=1, keepdims=True)
+    winds, lengths, area = rng.normal(size=(3, 3)), rng.uniform(5.0, 15.0, 4), 1.0
+    body_v = np.array([0, 6, 12])
+    tau = np.zeros(18)
+    add_ropes_drag(rows, lengths, winds, end_drag, area, body_v, ends, tau)
+    want = np.zeros(18)
+    for c in (1, 3):
+        i, j = end_drag[c]
+        u = rows[c, 2:5]
+        r = 0.5 * (winds[i] + winds[j] - rows[c, 8:11] - rows[c, 17:20])
+        r_n = r - (r @ u) * u
+        half = 0.5 * area * lengths[c] * np.linalg.norm(r_n) * r_n
+        for body, arm in ((ends[c, 0], rows[c, 11:14]), (ends[c, 1], rows[c, 20:23])):
+            want[body_v[body]:body_v[body] + 6] += np.r_[np.cross(arm, half), half]
+    np.testing.assert_allclose(tau, want, rtol=1e-13, atol=1e-15)
+    calm = np.zeros(18)
+    add_ropes_drag(rows, lengths, winds, end_drag, 0.0, body_v, ends, calm)
+    assert not calm.any()
 
 
 def test_a_massless_cables_stretch_is_its_ropes_elastic_stretch():
