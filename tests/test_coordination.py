@@ -1,13 +1,15 @@
 """The coordination layer against an exact solution and the paper's invariants."""
 import numpy as np
 import pytest
+from pydrake.systems.analysis import Simulator
+from pydrake.systems.framework import LeafSystem
 from scipy.linalg import expm
 
 from exact_reference import laplacian, random_connected_edges, random_law, solve, threshold_of
 from stcpf_drake import load_scenario, simulate
 from stcpf_drake.analysis import lyapunov, tau_inf
 from stcpf_drake.coordination.config import Continuous, Ideal
-from stcpf_drake.coordination.flows import continuous_protocol
+from stcpf_drake.coordination.flows import FlowAnchors, continuous_protocol
 from stcpf_drake.results import continuous_run
 from stcpf_drake.simulation import isolation_window
 
@@ -331,3 +333,46 @@ def test_continuous_protocol_before_the_second_start_is_one_uavs_decay():
     gamma = continuous_protocol([[0, 1]], [0.0, 1.5], 0.8, times)
     np.testing.assert_allclose(gamma[0], -np.expm1(-0.8 * times) / 0.8, rtol=1e-13)
     np.testing.assert_array_equal(gamma[1], 0.0)
+
+
+class AnchoredRows(LeafSystem):
+    """Two rows of a flow held by `FlowAnchors`, whose anchoring anew at a date adds 10 + the
+    date to the values: something besides mu_i moves them, as the packets held move the
+    dynamic law's q_i."""
+
+    def __init__(self, dated: bool):
+        super().__init__()
+        mu = self.DeclareVectorInputPort("mu", 4)               # [a_1, b_1, a_2, b_2]
+        since = self.DeclareVectorInputPort("since", 2)
+        self.anchors = FlowAnchors(self, 2, [[0.0, 0.0]], mu, since,
+                                   lambda context, rows, at, old: old[3][:, rows] + 10.0 + at,
+                                   dated_key=dated)
+
+
+@pytest.mark.parametrize("dated", [True, False])
+def test_a_dated_flow_is_anchored_anew_at_a_new_date_of_mu_alone(dated):
+    """FlowAnchors: a row's change of mu_i is committed at the step after it, anchored at
+    its date. With a dated key (the flow depends on more than mu_i) a new date alone, mu_i's
+    coefficients as they were, anchors the row anew there; with a key of mu_i alone it
+    moves nothing. A change of b_i alone anchors anew in both."""
+    system = AnchoredRows(dated)
+    simulator = Simulator(system)
+    context = simulator.get_mutable_context()
+    mu, since = system.get_input_port(0), system.get_input_port(1)
+    mu.FixValue(context, [1.0, 0.0, 2.0, 0.0])
+    since.FixValue(context, [0.0, 0.0])
+    simulator.AdvanceTo(1.0)
+    t0, a, b, values = system.anchors.get(context)
+    np.testing.assert_array_equal(np.r_[t0, a, b, values[0]], [0, 0, 1, 2, 0, 0, 10, 10])
+    since.FixValue(context, [0.5, 0.0])                  # a packet that leaves mu_1 as it was
+    simulator.AdvanceTo(2.0)
+    anchored = [0.5, 0.0, 20.5, 10.0] if dated else [0.0, 0.0, 10.0, 10.0]
+    t0, a, b, values = system.anchors.get(context)
+    np.testing.assert_array_equal(np.r_[t0, values[0]], anchored)
+    held = context.get_discrete_state(system.anchors.index).value()
+    np.testing.assert_array_equal(held, system.anchors.current(context))     # committed
+    mu.FixValue(context, [1.0, 0.0, 2.0, 3.0])           # b_2 alone
+    since.FixValue(context, [0.5, 1.5])
+    t0, a, b, values = system.anchors.get(context)
+    anchored[1], anchored[3] = 1.5, 21.5
+    np.testing.assert_array_equal(np.r_[t0, b, values[0]], anchored[:2] + [0, 3] + anchored[2:])

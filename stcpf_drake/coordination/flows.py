@@ -130,8 +130,8 @@ _DID_NOTHING = EventStatus.DidNothing()   # what most steps' commits return, mad
 class FlowAnchors:
     """A system's rows at their last event, in one discrete state: per row the anchor
     time t0, the key the flow was computed from (mu_i's coefficients [a, b], and mu_i's
-    date where the flow depends on more than mu_i), then the values at t0 (`width` of
-    them).
+    date where the flow depends on more than mu_i), then the values at t0 (`values0`'s
+    rows).
 
     A broadcast or a delivery changes mu_i in an unrestricted update of another system,
     and the change is dated (the consensus law's `mu_since`). Until this system's anchor
@@ -149,9 +149,8 @@ class FlowAnchors:
                  dated_key: bool = False):
         self._n, self._mu, self._since, self._moved = n, mu_port, since_port, moved
         self._key = 3 if dated_key else 2
-        values0 = np.asarray(values0, dtype=float).reshape(-1, n)
-        self.width = len(values0)
-        x0 = np.concatenate([np.zeros(n), np.zeros(self._key * n), values0.reshape(-1)])
+        x0 = np.concatenate([np.zeros(n), np.zeros(self._key * n),
+                             np.asarray(values0, dtype=float).reshape(-1)])
         self.index = system.DeclareDiscreteState(x0)
         state = system.discrete_state_ticket(self.index)
         self._current = system.DeclareCacheEntry(
