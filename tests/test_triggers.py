@@ -11,9 +11,9 @@ import pytest
 
 from stcpf_drake.coordination.packet import LANDING
 from stcpf_drake.coordination.triggers import (
-    AsPrinted, ClosedForm, GroupThreshold, LawRow, RestartingClock, RowView, Seyboth,
-    SeybothThreshold, check_law_class, import_law, law_parameters, march_bounded, scan,
-    zeno_bound)
+    AsPrinted, ClosedForm, ExponentialThreshold, GroupThreshold, LawRow, RestartingClock,
+    RowView, Seyboth, SeybothThreshold, check_law_class, import_law, law_parameters,
+    march_bounded, scan, zeno_bound)
 
 VIEW = RowView(1, 2.0)
 
@@ -135,6 +135,37 @@ def test_a_law_that_gives_an_int_gives_float_thresholds():
     """A threshold of 2 (an int) is 2.0 for every row and time, as the element path's."""
     value = GroupThreshold(_Two(), (1.0, 3.0))(np.array([0.0, 1.0]), 0.0, np.array([0, 1]))
     assert value.dtype == np.float64 and list(value) == [2.0, 2.0]
+
+
+class _FloatLaw:
+    """uav + l_ii exp(-(t - t_k)), of floats (math.exp): a group calls it element by
+    element."""
+
+    def threshold(self, t, t_k, view):
+        return view.uav + view.degree * math.exp(-(t - t_k))
+
+
+def test_a_group_numbers_its_rows_uavs_from_1_and_names_a_law_by_its_path():
+    """Without `uavs` a group's rows are UAVs 1, 2, ...: the element path hands each row's
+    view its UAV and degree; a law without a `name` is named by its import path."""
+    group = GroupThreshold(_FloatLaw(), (1.0, 3.0))
+    assert group.uavs == [1, 2] and group.name == f"{__name__}:_FloatLaw"
+    np.testing.assert_allclose(group(np.array([0.5, 2.0]), 0.5, np.array([0, 1])),
+                               [1.0 + 1.0, 2.0 + 3.0 * math.exp(-1.5)], rtol=1e-15)
+
+
+@pytest.mark.parametrize("group", [
+    ExponentialThreshold(0.4, 0.6, (1.0, 2.0, 3.0), restarting=True),
+    ExponentialThreshold(0.4, 0.6, (1.0, 2.0, 3.0), restarting=False),
+    SeybothThreshold(0.1, 0.5, 0.2, l_ii=(1.0, 2.0, 3.0)),
+], ids=["restarting_clock", "as_printed", "seyboth"])
+def test_a_built_in_laws_row_forms_are_its_forms_row_by_row(group):
+    """A built-in law's `closed_form(degrees)` (`row_forms`, five arrays a team's compiled
+    foresight reads) gives, at any t_k, each row's (c0, A, c, o) of `form(t_k, row)`."""
+    assert group.row_forms() is not None and all(len(f) == 3 for f in group.row_forms())
+    t_k, rows = np.array([0.0, 1.5, 4.0]), np.array([0, 2, 1])
+    want = np.array([tuple(group.form(tk, row)) for tk, row in zip(t_k, rows)]).T
+    np.testing.assert_allclose(np.array(group.forms(t_k, rows)), want, rtol=1e-15)
 
 
 class _FormOnly:
