@@ -552,8 +552,23 @@ def test_the_figures_are_pngs_at_120_dpi_whatever_matplotlibs_defaults(tmp_path,
             assert image.format == "PNG" and tuple(map(round, image.info["dpi"])) == (120, 120)
 
 
+@pytest.fixture
+def parent_stays(monkeypatch):
+    """This process's pid; should it call os._exit (only a forked process may), its test
+    fails."""
+    import os
+    parent, real_exit = os.getpid(), os._exit
+
+    def exit_forked(code):
+        if os.getpid() == parent:
+            pytest.fail("write_figures ended the process that called it")
+        real_exit(code)
+    monkeypatch.setattr(os, "_exit", exit_forked)
+    return parent
+
+
 def test_figures_drawn_beside_a_forked_process_are_those_of_one(tmp_path, paper_outcome,
-                                                               monkeypatch):
+                                                               monkeypatch, parent_stays):
     """write_figures with a forked process drawing every other figure writes the same
     bytes as one process drawing them all (one processor)."""
     forked, alone = tmp_path / "forked", tmp_path / "alone"
@@ -566,12 +581,12 @@ def test_figures_drawn_beside_a_forked_process_are_those_of_one(tmp_path, paper_
 
 
 def test_a_figure_the_forked_process_fails_on_is_drawn_here_or_its_error_raised(
-        tmp_path, monkeypatch):
+        tmp_path, monkeypatch, parent_stays):
     """The figure a forked process fails on is drawn by this one; one that fails here
-    too raises its error here, as without the fork."""
+    too raises its error here, as without the fork. The forked process exits either way."""
     import os
     import stcpf_drake.results as results
-    parent = os.getpid()
+    parent = parent_stays
 
     def drawn(fails):
         def make():
@@ -584,12 +599,55 @@ def test_a_figure_the_forked_process_fails_on_is_drawn_here_or_its_error_raised(
     monkeypatch.setattr("os.cpu_count", lambda: 2)
     monkeypatch.setattr(results, "figures", lambda outcome: [
         ("a.png", drawn(lambda pid: False)), ("b.png", drawn(lambda pid: pid != parent))])
-    assert write_figures(tmp_path, None) == ["a.png", "b.png"]
+    try:
+        assert write_figures(tmp_path, None) == ["a.png", "b.png"]
+    finally:
+        if os.getpid() != parent:                     # the forked process came back
+            (tmp_path / "returned").touch()
+            os._exit(0)
     assert (tmp_path / "b.png").read_bytes()[:4] == b"\x89PNG"
+    assert not (tmp_path / "returned").exists()
     monkeypatch.setattr(results, "figures", lambda outcome: [
         ("a.png", drawn(lambda pid: False)), ("c.png", drawn(lambda pid: True))])
     with pytest.raises(RuntimeError, match="cannot draw"):
         write_figures(tmp_path, None)
+
+
+@pytest.mark.parametrize("cpus", [2, 1, None])
+def test_figures_are_split_between_two_processes_where_there_are_two_processors(
+        tmp_path, monkeypatch, parent_stays, cpus):
+    """Five figures: with two processors this process draws the first, third and fifth and a
+    forked one the second and fourth (slowly), each once, all of them in the folder when
+    write_figures returns, and the forked process exits (it returns to no caller); with
+    one processor, or a count unknown, this process draws them all."""
+    import os
+    import time
+    import stcpf_drake.results as results
+    parent, names, drawn = parent_stays, [f"{c}.png" for c in "abcde"], tmp_path / "drawn"
+    drawn.mkdir(), (tmp_path / "figures").mkdir()
+
+    def maker(name):
+        def make():
+            (drawn / f"{name} {os.getpid()}").touch()
+            if os.getpid() != parent:
+                time.sleep(0.3)
+            fig = plt.figure()
+            plt.plot([0, 1])
+            return fig
+        return make
+    monkeypatch.setattr("os.cpu_count", lambda: cpus)
+    monkeypatch.setattr(results, "figures", lambda outcome: [(n, maker(n)) for n in names])
+    try:
+        got = write_figures(tmp_path / "figures", None)
+    finally:
+        if os.getpid() != parent:                     # the forked process came back
+            (tmp_path / "returned").touch()
+            os._exit(0)
+    assert got == names and not (tmp_path / "returned").exists()
+    assert all((tmp_path / "figures" / name).exists() for name in names)
+    here = sorted(m.name.split()[0] for m in drawn.iterdir() if m.name.endswith(f" {parent}"))
+    assert len(list(drawn.iterdir())) == 5
+    assert here == (names[0::2] if cpus == 2 else names)
 
 
 @pytest.mark.parametrize("case", ["the paper's", "another run", "continuous"])
