@@ -1093,6 +1093,28 @@ def test_a_quaternions_rotation_is_drakes():
         np.testing.assert_allclose(quaternion_to_rotation(q), want, atol=1e-14)
 
 
+def test_the_sagging_tension_is_the_positive_root_of_the_small_sag_catenarys_cubic():
+    """`sagging_tension` against the one positive root of a T^3 - (d - L) T^2 - b = 0
+    (numpy's companion matrix) for ropes from slack (d - L = -3 m) through exactly as long
+    as their chord to taut (+0.5 m), light to heavy (b = w^2 d^3 / 24 from 1e-6 to 1e4
+    N^2 m), and dT/dd against the cubic's implicit derivative there (b growing as d^3); a
+    weightless rope pulls max(0, (d - L) / a) with stiffness 1 / a taut, none slack."""
+    from stcpf_drake.physics.cables import sagging_tension
+    length, a = 14.0, 14.0 / 5.86e4
+
+    def root(c, b):
+        return max(r.real for r in np.roots([a, -c, 0.0, -b]) if abs(r.imag) <= 1e-6 * abs(r))
+    for c in (-3.0, -0.3, -1e-3, 0.0, 1e-4, 0.01, 0.5):
+        for b in (1e-6, 1e-2, 1.0, 1e2, 1e4):
+            d, t = length + c, root(c, b)
+            tension, stiffness = sagging_tension(d, length, a, b)
+            assert tension == pytest.approx(t, rel=1e-9), (c, b)
+            slope = (t * t + 3.0 * b / d) / (3.0 * a * t * t - 2.0 * c * t)
+            assert stiffness == pytest.approx(slope, rel=1e-8), (c, b)
+    assert sagging_tension(length - 1.0, length, a, 0.0) == (0.0, 0.0)
+    assert sagging_tension(length + 0.5, length, a, 0.0) == (0.5 / a, 1.0 / a)
+
+
 def test_a_rope_is_taut_from_where_it_pulls_its_own_weight():
     """`taut_excess` crosses zero where the static tension of `sagging_tension` (Newton on
     the small-sag catenary) equals the rope's weight W = w L, positive past it, negative
