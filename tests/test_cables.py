@@ -113,6 +113,25 @@ def test_the_chains_block_tridiagonal_solve_is_the_dense_one(beads, tolerance):
                                    atol=tolerance * np.abs(expected_force).max())
 
 
+def test_a_bead_chain_cut_at_its_uav_pulls_nothing_there():
+    """A chain stretched 20 % between a UAV and a payload, cut at the UAV (`attached` False:
+    a broken cable flying on), gives the UAV no pull, and its top bead is pulled down by
+    the rest of the chain; whole, it pulls the UAV down with EA times the strain and its
+    top bead, balanced between two pieces, falls by its weight alone (g h)."""
+    chains = BeadChains(1, 3, Rope(EA, 1.0, 0.5, 1.0))
+    ends = np.array([[[0.0, 0.0, 12.0], [0.0, 0.0, 0.0]]])
+    x, L, h = chains.straight(ends, np.array([10.0])), np.array([10.0]), 0.001
+    for attached in (False, True):
+        x1, v1, top, bottom = chains.step(ends, np.zeros_like(ends), x, np.zeros_like(x), L,
+                                          h, np.array([attached]))
+        if attached:
+            assert top[0, 2] == pytest.approx(-0.2 * EA, rel=0.01)
+            assert v1[0, 0, 2] == pytest.approx(-GRAVITY * h, rel=0.01)
+        else:
+            assert np.array_equal(top, np.zeros((1, 3))) and v1[0, 0, 2] < -1.0
+        assert bottom[0, 2] == pytest.approx(0.2 * EA, rel=0.01)
+
+
 def test_the_chain_at_rest_stays_at_rest_when_stepped():
     chains, ends, x, _, _ = hanging_chain(16)
     v = np.zeros_like(x)
