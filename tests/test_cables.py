@@ -535,6 +535,46 @@ def test_a_plant_steps_fault_is_found_alike_compiled_and_plain():
                            np.array([True, False]), 0.5) == (cables.NO_FAULT, -1)   # broken
 
 
+def two_bodies_on_a_rope(masses, L, ea, h, gravity=True):
+    """A UAV and a payload, free bodies of a MultibodyPlant (discrete at step h, continuous
+    for h = 0) of the given masses, on one weightless, undamped massless rope of length L
+    between their origins (TensionOnlyCables stepped with the plant, or switched by witness
+    with a continuous one): the Simulator, the plant, its two bodies, their
+    FloatingBodyIndex and the cables."""
+    from pydrake.multibody.plant import AddMultibodyPlant
+    from pydrake.multibody.tree import SpatialInertia
+    from pydrake.systems.analysis import Simulator
+    from pydrake.systems.framework import DiagramBuilder
+    from pydrake.systems.primitives import ConstantVectorSource
+    from stcpf_drake.physics import Cable, Drag, FloatingBodyIndex, GustField, TensionOnlyCables
+    from stcpf_drake.physics.cables import Faults, WitnessedTensionOnlyCables
+    from stcpf_drake.physics.config import TransportConfig, WindConfig
+    builder = DiagramBuilder()
+    config = TransportConfig().plant
+    config.time_step = h
+    plant, _ = AddMultibodyPlant(config, builder)
+    if not gravity:
+        plant.mutable_gravity_field().set_gravity_vector(np.zeros(3))
+    bodies = [plant.AddRigidBody(name, SpatialInertia.SolidSphereWithMass(m, 0.1))
+              for name, m in zip(("uav", "payload"), masses)]
+    plant.Finalize()
+    nq, nv = plant.num_positions(), plant.num_velocities()
+    ends = [FloatingBodyIndex(b.floating_positions_start(), b.floating_velocities_start_in_v())
+            for b in bodies]
+    common = dict(nq=nq, nv=nv, drag=Drag.of([], [], nq), wind=GustField.of(WindConfig()),
+                  cable_area=0.0)
+    rope_of = ([Cable(ends[0], ends[1], (0.0, 0.0, 0.0), (0.0, 0.0, 0.0))],
+               Rope(ea, 0.0, 0.0, 1.0), Faults((ends[0].q + 6,), -math.inf))
+    cables = builder.AddSystem(TensionOnlyCables(*rope_of, period=h, **common) if h > 0.0
+                               else WitnessedTensionOnlyCables(*rope_of, **common))
+    builder.Connect(plant.get_state_output_port(), cables.GetInputPort("state"))
+    builder.Connect(cables.GetOutputPort("generalized_forces"),
+                    plant.get_applied_generalized_force_input_port())
+    builder.Connect(builder.AddSystem(ConstantVectorSource([L])).get_output_port(),
+                    cables.GetInputPort("rest_lengths"))
+    return Simulator(builder.Build()), plant, bodies, ends, cables
+
+
 def snatch_energy_error(h, gap, closing=1.0, L=14.0, masses=(4.6, 1.7 / 3)):
     """A UAV and its share of the payload falling freely on a weightless, undamped massless
     rope `gap` m slack, the payload moving away at `closing` m/s: the rope goes taut,
@@ -542,34 +582,7 @@ def snatch_energy_error(h, gap, closing=1.0, L=14.0, masses=(4.6, 1.7 / 3)):
     before, less 1 (gravity moves both alike, so the relative motion feels the rope alone),
     in the project's discrete plant at step h."""
     from pydrake.math import RigidTransform
-    from pydrake.multibody.plant import AddMultibodyPlant
-    from pydrake.multibody.tree import SpatialInertia
-    from pydrake.systems.analysis import Simulator
-    from pydrake.systems.framework import DiagramBuilder
-    from pydrake.systems.primitives import ConstantVectorSource
-    from stcpf_drake.physics import Cable, Drag, FloatingBodyIndex, GustField, TensionOnlyCables
-    from stcpf_drake.physics.cables import Faults
-    from stcpf_drake.physics.config import TransportConfig, WindConfig
-    builder = DiagramBuilder()
-    config = TransportConfig().plant
-    config.time_step = h
-    plant, _ = AddMultibodyPlant(config, builder)
-    bodies = [plant.AddRigidBody(name, SpatialInertia.SolidSphereWithMass(m, 0.1))
-              for name, m in zip(("uav", "payload"), masses)]
-    plant.Finalize()
-    nq, nv = plant.num_positions(), plant.num_velocities()
-    uav, payload = [FloatingBodyIndex(b.floating_positions_start(),
-                                      b.floating_velocities_start_in_v()) for b in bodies]
-    cables = builder.AddSystem(TensionOnlyCables(
-        [Cable(uav, payload, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0))], Rope(EA, 0.0, 0.0, 1.0),
-        Faults((uav.q + 6,), -math.inf), nq=nq, nv=nv, drag=Drag.of([], [], nq),
-        wind=GustField.of(WindConfig()), cable_area=0.0, period=h))
-    builder.Connect(plant.get_state_output_port(), cables.GetInputPort("state"))
-    builder.Connect(cables.GetOutputPort("generalized_forces"),
-                    plant.get_applied_generalized_force_input_port())
-    builder.Connect(builder.AddSystem(ConstantVectorSource([L])).get_output_port(),
-                    cables.GetInputPort("rest_lengths"))
-    simulator = Simulator(builder.Build())
+    simulator, plant, bodies, (uav, payload), _ = two_bodies_on_a_rope(masses, L, EA, h)
     context = plant.GetMyMutableContextFromRoot(simulator.get_mutable_context())
     plant.SetFreeBodyPose(context, bodies[0], RigidTransform([0.0, 0.0, 100.0]))
     plant.SetFreeBodyPose(context, bodies[1], RigidTransform([0.0, 0.0, 100.0 - L + gap]))
@@ -1048,36 +1061,11 @@ def test_a_continuous_plants_snatch_switches_the_cable_where_the_two_body_spring
     the bodies parting at v0 (the collision is elastic) with momentum kept."""
     from pydrake.math import RigidTransform
     from pydrake.multibody.math import SpatialVelocity
-    from pydrake.multibody.plant import MultibodyPlant
-    from pydrake.multibody.tree import SpatialInertia
-    from pydrake.systems.analysis import Simulator
-    from pydrake.systems.framework import DiagramBuilder
-    from stcpf_drake.physics import Cable, Drag, FloatingBodyIndex, GustField
-    from stcpf_drake.physics.cables import Faults, WitnessedTensionOnlyCables
-    from stcpf_drake.physics.config import WindConfig
     L, v0, masses, ea = 10.0, 1.0, (2.0, 1.0), 5.0e3
-    builder = DiagramBuilder()
-    plant = builder.AddSystem(MultibodyPlant(0.0))
-    plant.mutable_gravity_field().set_gravity_vector(np.zeros(3))
-    bodies = [plant.AddRigidBody(name, SpatialInertia.SolidSphereWithMass(m, 0.1))
-              for name, m in zip(("uav", "payload"), masses)]
-    plant.Finalize()
-    ends = [FloatingBodyIndex(b.floating_positions_start(), b.floating_velocities_start_in_v())
-            for b in bodies]
-    nq, nv = plant.num_positions(), plant.num_velocities()
-    cables = builder.AddSystem(WitnessedTensionOnlyCables(
-        [Cable(ends[0], ends[1], (0.0, 0.0, 0.0), (0.0, 0.0, 0.0))], Rope(ea, 0.0, 0.0, 1.0),
-        Faults((ends[0].q + 6,), 0.5), nq=nq, nv=nv, drag=Drag.of(ends, [0.0, 0.0], nq),
-        wind=GustField.of(WindConfig()), cable_area=0.0))
-    builder.Connect(plant.get_state_output_port(), cables.GetInputPort("state"))
-    builder.Connect(cables.GetOutputPort("generalized_forces"),
-                    plant.get_applied_generalized_force_input_port())
-    diagram = builder.Build()
-    simulator = Simulator(diagram)
+    simulator, plant, bodies, _, cables = two_bodies_on_a_rope(masses, L, ea, 0.0,
+                                                               gravity=False)
     context = simulator.get_mutable_context()
     context.SetAccuracy(1e-6)
-    cables.GetInputPort("rest_lengths").FixValue(
-        cables.GetMyContextFromRoot(context), np.array([L]))
     plant_context = plant.GetMyContextFromRoot(context)
     plant.SetFreeBodyPose(plant_context, bodies[0], RigidTransform([0.0, 0.0, L - 0.5]))
     plant.SetFreeBodySpatialVelocity(plant_context, bodies[0],

@@ -553,18 +553,23 @@ def test_the_figures_are_pngs_at_120_dpi_whatever_matplotlibs_defaults(tmp_path,
 
 
 @pytest.fixture
-def parent_stays(monkeypatch):
-    """This process's pid; should it call os._exit (only a forked process may), its test
-    fails."""
+def parent_stays(monkeypatch, tmp_path):
+    """This process's pid. Should it call os._exit (only a forked process may), its test
+    fails; so does it if a forked process comes back from what forked it to the test's end
+    (there it exits)."""
     import os
-    parent, real_exit = os.getpid(), os._exit
+    parent, real_exit, returned = os.getpid(), os._exit, tmp_path / "a forked process returned"
 
     def exit_forked(code):
         if os.getpid() == parent:
             pytest.fail("write_figures ended the process that called it")
         real_exit(code)
     monkeypatch.setattr(os, "_exit", exit_forked)
-    return parent
+    yield parent
+    if os.getpid() != parent:
+        returned.touch()
+        real_exit(0)
+    assert not returned.exists()
 
 
 def test_figures_drawn_beside_a_forked_process_are_those_of_one(tmp_path, paper_outcome,
@@ -599,14 +604,8 @@ def test_a_figure_the_forked_process_fails_on_is_drawn_here_or_its_error_raised(
     monkeypatch.setattr("os.cpu_count", lambda: 2)
     monkeypatch.setattr(results, "figures", lambda outcome: [
         ("a.png", drawn(lambda pid: False)), ("b.png", drawn(lambda pid: pid != parent))])
-    try:
-        assert write_figures(tmp_path, None) == ["a.png", "b.png"]
-    finally:
-        if os.getpid() != parent:                     # the forked process came back
-            (tmp_path / "returned").touch()
-            os._exit(0)
+    assert write_figures(tmp_path, None) == ["a.png", "b.png"]
     assert (tmp_path / "b.png").read_bytes()[:4] == b"\x89PNG"
-    assert not (tmp_path / "returned").exists()
     monkeypatch.setattr(results, "figures", lambda outcome: [
         ("a.png", drawn(lambda pid: False)), ("c.png", drawn(lambda pid: True))])
     with pytest.raises(RuntimeError, match="cannot draw"):
@@ -637,13 +636,7 @@ def test_figures_are_split_between_two_processes_where_there_are_two_processors(
         return make
     monkeypatch.setattr("os.cpu_count", lambda: cpus)
     monkeypatch.setattr(results, "figures", lambda outcome: [(n, maker(n)) for n in names])
-    try:
-        got = write_figures(tmp_path / "figures", None)
-    finally:
-        if os.getpid() != parent:                     # the forked process came back
-            (tmp_path / "returned").touch()
-            os._exit(0)
-    assert got == names and not (tmp_path / "returned").exists()
+    assert write_figures(tmp_path / "figures", None) == names
     assert all((tmp_path / "figures" / name).exists() for name in names)
     here = sorted(m.name.split()[0] for m in drawn.iterdir() if m.name.endswith(f" {parent}"))
     assert len(list(drawn.iterdir())) == 5
