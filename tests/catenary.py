@@ -10,14 +10,19 @@ def elastic_catenary(span, rise, length, w, ea):
     """Irvine's elastic catenary from A = (0, 0) to B = (span, rise), unstretched `length`,
     weight w per unstretched metre: the horizontal tension H, the vertical tension V_A at A
     (V(s) = V_A + w s along the rope), the tensions at both ends and the lowest height."""
-    def ends(unknowns):
-        H, V = unknowns
+    def ends(unknowns):                              # H = e^u > 0: the sagging branch
+        H, V = math.exp(unknowns[0]), unknowns[1]
         s, top = length, V + w * length
         x = H * s / ea + H / w * (math.asinh(top / H) - math.asinh(V / H))
         z = (V * s + w * s * s / 2) / ea + H / w * (math.hypot(1, top / H) - math.hypot(1, V / H))
         return [x - span, z - rise]
-    H, V = fsolve(ends, [w * length, -w * length / 2], xtol=1e-13)
-    lowest = 0.0
+    chord = math.hypot(span, rise)                   # first guess: a straight rope's pull
+    pull = max(ea * (chord - length) / length, w * length)
+    guess = [math.log(pull * span / chord), pull * rise / chord - w * length / 2]
+    (u, V), info, found, message = fsolve(ends, guess, xtol=1e-13, full_output=True)
+    if found != 1 or np.max(np.abs(info["fvec"])) > 1e-9 * max(chord, 1.0):
+        raise RuntimeError(f"the elastic catenary was not found: {message}")
+    H = math.exp(u)
     s = min(max(-V / w, 0.0), length)                # where V(s) = 0
     lowest = (V * s + w * s * s / 2) / ea + H / w * (1.0 - math.hypot(1, V / H))
     return H, V, math.hypot(H, V), math.hypot(H, V + w * length), lowest

@@ -257,10 +257,10 @@ def test_a_bead_cable_holding_a_payload_matches_the_catenary_and_the_balances():
     w = 0.1 * GRAVITY
     for i in range(2):
         top, bottom = chain[i, 0], chain[i, -1]
-        H, V, t_top, t_bottom, _ = elastic_catenary(
+        _, _, at_payload, at_uav, _ = elastic_catenary(     # from the payload up to the UAV
             math.hypot(*(top - bottom)[:2]), top[2] - bottom[2], 10.0, w, EA)
-        assert p["tension_payload"][i, keep].mean() == pytest.approx(t_top, rel=0.02)
-        assert p["tension"][i, keep].mean() == pytest.approx(t_bottom, rel=0.02)
+        assert p["tension_payload"][i, keep].mean() == pytest.approx(at_payload, rel=0.02)
+        assert p["tension"][i, keep].mean() == pytest.approx(at_uav, rel=0.02)
     up = chain[:, -2] - chain[:, -1]                         # payload -> its nearest bead
     up /= np.linalg.norm(up, axis=1, keepdims=True)
     lift = (p["tension_payload"][:, keep].mean(axis=1) * up[:, 2]).sum()
@@ -311,8 +311,8 @@ def test_a_massless_cable_carries_its_weight_as_the_bead_chain_does():
         return (p["tension"][:, keep].mean(axis=1), p["tension_payload"][:, keep].mean(axis=1),
                 p["rotor_thrusts"].sum(axis=1)[:, flying].mean(axis=1))
     beads, massless = steady("!Beads {segments: 16}"), steady("!Massless {}")
-    for chain, rope in zip(beads[:2], massless[:2]):
-        np.testing.assert_allclose(rope, chain, rtol=2e-2)
+    for chain, weighted in zip(beads[:2], massless[:2]):
+        np.testing.assert_allclose(weighted, chain, rtol=2e-2)
     np.testing.assert_allclose(massless[2], beads[2], rtol=5e-3)
     weightless = steady("!Massless {}", density=0.0)
     assert np.all(beads[0] - weightless[0] > 0.5 * 0.1 * GRAVITY * 10.0)
