@@ -113,6 +113,121 @@ def test_the_chains_block_tridiagonal_solve_is_the_dense_one(beads, tolerance):
                                    atol=tolerance * np.abs(expected_force).max())
 
 
+def step_against_dense(nodes, velocities, rope, L, h, t=0.0, gusts=None, area=0.0):
+    """`BeadChains.step` (`chain_step`, compiled and plain) of one chain of `nodes` (n + 2,
+    3) moving at `velocities`, against the dense step (`dense_linear_step`) of its pieces
+    written out here: each piece's length, unit vector and rate d' = u . (v_b - v_a) from
+    its nodes, slack where shorter than its rest length, and its weight and drag
+    (`cable_drag` of the air's velocity at its middle, `GustField.at`, less its nodes' mean
+    velocity) half on each of its nodes, the end nodes' on the bodies. No taut piece may
+    push (the step is then one linear solve): the taut pieces' least pull is returned."""
+    from stcpf_drake.physics import GustField, cables
+    from stcpf_drake.physics.aero import cable_drag
+    gusts = gusts or GustField.calm()
+    n = len(nodes) - 2
+    rest, beads = L / (n + 1), np.arange(n + 2) % (n + 1) > 0
+    chord = np.diff(nodes, axis=0)
+    d = np.linalg.norm(chord, axis=1)
+    u, closing = chord / d[:, None], np.diff(velocities, axis=0)
+    taut, mass = d > rest, rope.density * rest
+    at_nodes = np.zeros((n + 2, 3))
+    at_nodes[:, 2] = -mass * GRAVITY * np.where(beads, 1.0, 0.5)
+    for s in range(n + 1 if area > 0.0 else 0):
+        air = gusts.at(0.5 * (nodes[s] + nodes[s + 1]), t) - 0.5 * (velocities[s]
+                                                                     + velocities[s + 1])
+        at_nodes[s:s + 2] += 0.5 * np.array(cable_drag(*air, *u[s], area * rest))
+    v1, force = dense_linear_step(taut, u, d, (u * closing).sum(axis=1), closing, rest, mass,
+                                  rope.axial_stiffness, rope.damping, h, velocities,
+                                  at_nodes[1:-1])
+    pulls = (u * force).sum(axis=1)[taut]
+    assert np.all(pulls > 0.0)
+    stepped = BeadChains(1, n, rope, wind=gusts, cable_area=area).step(
+        nodes[None, [0, -1]], velocities[None, [0, -1]], nodes[None, 1:-1],
+        velocities[None, 1:-1], np.array([L]), h, np.array([True]), t=t)
+    plain = np.empty((n, 3)), np.empty((n, 3)), np.empty(3), np.empty(3)
+    cables.chain_step(nodes, velocities, L, h, True, rope.axial_stiffness, rope.damping,
+                      rope.density, GRAVITY, t, gusts.arrays(), area, *plain)
+    scale = np.abs(force).max()
+    for x1, got_v1, top, bottom in ([a[0] for a in stepped], plain):
+        np.testing.assert_allclose(got_v1, v1, rtol=0, atol=1e-12 * np.abs(v1).max())
+        np.testing.assert_allclose(x1, nodes[1:-1] + h * v1, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(top, force[0] + at_nodes[0], rtol=0, atol=1e-12 * scale)
+        np.testing.assert_allclose(bottom, at_nodes[-1] - force[-1], rtol=0,
+                                   atol=1e-12 * scale)
+    return taut, pulls
+
+
+def test_a_chains_step_is_the_dense_step_of_its_pieces_in_a_gust_field():
+    """A chain bent in 3-D, moving at random through a gust field at t = 2.7 s, one of its
+    pieces slack: its step is that of `step_against_dense`."""
+    from stcpf_drake.physics import GustField
+    from stcpf_drake.physics.config import WindConfig
+    rng = np.random.default_rng(5)
+    n = 6
+    gusts = GustField.of(WindConfig(mean=[6.0, 2.0, 0.0], gust_intensity=3.0, seed=11))
+    nodes = [0.0, 0.0, 30.0] + np.linspace(0.0, 1.0, n + 2)[:, None] * [10.0, 6.0, -10.0]
+    nodes[1:-1] += rng.normal(scale=0.1, size=(n, 3))
+    taut, _ = step_against_dense(nodes, rng.normal(scale=0.2, size=(n + 2, 3)),
+                                 Rope(EA, 50.0, 0.05, 0.15), 14.0, 0.01, t=2.7, gusts=gusts,
+                                 area=10 * CABLE_AREA)
+    assert 0 < taut.sum() < n + 1
+
+
+@pytest.mark.parametrize("n", [1, 4])
+def test_a_light_level_chains_step_is_the_dense_step_of_its_pieces(n):
+    """A nearly level chain of a soft rope (500 N) 0.2 % stretched, its nodes moving up and
+    down at random: every piece pulls, about 1 N, some less (the step slackens only a piece
+    that would push, whatever the size of its pull or the signs of its components)."""
+    rng = np.random.default_rng(6)
+    nodes = [0.0, 0.0, 30.0] + np.linspace(0.0, 1.0, n + 2)[:, None] * [10.02, 0.0, 0.0]
+    nodes[1:-1, 2] += rng.normal(scale=0.01, size=n)
+    velocities = np.zeros((n + 2, 3))
+    velocities[:, 2] = rng.normal(scale=2.0, size=n + 2)
+    taut, pulls = step_against_dense(nodes, velocities, Rope(500.0, 0.5, 0.05, 1.0), 10.0,
+                                     0.01)
+    assert taut.all() and pulls.min() < 1.0
+
+
+def test_a_chain_falling_onto_the_ground_stops_on_it():
+    """A slack chain lying 1 mm above the ground, falling at 1 m/s and sliding at 2 m/s:
+    after a step of 10 ms every bead is on the ground (z = 0), no longer falling, and
+    slides on at the velocity of its free flight."""
+    rope, n = Rope(EA, 50.0, 0.05, 0.15), 4
+    nodes = np.linspace([0.0, 0.0, 0.001], [3.0, 0.0, 0.001], n + 2)
+    velocities = np.broadcast_to([2.0, 0.0, -1.0], (n + 2, 3))
+    x1, v1, _, _ = BeadChains(1, n, rope).step(nodes[None, [0, -1]], velocities[None, [0, -1]],
+                                               nodes[None, 1:-1], velocities[None, 1:-1],
+                                               np.array([10.0]), 0.01, np.array([True]))
+    np.testing.assert_array_equal(x1[0, :, 2], 0.0)
+    np.testing.assert_array_equal(v1[0, :, 2], 0.0)
+    np.testing.assert_allclose(v1[0, :, :2], np.broadcast_to([2.0, 0.0], (n, 2)), atol=1e-12)
+    np.testing.assert_allclose(x1[0, :, :2], nodes[1:-1, :2] + 0.01 * v1[0, :, :2], atol=1e-12)
+
+
+def test_a_chain_relaxed_in_gusts_rests_in_the_field_at_0_s_and_one_without_air_feels_none():
+    """`relax` balances a chain in the gusts at t = 0 (a step then moves no bead more than
+    1e-9 m/s), which have changed by t = 5 s (a step then moves them); a chain given no
+    wind and no cable area flying at 5 m/s through still air, gravity off, keeps its
+    velocity: no air acts on it."""
+    from stcpf_drake.physics import GustField
+    from stcpf_drake.physics.config import WindConfig
+    rope, n, L = Rope(EA, 50.0, 0.05, 0.15), 6, np.array([12.0])
+    gusts = GustField.of(WindConfig(mean=[8.0, 0.0, 0.0], gust_intensity=3.0, seed=2))
+    chains = BeadChains(1, n, rope, wind=gusts, cable_area=CABLE_AREA)
+    ends, still = np.array([[[0.0, 0.0, 20.0], [0.0, 10.0, 21.0]]]), np.zeros((1, 2, 3))
+    x = chains.relax(ends, chains.straight(ends, L), L)
+    moved = [np.abs(chains.step(ends, still, x, np.zeros_like(x), L, 0.01, np.array([True]),
+                                t=t)[1]).max() for t in (0.0, 5.0)]
+    assert moved[0] < 1e-9 and moved[1] > 1e-3
+    flying = np.array([0.0, 5.0, 0.0])
+    ends = np.array([[[0.0, 0.0, 20.0], [10.0, 0.0, 20.0]]])
+    x = chains.straight(ends, np.array([10.0]))
+    _, v1, _, _ = BeadChains(1, n, rope, gravity=0.0).step(
+        ends, np.broadcast_to(flying, ends.shape), x, np.broadcast_to(flying, x.shape),
+        np.array([10.0]), 0.01, np.array([True]))
+    np.testing.assert_allclose(v1, np.broadcast_to(flying, x.shape), rtol=0, atol=1e-12)
+
+
 def test_a_bead_chain_cut_at_its_uav_pulls_nothing_there():
     """A chain stretched 20 % between a UAV and a payload, cut at the UAV (`attached` False:
     a broken cable flying on), gives the UAV no pull, and its top bead is pulled down by
@@ -515,8 +630,8 @@ def test_with_numbas_jit_off_the_compiled_functions_are_the_modules_own(monkeypa
 def test_a_plant_steps_fault_is_found_alike_compiled_and_plain():
     """`fault_of`, the faults a plant step ends a run on, in their order of precedence:
     a state not finite, a speed past EXPLODING_SPEED, a UAV below min_altitude, a whole
-    cable past its breaking strain; the compiled function (inside the massless cables'
-    step) finds the same."""
+    cable past its breaking strain (a speed or a strain at its limit is none); the
+    compiled function (inside the massless cables' step) finds the same."""
     from stcpf_drake.compiled import compile_together
     from stcpf_drake.physics import cables
     compiled = compile_together(vars(cables), ["fault_of"]).fault_of
@@ -533,6 +648,12 @@ def test_a_plant_steps_fault_is_found_alike_compiled_and_plain():
         assert compiled(x, nq, heights, 1.0, strains, whole, 0.5) == (kind, index)
     assert cables.fault_of(calm, nq, heights, 1.0, np.array([0.0, 0.9]),
                            np.array([True, False]), 0.5) == (cables.NO_FAULT, -1)   # broken
+    at_limits = [np.where(np.arange(6) == 5, speed, calm)        # at a limit, not past it
+                 for speed in (cables.EXPLODING_SPEED, -cables.EXPLODING_SPEED)]
+    for x in at_limits + [np.where(np.arange(6) == 3, 1.0, calm)]:
+        for find in (cables.fault_of, compiled):
+            assert find(x, nq, heights, 1.0, np.array([0.0, 0.5]), np.array([True, True]),
+                        0.5) == (cables.NO_FAULT, -1)
 
 
 def two_bodies_on_a_rope(masses, L, ea, h, gravity=True):
@@ -761,19 +882,21 @@ def test_a_massless_cables_step_damps_its_bounce_as_its_rope_at_any_stable_step(
 
 
 def two_uavs_on_cables(z_uavs, rest=10.0, breaking_strain=0.005, breaks=None, stop=False,
-                       wind=None, area=0.0, continuous=False, beads=0, density=0.01):
+                       wind=None, area=0.0, continuous=False, beads=0, density=0.01,
+                       cable_area=0.0, drag_rows=True):
     """Two free UAVs above a free payload at the origin, a massless cable from each (both
     attached at the bodies' origins), the plant stepped every 10 ms: a Simulator of the
-    cables alone, the plant's state a fixed input."""
+    cables alone, the plant's state a fixed input. Each body has a row of drag of `area`
+    (none with `drag_rows` False), each cable `cable_area` a metre."""
     from pydrake.systems.analysis import Simulator
     from stcpf_drake.physics import Cable, Drag, FloatingBodyIndex, GustField, TensionOnlyCables
     from stcpf_drake.physics.cables import BeadCables, Faults, WitnessedTensionOnlyCables
     from stcpf_drake.physics.config import WindConfig
     bodies = [FloatingBodyIndex(0, 0), FloatingBodyIndex(7, 6), FloatingBodyIndex(14, 12)]
     cables = [Cable(bodies[i], bodies[2], (0.0, 0.0, 0.0), (0.0, 0.0, 0.0)) for i in (0, 1)]
-    common = dict(nq=21, nv=18, drag=Drag.of(bodies, [area] * 3, 21),
-                  wind=GustField.of(wind or WindConfig()), cable_area=0.0, breaks=breaks,
-                  stop_on_break=stop)
+    drag = Drag.of(bodies, [area] * 3, 21) if drag_rows else Drag.of([], [], 21)
+    common = dict(nq=21, nv=18, drag=drag, wind=GustField.of(wind or WindConfig()),
+                  cable_area=cable_area, breaks=breaks, stop_on_break=stop)
     the_rope, faults = Rope(EA, 0.0, density, breaking_strain), Faults((6, 13), 0.5)
     if beads:
         ends = np.array([[[1.0, 0.0, z_uavs[0]], [0.0, 0.0, 0.0]],
@@ -963,6 +1086,60 @@ def test_a_cable_broken_by_the_scenario_stops_the_run_naming_it():
     assert status.return_time() == 0.02
     broken = system.GetOutputPort("broken").Eval(simulator.get_context())
     assert np.isnan(broken[0]) and broken[1] == 0.02
+
+
+def test_a_cable_broken_by_the_scenario_pulls_nothing_after_the_break_and_the_run_goes_on():
+    """faults.cable_breaks with on_cable_break: continue: both (weightless) cables pull EA
+    times their 5 % stretch until cable 2 breaks at 0.02 s, then cable 1 alone."""
+    from pydrake.systems.analysis import SimulatorStatus
+    high = math.sqrt(10.5 ** 2 - 1.0)
+    system, simulator, _ = two_uavs_on_cables((high, high), breaking_strain=0.1,
+                                              breaks={1: 0.02}, density=0.0)
+    tensions = system.GetOutputPort("tensions")
+    simulator.AdvanceTo(0.01)
+    np.testing.assert_allclose(tensions.Eval(simulator.get_context()), EA * 0.05, rtol=1e-12)
+    assert simulator.AdvanceTo(0.05).reason() == SimulatorStatus.ReturnReason.kReachedBoundaryTime
+    np.testing.assert_allclose(tensions.Eval(simulator.get_context()),
+                               [EA * 0.05, 0.0, EA * 0.05, 0.0], rtol=1e-12)
+
+
+def test_the_cables_drag_is_taken_from_their_ends_drag_rows():
+    """Two slack weightless cables across a steady 3 m/s wind along x, their bodies at rest
+    and without drag area of their own: the cables' system adds each cable's cross-flow
+    drag A L |w_n| w_n (w_n the wind across its chord, `cable_area` A a metre), half at each
+    end; none where the bodies have no rows of drag, whose winds it would take."""
+    from stcpf_drake.physics.config import WindConfig
+    wind, area, rest = WindConfig(mean=[3.0, 0.0, 0.0], gust_intensity=0.0), 0.04, 12.0
+    tau = {}
+    for rows in (True, False):
+        system, simulator, _ = two_uavs_on_cables((5.0, 8.0), rest=rest, wind=wind,
+                                                  density=0.0, cable_area=area,
+                                                  drag_rows=rows)
+        tau[rows] = system.GetOutputPort("generalized_forces").Eval(simulator.get_context())
+    np.testing.assert_array_equal(tau[False], np.zeros(18))
+    forces = tau[True].reshape(3, 6)[:, 3:]
+    for i, uav in enumerate(([1.0, 0.0, 5.0], [-1.0, 0.0, 8.0])):
+        u = -np.array(uav) / np.linalg.norm(uav)
+        w_n = np.array([3.0, 0.0, 0.0]) - 3.0 * u[0] * u
+        np.testing.assert_allclose(forces[i], area * rest * np.linalg.norm(w_n) * w_n / 2,
+                                   rtol=1e-12)
+    np.testing.assert_allclose(forces[2], forces[0] + forces[1], rtol=1e-12)
+
+
+def test_an_end_that_never_pulls_has_no_time_of_its_largest_tension():
+    """The tensions' extremes after steps in which cable 1 is stretched more and more and
+    cable 2 stays slack: cable 1's largest is its last step's, at that step's time; cable
+    2's largest is 0, never reached (NaN), as a fresh run's."""
+    high = math.sqrt(10.5 ** 2 - 1.0)
+    system, simulator, place = two_uavs_on_cables((high, 5.0), breaking_strain=0.1,
+                                                  density=0.0)
+    for k, z in enumerate(np.linspace(high, high + 0.2, 4)):
+        place((z, 5.0))
+        simulator.AdvanceTo(0.01 * k + 0.005)
+    extremes = system.GetOutputPort("tension_extremes").Eval(simulator.get_context())
+    largest, when = extremes[:4], extremes[4:8]
+    assert largest[0] > EA * 0.05 and largest[1] == 0.0 and largest[3] == 0.0
+    assert when[0] == pytest.approx(0.03) and np.isnan(when[1]) and np.isnan(when[3])
 
 
 @pytest.mark.parametrize("continuous", [True, False])
