@@ -41,7 +41,7 @@ import shutil
 import subprocess
 import sys
 import time
-from importlib.metadata import version
+from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -75,9 +75,13 @@ def module_of(meta: Path, mutants: Path) -> str:
 
 
 def run_folder(tests: list[str]) -> Path:
-    """A folder in which mutmut runs with `tests` for pyproject's selection: the tree's
-    package and tests linked, its pyproject.toml with the selection replaced."""
-    folder = ROOT / "build" / "mutation" / hashlib.sha1("\n".join(tests).encode()).hexdigest()[:8]
+    """The folder in which mutmut runs with `tests` for pyproject's selection."""
+    return ROOT / "build" / "mutation" / hashlib.sha1("\n".join(tests).encode()).hexdigest()[:8]
+
+
+def prepare(folder: Path, tests: list[str]):
+    """The tree's package and tests linked into `folder`, and its pyproject.toml with the
+    selection replaced by `tests`."""
     folder.mkdir(parents=True, exist_ok=True)
     for name in ("stcpf_drake", "tests"):
         if not (folder / name).exists():
@@ -89,7 +93,6 @@ def run_folder(tests: list[str]) -> Path:
     if count != 1:
         sys.exit("pyproject.toml has no pytest_add_cli_args_test_selection to replace")
     (folder / "pyproject.toml").write_text(text)
-    return folder
 
 
 def tally(codes: dict) -> dict:
@@ -126,6 +129,10 @@ def main(argv=None):
                         help="the bead chains' and the kinematics' mutants, with "
                              "tests/test_cables.py less its flights")
     args = parser.parse_args(argv)
+    try:
+        tool = f"mutmut {version('mutmut')}"
+    except PackageNotFoundError:
+        sys.exit("mutmut is not installed: pip install mutmut==3.8.1")
     if args.bead_chains:
         if args.tests or args.deselect or args.mutants:
             parser.error("--bead-chains gives the tests and the mutants: give none")
@@ -139,6 +146,8 @@ def main(argv=None):
     mutants = where / "mutants"
     wall = None
     if not args.report:
+        if tests:
+            prepare(where, tests)
         if not args.resume:
             shutil.rmtree(mutants, ignore_errors=True)
         env = dict(os.environ, NUMBA_DISABLE_JIT="1")
@@ -155,7 +164,9 @@ def main(argv=None):
     for meta in sorted(mutants.rglob("*.py.meta")):
         modules[module_of(meta, mutants)] = tally(
             json.loads(meta.read_text())["exit_code_by_key"])
-    print(f"mutmut {version('mutmut')}, {args.max_children} worker(s)"
+    if not modules:
+        sys.exit(f"{mutants} holds no results: run it without --report first")
+    print(f"{tool}, {args.max_children} worker(s)"
           + ("" if wall is None else f", {wall} s"))
     print(f"{'module':40} {'killed':>6} {'timeout':>7} {'survived':>8} {'no test':>7} "
           f"{'untested':>8} {'total':>5} {'score':>6}")
@@ -166,7 +177,7 @@ def main(argv=None):
         for survivor in row["survivors"]:
             print(f"    survived: {survivor}")
     RESULTS.write_text(json.dumps({
-        "tool": f"mutmut {version('mutmut')}", "max_children": args.max_children,
+        "tool": tool, "max_children": args.max_children,
         "cpu_count": os.cpu_count(), "resumed": args.resume, "report": args.report,
         "only": args.only, "tests": tests, "mutants": args.mutants,
         "wall_time_s": wall,
