@@ -18,8 +18,10 @@ out, over those tested), and the names of the survivors.
 
 `--only flows consensus` tests the mutants of those modules alone (by the module's name,
 the others' are left untested, or as the run before left them with `--resume`);
-`--resume` keeps the mutants/ folder of the run before, whose results mutmut reuses for
-the functions that did not change; without it every mutant is made and tested anew.
+`--resume` keeps the mutants/ folder of the run before: mutmut reuses its measure of which
+tests reach which function, and its results for the functions that did not change, but
+for the mutants named (`--only`, `--mutants`), which it tests anew; without it every
+mutant is made and tested anew.
 `--tests` runs with those tests (pytest's ids, less those of `--deselect`) for pyproject's
 selection, in a folder of its own, build/mutation/<hash of the tests>/, whose
 pyproject.toml is the tree's with that selection (mutmut's results hold for one
@@ -113,7 +115,8 @@ def tally(codes: dict) -> dict:
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--resume", action="store_true",
-                        help="reuse the results in mutants/ for the functions unchanged")
+                        help="keep mutants/ of the run before (its coverage, and its results "
+                             "for the functions unchanged but those named)")
     parser.add_argument("--max-children", type=int, default=1)
     parser.add_argument("--report", action="store_true",
                         help="only count what mutants/ holds (a run stopped part way)")
