@@ -120,7 +120,8 @@ def step_against_dense(nodes, velocities, rope, L, h, t=0.0, gusts=None, area=0.
     its nodes, slack where shorter than its rest length, and its weight and drag
     (`cable_drag` of the air's velocity at its middle, `GustField.at`, less its nodes' mean
     velocity) half on each of its nodes, the end nodes' on the bodies. No taut piece may
-    push (the step is then one linear solve): the taut pieces' least pull is returned."""
+    push (the step is then one linear solve). Returns the pieces' modes and the taut
+    pieces' pulls."""
     from stcpf_drake.physics import GustField, cables
     from stcpf_drake.physics.aero import cable_drag
     gusts = gusts or GustField.calm()
@@ -205,8 +206,8 @@ def test_a_chain_falling_onto_the_ground_stops_on_it():
 
 
 def test_a_chain_relaxed_in_gusts_rests_in_the_field_at_0_s_and_one_without_air_feels_none():
-    """`relax` balances a chain in the gusts at t = 0 (a step then moves no bead more than
-    1e-9 m/s), which have changed by t = 5 s (a step then moves them); a chain given no
+    """`relax` balances a chain in the gusts at t = 0 (a step from rest then gives no bead
+    more than 1e-9 m/s), which have changed by t = 5 s (a step then moves them); a chain given no
     wind and no cable area flying at 5 m/s through still air, gravity off, keeps its
     velocity: no air acts on it."""
     from stcpf_drake.physics import GustField
