@@ -811,6 +811,42 @@ def test_a_kicked_bead_chain_sub_stepped_as_a_run_steps_it_damps_at_its_ropes_ra
         assert omega == pytest.approx(natural, rel=0.02), h
 
 
+def test_the_step_map_is_the_bead_step_linearised_along_a_hanging_cable():
+    """`step_map` against the plant step it stands for, linearised here: a payload of 0.57 kg
+    hanging at rest on 14 m of rope (8 beads) from a fixed point, each of the map's columns
+    a deviation down the cable (a bead's or the payload's displacement or velocity) stepped
+    by `BeadChains.step`, the payload by semi-implicit Euler with the rope's pull on it.
+    Along a straight taut cable the step is linear in the deviations: the same to 1e-9 of
+    the map's largest entry."""
+    from stcpf_drake.physics.cables import step_map
+    n, length, share, h, eps = 8, 14.0, 1.7 / 3, 0.005, 1e-4
+    the_rope = Rope(EA, 2.0 * 0.1 * math.sqrt(EA / length * share) * length, 0.01, 1.0)
+    rest, g = length / (n + 1), GRAVITY
+    bead = the_rope.density * rest
+    pulls = share * g + bead * g * (0.5 + n - np.arange(n + 1))      # each piece's, at rest
+    z = 20.0 - np.concatenate([[0.0], np.cumsum(rest * (1.0 + pulls / EA))])
+    chains = BeadChains(1, n, the_rope)
+
+    def stepped(deviation):
+        """One step of the deviations down the cable (beads', payload's; then velocities)."""
+        x, v, xp, vp = deviation[:n], deviation[n:2 * n], deviation[2 * n], deviation[-1]
+        down = np.array([0.0, 0.0, -1.0])
+        ends = np.array([[[0.0, 0.0, z[0]], [0.0, 0.0, z[-1] - xp]]])
+        beads = (z[1:-1] - x)[:, None] * -down
+        x1, v1, _, bottom = chains.step(ends, np.array([[np.zeros(3), vp * down]]),
+                                        beads[None], (v[:, None] * down)[None],
+                                        np.array([length]), h, np.array([True]))
+        vp1 = vp + h * (share * g + bottom[0] @ down) / share
+        return np.concatenate([z[1:-1] - x1[0, :, 2], -v1[0, :, 2], [xp + h * vp1, vp1]])
+
+    T = step_map(the_rope, length, n, share, h)
+    at_rest = stepped(np.zeros(2 * n + 2))
+    np.testing.assert_allclose(at_rest, 0.0, atol=1e-9)
+    linearised = np.column_stack([(stepped(eps * column) - at_rest) / eps
+                                  for column in np.eye(2 * n + 2)])
+    np.testing.assert_allclose(linearised, T, rtol=0, atol=1e-9 * np.abs(T).max())
+
+
 def test_the_step_map_gives_the_kicked_chains_bounce():
     """The damping ratio and frequency of a plant step's linear map (`cables.bounce`, its
     eigenvalues), against the bounce `kicked_chain` flies and fits: the same within 2 % at
