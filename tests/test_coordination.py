@@ -146,7 +146,8 @@ def _affine_exponential(n, edges, starts, k, times):
     return out
 
 
-@pytest.mark.parametrize("n, graph, k", [(200, "ring", 0.5), (20, "complete", 0.5),
+@pytest.mark.parametrize("n, graph, k", [pytest.param(200, "ring", 0.5, marks=pytest.mark.slow),
+                                         (20, "complete", 0.5),
                                          (40, "random_geometric", 2.0), (2, "path", 0.1)])
 def test_continuous_protocol_in_closed_form_matches_matrix_exponential(n, graph, k):
     """`flows.continuous_protocol` (the series edge by edge on a sparse team, the modes of
@@ -209,7 +210,7 @@ def test_continuous_reference_at_the_log_times_and_on_to_the_duration(logged):
     assert reference.statistics == {} and reference.physics is None
 
 
-@pytest.mark.parametrize("period", [0.1, 0.005])
+@pytest.mark.parametrize("period", [0.1, pytest.param(0.005, marks=pytest.mark.slow)])
 def test_periodic_broadcasts_on_the_period(period):
     """Every `period` s from t_start on, at any rate: 200 Hz is no chattering, the period
     and not a law deciding each broadcast (the guard tripped at 100 Hz and failed the run)."""

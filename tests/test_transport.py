@@ -93,7 +93,7 @@ def test_ropes_shorter_than_their_reach_hang_slack_as_catenaries(hover_on_ground
     assert np.all(np.abs(p["payload_position"][2] - 0.15) < 0.01)
 
 
-@pytest.mark.parametrize("model", ["massless", "beads"])
+@pytest.mark.parametrize("model", ["massless", pytest.param("beads", marks=pytest.mark.slow)])
 def test_the_payload_stays_where_it_was_put_while_no_cable_pulls(model):
     """paper_experiment up to 53 s, the wind (2.2 m/s and gusts) on the payload and the
     cables from t = 0 and the UAVs starting at 37.4-49.7 s: while every cable pulls the
@@ -590,8 +590,9 @@ def through_lift_off(model: str, log_period: float, density: float = 0.01):
         "output.compare_continuous": "false"}))
 
 
-@pytest.mark.parametrize("model, periods", [("!Massless", (0.05, 0.005)),
-                                            ("!Beads {segments: 4}", (0.05,))])
+@pytest.mark.parametrize("model, periods", [
+    ("!Massless", (0.05, 0.005)),
+    pytest.param("!Beads {segments: 4}", (0.05,), marks=pytest.mark.slow)])
 def test_the_tension_a_run_reports_is_every_plant_steps_not_the_logs(model, periods):
     """The cables keep the extremes of the tensions the plant steps with, and every switch
     between slack and taut: through paper_experiment's snap at lift-off, a log of every
