@@ -7,7 +7,9 @@ names and runs, for each, the tests of its selection that reach the changed func
 fastest first: a change that none of them fails on survives. Numba's JIT is off for the
 run (NUMBA_DISABLE_JIT=1), so the functions that the massless cables and a large team
 run compiled run as the module has them, changed. One worker by default (a 2-core
-machine). It prints, and rewrites results/mutation.json: per module the mutants killed,
+machine). It prints, and rewrites results/mutation.json (results/mutation_bead_chains.json
+for `--bead-chains`, results/mutation_<hash>.json for other `--tests`): per module the
+mutants killed,
 timed out, survived, reached by no test, untested and in all, the score (killed or timed
 out, over those tested), and the names of the survivors.
 
@@ -47,7 +49,7 @@ from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
-RESULTS = Path(__file__).resolve().parent / "results" / "mutation.json"
+RESULTS = Path(__file__).resolve().parent / "results"
 KILLED = {1, 3}          # mutmut's exit codes of a failed test run (3: pytest's error)
 TIMEOUT = {36, 24, -24, 152, 255}
 NO_TESTS = 33
@@ -117,9 +119,11 @@ def main(argv=None):
     parser.add_argument("--resume", action="store_true",
                         help="keep mutants/ of the run before (its coverage, and its results "
                              "for the functions unchanged but those named)")
-    parser.add_argument("--max-children", type=int, default=1)
+    parser.add_argument("--max-children", type=int, default=1,
+                        help="mutmut's workers (default 1: a 2-core machine)")
     parser.add_argument("--report", action="store_true",
-                        help="only count what mutants/ holds (a run stopped part way)")
+                        help="run no test: count what mutants/ holds (a run stopped part "
+                             "way) and write its results file")
     parser.add_argument("--only", nargs="+", default=[], metavar="MODULE",
                         help="test the mutants of these modules alone (flows, cables, ...)")
     parser.add_argument("--tests", nargs="+", default=[], metavar="TEST",
@@ -169,8 +173,8 @@ def main(argv=None):
             json.loads(meta.read_text())["exit_code_by_key"])
     if not modules:
         sys.exit(f"{mutants} holds no results: run it without --report first")
-    print(f"{tool}, {args.max_children} worker(s)"
-          + ("" if wall is None else f", {wall} s"))
+    print(f"{tool}, " + (f"what {mutants.relative_to(ROOT)} holds" if args.report else
+                         f"{args.max_children} worker(s), {wall} s"))
     print(f"{'module':40} {'killed':>6} {'timeout':>7} {'survived':>8} {'no test':>7} "
           f"{'untested':>8} {'total':>5} {'score':>6}")
     for name, row in modules.items():
@@ -179,8 +183,10 @@ def main(argv=None):
               f"{row['no_tests']:7} {row['untested']:8} {row['total']:5} {score:>6}")
         for survivor in row["survivors"]:
             print(f"    survived: {survivor}")
-    RESULTS.write_text(json.dumps({
-        "tool": tool, "max_children": args.max_children,
+    name = "mutation.json" if not tests else \
+        "mutation_bead_chains.json" if args.bead_chains else f"mutation_{where.name}.json"
+    (RESULTS / name).write_text(json.dumps({
+        "tool": tool, "max_children": None if args.report else args.max_children,
         "cpu_count": os.cpu_count(), "resumed": args.resume, "report": args.report,
         "only": args.only, "tests": tests, "mutants": args.mutants,
         "wall_time_s": wall,
