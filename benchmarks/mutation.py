@@ -173,6 +173,14 @@ def main(argv=None):
             json.loads(meta.read_text())["exit_code_by_key"])
     if not modules:
         sys.exit(f"{mutants} holds no results: run it without --report first")
+    name = "mutation.json" if not tests else \
+        "mutation_bead_chains.json" if args.bead_chains else f"mutation_{where.name}.json"
+    (RESULTS / name).write_text(json.dumps({
+        "tool": tool, "max_children": None if args.report else args.max_children,
+        "cpu_count": os.cpu_count(), "resumed": args.resume, "report": args.report,
+        "only": args.only, "tests": tests, "mutants": args.mutants,
+        "wall_time_s": wall,
+        "modules": modules}, indent=2) + "\n")
     print(f"{tool}, " + (f"what {mutants.relative_to(ROOT)} holds" if args.report else
                          f"{args.max_children} worker(s), {wall} s"))
     print(f"{'module':40} {'killed':>6} {'timeout':>7} {'survived':>8} {'no test':>7} "
@@ -183,15 +191,12 @@ def main(argv=None):
               f"{row['no_tests']:7} {row['untested']:8} {row['total']:5} {score:>6}")
         for survivor in row["survivors"]:
             print(f"    survived: {survivor}")
-    name = "mutation.json" if not tests else \
-        "mutation_bead_chains.json" if args.bead_chains else f"mutation_{where.name}.json"
-    (RESULTS / name).write_text(json.dumps({
-        "tool": tool, "max_children": None if args.report else args.max_children,
-        "cpu_count": os.cpu_count(), "resumed": args.resume, "report": args.report,
-        "only": args.only, "tests": tests, "mutants": args.mutants,
-        "wall_time_s": wall,
-        "modules": modules}, indent=2) + "\n")
 
 
 if __name__ == "__main__":
-    main()
+    try:
+        main()
+    except KeyboardInterrupt:
+        sys.exit("interrupted: mutants/ keeps what mutmut tested (--report counts it)")
+    except BrokenPipeError:          # `... --report | head`: the reader has what it wanted
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
