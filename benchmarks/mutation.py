@@ -9,9 +9,8 @@ run (NUMBA_DISABLE_JIT=1), so the functions that the massless cables and a large
 run compiled run as the module has them, changed. One worker by default (a 2-core
 machine). It prints, and rewrites results/mutation.json (results/mutation_bead_chains.json
 for `--bead-chains`, results/mutation_<hash>.json for other `--tests`): per module the
-mutants killed,
-timed out, survived, reached by no test, untested and in all, the score (killed or timed
-out, over those tested), and the names of the survivors.
+mutants killed, timed out, survived, reached by no test, untested and in all, the score
+(killed or timed out, over those tested), and the names of the survivors.
 
     python benchmarks/mutation.py [--only MODULE ...] [--resume] [--max-children 1]
     python benchmarks/mutation.py --tests TEST ... [--deselect TEST ...] --mutants NAME ...
@@ -39,8 +38,8 @@ from __future__ import annotations
 import argparse
 import hashlib
 import json
-import re
 import os
+import re
 import shutil
 import subprocess
 import sys
@@ -173,9 +172,9 @@ def main(argv=None):
             json.loads(meta.read_text())["exit_code_by_key"])
     if not modules:
         sys.exit(f"{mutants} holds no results: run it without --report first")
-    name = "mutation.json" if not tests else \
+    record = "mutation.json" if not tests else \
         "mutation_bead_chains.json" if args.bead_chains else f"mutation_{where.name}.json"
-    (RESULTS / name).write_text(json.dumps({
+    (RESULTS / record).write_text(json.dumps({
         "tool": tool, "max_children": None if args.report else args.max_children,
         "cpu_count": os.cpu_count(), "resumed": args.resume, "report": args.report,
         "only": args.only, "tests": tests, "mutants": args.mutants,

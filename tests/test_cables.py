@@ -113,6 +113,14 @@ def test_the_chains_block_tridiagonal_solve_is_the_dense_one(beads, tolerance):
                                    atol=tolerance * np.abs(expected_force).max())
 
 
+def step_one_chain(chains, nodes, velocities, L, h, t=0.0):
+    """`chains.step` of one chain of `nodes` (n + 2, 3: its ends and its beads) moving at
+    `velocities`, attached at both ends: its (x1, v1, top, bottom)."""
+    return [out[0] for out in chains.step(
+        nodes[None, [0, -1]], velocities[None, [0, -1]], nodes[None, 1:-1],
+        velocities[None, 1:-1], np.array([L]), h, np.array([True]), t=t)]
+
+
 def step_against_dense(nodes, velocities, rope, L, h, t=0.0, gusts=None, area=0.0):
     """`BeadChains.step` (`chain_step`, compiled and plain) of one chain of `nodes` (n + 2,
     3) moving at `velocities`, against the dense step (`dense_linear_step`) of its pieces
@@ -142,14 +150,13 @@ def step_against_dense(nodes, velocities, rope, L, h, t=0.0, gusts=None, area=0.
                                   at_nodes[1:-1])
     pulls = (u * force).sum(axis=1)[taut]
     assert np.all(pulls > 0.0)
-    stepped = BeadChains(1, n, rope, wind=gusts, cable_area=area).step(
-        nodes[None, [0, -1]], velocities[None, [0, -1]], nodes[None, 1:-1],
-        velocities[None, 1:-1], np.array([L]), h, np.array([True]), t=t)
+    stepped = step_one_chain(BeadChains(1, n, rope, wind=gusts, cable_area=area), nodes,
+                             velocities, L, h, t)
     plain = np.empty((n, 3)), np.empty((n, 3)), np.empty(3), np.empty(3)
     cables.chain_step(nodes, velocities, L, h, True, rope.axial_stiffness, rope.damping,
                       rope.density, GRAVITY, t, gusts.arrays(), area, *plain)
     scale = np.abs(force).max()
-    for x1, got_v1, top, bottom in ([a[0] for a in stepped], plain):
+    for x1, got_v1, top, bottom in (stepped, plain):
         np.testing.assert_allclose(got_v1, v1, rtol=0, atol=1e-12 * np.abs(v1).max())
         np.testing.assert_allclose(x1, nodes[1:-1] + h * v1, rtol=0, atol=1e-12)
         np.testing.assert_allclose(top, force[0] + at_nodes[0], rtol=0, atol=1e-12 * scale)
@@ -196,20 +203,18 @@ def test_a_chain_falling_onto_the_ground_stops_on_it():
     rope, n = Rope(EA, 50.0, 0.05, 0.15), 4
     nodes = np.linspace([0.0, 0.0, 0.001], [3.0, 0.0, 0.001], n + 2)
     velocities = np.broadcast_to([2.0, 0.0, -1.0], (n + 2, 3))
-    x1, v1, _, _ = BeadChains(1, n, rope).step(nodes[None, [0, -1]], velocities[None, [0, -1]],
-                                               nodes[None, 1:-1], velocities[None, 1:-1],
-                                               np.array([10.0]), 0.01, np.array([True]))
-    np.testing.assert_array_equal(x1[0, :, 2], 0.0)
-    np.testing.assert_array_equal(v1[0, :, 2], 0.0)
-    np.testing.assert_allclose(v1[0, :, :2], np.broadcast_to([2.0, 0.0], (n, 2)), atol=1e-12)
-    np.testing.assert_allclose(x1[0, :, :2], nodes[1:-1, :2] + 0.01 * v1[0, :, :2], atol=1e-12)
+    x1, v1, _, _ = step_one_chain(BeadChains(1, n, rope), nodes, velocities, 10.0, 0.01)
+    np.testing.assert_array_equal(x1[:, 2], 0.0)
+    np.testing.assert_array_equal(v1[:, 2], 0.0)
+    np.testing.assert_allclose(v1[:, :2], np.broadcast_to([2.0, 0.0], (n, 2)), atol=1e-12)
+    np.testing.assert_allclose(x1[:, :2], nodes[1:-1, :2] + 0.01 * v1[:, :2], atol=1e-12)
 
 
 def test_a_chain_relaxed_in_gusts_rests_in_the_field_at_0_s_and_one_without_air_feels_none():
     """`relax` balances a chain in the gusts at t = 0 (a step from rest then gives no bead
-    more than 1e-9 m/s), which have changed by t = 5 s (a step then moves them); a chain given no
-    wind and no cable area flying at 5 m/s through still air, gravity off, keeps its
-    velocity: no air acts on it."""
+    more than 1e-9 m/s), which have changed by t = 5 s (a step then moves them); a chain
+    given no wind and no cable area flying at 5 m/s through still air, gravity off, keeps
+    its velocity: no air acts on it."""
     from stcpf_drake.physics import GustField
     from stcpf_drake.physics.config import WindConfig
     rope, n, L = Rope(EA, 50.0, 0.05, 0.15), 6, np.array([12.0])
@@ -830,14 +835,12 @@ def test_the_step_map_is_the_bead_step_linearised_along_a_hanging_cable():
     def stepped(deviation):
         """One step of the deviations down the cable (beads', payload's; then velocities)."""
         x, v, xp, vp = deviation[:n], deviation[n:2 * n], deviation[2 * n], deviation[-1]
-        down = np.array([0.0, 0.0, -1.0])
-        ends = np.array([[[0.0, 0.0, z[0]], [0.0, 0.0, z[-1] - xp]]])
-        beads = (z[1:-1] - x)[:, None] * -down
-        x1, v1, _, bottom = chains.step(ends, np.array([[np.zeros(3), vp * down]]),
-                                        beads[None], (v[:, None] * down)[None],
-                                        np.array([length]), h, np.array([True]))
-        vp1 = vp + h * (share * g + bottom[0] @ down) / share
-        return np.concatenate([z[1:-1] - x1[0, :, 2], -v1[0, :, 2], [xp + h * vp1, vp1]])
+        nodes, velocities = np.zeros((n + 2, 3)), np.zeros((n + 2, 3))
+        nodes[:, 2] = z - np.concatenate([[0.0], x, [xp]])
+        velocities[:, 2] = -np.concatenate([[0.0], v, [vp]])
+        x1, v1, _, bottom = step_one_chain(chains, nodes, velocities, length, h)
+        vp1 = vp + h * (share * g - bottom[2]) / share
+        return np.concatenate([z[1:-1] - x1[:, 2], -v1[:, 2], [xp + h * vp1, vp1]])
 
     T = step_map(the_rope, length, n, share, h)
     at_rest = stepped(np.zeros(2 * n + 2))

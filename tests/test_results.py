@@ -623,7 +623,8 @@ def test_figures_are_split_between_two_processes_where_there_are_two_processors(
     import time
     import stcpf_drake.results as results
     parent, names, drawn = parent_stays, [f"{c}.png" for c in "abcde"], tmp_path / "drawn"
-    drawn.mkdir(), (tmp_path / "figures").mkdir()
+    drawn.mkdir()
+    (tmp_path / "figures").mkdir()
 
     def maker(name):
         def make():
